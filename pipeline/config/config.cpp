@@ -1,0 +1,255 @@
+#include "config/config.h"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "config/config_reader.h"
+#include "config/plus_config_xml.h"
+#include "config/sim_section.h"
+#include "geometry/calibration.h"
+
+namespace echosight {
+
+const std::vector<std::string> kStageThreadNames = {"grabber",     "pose_reader",    "synchronizer",
+                                                    "echo_filter", "back_projector", "voxel_hash"};
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+// The default table of pinned threads. Acquisition stages share core 0; core 1 belongs to the
+// inference worker once it lands, and until then to the grabber, which in the default run
+// executes the simulator's renderer. Downstream stages get the higher priorities so a burst
+// drains instead of piling up; the pose reader is highest because a late pose stalls a frame.
+std::map<std::string, ThreadSpec> default_threads() {
+  std::map<std::string, ThreadSpec> t;
+  t["grabber"] = {"es-grabber", 1, true, 50};
+  t["pose_reader"] = {"es-pose", 0, true, 70};
+  t["synchronizer"] = {"es-sync", 0, true, 60};
+  t["echo_filter"] = {"es-echo", 0, true, 55};
+  t["back_projector"] = {"es-backproj", 0, true, 56};
+  t["voxel_hash"] = {"es-hash", 0, true, 57};
+  return t;
+}
+
+Eigen::Matrix4d matrix_from(const double* v) {
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m(r, c) = v[r * 4 + c];
+  return m;
+}
+
+std::string resolve(const std::string& base_dir, const std::string& p) {
+  if (p.empty() || base_dir.empty() || std::filesystem::path(p).is_absolute() || p.rfind("/dev/", 0) == 0)
+    return p;
+  return (std::filesystem::path(base_dir) / p).lexically_normal().string();
+}
+
+void read_fan(ConfigReader& r, FanGeometry* f) {
+  std::string kind = f->kind == FanGeometry::Kind::kConvex ? "convex" : "linear";
+  r.get("fan.kind", &kind, {"convex", "linear"});
+  f->kind = kind == "convex" ? FanGeometry::Kind::kConvex : FanGeometry::Kind::kLinear;
+  double v[2];
+  if (r.get_array("fan.image_size_px", v, 2)) {
+    if (v[0] < 16 || v[1] < 16 || v[0] > 16384 || v[1] > 16384 || v[0] != std::floor(v[0]) ||
+        v[1] != std::floor(v[1]))
+      r.error("fan.image_size_px", "expected two whole numbers in [16, 16384]");
+    else {
+      f->image_width = static_cast<int>(v[0]);
+      f->image_height = static_cast<int>(v[1]);
+    }
+  }
+  if (r.get_array("fan.origin_px", v, 2)) {
+    f->origin_x_px = v[0];
+    f->origin_y_px = v[1];
+  }
+  r.get("fan.radius_start_px", &f->radius_start_px, 0, 1e5);
+  r.get("fan.radius_stop_px", &f->radius_stop_px, 0, 1e5);
+  if (r.get_array("fan.angles_deg", v, 2)) {
+    f->angle_min_rad = v[0] * kDeg;
+    f->angle_max_rad = v[1] * kDeg;
+  }
+  if (r.get_array("fan.linear_x_px", v, 2)) {
+    f->linear_x_start_px = v[0];
+    f->linear_x_stop_px = v[1];
+  }
+  if (r.get_array("fan.clip_origin_px", v, 2)) {
+    f->clip_x = static_cast<int>(v[0]);
+    f->clip_y = static_cast<int>(v[1]);
+  }
+  if (r.get_array("fan.clip_size_px", v, 2)) {
+    f->clip_w = static_cast<int>(v[0]);
+    f->clip_h = static_cast<int>(v[1]);
+  }
+  if (const std::string e = f->validate(); !e.empty()) r.error("fan", e);
+}
+
+void read_calibration(ConfigReader& r, Config* c, const std::string& dir) {
+  double v[16];
+  if (r.get_array("calibration.mm_per_px", v, 2)) {
+    if (!(v[0] > 0 && v[1] > 0)) r.error("calibration.mm_per_px", "spacing must be positive");
+    else {
+      c->mm_per_px[0] = v[0];
+      c->mm_per_px[1] = v[1];
+    }
+  }
+  c->image_to_probe = image_to_probe_from_fan(c->fan, c->mm_per_px[0], c->mm_per_px[1]);
+  int given = 0;
+  std::string plus_xml;
+  r.get("calibration.plus_config", &plus_xml);
+  if (!plus_xml.empty()) {
+    ++given;
+    try {
+      const PlusConfigXml xml = PlusConfigXml::load(resolve(dir, plus_xml));
+      Eigen::Matrix4d m = xml.transform("Image", "Probe");
+      m.topRows<3>() *= 1e-3;  // PLUS writes mm
+      c->image_to_probe.matrix() = m;
+      c->image_to_probe_origin = "Image->Probe of " + plus_xml;
+    } catch (const std::exception& e) {
+      r.error("calibration.plus_config", e.what());
+    }
+  }
+  if (r.get_array("calibration.image_to_probe_mm", v, 16)) {
+    ++given;
+    Eigen::Matrix4d m = matrix_from(v);
+    m.topRows<3>() *= 1e-3;
+    c->image_to_probe.matrix() = m;
+    c->image_to_probe_origin = "calibration.image_to_probe_mm";
+  }
+  if (r.get_array("calibration.image_to_probe", v, 16)) {
+    ++given;
+    c->image_to_probe.matrix() = matrix_from(v);
+    c->image_to_probe_origin = "calibration.image_to_probe";
+  }
+  if (given > 1)
+    r.error("calibration", "give at most one of plus_config, image_to_probe_mm, image_to_probe");
+  const Eigen::Matrix4d ip = c->image_to_probe.matrix();
+  if (ip.row(3) != Eigen::RowVector4d(0, 0, 0, 1))
+    r.error("calibration.image_to_probe", "last row must be 0 0 0 1");
+  if (std::fabs(ip.topLeftCorner<3, 2>().determinant()) == 0 &&
+      ip.topLeftCorner<3, 2>().colwise().norm().minCoeff() <= 0)
+    r.error("calibration.image_to_probe", "maps image x or y to nothing (zero column)");
+
+  if (r.get_array("calibration.probe_to_flange", v, 16)) {
+    const Eigen::Matrix4d m = matrix_from(v);
+    const Eigen::Matrix3d rot = m.topLeftCorner<3, 3>();
+    if ((rot * rot.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-4 || rot.determinant() < 0 ||
+        m.row(3) != Eigen::RowVector4d(0, 0, 0, 1))
+      r.error("calibration.probe_to_flange", "not a rigid transform (rotation must be orthonormal, last row 0 0 0 1)");
+    else
+      c->probe_to_flange.matrix() = m;
+  }
+}
+
+void read_threads(ConfigReader& r, Config* c) {
+  for (const std::string& name : kStageThreadNames) {
+    ThreadSpec& t = c->threads[name];
+    const std::string k = "threads." + name + ".";
+    r.get(k + "core", &t.core, -1, 1023);
+    r.get(k + "realtime", &t.realtime);
+    r.get(k + "priority", &t.priority, 1, 99);
+  }
+}
+
+}  // namespace
+
+Config::Config() {
+  const SimConfig s;
+  fan = s.fan;
+  mm_per_px[0] = kSimMmPerPx;
+  mm_per_px[1] = kSimMmPerPx;
+  image_to_probe = s.image_to_probe;
+  probe_to_flange = s.probe_to_flange;
+  echo.mm_per_px = mm_per_px[1];
+  threads = default_threads();
+}
+
+double Config::range_mm_per_px() const {
+  // Length in mm of one pixel step along image y through ImageToProbe (isotropic scan
+  // conversion makes this the range scale along every beam).
+  return image_to_probe.linear().col(1).norm() * 1e3;
+}
+
+ConfigResult load_config(const std::string& path) {
+  ConfigResult out;
+  Config& c = out.config;
+  toml::table root;
+  std::string dir;
+  if (!path.empty()) {
+    if (!std::filesystem::exists(path)) {
+      out.errors.push_back(path + ": no such file");
+      return out;
+    }
+    try {
+      root = toml::parse_file(path);
+    } catch (const toml::parse_error& e) {
+      out.errors.push_back(path + ":" + std::to_string(e.source().begin.line) + ":" +
+                           std::to_string(e.source().begin.column) + ": TOML syntax: " +
+                           std::string(e.description()));
+      return out;
+    }
+    dir = std::filesystem::path(path).parent_path().string();
+  }
+  ConfigReader r(root, path.empty() ? "<defaults>" : path);
+
+  r.get("run.realtime_playback", &c.run.realtime_playback);
+  r.get("run.duration_s", &c.run.duration_s, 0, 1e7);
+  r.get("run.lock_memory", &c.run.lock_memory);
+  r.get("run.progress", &c.run.progress);
+
+  r.get("frames.source", &c.frames.source, {"sim", "mha", "folder", "video"});
+  r.get("frames.path", &c.frames.path);
+  c.frames.path = resolve(dir, c.frames.path);
+  if (c.frames.source != "sim" && c.frames.path.empty())
+    r.error("frames.path", "frames.source = \"" + c.frames.source + "\" needs a path");
+
+  r.get("poses.source", &c.poses.source, {"sim", "csv", "mha"});
+  r.get("poses.path", &c.poses.path);
+  r.get("poses.mha_tool", &c.poses.mha_tool);
+  r.get("poses.mha_reference", &c.poses.mha_reference);
+  c.poses.path = resolve(dir, c.poses.path);
+  if (c.poses.source == "mha" && c.poses.path.empty()) c.poses.path = c.frames.path;
+  if (c.poses.source == "csv" && c.poses.path.empty())
+    r.error("poses.path", "poses.source = \"csv\" needs a path");
+  if ((c.frames.source == "sim") != (c.poses.source == "sim"))
+    r.error("poses.source", "the simulator provides frames and poses together: set both sources to \"sim\" or neither");
+
+  read_fan(r, &c.fan);
+  read_calibration(r, &c, dir);
+
+  r.get("sync.time_offset_s", &c.sync.time_offset_s, -10, 10);
+  r.get("sync.max_gap_s", &c.sync.max_gap_s, 1e-6, 10);
+  r.get("sync.max_wait_s", &c.sync.max_wait_s, 0, 10);
+  r.get("sync.overload_backlog", &c.sync.overload_backlog, 0, 1 << 20);
+  r.get("sync.history", &c.sync.history, 2, 1 << 20);
+
+  c.echo.mm_per_px = c.range_mm_per_px();
+  r.get("echo.beams", &c.echo.beams, 1, kMaxBeams);
+  r.get("echo.samples", &c.echo.samples, 8, 8192);
+  r.get("echo.smooth_window", &c.echo.smooth_window, 1, 31);
+  r.get("echo.tgc_db_per_cm", &c.echo.tgc_db_per_cm, -20, 20);
+  r.get("echo.threshold_abs", &c.echo.threshold_abs, 0, 255);
+  r.get("echo.noise_k", &c.echo.noise_k, 0, 100);
+  r.get("echo.min_run", &c.echo.min_run, 1, 8192);
+  r.get("echo.blank_near_mm", &c.echo.blank_near_mm, 0, 1000);
+  if (const std::string e = c.echo.validate(); !e.empty()) r.error("echo", e);
+
+  r.get("voxel.size_m", &c.voxel.size_m, 1e-5, 1.0);
+  r.get("voxel.capacity", &c.voxel.capacity, 16, 1LL << 31);
+  r.get("voxel.max_load_factor", &c.voxel.max_load_factor, 0.01, 0.95);
+
+  r.get("rings.frames", &c.rings.frames, 2, 4096);
+  r.get("rings.poses", &c.rings.poses, 2, 1 << 20);
+  r.get("rings.synced", &c.rings.synced, 2, 4096);
+  r.get("rings.echoes", &c.rings.echoes, 2, 4096);
+  r.get("rings.points", &c.rings.points, 2, 4096);
+
+  read_threads(r, &c);
+  read_sim_section(r, &c.sim);
+
+  out.errors = r.finish();
+  return out;
+}
+
+}  // namespace echosight

@@ -1,0 +1,82 @@
+#pragma once
+// Config: everything a run is made of: sources, rig geometry and calibration, stage settings,
+// ring depths and the table of pinned threads. Every key is documented in docs/config.md.
+// The built-in defaults describe the simulated tank scan, so an empty config file (or none)
+// runs the simulator.
+#include <Eigen/Geometry>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "echo/echo_filter.h"
+#include "geometry/fan_geometry.h"
+#include "runtime/thread_spec.h"
+#include "sim/sim_config.h"
+#include "stages/synchronizer_stage.h"
+
+namespace echosight {
+
+// The stage threads, in pipeline order; each has a [threads.<name>] table.
+extern const std::vector<std::string> kStageThreadNames;
+
+struct Config {
+  struct Run {
+    bool realtime_playback = true;  // replays play at their recorded rate (false: --fast)
+    double duration_s = 0;          // stop after this long; 0 = at the end of the source
+    bool lock_memory = true;        // mlockall when permitted
+    bool progress = true;           // progress line on stderr
+  } run;
+
+  struct Frames {
+    std::string source = "sim";  // sim | mha | folder | video
+    std::string path;            // .mha file, image folder, video file or /dev/videoN
+  } frames;
+
+  struct Poses {
+    std::string source = "sim";  // sim | csv | mha
+    std::string path;            // pose CSV or .mha (mha: defaults to frames.path)
+    std::string mha_tool = "ProbeToTracker";
+    std::string mha_reference = "ReferenceToTracker";  // "" = tool transform as is
+  } poses;
+
+  FanGeometry fan;
+  double mm_per_px[2] = {0.22, 0.22};      // pixel spacing x, y (derives ImageToProbe)
+  Eigen::Affine3d image_to_probe;          // pixels -> probe, metres
+  Eigen::Isometry3d probe_to_flange;       // hand-eye
+  std::string image_to_probe_origin = "derived from fan and mm_per_px";
+
+  SyncParams sync;
+  EchoFilterParams echo;
+
+  struct Voxel {
+    double size_m = 0.001;
+    long long capacity = 1 << 21;  // slots (power of two); max voxels = capacity * load factor
+    double max_load_factor = 0.75;
+  } voxel;
+
+  struct Rings {
+    int frames = 8;  // also the frame pool's slot count
+    int poses = 1024;
+    int synced = 8;
+    int echoes = 16;
+    int points = 16;
+  } rings;
+
+  std::map<std::string, ThreadSpec> threads;  // by stage name
+  SimConfig sim;
+
+  Config();  // the built-in defaults (the simulated tank scan)
+  // Range along a beam, mm per pixel (for TGC and blanking).
+  double range_mm_per_px() const;
+};
+
+struct ConfigResult {
+  Config config;
+  std::vector<std::string> errors;  // empty when valid
+};
+
+// Reads and validates a TOML file (or only the defaults when path is empty). Relative paths in
+// the file are taken relative to the file's folder.
+ConfigResult load_config(const std::string& path);
+
+}  // namespace echosight

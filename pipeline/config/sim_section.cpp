@@ -1,0 +1,47 @@
+#include "config/sim_section.h"
+
+namespace echosight {
+
+void read_sim_section(ConfigReader& r, SimConfig* s) {
+  std::string preset = "default";
+  r.get("sim.preset", &preset, {"default", "quick"});
+  if (preset == "quick") *s = quick_sim_config();
+  long long seed = static_cast<long long>(s->seed);
+  r.get("sim.seed", &seed, 0, (1LL << 62));
+  s->seed = static_cast<std::uint64_t>(seed);
+  r.get("sim.noise", &s->noise);
+  r.get("sim.fps", &s->fps, 1, 1000);
+  r.get("sim.pose_rate_hz", &s->pose_rate_hz, 1, 10000);
+  r.get("sim.video_delay_s", &s->video_delay_s, -1, 1);
+
+  SimSceneConfig& sc = s->scene;
+  r.get("sim.scene.airplane", &sc.airplane);
+  r.get("sim.scene.ship", &sc.ship);
+  r.get("sim.scene.airplane_x_m", &sc.airplane_x_m, 0, 10);
+  r.get("sim.scene.airplane_y_m", &sc.airplane_y_m, 0, 10);
+  r.get("sim.scene.airplane_yaw_deg", &sc.airplane_yaw_deg, -360, 360);
+  r.get("sim.scene.airplane_sink_m", &sc.airplane_sink_m, 0, 0.1);
+  r.get("sim.scene.tank_walls", &sc.tank_walls);
+
+  SimTrajectoryConfig& t = s->trajectory;
+  r.get("sim.trajectory.sweep_speed_mps", &t.sweep_speed_mps, 1e-4, 1.0);
+  r.get("sim.trajectory.probe_height_m", &t.probe_height_m, 0.01, 1.0);
+  r.get("sim.trajectory.pass_length_scale", &t.pass_length_scale, 0.05, 1.0);
+  r.get("sim.trajectory.grid_passes", &t.grid_passes, 0, 100);
+  r.get("sim.trajectory.grid_pass_spacing_m", &t.grid_pass_spacing_m, 0, 1);
+  r.get_vector("sim.trajectory.tilt_angles_deg", &t.tilt_angles_deg, 16);
+  r.get("sim.trajectory.passes_per_tilt", &t.passes_per_tilt, 0, 100);
+
+  r.get("sim.render.elevation_rays", &s->render.elevation_rays, 1, 15);
+  r.get("sim.render.overlays", &s->render.overlays);
+  r.get("sim.render.attenuation_db_per_cm", &s->render.attenuation_db_per_cm, 0, 10);
+  r.get("sim.render.volume_scatter", &s->render.volume_scatter, 0, 1);
+
+  r.get("sim.pose_noise.position_sigma_m", &s->pose_noise.position_sigma_m, 0, 0.01);
+  r.get("sim.pose_noise.rotation_sigma_rad", &s->pose_noise.rotation_sigma_rad, 0, 0.1);
+  r.get("sim.pose_noise.stamp_jitter_s", &s->pose_noise.stamp_jitter_s, 0, 0.1);
+
+  if (const std::string e = s->validate(); !e.empty()) r.error("sim", e);
+}
+
+}  // namespace echosight

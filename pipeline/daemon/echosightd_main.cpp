@@ -1,0 +1,166 @@
+// echosightd: the scanning computer's daemon. Frames + probe poses in, a live 3D point cloud out.
+// `echosightd --out DIR` runs the built-in simulated tank scan; see --help and docs/.
+#include <pthread.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cinttypes>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+
+#include "config/config.h"
+#include "daemon/pipeline.h"
+#include "daemon/run_outputs.h"
+#include "daemon/source_factory.h"
+#include "runtime/thread_spec.h"
+#include "tools/fan_detect.h"
+
+using namespace echosight;
+
+namespace {
+
+void progress_line(const Pipeline& p, double elapsed_s, bool tty) {
+  const auto t = p.frame_totals();
+  const std::uint64_t expected = p.frames_expected();
+  const LatencyHistogram& e2e = const_cast<Pipeline&>(p).hash_stage().end_to_end;
+  char pct[32] = "";
+  if (expected) std::snprintf(pct, sizeof pct, "/%" PRIu64 " (%3.0f%%)", expected, 100.0 * t.in / expected);
+  std::fprintf(stderr, "%s[%6.1f s] frames %" PRIu64 "%s used %" PRIu64 " dropped %" PRIu64
+               " | points %" PRIu64 " | e2e p99 %.2f ms%s",
+               tty ? "\r" : "", elapsed_s, t.in, pct, t.used, t.dropped,
+               const_cast<Pipeline&>(p).hash_stage().points_inserted(), e2e.percentile_ns(0.99) / 1e6,
+               tty ? "   " : "\n");
+  std::fflush(stderr);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc >= 2 && std::strcmp(argv[1], "fan-detect") == 0) return fan_detect_command(argc - 1, argv + 1);
+
+  CLI::App app{
+      "echosightd: turns a robot-held ultrasound probe's fan images and probe poses into a live 3D point\n"
+      "cloud. With no --config it runs the built-in simulated tank scan at the scanner's real rate.\n"
+      "Subcommand: `echosightd fan-detect FILE` estimates the fan geometry of a recording.\n"
+      "Docs: docs/config.md (every config key), docs/file-formats.md (inputs and outputs)."};
+  std::string config_path, out_dir = "echosight-out", check_path;
+  double duration = -1;
+  bool fast = false, quiet = false, no_realtime = false;
+  long long seed = -1;
+  app.add_option("--config", config_path, "TOML config: sources, rig geometry, calibration, stages, threads")
+      ->check(CLI::ExistingFile);
+  app.add_option("--out", out_dir, "folder for cloud.ply, cloud.pcd, summary.json (created if missing)")
+      ->capture_default_str();
+  app.add_option("--check-config", check_path, "validate a config file, print every problem, and exit (0 = valid)");
+  app.add_option("--duration", duration, "stop after SECONDS (default: at the end of the source)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--fast", fast, "replay as fast as the pipeline allows (no pacing, no SCHED_FIFO)");
+  app.add_option("--seed", seed, "simulator seed (overrides sim.seed)")->check(CLI::NonNegativeNumber);
+  app.add_flag("--no-realtime", no_realtime, "do not ask for SCHED_FIFO or mlockall");
+  app.add_flag("-q,--quiet", quiet, "no progress line");
+  CLI11_PARSE(app, argc, argv);
+
+  if (!check_path.empty()) {
+    const ConfigResult r = load_config(check_path);
+    for (const auto& e : r.errors) std::fprintf(stderr, "%s\n", e.c_str());
+    if (r.errors.empty()) std::printf("%s: valid\n", check_path.c_str());
+    return r.errors.empty() ? 0 : 2;
+  }
+
+  ConfigResult cr = load_config(config_path);
+  if (!cr.errors.empty()) {
+    for (const auto& e : cr.errors) std::fprintf(stderr, "echosightd: %s\n", e.c_str());
+    return 2;
+  }
+  Config& cfg = cr.config;
+  if (duration >= 0) cfg.run.duration_s = duration;
+  if (fast) cfg.run.realtime_playback = false;
+  if (seed >= 0) cfg.sim.seed = static_cast<std::uint64_t>(seed);
+  if (quiet) cfg.run.progress = false;
+  const bool realtime = cfg.run.realtime_playback && !no_realtime;
+
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) {
+    std::fprintf(stderr, "echosightd: --out %s: %s\n", out_dir.c_str(), ec.message().c_str());
+    return 2;
+  }
+
+  // Signals go to this thread only (sigtimedwait below); stage threads inherit the mask.
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  sigaddset(&sigs, SIGINT);
+  sigaddset(&sigs, SIGTERM);
+  sigaddset(&sigs, SIGUSR1);
+  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+
+  std::unique_ptr<Pipeline> pipeline;
+  Sources sources;
+  try {
+    sources = make_sources(cfg);
+    pipeline = std::make_unique<Pipeline>(cfg, std::move(sources.frames), std::move(sources.poses),
+                                          cfg.run.realtime_playback, realtime);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "echosightd: %s\n", e.what());
+    return 2;
+  }
+  if (realtime && cfg.run.lock_memory) {
+    if (const std::string w = lock_memory(); !w.empty())
+      std::fprintf(stderr, "echosightd: warning: %s; pages may fault under memory pressure\n", w.c_str());
+  }
+
+  const TimeNs t_start = monotonic_ns();
+  pipeline->start();
+  bool warned = false;
+  const bool tty = isatty(STDERR_FILENO);
+  TimeNs next_progress = t_start + (tty ? 1 : 5) * kNsPerSecond;
+  while (!pipeline->finished()) {
+    timespec to{0, 100'000'000};
+    const int sig = sigtimedwait(&sigs, nullptr, &to);
+    if (sig == SIGINT || sig == SIGTERM) {
+      std::fprintf(stderr, "\nechosightd: %s: draining the pipeline and writing outputs\n", strsignal(sig));
+      pipeline->request_stop();
+    } else if (sig == SIGUSR1) {
+      pipeline->print_stats(stderr);
+    }
+    const TimeNs now = monotonic_ns();
+    if (!warned) {
+      const auto w = pipeline->thread_warnings();
+      bool all_started = true;
+      for (const Stage* s : pipeline->stages()) all_started = all_started && s->last_step_ns.load() != 0;
+      if (all_started) {
+        warned = true;
+        if (!w.empty()) {
+          std::fprintf(stderr, "echosightd: warning: thread settings not granted, running with the fallback "
+                               "(unpinned and/or SCHED_OTHER):\n");
+          for (const auto& s : w) std::fprintf(stderr, "  %s\n", s.c_str());
+        }
+      }
+    }
+    if (cfg.run.duration_s > 0 && seconds_from_ns(now - t_start) >= cfg.run.duration_s) pipeline->request_stop();
+    if (cfg.run.progress && now >= next_progress) {
+      progress_line(*pipeline, seconds_from_ns(now - t_start), tty);
+      next_progress = now + (tty ? 1 : 5) * kNsPerSecond;
+    }
+  }
+  pipeline->join();
+  const double wall = seconds_from_ns(monotonic_ns() - t_start);
+  if (cfg.run.progress) {
+    progress_line(*pipeline, wall, tty);
+    if (tty) std::fprintf(stderr, "\n");
+  }
+  try {
+    write_run_outputs(*pipeline, out_dir, wall, config_path);
+    if (sources.simulation) write_sim_truth(*sources.simulation, out_dir);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "echosightd: %s\n", e.what());
+    return 1;
+  }
+  if (!quiet) pipeline->print_stats(stderr);
+  std::fprintf(stderr, "echosightd: wrote %s/cloud.ply, cloud.pcd, summary.json (%zu voxels)\n", out_dir.c_str(),
+               pipeline->hash().size());
+  return 0;
+}

@@ -1,0 +1,242 @@
+#include "daemon/pipeline.h"
+
+#include <algorithm>
+#include <cinttypes>
+
+#include "output/json_writer.h"
+
+namespace echosight {
+
+Pipeline::Pipeline(const Config& config, std::unique_ptr<FrameSource> frames,
+                   std::unique_ptr<PoseSource> poses, bool pace, bool realtime)
+    : config_(config), frames_(std::move(frames)), poses_(std::move(poses)), realtime_(realtime) {
+  const FanGeometry& fan = config_.fan;
+  if (frames_->width() != fan.image_width || frames_->height() != fan.image_height)
+    throw std::runtime_error("frames are " + std::to_string(frames_->width()) + "x" +
+                             std::to_string(frames_->height()) + " but fan.image_size_px is " +
+                             std::to_string(fan.image_width) + "x" + std::to_string(fan.image_height));
+
+  // One time base: shift every replayed timeline so its first sample lands just after start.
+  std::optional<TimeNs> first;
+  for (auto t : {frames_->first_timestamp_ns(), poses_->first_timestamp_ns()})
+    if (t && (!first || *t < *first)) first = t;
+  const TimeNs lead = 200'000'000;  // lets the threads come up before the first paced sample
+  const TimeNs shift = monotonic_ns() + lead - first.value_or(0);
+  frames_->set_time_shift(shift);
+  poses_->set_time_shift(shift);
+
+  echo_filter_ = std::make_unique<EchoFilter>(fan, config_.echo);
+  back_projector_ = std::make_unique<BackProjector>(fan, config_.echo.beams, config_.image_to_probe,
+                                                    config_.probe_to_flange);
+  hash_ = std::make_unique<VoxelHash>(static_cast<std::size_t>(config_.voxel.capacity),
+                                      config_.voxel.size_m, config_.voxel.max_load_factor);
+  scratch_.reset(new std::uint8_t[static_cast<std::size_t>(fan.image_width) * fan.image_height]);
+
+  const auto slots = static_cast<std::uint32_t>(config_.rings.frames);
+  frames_ring_ = std::make_unique<SpscRing<FrameMsg>>(slots);
+  poses_ring_ = std::make_unique<SpscRing<PoseSample>>(config_.rings.poses);
+  synced_ring_ = std::make_unique<SpscRing<SyncedFrameMsg>>(config_.rings.synced);
+  echoes_ring_ = std::make_unique<SpscRing<EchoBatchMsg>>(config_.rings.echoes);
+  points_ring_ = std::make_unique<SpscRing<PointBatchMsg>>(config_.rings.points);
+
+  grabber_ = std::make_unique<GrabberStage>(frames_.get(), nullptr, frames_ring_.get(), pace, &stop_,
+                                            scratch_.get());
+  pose_reader_ = std::make_unique<PoseReaderStage>(poses_.get(), poses_ring_.get(), pace, &stop_);
+  synchronizer_ = std::make_unique<SynchronizerStage>(config_.sync, frames_ring_.get(), poses_ring_.get(),
+                                                      synced_ring_.get(), frames_->is_live(),
+                                                      poses_->is_live());
+  pool_ = std::make_unique<FramePool>(slots, fan.image_width, fan.image_height, &grabber_->doorbell(),
+                                      nullptr);
+  grabber_->set_pool(pool_.get());
+  echo_stage_ = std::make_unique<EchoFilterStage>(echo_filter_.get(), pool_.get(), synced_ring_.get(),
+                                                  echoes_ring_.get());
+  pool_->free_ring().attach(&grabber_->doorbell(), &echo_stage_->doorbell());
+  back_stage_ = std::make_unique<BackProjectorStage>(back_projector_.get(), echoes_ring_.get(),
+                                                     points_ring_.get());
+  hash_stage_ = std::make_unique<VoxelHashStage>(hash_.get(), points_ring_.get());
+
+  frames_ring_->attach(&synchronizer_->doorbell(), &grabber_->doorbell());
+  poses_ring_->attach(&synchronizer_->doorbell(), &pose_reader_->doorbell());
+  synced_ring_->attach(&echo_stage_->doorbell(), &synchronizer_->doorbell());
+  echoes_ring_->attach(&back_stage_->doorbell(), &echo_stage_->doorbell());
+  points_ring_->attach(&hash_stage_->doorbell(), &back_stage_->doorbell());
+}
+
+Pipeline::~Pipeline() {
+  request_stop();
+  join();
+}
+
+std::vector<const Stage*> Pipeline::stages() const {
+  return {grabber_.get(), pose_reader_.get(), synchronizer_.get(), echo_stage_.get(), back_stage_.get(),
+          hash_stage_.get()};
+}
+
+void Pipeline::start() {
+  Stage* stages[] = {grabber_.get(),    pose_reader_.get(), synchronizer_.get(),
+                     echo_stage_.get(), back_stage_.get(),  hash_stage_.get()};
+  for (std::size_t i = 0; i < std::size(stages); ++i) {
+    ThreadSpec spec = config_.threads.at(kStageThreadNames[i]);
+    spec.realtime = spec.realtime && realtime_;
+    runners_.push_back(std::make_unique<StageRunner>(stages[i], spec));
+  }
+  // Consumers first, so nothing is produced before its reader runs.
+  for (auto it = runners_.rbegin(); it != runners_.rend(); ++it) (*it)->start();
+}
+
+bool Pipeline::finished() const noexcept {
+  return hash_stage_->finished.load(std::memory_order_acquire);
+}
+
+void Pipeline::join() {
+  for (auto& r : runners_) r->join();
+}
+
+std::vector<std::string> Pipeline::thread_warnings() const {
+  std::vector<std::string> w;
+  for (const auto& r : runners_)
+    if (r->started() && !r->applied().warning.empty())
+      w.push_back(r->spec().name + ": " + r->applied().warning);
+  return w;
+}
+
+Pipeline::FrameTotals Pipeline::frame_totals() const {
+  FrameTotals t;
+  t.in = grabber_->counters().in();
+  t.used = hash_stage_->batches();
+  t.dropped = grabber_->counters().total_drops() + synchronizer_->counters().total_drops() +
+              echo_stage_->counters().total_drops();
+  return t;
+}
+
+std::uint64_t Pipeline::frames_expected() const { return frames_->frame_count().value_or(0); }
+
+void Pipeline::print_stats(std::FILE* f) const {
+  std::fprintf(f, "%-15s %10s %10s %10s %10s %10s %10s\n", "stage", "in", "out", "dropped", "p50_us",
+               "p99_us", "max_us");
+  for (const Stage* s : stages()) {
+    const StageCounters& c = s->counters();
+    std::fprintf(f, "%-15s %10" PRIu64 " %10" PRIu64 " %10" PRIu64 " %10.1f %10.1f %10.1f\n", c.name(),
+                 c.in(), c.out(), c.total_drops(), c.service.percentile_ns(0.5) / 1e3,
+                 c.service.percentile_ns(0.99) / 1e3, c.service.max_ns() / 1e3);
+    for (int i = 0; i < c.reason_count(); ++i)
+      if (c.drops(i)) std::fprintf(f, "    drop %-24s %10" PRIu64 "\n", c.reason_name(i), c.drops(i));
+  }
+  const LatencyHistogram& e = hash_stage_->end_to_end;
+  std::fprintf(f, "end-to-end (frame+pose ready -> in hash): p50 %.1f us, p99 %.1f us, max %.1f us, n=%" PRIu64 "\n",
+               e.percentile_ns(0.5) / 1e3, e.percentile_ns(0.99) / 1e3, e.max_ns() / 1e3, e.count());
+  std::fprintf(f, "voxels %zu (refused full %" PRIu64 "), rings high water: frames %" PRIu64 "/%zu poses %" PRIu64
+               "/%zu synced %" PRIu64 "/%zu echoes %" PRIu64 "/%zu points %" PRIu64 "/%zu\n",
+               hash_stage_->finished ? hash_->size() : 0, hash_stage_->finished ? hash_->refused_full() : 0,
+               frames_ring_->high_water(), frames_ring_->capacity(), poses_ring_->high_water(),
+               poses_ring_->capacity(), synced_ring_->high_water(), synced_ring_->capacity(),
+               echoes_ring_->high_water(), echoes_ring_->capacity(), points_ring_->high_water(),
+               points_ring_->capacity());
+}
+
+namespace {
+
+void write_histogram(JsonWriter& j, const char* key, const LatencyHistogram& h) {
+  j.begin_object(key);
+  j.value("count", h.count());
+  j.value("p50_ns", h.percentile_ns(0.5));
+  j.value("p99_ns", h.percentile_ns(0.99));
+  j.value("max_ns", h.max_ns());
+  j.value("mean_ns", h.mean_ns());
+  j.end_object();
+}
+
+}  // namespace
+
+std::string Pipeline::summary_json(double wall_s, const std::string& config_path) const {
+  JsonWriter j;
+  j.begin_object();
+  j.value("schema", "echosight.summary/1");
+  j.value("config", config_path.empty() ? std::string("<built-in defaults>") : config_path);
+  j.value("frame_source", frames_->name());
+  j.value("pose_source", poses_->name());
+  j.value("wall_time_s", wall_s);
+  j.value("stopped_early", stop_.load());
+
+  const FrameTotals t = frame_totals();
+  j.begin_object("frames");
+  j.value("in", t.in);
+  j.value("used", t.used);
+  j.value("dropped_total", t.dropped);
+  j.begin_object("dropped");
+  for (const Stage* s : {static_cast<const Stage*>(grabber_.get()), static_cast<const Stage*>(synchronizer_.get()),
+                         static_cast<const Stage*>(echo_stage_.get())}) {
+    const StageCounters& c = s->counters();
+    for (int i = 0; i < c.reason_count(); ++i) j.value(c.reason_name(i), c.drops(i));
+  }
+  j.end_object();
+  j.value("in_flight", t.in - t.used - t.dropped);
+  j.end_object();
+
+  const StageCounters& pc = pose_reader_->counters();
+  j.begin_object("poses");
+  j.value("in", pc.in());
+  j.value("accepted", pc.out());
+  j.value("rejected_total", pc.total_drops());
+  j.begin_object("rejected");
+  for (int i = 0; i < pc.reason_count(); ++i) j.value(pc.reason_name(i), pc.drops(i));
+  j.end_object();
+  j.end_object();
+
+  j.value("points", hash_stage_->points_inserted());
+  j.begin_object("voxels");
+  j.value("count", static_cast<std::uint64_t>(hash_->size()));
+  j.value("size_m", hash_->voxel_size());
+  j.value("capacity", static_cast<std::uint64_t>(hash_->capacity()));
+  j.value("max_voxels", static_cast<std::uint64_t>(hash_->max_voxels()));
+  j.value("points_refused_full", hash_->refused_full());
+  j.value("points_out_of_range", hash_->out_of_range());
+  j.end_object();
+
+  j.begin_object("stages");
+  for (const Stage* s : stages()) {
+    const StageCounters& c = s->counters();
+    j.begin_object(c.name());
+    j.value("in", c.in());
+    j.value("out", c.out());
+    j.begin_object("drops");
+    for (int i = 0; i < c.reason_count(); ++i) j.value(c.reason_name(i), c.drops(i));
+    j.end_object();
+    write_histogram(j, "service_latency", c.service);
+    j.end_object();
+  }
+  j.end_object();
+
+  j.begin_object("rings");
+  auto ring = [&j](const char* name, std::uint64_t hw, std::size_t cap) {
+    j.begin_object(name);
+    j.value("capacity", static_cast<std::uint64_t>(cap));
+    j.value("high_water", hw);
+    j.end_object();
+  };
+  ring("frames", frames_ring_->high_water(), frames_ring_->capacity());
+  ring("poses", poses_ring_->high_water(), poses_ring_->capacity());
+  ring("synced", synced_ring_->high_water(), synced_ring_->capacity());
+  ring("echoes", echoes_ring_->high_water(), echoes_ring_->capacity());
+  ring("points", points_ring_->high_water(), points_ring_->capacity());
+  j.end_object();
+
+  write_histogram(j, "end_to_end_latency", hash_stage_->end_to_end);
+
+  j.begin_array("threads");
+  for (const auto& r : runners_) {
+    j.begin_object();
+    j.value("stage", r->stage()->name());
+    j.value("name", r->spec().name);
+    j.value("core", r->spec().core);
+    j.value("pinned", r->applied().pinned);
+    j.value("realtime", r->applied().realtime);
+    j.value("priority", r->spec().priority);
+    j.end_object();
+  }
+  j.end_array();
+  j.end_object();
+  return j.str();
+}
+
+}  // namespace echosight

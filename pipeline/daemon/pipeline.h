@@ -1,0 +1,93 @@
+#pragma once
+// Pipeline: builds the stages, rings, pool and voxel map of one run from a Config and runs them
+// on the table of pinned threads.
+//
+//   FrameSource -> grabber --frames--> synchronizer --synced--> echo_filter --echoes-->
+//   PoseSource -> pose_reader --poses--^                 |        back_projector --points--> voxel_hash
+//                 pool free ring <------------------------'
+//
+// Contract: constructed on the main thread (allocates everything a run needs, throws
+// std::runtime_error on a bad source or geometry); start() launches the stage threads;
+// request_stop() makes the sources stop so the rest drains; join() waits for all stages.
+// Counters may be read at any time; the voxel map directly only after join().
+#include <atomic>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "config/config.h"
+#include "echo/back_projector.h"
+#include "echo/echo_filter.h"
+#include "runtime/frame_pool.h"
+#include "runtime/stage_runner.h"
+#include "stages/back_projector_stage.h"
+#include "stages/echo_filter_stage.h"
+#include "stages/grabber_stage.h"
+#include "stages/pose_reader_stage.h"
+#include "stages/synchronizer_stage.h"
+#include "stages/voxel_hash_stage.h"
+#include "voxel/voxel_hash.h"
+
+namespace echosight {
+
+class Pipeline {
+ public:
+  // pace: play replays at their recorded rate; realtime: SCHED_FIFO threads.
+  Pipeline(const Config& config, std::unique_ptr<FrameSource> frames, std::unique_ptr<PoseSource> poses,
+           bool pace, bool realtime);
+  ~Pipeline();
+
+  void start();
+  void request_stop() noexcept { stop_.store(true, std::memory_order_release); }
+  bool finished() const noexcept;
+  void join();
+
+  // Frames accounting: in = used + dropped (by reason) + in flight.
+  struct FrameTotals {
+    std::uint64_t in = 0, used = 0, dropped = 0;
+  };
+  FrameTotals frame_totals() const;
+  std::uint64_t frames_expected() const;  // 0 if unknown
+  std::vector<std::string> thread_warnings() const;
+  void print_stats(std::FILE* f) const;
+  // summary.json (documented in docs/file-formats.md); after join().
+  std::string summary_json(double wall_s, const std::string& config_path) const;
+
+  const VoxelHash& hash() const { return *hash_; }
+  VoxelHashStage& hash_stage() { return *hash_stage_; }
+  const FrameSource& frame_source() const { return *frames_; }
+  const PoseSource& pose_source() const { return *poses_; }
+  std::vector<const Stage*> stages() const;
+  const Config& config() const { return config_; }
+
+ private:
+  Config config_;
+  std::unique_ptr<FrameSource> frames_;
+  std::unique_ptr<PoseSource> poses_;
+  std::atomic<bool> stop_{false};
+  bool realtime_;
+
+  std::unique_ptr<EchoFilter> echo_filter_;
+  std::unique_ptr<BackProjector> back_projector_;
+  std::unique_ptr<VoxelHash> hash_;
+  std::unique_ptr<std::uint8_t[]> scratch_;
+
+  std::unique_ptr<GrabberStage> grabber_;
+  std::unique_ptr<PoseReaderStage> pose_reader_;
+  std::unique_ptr<SynchronizerStage> synchronizer_;
+  std::unique_ptr<EchoFilterStage> echo_stage_;
+  std::unique_ptr<BackProjectorStage> back_stage_;
+  std::unique_ptr<VoxelHashStage> hash_stage_;
+
+  std::unique_ptr<FramePool> pool_;
+  std::unique_ptr<SpscRing<FrameMsg>> frames_ring_;
+  std::unique_ptr<SpscRing<PoseSample>> poses_ring_;
+  std::unique_ptr<SpscRing<SyncedFrameMsg>> synced_ring_;
+  std::unique_ptr<SpscRing<EchoBatchMsg>> echoes_ring_;
+  std::unique_ptr<SpscRing<PointBatchMsg>> points_ring_;
+
+  std::vector<std::unique_ptr<StageRunner>> runners_;
+};
+
+}  // namespace echosight

@@ -1,0 +1,40 @@
+#include "daemon/run_outputs.h"
+
+#include <fstream>
+#include <memory>
+#include <stdexcept>
+
+#include "daemon/pipeline.h"
+#include "output/cloud_writers.h"
+
+namespace echosight {
+
+void write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
+                       const std::string& config_path) {
+  const VoxelHash& h = p.hash();
+  std::unique_ptr<Voxel[]> v(new Voxel[h.size() + 1]);
+  const std::size_t n = h.copy_to(v.get());
+  write_cloud_ply(dir + "/cloud.ply", v.get(), n,
+                  "echosight voxel map: metres, base frame; intensity = mean grey level; count = points per voxel");
+  write_cloud_pcd(dir + "/cloud.pcd", v.get(), n);
+  std::ofstream s(dir + "/summary.json");
+  s << p.summary_json(wall_s, config_path);
+  if (!s) throw std::runtime_error(dir + "/summary.json: write failed");
+}
+
+}  // namespace echosight
+
+#include "sim/truth.h"
+
+namespace echosight {
+
+void write_sim_truth(const Simulation& sim, const std::string& dir) {
+  write_truth_ply(dir + "/truth_surface.ply", sim.scene().sample_surface(1e-3),
+                  "truth_surface: the simulated scene's surfaces sampled every 1 mm, label per part");
+  // The rendering beams' density would over-sample; the pipeline's default beam count is what
+  // a reconstruction can reach.
+  write_truth_ply(dir + "/truth_visible.ply", visible_surface(sim, 256, 1e-3),
+                  "truth_visible: noise-free first hits of every beam of every frame, 1 mm grid");
+}
+
+}  // namespace echosight

@@ -1,0 +1,18 @@
+#pragma once
+// Files a finished run leaves in --out DIR (formats in docs/file-formats.md):
+//   cloud.ply, cloud.pcd   the voxel map (one point per voxel)
+//   summary.json           counters, drops by reason, latencies, threads
+//   truth_surface.ply, truth_visible.ply   simulator runs only: the ground truth
+#include <memory>
+#include <string>
+
+namespace echosight {
+
+class Pipeline;
+class Simulation;
+
+void write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
+                       const std::string& config_path);
+void write_sim_truth(const Simulation& sim, const std::string& dir);
+
+}  // namespace echosight

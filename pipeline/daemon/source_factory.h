@@ -1,0 +1,26 @@
+#pragma once
+// Builds the frame and pose sources a Config names (main thread, before the pipeline starts).
+// Throws std::runtime_error naming the source and file when one cannot be opened.
+#include <memory>
+
+#include "config/config.h"
+#include "sources/frame_source.h"
+#include "sources/pose_source.h"
+
+namespace echosight {
+
+class Simulation;
+
+struct Sources {
+  std::unique_ptr<FrameSource> frames;
+  std::unique_ptr<PoseSource> poses;
+  std::shared_ptr<const Simulation> simulation;  // set when the simulator is the source
+};
+
+Sources make_sources(const Config& config);
+
+// The simulator's configuration for a run: the [sim] table with the rig (fan, calibration)
+// taken from the run's config, so the images it draws are those the pipeline expects.
+SimConfig sim_config_for(const Config& config);
+
+}  // namespace echosight

@@ -1,0 +1,177 @@
+#include "echo/echo_filter.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace echosight {
+
+std::string EchoFilterParams::validate() const {
+  if (beams < 1 || beams > kMaxBeams)
+    return "echo.beams must be in [1, " + std::to_string(kMaxBeams) + "]";
+  if (samples < 8 || samples > 8192) return "echo.samples must be in [8, 8192]";
+  if (smooth_window < 1 || smooth_window > 31) return "echo.smooth_window must be in [1, 31]";
+  if (!(mm_per_px > 0)) return "echo range scale (mm per pixel) must be positive";
+  if (!(threshold_abs >= 0 && threshold_abs <= 255)) return "echo.threshold_abs must be in [0, 255]";
+  if (!(noise_k >= 0)) return "echo.noise_k must be >= 0";
+  if (min_run < 1 || min_run > samples) return "echo.min_run must be in [1, echo.samples]";
+  if (!(blank_near_mm >= 0)) return "echo.blank_near_mm must be >= 0";
+  if (!std::isfinite(tgc_db_per_cm)) return "echo.tgc_db_per_cm must be finite";
+  if (noise_stride_beams < 1 || noise_stride_samples < 1) return "echo noise strides must be >= 1";
+  return {};
+}
+
+EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params)
+    : fan_(fan), params_(params) {
+  if (const std::string e = fan.validate(); !e.empty()) throw std::invalid_argument("fan: " + e);
+  if (const std::string e = params.validate(); !e.empty()) throw std::invalid_argument(e);
+  const int nb = params_.beams, ns = params_.samples;
+  stride_ = fan_.image_width;
+  r0_ = fan_.radius_start_px;
+  dr_ = (fan_.radius_stop_px - fan_.radius_start_px) / (ns - 1);
+  taps_.reset(new Tap[static_cast<std::size_t>(nb) * ns]);
+  gain_.reset(new float[ns]);
+  angles_.reset(new float[nb]);
+  hist_.reset(new std::uint32_t[256]);
+  line_.reset(new float[ns]);
+
+  const double blank_px = params_.blank_near_mm / params_.mm_per_px;
+  first_sample_ = std::clamp(static_cast<int>(std::ceil(blank_px / dr_)), 0, ns - 1);
+  for (int s = 0; s < ns; ++s) {
+    const double range_cm = (s * dr_) * params_.mm_per_px * 0.1;
+    gain_[s] = static_cast<float>(std::pow(10.0, params_.tgc_db_per_cm * range_cm / 20.0));
+  }
+  int inside = 0;
+  for (int b = 0; b < nb; ++b) {
+    double sx, sy, dx, dy;
+    fan_.beam(b, nb, &sx, &sy, &dx, &dy);
+    angles_[b] = static_cast<float>(fan_.beam_angle_rad(b, nb));
+    for (int s = 0; s < ns; ++s) {
+      const double r = r0_ + s * dr_;
+      const double x = sx + r * dx, y = sy + r * dy;
+      Tap& t = taps_[static_cast<std::size_t>(b) * ns + s];
+      // The 2x2 block must lie inside the frame; the fan test keeps overlays out.
+      if (!fan_.contains(x, y) || x >= fan_.image_width - 1 || y >= fan_.image_height - 1) {
+        t.offset = -1;
+        t.fx = t.fy = 0;
+        continue;
+      }
+      const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(y));
+      t.offset = iy * stride_ + ix;
+      t.fx = static_cast<std::uint8_t>(std::min(255.0, std::floor((x - ix) * 256.0)));
+      t.fy = static_cast<std::uint8_t>(std::min(255.0, std::floor((y - iy) * 256.0)));
+      ++inside;
+    }
+  }
+  if (inside == 0)
+    throw std::invalid_argument("fan: no polar sample falls inside the fan and the frame (empty fan)");
+}
+
+EchoFilter::~EchoFilter() = default;
+
+inline float EchoFilter::sample(const std::uint8_t* image, const Tap& t) const noexcept {
+  const std::uint8_t* p = image + t.offset;
+  const int fx = t.fx, fy = t.fy;
+  const int top = p[0] * (256 - fx) + p[1] * fx;
+  const int bot = p[stride_] * (256 - fx) + p[stride_ + 1] * fx;
+  return static_cast<float>(top * (256 - fy) + bot * fy) * (1.0f / 65536.0f);
+}
+
+std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
+                                  EchoFrameStats* stats) noexcept {
+  const int nb = params_.beams, ns = params_.samples;
+
+  // Noise: median and MAD of a sparse subset, from a 256-bin histogram (no sorting, no heap).
+  std::fill(hist_.get(), hist_.get() + 256, 0u);
+  std::uint32_t n = 0;
+  for (int b = 0; b < nb; b += params_.noise_stride_beams) {
+    const Tap* row = &taps_[static_cast<std::size_t>(b) * ns];
+    for (int s = first_sample_; s < ns; s += params_.noise_stride_samples) {
+      if (row[s].offset < 0) continue;
+      const float v = sample(image, row[s]) * gain_[s];
+      ++hist_[std::min(255, static_cast<int>(v))];
+      ++n;
+    }
+  }
+  float median = 0, sigma = 0;
+  if (n > 0) {
+    std::uint32_t acc = 0;
+    int m = 0;
+    for (; m < 256; ++m) {
+      acc += hist_[m];
+      if (2 * acc >= n) break;
+    }
+    median = static_cast<float>(m);
+    // MAD: grow a window around the median until it holds half the samples.
+    acc = hist_[m];
+    int d = 0;
+    while (2 * acc < n && d < 256) {
+      ++d;
+      if (m - d >= 0) acc += hist_[m - d];
+      if (m + d < 256) acc += hist_[m + d];
+    }
+    sigma = 1.4826f * static_cast<float>(d);
+  }
+  const float thr = std::max(static_cast<float>(params_.threshold_abs),
+                             median + static_cast<float>(params_.noise_k) * sigma);
+
+  const int w = params_.smooth_window;
+  const float inv_w = 1.0f / static_cast<float>(w);
+  // A causal box of width w reports the mean of s-w+1..s: its peak lags the signal's by this.
+  const float lag = 0.5f * static_cast<float>(w - 1);
+  std::uint32_t count = 0;
+  float* line = line_.get();
+  for (int b = 0; b < nb; ++b) {
+    const Tap* row = &taps_[static_cast<std::size_t>(b) * ns];
+    float window[32] = {};
+    float sum = 0;
+    int run = 0, run_start = -1;
+    int found_peak = -1;
+    for (int s = first_sample_; s < ns; ++s) {
+      const float v = row[s].offset < 0 ? 0.0f : sample(image, row[s]) * gain_[s];
+      const int k = s % w;
+      sum += v - window[k];
+      window[k] = v;
+      const float sm = sum * inv_w;
+      line[s] = sm;
+      if (sm > thr) {
+        if (run == 0) run_start = s;
+        ++run;
+      } else {
+        if (run >= params_.min_run) {
+          found_peak = run_start;
+          for (int j = run_start; j < s; ++j)
+            if (line[j] > line[found_peak]) found_peak = j;
+          break;
+        }
+        run = 0;
+      }
+    }
+    if (found_peak < 0 && run >= params_.min_run) {  // run reaching the end of the beam
+      found_peak = run_start;
+      for (int j = run_start; j < ns; ++j)
+        if (line[j] > line[found_peak]) found_peak = j;
+    }
+    if (found_peak < 0) continue;
+    float offset = 0;
+    if (found_peak > first_sample_ && found_peak + 1 < ns) {
+      const float a = line[found_peak - 1], c = line[found_peak], e = line[found_peak + 1];
+      const float den = a - 2 * c + e;
+      if (den < 0) offset = std::clamp(0.5f * (a - e) / den, -0.5f, 0.5f);
+    }
+    Echo& o = out[count++];
+    o.beam = static_cast<std::uint16_t>(b);
+    o.range_px = static_cast<float>(range_px_of_sample(found_peak + offset - lag));
+    o.angle_rad = angles_[b];
+    o.intensity = line[found_peak];
+  }
+  if (stats) {
+    stats->median = median;
+    stats->sigma = sigma;
+    stats->threshold = thr;
+    stats->echoes = count;
+  }
+  return count;
+}
+
+}  // namespace echosight

@@ -1,0 +1,82 @@
+#pragma once
+// EchoFilter: the paper's rule, per beam keep only the first strong echo.
+//
+// Per frame: sample the fan on a polar grid (beams x range samples) through a look-up table of
+// bilinear taps built once at construction; per beam walk outwards from the near-field blanking
+// distance applying time-gain compensation and a causal box smoothing along range; an echo
+// starts where the smoothed signal stays above the threshold for min_run samples; the echo's
+// range is the (parabola-refined) peak of that run. Everything after it on the beam
+// (reverberation, the tank bottom behind a target) is ignored.
+// The threshold is max(threshold_abs, median + noise_k * sigma) with median / sigma (from the
+// MAD) estimated per frame on a sparse subset of the polar grid, so it follows the gain knob.
+//
+// Contract: construction allocates the LUT and scratch (may throw std::invalid_argument naming
+// the bad parameter). process() is const-free but allocation-free, noexcept, and may be called
+// from one thread at a time.
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "geometry/fan_geometry.h"
+#include "messages/echo_batch_msg.h"
+
+namespace echosight {
+
+struct EchoFilterParams {
+  int beams = 256;              // polar grid: beams across the fan (<= kMaxBeams)
+  int samples = 480;            // range samples per beam, radius_start..radius_stop
+  int smooth_window = 3;        // box smoothing along range, samples (1 = off)
+  double tgc_db_per_cm = 0.0;   // extra time-gain compensation, dB per cm of range
+  double mm_per_px = 0.22;      // range scale for TGC and blanking, mm per pixel along a beam
+  double threshold_abs = 60.0;  // grey level an echo must exceed, whatever the noise
+  double noise_k = 6.0;         // ... and median + noise_k * robust sigma of the frame
+  int min_run = 3;              // samples the signal must stay above threshold
+  double blank_near_mm = 2.0;   // near-field blanking from radius_start (ring-down)
+  int noise_stride_beams = 8;   // sparse grid for the per-frame noise estimate
+  int noise_stride_samples = 4;
+
+  std::string validate() const;  // empty when usable, else names the bad field
+};
+
+struct EchoFrameStats {
+  float median = 0;     // noise estimate of this frame (grey, after TGC)
+  float sigma = 0;
+  float threshold = 0;  // threshold actually used
+  std::uint32_t echoes = 0;
+};
+
+class EchoFilter {
+ public:
+  EchoFilter(const FanGeometry& fan, const EchoFilterParams& params);
+  ~EchoFilter();
+
+  // image: fan.image_width * fan.image_height grey bytes, row-major, no padding.
+  // Writes up to beams() echoes into out (beam order) and returns how many.
+  std::uint32_t process(const std::uint8_t* image, Echo* out, EchoFrameStats* stats) noexcept;
+
+  int beams() const { return params_.beams; }
+  int samples() const { return params_.samples; }
+  const FanGeometry& fan() const { return fan_; }
+  const EchoFilterParams& params() const { return params_; }
+  double range_px_of_sample(double s) const { return r0_ + s * dr_; }
+
+ private:
+  struct Tap {
+    std::int32_t offset;  // top-left pixel of the bilinear 2x2 block; -1 = outside the fan
+    std::uint8_t fx, fy;  // fractional position, 1/256 pixel
+  };
+  float sample(const std::uint8_t* image, const Tap& t) const noexcept;
+
+  FanGeometry fan_;
+  EchoFilterParams params_;
+  double r0_ = 0, dr_ = 0;
+  int first_sample_ = 0;              // after near-field blanking
+  int stride_ = 0;                    // image row stride
+  std::unique_ptr<Tap[]> taps_;       // beams * samples
+  std::unique_ptr<float[]> gain_;     // samples, linear TGC gain
+  std::unique_ptr<float[]> angles_;   // beams
+  std::unique_ptr<std::uint32_t[]> hist_;  // 256 bins, noise estimate
+  std::unique_ptr<float[]> line_;     // samples, one beam's smoothed signal
+};
+
+}  // namespace echosight

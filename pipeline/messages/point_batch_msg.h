@@ -1,0 +1,24 @@
+#pragma once
+// PointBatchMsg: one frame's echoes as points in the base frame, metres.
+// Producer: back-projector. Consumer: voxel hash stage.
+#include <cstdint>
+
+#include "messages/echo_batch_msg.h"
+
+namespace echosight {
+
+struct PointXYZI {
+  float x = 0, y = 0, z = 0;  // base frame, metres
+  float intensity = 0;        // grey level, 0..255 scale
+};
+
+struct PointBatchMsg {
+  static constexpr int kRingDepth = 16;  // default (config: rings.points)
+  std::uint64_t frame_seq = 0;
+  TimeNs t_capture_ns = 0;
+  TimeNs t_ready_ns = 0;
+  std::uint32_t count = 0;
+  PointXYZI points[kMaxBeams];
+};
+
+}  // namespace echosight

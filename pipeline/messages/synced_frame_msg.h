@@ -1,0 +1,31 @@
+#pragma once
+// SyncedFrameMsg: a frame with the pose at its (offset-corrected) capture time, or a drop reason.
+// Producer: synchronizer. Consumer: echo filter. Dropped frames still travel so the echo filter,
+// the pool slot's last user, can hand the slot back; they carry no pose.
+#include <cstdint>
+
+#include "messages/frame_msg.h"
+
+namespace echosight {
+
+enum class SyncDrop : std::uint8_t {
+  kNone = 0,
+  kNoPoseInTime,  // no bracketing poses arrived within sync.max_wait_s
+  kPoseGap,       // the bracketing poses are further apart than sync.max_gap_s
+  kBeforeFirstPose,  // frame is older than every pose we hold
+  kPosesEnded,    // the pose source ended before covering the frame
+  kOverload,      // dropped oldest-first because the backlog exceeded sync.overload_backlog
+};
+const char* sync_drop_name(SyncDrop d);
+
+struct SyncedFrameMsg {
+  static constexpr int kRingDepth = 8;  // default (config: rings.synced)
+  FrameMsg frame;
+  TimeNs t_pose_ns = 0;   // frame time on the pose clock (t_capture + sync.time_offset_s)
+  TimeNs t_ready_ns = 0;  // when the frame and both bracketing poses were available
+  SyncDrop drop = SyncDrop::kNone;
+  double tracked_to_base_position_m[3] = {0, 0, 0};
+  double tracked_to_base_xyzw[4] = {0, 0, 0, 1};
+};
+
+}  // namespace echosight

@@ -1,0 +1,19 @@
+#pragma once
+// Writes the voxel map as a point cloud other tools open (CloudCompare, MeshLab, Open3D, PCL):
+// one point per voxel at the mean position of its points, metres, base frame.
+//   PLY: binary_little_endian 1.0, vertex properties float x y z, float intensity (mean grey
+//        level, 0..255 scale), uint count (points binned into the voxel).
+//   PCD: v0.7, FIELDS x y z intensity count, SIZE 4 4 4 4 4, TYPE F F F F U, DATA binary.
+// Both throw std::runtime_error naming the file on I/O errors. Main thread only (allocates).
+#include <cstddef>
+#include <string>
+
+#include "voxel/voxel_hash.h"
+
+namespace echosight {
+
+void write_cloud_ply(const std::string& path, const Voxel* voxels, std::size_t n,
+                     const std::string& comment);
+void write_cloud_pcd(const std::string& path, const Voxel* voxels, std::size_t n);
+
+}  // namespace echosight

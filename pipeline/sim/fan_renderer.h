@@ -1,0 +1,100 @@
+#pragma once
+// FanRenderer: draws the 8-bit grey frame the scanner would show for the probe pose at time t.
+//
+// Model (docs/simulator.md has the details and where each value comes from):
+//  1. Rays: render_beams beams across the fan, each cast as elevation_rays parallel rays across
+//     the slice thickness. A beam's ray starts at the fan apex pixel and runs along the beam's
+//     pixel direction, both mapped through ImageToProbe, ProbeToFlange and FlangeToBase(t): the
+//     exact inverse of the back-projector, so a noise-free echo lands where it reconstructs.
+//  2. A-lines (echo amplitude vs range, per beam): the first hit's echo (specular cos^n +
+//     diffuse cos of the incidence angle, per material) as an axial Gaussian PSF centred at the
+//     true range; reverberations at 2x, 3x the depth from the probe face; the bed behind an
+//     object, shadowed; the scatter tail inside the gravel; talc volume scatter (shadowed behind
+//     the first hit), near-field ring-down, depth attenuation.
+//  3. Lateral beam width: a two-pass box blur across beams (a triangle of the configured FWHM).
+//  4. Pixels: each fan pixel's (range, angle) was mapped at construction to a bilinear tap into
+//     the A-lines; with noise on, the value is multiplied by fully developed speckle (Rayleigh,
+//     unit mean) and gets additive electronic noise, both drawn from a counter-based hash of
+//     (seed, frame index, pixel); then log compression to 0..255. Outside the fan: the static
+//     scanner overlay (scanner_overlay.h), black elsewhere.
+//
+// Contract: construction allocates every buffer (and may throw std::invalid_argument); render()
+// allocates nothing, is noexcept, and is called by one thread at a time (it owns its scratch).
+// Output depends only on (config, t, frame index): same seed, same bytes.
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "sim/simulation.h"
+
+namespace echosight {
+
+class FanRenderer {
+ public:
+  explicit FanRenderer(std::shared_ptr<const Simulation> sim);
+
+  // Renders the scene at scan time t_s (the probe at Trajectory::flange_to_base(t_s)) into dst
+  // (width() * height() bytes). frame_index keys the speckle and noise draws.
+  void render(double t_s, std::uint64_t frame_index, std::uint8_t* dst) noexcept;
+  // The same for an explicit pose (tests, tools).
+  void render_pose(const Eigen::Isometry3d& flange_to_base, std::uint64_t frame_index,
+                   std::uint8_t* dst) noexcept;
+
+  int width() const { return w_; }
+  int height() const { return h_; }
+  int beams() const { return beams_; }
+  int samples() const { return samples_; }  // A-line samples per beam
+  // The last frame's A-lines after the lateral blur (beams() x samples(), linear amplitude)
+  // and the pixel radius of sample j.
+  const float* alines() const { return aline_.get(); }
+  double sample_radius_px(double j) const { return r0_ + j * dr_; }
+  const std::uint8_t* overlay() const { return overlay_.get(); }
+
+ private:
+  struct PixelTap {
+    std::uint32_t pixel;   // offset in the frame
+    std::uint32_t offset;  // A-line element of the (beam, sample) corner
+    float wb, wr;          // weights of beam + 1, sample + 1
+  };
+  void cast_rays(const Eigen::Isometry3d& probe_to_base) noexcept;
+  void splat(float* line, double j, double amp) const noexcept;
+  void splat_tail(float* line, double j, double amp) const noexcept;
+  void blur_beams() noexcept;
+  double surface_amplitude(SurfaceKind kind, double cos_inc) const noexcept;
+
+  std::shared_ptr<const Simulation> sim_;
+  const SimRenderConfig& rc_;
+  int w_ = 0, h_ = 0;
+  int beams_ = 0, samples_ = 0, elev_ = 0;
+  double r0_ = 0, dr_ = 0, r_stop_ = 0;
+  double depth_scale_ = 1;   // scanner / water speed of sound
+  int blur_half_ = 0;        // box half-width, beams
+  int kernel_half_ = 0;      // Gaussian taps each side
+  static constexpr int kPhases = 32;
+  bool noise_ = true;
+  std::uint64_t seed_ = 0;
+
+  // Per beam, probe frame: ray origin at the apex, unit direction, metres per pixel of range.
+  std::vector<Eigen::Vector3d> origin_p_, dir_p_;
+  std::vector<double> m_per_px_;
+  std::vector<Eigen::Vector3d> elev_offset_p_;  // per elevation ray
+  std::vector<double> elev_weight_;
+
+  std::unique_ptr<float[]> aline_, scratch_;  // beams x samples
+  std::unique_ptr<float[]> background_;       // samples: volume scatter + ring-down
+  std::unique_ptr<float[]> attenuation_;      // samples
+  std::unique_ptr<float[]> kernel_;           // kPhases x (2 * kernel_half + 1)
+  double tail_decay_ = 0;                     // per sample, gravel scatter tail
+  double tail_rise_ = 0;                      // per sample, its onset
+  std::unique_ptr<PixelTap[]> taps_;
+  std::size_t tap_count_ = 0;
+  std::unique_ptr<std::uint8_t[]> overlay_;   // the frame outside the fan
+  float speckle_lut_[4096];
+  float gauss_lut_[4096];
+  static constexpr int kCompressSize = 16384;
+  std::uint8_t compress_lut_[kCompressSize];
+};
+
+}  // namespace echosight

@@ -1,0 +1,107 @@
+#include "sim/sim_config.h"
+
+#include <cmath>
+#include <sstream>
+
+namespace echosight {
+
+SimConfig default_sim_config() { return SimConfig{}; }
+
+SimConfig quick_sim_config() {
+  SimConfig c;
+  c.trajectory.grid_passes = 1;
+  c.trajectory.tilt_angles_deg = {25.0};
+  c.trajectory.passes_per_tilt = 1;
+  c.trajectory.pass_length_scale = 0.6;
+  return c;
+}
+
+namespace {
+bool pos(double v) { return std::isfinite(v) && v > 0; }
+bool nonneg(double v) { return std::isfinite(v) && v >= 0; }
+}  // namespace
+
+std::string SimConfig::validate() const {
+  std::ostringstream e;
+  const std::string f = fan.validate();
+  if (!f.empty()) e << "sim.fan: " << f << "; ";
+  if (fan.kind != FanGeometry::Kind::kConvex) e << "sim.fan: the simulator renders convex fans; ";
+  if (!pos(fps)) e << "sim.fps must be > 0; ";
+  if (!pos(pose_rate_hz)) e << "sim.pose_rate_hz must be > 0; ";
+  if (!nonneg(video_delay_s)) e << "sim.video_delay_s must be >= 0; ";
+  if (!nonneg(pose_tail_s)) e << "sim.pose_tail_s must be >= 0; ";
+  if (!image_to_probe.matrix().allFinite()) e << "sim.image_to_probe not finite; ";
+  if (!probe_to_flange.matrix().allFinite()) e << "sim.probe_to_flange not finite; ";
+
+  const SimSceneConfig& s = scene;
+  if (!pos(s.tank_length_m) || !pos(s.tank_width_m) || !pos(s.tank_height_m))
+    e << "sim.scene: tank size must be > 0; ";
+  if (!pos(s.water_level_m) || s.water_level_m > s.tank_height_m)
+    e << "sim.scene.water_level_m must be in (0, tank_height_m]; ";
+  if (!pos(s.bed_thickness_m) || s.bed_thickness_m >= s.water_level_m)
+    e << "sim.scene.bed_thickness_m must be in (0, water_level_m); ";
+  if (!nonneg(s.bed_undulation_amp_m) || !nonneg(s.bed_stone_amp_m) || !nonneg(s.bed_grit_amp_m))
+    e << "sim.scene: bed amplitudes must be >= 0; ";
+  if (!pos(s.bed_undulation_size_m) || !pos(s.bed_stone_size_m) || !pos(s.bed_grit_size_m))
+    e << "sim.scene: bed cell sizes must be > 0; ";
+  if (s.bed_undulation_amp_m + s.bed_stone_amp_m + s.bed_grit_amp_m >= s.bed_thickness_m)
+    e << "sim.scene: bed bumps must be smaller than bed_thickness_m; ";
+  if (s.airplane && (!pos(s.airplane_length_m) || !nonneg(s.airplane_sink_m)))
+    e << "sim.scene.airplane_length_m must be > 0, airplane_sink_m >= 0; ";
+  if (s.ship && (!pos(s.ship_length_m) || !nonneg(s.ship_sink_m)))
+    e << "sim.scene.ship_length_m must be > 0, ship_sink_m >= 0; ";
+
+  const SimTrajectoryConfig& t = trajectory;
+  if (!pos(t.sweep_speed_mps)) e << "sim.trajectory.sweep_speed_mps must be > 0; ";
+  if (!pos(t.probe_height_m)) e << "sim.trajectory.probe_height_m must be > 0; ";
+  if (!nonneg(t.pass_margin_m)) e << "sim.trajectory.pass_margin_m must be >= 0; ";
+  if (!pos(t.pass_length_scale)) e << "sim.trajectory.pass_length_scale must be > 0; ";
+  if (!nonneg(t.ramp_s)) e << "sim.trajectory.ramp_s must be >= 0; ";
+  if (t.grid_passes < 0 || t.passes_per_tilt < 0) e << "sim.trajectory: pass counts must be >= 0; ";
+  if (t.grid_passes + static_cast<int>(t.tilt_angles_deg.size()) * t.passes_per_tilt < 1)
+    e << "sim.trajectory: no passes; ";
+  for (double a : t.tilt_angles_deg)
+    if (!std::isfinite(a) || std::fabs(a) >= 60.0)
+      e << "sim.trajectory.tilt_angles_deg must be within (-60, 60); ";
+  if (!nonneg(t.grid_pass_spacing_m) || !nonneg(t.tilt_pass_spacing_m))
+    e << "sim.trajectory: pass spacings must be >= 0; ";
+  if (!pos(t.transition_speed_mps) || !pos(t.transition_rate_deg_s) || !nonneg(t.min_transition_s))
+    e << "sim.trajectory: transition speed / rate must be > 0; ";
+
+  const SimRenderConfig& r = render;
+  if (r.render_beams < 0 || r.render_beams == 1 || r.render_beams > 8192)
+    e << "sim.render.render_beams must be 0 (auto) or in [2, 8192]; ";
+  if (r.elevation_rays < 1 || r.elevation_rays > 9) e << "sim.render.elevation_rays in [1, 9]; ";
+  if (!nonneg(r.slice_thickness_m)) e << "sim.render.slice_thickness_m must be >= 0; ";
+  if (!(r.aline_step_px >= 0.1 && r.aline_step_px <= 2.0))
+    e << "sim.render.aline_step_px must be in [0.1, 2]; ";
+  if (!(r.lateral_beamwidth_deg >= 0 && r.lateral_beamwidth_deg <= 10))
+    e << "sim.render.lateral_beamwidth_deg in [0, 10]; ";
+  if (!pos(r.axial_sigma_m)) e << "sim.render.axial_sigma_m must be > 0; ";
+  if (!pos(r.speed_of_sound_mps) || !pos(r.scanner_speed_of_sound_mps))
+    e << "sim.render: speeds of sound must be > 0; ";
+  if (!pos(r.dynamic_range_db)) e << "sim.render.dynamic_range_db must be > 0; ";
+  if (r.reverb_count < 0 || r.reverb_count > 4) e << "sim.render.reverb_count in [0, 4]; ";
+  if (!pos(r.gravel_tail_m) || !pos(r.ringdown_m)) e << "sim.render: decay lengths must be > 0; ";
+  for (double v : {r.object_reflectivity, r.object_specular, r.object_specular_exp,
+                   r.object_diffuse, r.gravel_reflectivity, r.gravel_specular,
+                   r.gravel_specular_exp, r.gravel_diffuse, r.gravel_tail_amp,
+                   r.wall_reflectivity, r.shadow, r.reverb_coeff, r.volume_scatter,
+                   r.ringdown_amp, r.attenuation_db_per_cm, r.electronic_noise})
+    if (!nonneg(v)) {
+      e << "sim.render: amplitudes, exponents and noise must be >= 0; ";
+      break;
+    }
+
+  if (!nonneg(pose_noise.position_sigma_m) || !nonneg(pose_noise.rotation_sigma_rad) ||
+      !nonneg(pose_noise.stamp_jitter_s))
+    e << "sim.pose_noise: sigmas must be >= 0; ";
+  if (pose_noise.stamp_jitter_s * 3.0 >= 0.5 / pose_rate_hz)
+    e << "sim.pose_noise.stamp_jitter_s too large for the pose rate (stamps would reorder); ";
+
+  std::string out = e.str();
+  if (!out.empty()) out.resize(out.size() - 2);
+  return out;
+}
+
+}  // namespace echosight

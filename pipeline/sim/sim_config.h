@@ -1,0 +1,183 @@
+#pragma once
+// SimConfig: everything the built-in scan simulator is made of: the scene (tank, gravel bed,
+// target objects), the rig (fan geometry and calibration chain), the scan trajectory, the image
+// formation model and the pose noise. SI units throughout (metres, seconds, radians) unless a
+// field's name says otherwise (_deg, _px, _db...). Every field and where its default comes from
+// is documented in docs/simulator.md.
+//
+// `SimConfig{}` is the default tank scan (the same as default_sim_config()); quick_sim_config()
+// is a short scan for tests. A plain struct: copy it, change fields, hand it to
+// Simulation::create(), which validates it (validate() names the first bad field).
+//
+// Frames of reference (docs/simulator.md has a drawing):
+//   base  = tank frame: origin at the inner tank corner on the tank floor, +x along the 0.6 m
+//           length, +y along the 0.4 m width, +z up; the water fills 0 < z < water_level_m.
+//   flange, probe, image: as in geometry/calibration.h (image pixels -> probe metres ->
+//           flange -> base).
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "geometry/calibration.h"
+#include "geometry/fan_geometry.h"
+
+namespace echosight {
+
+// The simulated scanner's fan: convex, 96 degrees, 820 x 616 frame (the Sonoscape A6V's VGA
+// output as grabbed), apex 20 px above the top edge, image from 13.2 mm (the C612 micro-convex
+// face) to 118.8 mm from the apex at 0.22 mm/px.
+inline FanGeometry default_sim_fan() {
+  FanGeometry f;
+  f.kind = FanGeometry::Kind::kConvex;
+  f.image_width = 820;
+  f.image_height = 616;
+  f.origin_x_px = 410.0;
+  f.origin_y_px = -20.0;
+  f.radius_start_px = 60.0;
+  f.radius_stop_px = 540.0;
+  f.angle_min_rad = -0.8377580409572781;  // -48 degrees
+  f.angle_max_rad = 0.8377580409572781;   // +48 degrees
+  return f;
+}
+inline constexpr double kSimMmPerPx = 0.22;
+
+// Default hand-eye calibration: the probe's apex 0.120 m out along the flange's z axis (the tool
+// axis, pointing down while scanning) and 3 mm / -2 mm off-axis in flange x / y (a real bracket
+// is never centred); the probe is rotated +90 degrees about flange z (probe x = flange y,
+// probe y = -flange x, probe z = flange z), so an ImageToProbe / ProbeToFlange mix-up shows.
+inline Eigen::Isometry3d default_sim_probe_to_flange() {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = Eigen::AngleAxisd(0.5 * 3.14159265358979323846, Eigen::Vector3d::UnitZ())
+                   .toRotationMatrix();
+  t.translation() = Eigen::Vector3d(0.003, -0.002, 0.120);
+  return t;
+}
+
+struct SimSceneConfig {
+  double tank_length_m = 0.6;   // inner size along base x
+  double tank_width_m = 0.4;    // inner size along base y
+  double tank_height_m = 0.15;  // inner size along base z (rim)
+  double water_level_m = 0.14;  // water surface height; walls are surfaces up to here
+  bool tank_walls = true;       // the four side walls are reflectors (label 0)
+
+  // Gravel bed: a height field z = h(x, y), mean bed_thickness_m, made of three octaves of
+  // seeded value noise (a gentle undulation, stone-sized bumps, grit).
+  double bed_thickness_m = 0.025;        // mean top of the gravel above the tank floor
+  double bed_undulation_amp_m = 0.003;   // amplitude of the large-scale undulation
+  double bed_undulation_size_m = 0.08;   // its lattice cell size
+  double bed_stone_amp_m = 0.0015;       // amplitude of the stone-sized bumps
+  double bed_stone_size_m = 0.010;       // their lattice cell size (roughly stone diameter)
+  double bed_grit_amp_m = 0.0004;        // amplitude of the fine grit
+  double bed_grit_size_m = 0.004;        // its lattice cell size
+
+  // The procedural airplane (parts: body=1, wing=2, tail=3, engine=4), lying belly-down.
+  bool airplane = true;
+  double airplane_x_m = 0.30;          // centre (mid-fuselage) in base x
+  double airplane_y_m = 0.20;          // ... and base y
+  double airplane_yaw_deg = 15.0;      // nose direction, from +x towards +y
+  double airplane_length_m = 0.175;    // nose to tail (all parts scale with it)
+  double airplane_sink_m = 0.002;      // how deep the fuselage bottom sits in the gravel
+
+  // Optional second object: a small ship (label 5), off by default.
+  bool ship = false;
+  double ship_x_m = 0.13;
+  double ship_y_m = 0.11;
+  double ship_yaw_deg = -30.0;
+  double ship_length_m = 0.12;
+  double ship_sink_m = 0.003;
+};
+
+struct SimTrajectoryConfig {
+  // Sweeps: straight passes along the sweep direction (base x rotated by sweep_yaw_deg), the
+  // probe looking down, the image plane across the sweep; the passes cover the objects' box.
+  double sweep_speed_mps = 0.030;  // cruise speed of a pass (1 mm per frame at 30 fps)
+  double sweep_yaw_deg = 0.0;      // sweep direction in the base xy plane, from +x
+  double probe_height_m = 0.105;   // apex height above the tank floor during level passes
+  double pass_margin_m = 0.02;     // passes start / end this far beyond the objects' box
+  double pass_length_scale = 1.0;  // < 1 shortens every pass about the box centre (short scans)
+  double ramp_s = 0.5;             // smooth speed-up / slow-down at each end of a pass
+  int grid_passes = 3;             // level passes, side by side
+  double grid_pass_spacing_m = 0.04;  // between level passes (across the sweep)
+  // Tilted passes: the probe rolled about the sweep direction (the fan tilted in its own plane)
+  // by each angle, offset sideways so the central beam still hits the objects' centre.
+  std::vector<double> tilt_angles_deg = {25.0, -25.0};
+  int passes_per_tilt = 2;
+  double tilt_pass_spacing_m = 0.04;
+  // Transitions between passes: minimum-jerk moves (rest to rest), frames keep coming.
+  double transition_speed_mps = 0.03;      // mean translation speed of a transition
+  double transition_rate_deg_s = 15.0;     // mean rotation rate of a transition
+  double min_transition_s = 1.0;           // shortest transition
+};
+
+struct SimRenderConfig {
+  // Beams and slice: rays cast per frame = render_beams * elevation_rays.
+  int render_beams = 0;             // rendering beams across the fan; 0 = auto (see docs)
+  int elevation_rays = 3;           // rays across the slice thickness (1 = ideal thin slice)
+  double slice_thickness_m = 1.5e-3;  // elevation beam width (FWHM) the rays span
+  double aline_step_px = 0.5;       // range sampling of the A-lines, pixels along the beam
+  double lateral_beamwidth_deg = 0.8;  // lateral beam width (FWHM of the beam-to-beam blur)
+  double axial_sigma_m = 0.25e-3;   // axial point-spread (Gaussian sigma)
+
+  // Echo strengths (linear amplitude; 1.0 maps to full white before speckle).
+  double object_reflectivity = 1.0;  // PLA: strong
+  double object_specular = 0.75;     // specular lobe weight: cos^n of the incidence angle
+  double object_specular_exp = 8.0;  // n
+  double object_diffuse = 0.25;      // diffuse (Lambert-like) weight: cos
+  double gravel_reflectivity = 0.30; // gravel: rough, weaker
+  double gravel_specular = 0.25;
+  double gravel_specular_exp = 2.0;
+  double gravel_diffuse = 0.75;
+  double gravel_tail_m = 2.0e-3;     // exponential decay length of scatter inside the gravel
+  double gravel_tail_amp = 0.35;     // that tail's start, relative to the bed echo
+  double wall_reflectivity = 0.6;    // tank walls (smooth plastic)
+  double shadow = 0.08;              // amplitude transmitted past an object (acoustic shadow)
+  double reverb_coeff = 0.35;        // k-th reverberation: A * (reverb_coeff * A)^(k-1)
+  int reverb_count = 2;              // copies at 2x and 3x the depth from the probe face
+  double volume_scatter = 0.0065;    // turbidity (talc) backscatter, per unit range
+  double ringdown_amp = 0.01;        // near-field ring-down at the probe face
+  double ringdown_m = 1.5e-3;        // its decay length
+  double attenuation_db_per_cm = 0.4;  // two-way attenuation left after the scanner's TGC
+  double speed_of_sound_mps = 1480.0;  // water (20 C)
+  double scanner_speed_of_sound_mps = 1480.0;  // what the scanner assumes to compute depth
+
+  // Display.
+  double dynamic_range_db = 50.0;    // log compression: amplitude 1.0 -> 255, -DR dB -> 0
+  double electronic_noise = 0.003;   // additive Gaussian noise sigma (linear amplitude)
+  bool overlays = true;              // scanner text, depth scale and logo outside the fan
+};
+
+struct SimPoseNoiseConfig {
+  double position_sigma_m = 3.0e-5;    // per axis (UR5 repeatability 0.1 mm ~ 3 sigma)
+  double rotation_sigma_rad = 8.7e-5;  // per axis, small-angle (0.005 degrees)
+  double stamp_jitter_s = 1.5e-4;      // host time-stamp jitter (sigma, clipped at 3 sigma)
+};
+
+struct SimConfig {
+  std::uint64_t seed = 1;  // one seed drives the bed, the speckle and every noise draw
+  bool noise = true;       // false: exact poses and stamps, no speckle, no electronic noise
+
+  double fps = 30.0;            // frames per second (frame k is the scene at k / fps)
+  double pose_rate_hz = 125.0;  // UR RTDE rate
+  double video_delay_s = 0.0;   // added to every frame stamp (capture latency to calibrate)
+  double pose_tail_s = 0.1;     // poses continue this long past the last frame
+
+  FanGeometry fan = default_sim_fan();
+  Eigen::Affine3d image_to_probe = image_to_probe_from_fan(default_sim_fan(), kSimMmPerPx,
+                                                           kSimMmPerPx);
+  Eigen::Isometry3d probe_to_flange = default_sim_probe_to_flange();
+
+  SimSceneConfig scene;
+  SimTrajectoryConfig trajectory;
+  SimRenderConfig render;
+  SimPoseNoiseConfig pose_noise;
+
+  // Empty when usable, else what is wrong (names the field).
+  std::string validate() const;
+};
+
+SimConfig default_sim_config();
+// A short scan for tests: one level pass and one tilted pass over a shortened length, ~12 s.
+SimConfig quick_sim_config();
+
+}  // namespace echosight

@@ -1,0 +1,56 @@
+#pragma once
+// Simulation: one simulated scan, built once at start-up from a SimConfig: the scene, the rig
+// (fan geometry and the calibration chain) and the trajectory, plus the frame and pose clocks.
+// Shared (std::shared_ptr<const Simulation>) by SimFrameSource and SimPoseSource, which read it
+// from the grabber and pose reader threads; nothing in it changes after create(), so reading it
+// from any number of threads is safe.
+//
+// Clocks (scan time, before the daemon's time shift): frame k shows the scene at
+// frame_time_ns(k) = round(k * 1e9 / fps); pose k is the robot at pose_time_ns(k) =
+// round(k * 1e9 / pose_rate_hz), from t = 0 to pose_tail_s past the last frame.
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+
+#include "geometry/fan_geometry.h"
+#include "runtime/clock.h"
+#include "sim/scene.h"
+#include "sim/sim_config.h"
+#include "sim/trajectory.h"
+
+namespace echosight {
+
+// The probe as mounted: where the image lies in the probe, where the probe sits on the flange.
+struct Rig {
+  FanGeometry fan;
+  Eigen::Affine3d image_to_probe = Eigen::Affine3d::Identity();      // pixels -> probe, metres
+  Eigen::Isometry3d probe_to_flange = Eigen::Isometry3d::Identity();  // hand-eye
+};
+
+class Simulation {
+ public:
+  // Validates the config (std::invalid_argument naming the field) and builds everything.
+  static std::shared_ptr<const Simulation> create(const SimConfig& cfg);
+
+  const SimConfig& config() const { return cfg_; }
+  const Scene& scene() const { return scene_; }
+  const Trajectory& trajectory() const { return trajectory_; }
+  const Rig& rig() const { return rig_; }
+
+  double duration_s() const { return trajectory_.duration_s(); }
+  std::uint64_t frame_count() const { return frame_count_; }
+  TimeNs frame_time_ns(std::uint64_t k) const noexcept;
+  std::uint64_t pose_count() const { return pose_count_; }
+  TimeNs pose_time_ns(std::uint64_t k) const noexcept;
+
+  Simulation(const SimConfig& cfg, int);  // use create()
+
+ private:
+  SimConfig cfg_;
+  Rig rig_;
+  Scene scene_;
+  Trajectory trajectory_;
+  std::uint64_t frame_count_ = 0, pose_count_ = 0;
+};
+
+}  // namespace echosight

@@ -1,0 +1,56 @@
+#pragma once
+// Trajectory: the robot's scan as FlangeToBase(t), after the paper's protocol: a grid of level
+// passes (probe looking straight down, image plane across the sweep direction, several passes
+// side by side covering the objects), then passes with the probe rolled about the sweep
+// direction (the fan tilted within its own plane) at each configured angle, to see the objects'
+// sides. Passes run at constant speed with smooth speed-up / slow-down ramps (C2), transitions
+// between passes are minimum-jerk moves from rest to rest (position lerp and orientation slerp
+// on the same quintic time law), and frames keep being captured during all of it.
+// Poses are planned for the probe (its apex) and mapped to the flange through ProbeToFlange.
+//
+// Contract: built once (allocates its segment table, may throw std::invalid_argument), then
+// immutable; flange_to_base / probe_to_base are const, noexcept, allocation-free, thread-safe,
+// continuous in t, and clamp t to [0, duration_s()].
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "sim/sim_config.h"
+
+namespace echosight {
+
+class Trajectory {
+ public:
+  // target: the box the passes must cover (Scene::objects_box()).
+  Trajectory(const SimTrajectoryConfig& cfg, const Eigen::AlignedBox3d& target,
+             const Eigen::Isometry3d& probe_to_flange);
+
+  Eigen::Isometry3d probe_to_base(double t_s) const noexcept;
+  Eigen::Isometry3d flange_to_base(double t_s) const noexcept;
+  double duration_s() const { return duration_s_; }
+
+  struct Segment {
+    enum class Kind { kPass, kTransition };
+    Kind kind = Kind::kPass;
+    std::string name;  // "grid 1/3", "tilt +25 2/2", "transition" (for logs and docs)
+    double t0 = 0, duration = 0;
+    Eigen::Vector3d p0 = Eigen::Vector3d::Zero(), p1 = Eigen::Vector3d::Zero();  // apex
+    Eigen::Quaterniond q0 = Eigen::Quaterniond::Identity(), q1 = Eigen::Quaterniond::Identity();
+    double ramp_s = 0;  // passes: speed-up / slow-down time
+  };
+  const std::vector<Segment>& segments() const { return segments_; }
+
+ private:
+  void add_pass(const std::string& name, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                const Eigen::Quaterniond& q);
+  void add_transition(const Eigen::Vector3d& p1, const Eigen::Quaterniond& q1);
+  static double progress(const Segment& s, double tau) noexcept;  // 0..1
+
+  SimTrajectoryConfig cfg_;
+  Eigen::Isometry3d flange_to_probe_;
+  std::vector<Segment> segments_;
+  std::vector<double> starts_;  // segments_[i].t0, for the binary search
+  double duration_s_ = 0;
+};
+
+}  // namespace echosight

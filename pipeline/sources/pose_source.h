@@ -1,0 +1,47 @@
+#pragma once
+// PoseSource: where TrackedToBase poses come from (simulator, pose CSV, PLUS .mha transforms;
+// later the CAN firmware bridge and UR RTDE plug in here).
+//
+// Contract: as FrameSource. read() is called only from the pose reader thread. Checks that are the
+// same for every source (non-finite values, out-of-order, duplicate timestamps, non-unit
+// quaternions) are done by the pose reader stage; sources report what only they can see
+// (a malformed line, a transform marked invalid).
+#include <cstdint>
+#include <optional>
+
+#include "messages/pose_sample.h"
+
+namespace echosight {
+
+enum class PoseReject : std::uint8_t {
+  kNone = 0,
+  kMalformed,    // unparseable record (source-specific: CSV line, metafile field)
+  kInvalid,      // the tracker marked the transform invalid (PLUS *TransformStatus != OK)
+  kNonFinite,    // NaN or inf in time, position or orientation
+  kBadQuaternion,  // norm far from 1
+  kOutOfOrder,   // older than the previous accepted pose
+  kDuplicate,    // same timestamp as the previous accepted pose
+  kCount
+};
+const char* pose_reject_name(PoseReject r);
+
+class PoseSource {
+ public:
+  enum class ReadResult { kPose, kRejected, kRetry, kEnd };
+  virtual ~PoseSource() = default;
+
+  virtual const char* name() const = 0;
+  virtual bool is_live() const { return false; }
+  virtual std::optional<TimeNs> first_timestamp_ns() const { return std::nullopt; }
+  virtual void set_time_shift(TimeNs shift_ns) { shift_ns_ = shift_ns; }
+
+  // kPose: *out holds a pose (t_sample_ns shifted onto the run's time base).
+  // kRejected: a record was consumed but unusable; *why says why, *where (if not null) gets a
+  // record number (line, frame) for the error message.
+  virtual ReadResult read(PoseSample* out, PoseReject* why, std::uint64_t* where) noexcept = 0;
+
+ protected:
+  TimeNs shift_ns_ = 0;
+};
+
+}  // namespace echosight

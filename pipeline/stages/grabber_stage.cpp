@@ -1,0 +1,82 @@
+#include "stages/grabber_stage.h"
+
+#include <time.h>
+
+namespace echosight {
+
+GrabberStage::GrabberStage(FrameSource* source, FramePool* pool, SpscRing<FrameMsg>* out,
+                           bool pace, const std::atomic<bool>* stop, std::uint8_t* scratch)
+    : Stage("grabber"),
+      source_(source),
+      pool_(pool),
+      out_(out),
+      pace_(pace),
+      stop_(stop),
+      scratch_(scratch) {
+  for (int r = 1; r < static_cast<int>(FrameReject::kCount); ++r)
+    reject_reason_[r] = counters_.add_reason(frame_reject_name(static_cast<FrameReject>(r)));
+  no_buffer_ = counters_.add_reason("no_buffer");
+}
+
+Stage::Step GrabberStage::step() noexcept {
+  if (stop_->load(std::memory_order_acquire)) return Step::kFinished;
+  std::uint32_t* free_slot = pool_->free_ring().front();
+  if (free_slot == nullptr && !source_->is_live()) return Step::kIdle;  // echo filter rings us
+
+  std::uint8_t* dst = free_slot ? pool_->slot(*free_slot) : scratch_;
+  FrameInfo info;
+  const TimeNs t0 = monotonic_ns();
+  const FrameSource::ReadResult r = source_->read(dst, &info);
+  switch (r) {
+    case FrameSource::ReadResult::kEnd:
+      ended_.store(true, std::memory_order_release);
+      return Step::kFinished;
+    case FrameSource::ReadResult::kRetry:
+      return Step::kIdle;
+    case FrameSource::ReadResult::kRejected:
+      counters_.count_in();
+      counters_.count_drop(reject_reason_[static_cast<int>(info.reject)]);
+      return Step::kWorked;
+    case FrameSource::ReadResult::kFrame:
+      break;
+  }
+  counters_.count_in();
+  counters_.service.record(monotonic_ns() - t0);  // the read, not the pacing sleep
+  if (info.t_capture_ns <= last_t_) {
+    counters_.count_drop(reject_reason_[static_cast<int>(FrameReject::kBadTimestamp)]);
+    return Step::kWorked;
+  }
+  last_t_ = info.t_capture_ns;
+  if (free_slot == nullptr) {
+    counters_.count_drop(no_buffer_);
+    return Step::kWorked;
+  }
+  if (pace_ && !source_->is_live()) {
+    // Replay at the scanner's rate: hold the frame until its (shifted) capture time.
+    if (info.t_capture_ns > monotonic_ns()) {
+      timespec ts{static_cast<time_t>(info.t_capture_ns / kNsPerSecond),
+                  static_cast<long>(info.t_capture_ns % kNsPerSecond)};
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) != 0 &&
+             !stop_->load(std::memory_order_relaxed)) {
+      }
+    }
+  }
+  FrameMsg* m = out_->claim();  // never full: the ring holds at least as many as the pool
+  if (m == nullptr) {
+    counters_.count_drop(no_buffer_);
+    return Step::kWorked;
+  }
+  m->seq = seq_++;
+  m->source_index = info.source_index;
+  m->t_capture_ns = info.t_capture_ns;
+  m->t_grabbed_ns = monotonic_ns();
+  m->slot = *free_slot;
+  m->width = static_cast<std::uint16_t>(source_->width());
+  m->height = static_cast<std::uint16_t>(source_->height());
+  pool_->free_ring().pop();
+  out_->publish();
+  counters_.count_out();
+  return Step::kWorked;
+}
+
+}  // namespace echosight

@@ -1,0 +1,44 @@
+#pragma once
+// GrabberStage: reads frames from a FrameSource into FramePool slots and pushes FrameMsg.
+//
+// Thread: "grabber". Inputs: the source, the pool's free ring. Output: frames ring.
+// Replays (files, simulator) are paced to their timestamps when `pace` is set (the scanner's
+// real rate) and otherwise run as fast as the pipeline drains them; they wait for a free slot,
+// so nothing is lost. Live sources drop the frame (counted "no_buffer") when the pool is
+// exhausted: a capture card cannot be paused.
+// Drops by reason: the FrameReject reasons of the source, plus no_buffer.
+#include <atomic>
+
+#include "messages/frame_msg.h"
+#include "runtime/frame_pool.h"
+#include "runtime/stage.h"
+#include "sources/frame_source.h"
+
+namespace echosight {
+
+class GrabberStage final : public Stage {
+ public:
+  GrabberStage(FrameSource* source, FramePool* pool, SpscRing<FrameMsg>* out, bool pace,
+               const std::atomic<bool>* stop, std::uint8_t* scratch);
+  // The pool is made after the stage (its free ring wakes this stage); set it before start.
+  void set_pool(FramePool* pool) noexcept { pool_ = pool; }
+  Step step() noexcept override;
+  void finish() noexcept override { out_->close(); }
+  TimeNs idle_wait_ns() const noexcept override { return 5'000'000; }
+  bool source_ended() const noexcept { return ended_.load(std::memory_order_acquire); }
+
+ private:
+  FrameSource* source_;
+  FramePool* pool_;
+  SpscRing<FrameMsg>* out_;
+  bool pace_;
+  const std::atomic<bool>* stop_;
+  std::uint8_t* scratch_;  // live sources read here when no slot is free
+  int reject_reason_[static_cast<int>(FrameReject::kCount)] = {};
+  int no_buffer_ = 0;
+  std::uint64_t seq_ = 0;
+  TimeNs last_t_ = INT64_MIN;
+  std::atomic<bool> ended_{false};
+};
+
+}  // namespace echosight

@@ -1,0 +1,43 @@
+#pragma once
+// PoseReaderStage: reads TrackedToBase poses from a PoseSource, validates them and pushes
+// PoseSample to the synchronizer.
+//
+// Thread: "pose_reader". Output: poses ring. Poses are never dropped for lack of space: on a
+// full ring the stage holds the pose and sleeps until the synchronizer pops.
+// Rejections (counted by reason, see PoseReject): what the source reports (malformed, invalid)
+// and, for every source alike, non-finite values, quaternions whose norm is off by more than
+// 1e-3 (others are renormalised), timestamps older than (out_of_order) or equal to
+// (duplicate) the last accepted one.
+#include <atomic>
+
+#include "messages/pose_sample.h"
+#include "runtime/spsc_ring.h"
+#include "runtime/stage.h"
+#include "sources/pose_source.h"
+
+namespace echosight {
+
+class PoseReaderStage final : public Stage {
+ public:
+  PoseReaderStage(PoseSource* source, SpscRing<PoseSample>* out, bool pace,
+                  const std::atomic<bool>* stop);
+  Step step() noexcept override;
+  void finish() noexcept override { out_->close(); }
+  TimeNs idle_wait_ns() const noexcept override { return 2'000'000; }
+  // Exposed for tests: the checks every pose passes.
+  static PoseReject validate(const PoseSample& p, TimeNs last_t) noexcept;
+  std::uint64_t last_reject_where() const noexcept { return last_where_.load(std::memory_order_relaxed); }
+
+ private:
+  PoseSource* source_;
+  SpscRing<PoseSample>* out_;
+  bool pace_;
+  const std::atomic<bool>* stop_;
+  int reason_[static_cast<int>(PoseReject::kCount)] = {};
+  bool holding_ = false;
+  PoseSample held_;
+  TimeNs last_t_ = INT64_MIN;
+  std::atomic<std::uint64_t> last_where_{0};
+};
+
+}  // namespace echosight

@@ -1,0 +1,43 @@
+#pragma once
+// VoxelHashStage: the voxel map's one writer. Inserts every point batch, serves snapshot
+// requests between batches, and records the end-to-end latency: from the moment a frame and
+// its bracketing poses were both available (t_ready) to its points being in the hash.
+// Thread: "voxel_hash". Input: points ring. Voxels refused because the table is full or out
+// of the key range are counted per point (refused_full, out_of_range), never silently lost.
+#include <atomic>
+
+#include "messages/point_batch_msg.h"
+#include "runtime/latency_histogram.h"
+#include "runtime/spsc_ring.h"
+#include "runtime/stage.h"
+#include "voxel/voxel_hash.h"
+#include "voxel/voxel_snapshot.h"
+
+namespace echosight {
+
+class VoxelHashStage final : public Stage {
+ public:
+  static constexpr int kMaxExchanges = 4;
+
+  VoxelHashStage(VoxelHash* hash, SpscRing<PointBatchMsg>* in);
+  // Before start: a snapshot exchange whose reader may request copies while running.
+  void add_exchange(VoxelSnapshotExchange* x) { exchanges_[n_exchanges_++] = x; }
+  Step step() noexcept override;
+  TimeNs idle_wait_ns() const noexcept override { return 5'000'000; }
+
+  LatencyHistogram end_to_end;  // t_ready -> in the hash
+  std::uint64_t points_inserted() const noexcept { return points_.load(std::memory_order_relaxed); }
+  std::uint64_t batches() const noexcept { return batches_.load(std::memory_order_relaxed); }
+
+ private:
+  void serve() noexcept;
+  VoxelHash* hash_;
+  SpscRing<PointBatchMsg>* in_;
+  VoxelSnapshotExchange* exchanges_[kMaxExchanges] = {};
+  int n_exchanges_ = 0;
+  int refused_full_ = 0, out_of_range_ = 0;
+  std::atomic<std::uint64_t> points_{0};
+  std::atomic<std::uint64_t> batches_{0};
+};
+
+}  // namespace echosight

@@ -1,0 +1,74 @@
+#pragma once
+// VoxelHash: the growing point cloud, binned into cubic voxels (default 1 mm).
+//
+// Fixed-capacity open addressing (linear probing, power-of-two table, murmur3 finaliser over
+// the packed voxel key) allocated once at construction. Each voxel keeps the running mean
+// position of its points, hit count, max and mean intensity, first and last frame.
+// When the table holds max_load_factor * capacity voxels, new voxels are refused and counted
+// (existing voxels still update): the table never grows, so insert() never allocates.
+// Keys pack 21 signed bits per axis: coordinates beyond +-2^20 voxels (+-1048 m at 1 mm) are
+// refused as out of range.
+//
+// Contract: one writer thread (the voxel hash stage) calls insert(); no reader touches the
+// live table while the pipeline runs: readers get a copy through VoxelSnapshotExchange, or
+// read directly after the writer has been joined.
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+
+namespace echosight {
+
+struct Voxel {
+  std::uint64_t key = 0;   // packed (ix, iy, iz); kEmptyKey when the slot is free
+  float mean[3] = {0, 0, 0};  // mean position of the points binned here, metres, base frame
+  float intensity_max = 0;
+  float intensity_sum = 0;
+  std::uint32_t count = 0;  // points binned here
+  std::uint32_t first_frame = 0;
+  std::uint32_t last_frame = 0;
+  float intensity_mean() const { return count ? intensity_sum / static_cast<float>(count) : 0.f; }
+};
+static_assert(sizeof(Voxel) == 40, "voxel layout: keep it dense, it is copied for snapshots");
+
+class VoxelHash {
+ public:
+  static constexpr std::uint64_t kEmptyKey = ~std::uint64_t{0};
+  enum class Insert { kNew, kUpdated, kRefusedFull, kOutOfRange };
+
+  // capacity is rounded up to a power of two; max_load_factor in (0, 0.95].
+  VoxelHash(std::size_t capacity, double voxel_size_m, double max_load_factor);
+
+  Insert insert(float x, float y, float z, float intensity, std::uint32_t frame) noexcept;
+
+  std::size_t size() const noexcept { return size_; }
+  std::size_t capacity() const noexcept { return capacity_; }
+  std::size_t max_voxels() const noexcept { return max_voxels_; }
+  double voxel_size() const noexcept { return voxel_size_; }
+  std::uint64_t refused_full() const noexcept { return refused_full_; }
+  std::uint64_t out_of_range() const noexcept { return out_of_range_; }
+  std::uint64_t probes() const noexcept { return probes_; }
+
+  // Occupied voxels in insertion order (dense list of slot indices, for snapshots and output).
+  const Voxel& occupied(std::size_t i) const noexcept { return table_[order_[i]]; }
+  // Copies the occupied voxels into dst (room for size() voxels); returns the count.
+  std::size_t copy_to(Voxel* dst) const noexcept;
+
+  static bool pack_key(std::int64_t ix, std::int64_t iy, std::int64_t iz, std::uint64_t* key) noexcept;
+  static void unpack_key(std::uint64_t key, std::int64_t* ix, std::int64_t* iy, std::int64_t* iz) noexcept;
+  const Voxel* find(float x, float y, float z) const noexcept;
+
+ private:
+  std::size_t capacity_;
+  std::size_t mask_;
+  std::size_t max_voxels_;
+  double voxel_size_;
+  float inv_voxel_size_;
+  std::unique_ptr<Voxel[]> table_;
+  std::unique_ptr<std::uint32_t[]> order_;
+  std::size_t size_ = 0;
+  std::uint64_t refused_full_ = 0;
+  std::uint64_t out_of_range_ = 0;
+  std::uint64_t probes_ = 0;
+};
+
+}  // namespace echosight

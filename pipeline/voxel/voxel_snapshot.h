@@ -1,0 +1,66 @@
+#pragma once
+// VoxelSnapshotExchange: hands copies of the voxel map from its owner (the voxel hash stage) to
+// one reader thread (the output writer now; the DDS publisher and inference worker each get
+// their own exchange) without either side ever waiting on the other or touching the live table.
+//
+// Protocol (two buffers sized at construction for the table's max_voxels):
+//   reader: request()  -> the owner copies at its next cycle into the buffer the reader is not
+//                         holding, then publishes it
+//   reader: latest()   -> the newest published snapshot (or nullptr); stays valid and unchanged
+//                         until the reader calls request() again
+//   owner:  serve(hash, frames) at the top of each cycle; copies only when asked, so a reader
+//           that never asks costs nothing. Never allocates.
+#include <atomic>
+#include <cstdint>
+#include <memory>
+
+#include "runtime/clock.h"
+#include "voxel/voxel_hash.h"
+
+namespace echosight {
+
+struct VoxelSnapshot {
+  std::unique_ptr<Voxel[]> voxels;
+  std::size_t count = 0;
+  std::uint64_t epoch = 0;          // 1, 2, ... in publication order
+  std::uint64_t frames_in_map = 0;  // point batches inserted when copied
+  TimeNs t_copied_ns = 0;
+};
+
+class VoxelSnapshotExchange {
+ public:
+  explicit VoxelSnapshotExchange(std::size_t max_voxels) {
+    for (auto& b : buf_) b.voxels.reset(new Voxel[max_voxels]);
+  }
+
+  // --- reader ---
+  void request() noexcept { requested_.store(true, std::memory_order_release); }
+  const VoxelSnapshot* latest() const noexcept {
+    const int i = published_.load(std::memory_order_acquire);
+    return i < 0 ? nullptr : &buf_[i];
+  }
+  bool pending() const noexcept { return requested_.load(std::memory_order_acquire); }
+
+  // --- owner ---
+  bool serve(const VoxelHash& hash, std::uint64_t frames_in_map) noexcept {
+    if (!requested_.load(std::memory_order_acquire)) return false;
+    const int cur = published_.load(std::memory_order_relaxed);
+    const int next = cur == 0 ? 1 : 0;
+    VoxelSnapshot& s = buf_[next];
+    s.count = hash.copy_to(s.voxels.get());
+    s.epoch = ++epoch_;
+    s.frames_in_map = frames_in_map;
+    s.t_copied_ns = monotonic_ns();
+    published_.store(next, std::memory_order_release);
+    requested_.store(false, std::memory_order_release);
+    return true;
+  }
+
+ private:
+  VoxelSnapshot buf_[2];
+  std::atomic<int> published_{-1};
+  std::atomic<bool> requested_{false};
+  std::uint64_t epoch_ = 0;
+};
+
+}  // namespace echosight

@@ -1,0 +1,29 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+option(ECHOSIGHT_SANITIZER_RUN "Sanitizer build: tests use shorter scans" OFF)
+# Where the tests find the real recordings (PLUS test data) shared with this project.
+set(ECHOSIGHT_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Folder holding plus/*.mha")
+
+set(ECHOSIGHT_TEST_DEFS
+  ECHOSIGHT_DATA_DIR="${ECHOSIGHT_DATA_DIR}"
+  ECHOSIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  ECHOSIGHTD_PATH="$<TARGET_FILE:echosightd>"
+  ECHOSIGHT_SANITIZER_RUN=$<BOOL:${ECHOSIGHT_SANITIZER_RUN}>)
+
+file(GLOB ECHOSIGHT_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
+add_executable(echosight_tests ${ECHOSIGHT_UNIT_TESTS})
+target_link_libraries(echosight_tests PRIVATE echosight_core GTest::gtest GTest::gtest_main)
+target_compile_definitions(echosight_tests PRIVATE ${ECHOSIGHT_TEST_DEFS})
+add_dependencies(echosight_tests echosightd)
+gtest_discover_tests(echosight_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
+
+# The no-allocation proof interposes malloc / operator new, which the sanitizers' own
+# allocators forbid, so it is built only in plain builds.
+if(NOT ECHOSIGHT_SANITIZE)
+  add_executable(echosight_alloc_test alloc/no_allocation_test.cpp alloc/counting_allocator.cpp)
+  target_include_directories(echosight_alloc_test PRIVATE ${CMAKE_SOURCE_DIR})
+  target_link_libraries(echosight_alloc_test PRIVATE echosight_core GTest::gtest GTest::gtest_main)
+  target_compile_definitions(echosight_alloc_test PRIVATE ${ECHOSIGHT_TEST_DEFS})
+  gtest_discover_tests(echosight_alloc_test DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
+endif()

@@ -1,0 +1,10 @@
+#pragma once
+// Counts heap allocations made on stage threads once they are past warm-up
+// (echosight::alloc_probe::tls_steady_stage), by interposing malloc and operator new.
+#include <atomic>
+#include <cstdint>
+
+namespace echosight::test {
+extern std::atomic<std::uint64_t> g_steady_allocations;
+extern std::atomic<std::uint64_t> g_all_allocations;
+}

@@ -1,0 +1,65 @@
+// Proof of the hot-path rule: no heap allocation in the grabber-to-hash stages once they are
+// past warm-up. Every malloc / operator new of the process is counted (counting_allocator.cpp);
+// the ones made on a stage thread in steady state must be zero over a whole simulated scan.
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <vector>
+
+#include "config/config.h"
+#include "daemon/pipeline.h"
+#include "daemon/source_factory.h"
+#include "runtime/stage_runner.h"
+#include "tests/alloc/counting_allocator.h"
+
+using namespace echosight;
+using echosight::test::g_steady_allocations;
+
+namespace {
+
+// A stage that allocates on every step: shows the probe counts what it must.
+class AllocatingStage final : public Stage {
+ public:
+  AllocatingStage() : Stage("allocating") {}
+  Step step() noexcept override {
+    if (++steps_ > 100) return Step::kFinished;
+    sink_.push_back(std::make_unique<int>(steps_));
+    return Step::kWorked;
+  }
+
+ private:
+  int steps_ = 0;
+  std::vector<std::unique_ptr<int>> sink_;
+};
+
+}  // namespace
+
+TEST(NoAllocation, TheProbeSeesAllocationsOnAStageThread) {
+  const std::uint64_t before = g_steady_allocations.load();
+  AllocatingStage s;
+  {
+    StageRunner r(&s, ThreadSpec{"alloc-probe", -1, false, 0});
+    r.start();
+    r.join();
+  }
+  EXPECT_GE(g_steady_allocations.load() - before, 80u) << "the counting allocator is not interposed";
+}
+
+TEST(NoAllocation, GrabberToHashStagesAllocateNothingInSteadyState) {
+  ConfigResult cr = load_config("");
+  ASSERT_TRUE(cr.errors.empty());
+  Config cfg = cr.config;
+  cfg.sim = quick_sim_config();
+  cfg.run.realtime_playback = false;
+  Sources src = make_sources(cfg);
+  Pipeline p(cfg, std::move(src.frames), std::move(src.poses), /*pace=*/false, /*realtime=*/false);
+  const std::uint64_t before = g_steady_allocations.load();
+  p.start();
+  p.join();
+  const std::uint64_t during = g_steady_allocations.load() - before;
+  const auto totals = p.frame_totals();
+  ASSERT_GT(totals.used, 100u) << "the scan must run long enough to be in steady state";
+  for (const Stage* s : p.stages())
+    EXPECT_GT(s->counters().in(), static_cast<std::uint64_t>(StageRunner::kWarmupSteps)) << s->name();
+  EXPECT_EQ(during, 0u) << "heap allocations on stage threads after warm-up";
+}

@@ -1,0 +1,103 @@
+// Config loading: defaults, every kind of bad key gets an error naming file, line, key and why.
+#include "config/config.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+using namespace echosight;
+
+namespace {
+
+std::string write_temp(const std::string& name, const std::string& text) {
+  const auto p = std::filesystem::temp_directory_path() / name;
+  std::ofstream(p) << text;
+  return p.string();
+}
+
+bool any_contains(const std::vector<std::string>& errs, const std::string& needle) {
+  for (const auto& e : errs)
+    if (e.find(needle) != std::string::npos) return true;
+  return false;
+}
+
+std::string joined(const std::vector<std::string>& errs) {
+  std::string s;
+  for (const auto& e : errs) s += e + "\n";
+  return s;
+}
+
+}  // namespace
+
+TEST(Config, DefaultsAreTheSimulatedScanAndValid) {
+  const ConfigResult r = load_config("");
+  EXPECT_TRUE(r.errors.empty()) << joined(r.errors);
+  EXPECT_EQ(r.config.frames.source, "sim");
+  EXPECT_EQ(r.config.poses.source, "sim");
+  EXPECT_NEAR(r.config.range_mm_per_px(), 0.22, 1e-9);
+  EXPECT_EQ(r.config.threads.size(), kStageThreadNames.size());
+}
+
+TEST(Config, ReadsKeysAndResolvesPathsRelativeToTheFile) {
+  const std::string p = write_temp("es_cfg_ok.toml",
+                                   "[frames]\nsource = \"mha\"\npath = \"rec.mha\"\n"
+                                   "[poses]\nsource = \"mha\"\n"
+                                   "[echo]\nbeams = 128\nthreshold_abs = 80\n"
+                                   "[voxel]\nsize_m = 0.002\n"
+                                   "[threads.echo_filter]\ncore = 1\npriority = 80\n");
+  const ConfigResult r = load_config(p);
+  EXPECT_TRUE(r.errors.empty()) << joined(r.errors);
+  EXPECT_EQ(r.config.echo.beams, 128);
+  EXPECT_DOUBLE_EQ(r.config.echo.threshold_abs, 80);
+  EXPECT_DOUBLE_EQ(r.config.voxel.size_m, 0.002);
+  EXPECT_EQ(r.config.threads.at("echo_filter").core, 1);
+  EXPECT_EQ(r.config.frames.path, (std::filesystem::temp_directory_path() / "rec.mha").string());
+  EXPECT_EQ(r.config.poses.path, r.config.frames.path) << "mha poses default to the frames' file";
+}
+
+TEST(Config, UnknownKeyIsAnErrorWithASuggestion) {
+  const std::string p = write_temp("es_cfg_typo.toml", "[echo]\n\nthreshhold_abs = 50\n");
+  const ConfigResult r = load_config(p);
+  ASSERT_EQ(r.errors.size(), 1u) << joined(r.errors);
+  EXPECT_TRUE(any_contains(r.errors, "es_cfg_typo.toml:3: echo.threshhold_abs: unknown key")) << joined(r.errors);
+  EXPECT_TRUE(any_contains(r.errors, "did you mean echo.threshold_abs")) << joined(r.errors);
+}
+
+TEST(Config, UnknownThreadNameIsAnError) {
+  const ConfigResult r = load_config(write_temp("es_cfg_thr.toml", "[threads.graber]\ncore = 0\n"));
+  EXPECT_TRUE(any_contains(r.errors, "threads.graber.core: unknown key")) << joined(r.errors);
+}
+
+TEST(Config, WrongTypesAndRangesNameTheKey) {
+  const ConfigResult r = load_config(write_temp("es_cfg_bad.toml",
+                                                "[echo]\nbeams = 5000\nnoise_k = \"six\"\n"
+                                                "[voxel]\nsize_m = -1\n"
+                                                "[fan]\nangles_deg = [48, -48]\norigin_px = [1, 2, 3]\n"
+                                                "[frames]\nsource = \"camera\"\n"));
+  EXPECT_TRUE(any_contains(r.errors, "echo.beams: expected an integer in [1, 1024], got 5000")) << joined(r.errors);
+  EXPECT_TRUE(any_contains(r.errors, "echo.noise_k: expected a number, got a string")) << joined(r.errors);
+  EXPECT_TRUE(any_contains(r.errors, "voxel.size_m: expected a number in")) << joined(r.errors);
+  EXPECT_TRUE(any_contains(r.errors, "angles_deg: max must exceed min")) << joined(r.errors);
+  EXPECT_TRUE(any_contains(r.errors, "fan.origin_px: expected an array of 2 numbers")) << joined(r.errors);
+  EXPECT_TRUE(any_contains(r.errors, "frames.source: \"camera\" is not one of")) << joined(r.errors);
+}
+
+TEST(Config, SyntaxErrorGivesLineAndColumn) {
+  const ConfigResult r = load_config(write_temp("es_cfg_syntax.toml", "[echo]\nbeams = = 3\n"));
+  ASSERT_EQ(r.errors.size(), 1u);
+  EXPECT_TRUE(any_contains(r.errors, "es_cfg_syntax.toml:2:")) << joined(r.errors);
+}
+
+TEST(Config, MissingFileAndInconsistentSources) {
+  EXPECT_TRUE(any_contains(load_config("/nonexistent.toml").errors, "no such file"));
+  const ConfigResult r = load_config(write_temp("es_cfg_src.toml", "[poses]\nsource = \"csv\"\n"));
+  EXPECT_TRUE(any_contains(r.errors, "poses.path")) << joined(r.errors);
+  EXPECT_TRUE(any_contains(r.errors, "simulator provides frames and poses together")) << joined(r.errors);
+}
+
+TEST(Config, RejectsANonRigidProbeToFlange) {
+  const ConfigResult r = load_config(write_temp(
+      "es_cfg_rigid.toml", "[calibration]\nprobe_to_flange = [2,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n"));
+  EXPECT_TRUE(any_contains(r.errors, "calibration.probe_to_flange: not a rigid transform")) << joined(r.errors);
+}

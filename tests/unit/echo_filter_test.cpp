@@ -1,0 +1,180 @@
+// EchoFilter on synthetic fan images whose echo ranges are known exactly.
+#include "echo/echo_filter.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "sim/sim_config.h"
+
+using namespace echosight;
+
+namespace {
+
+struct Scene {
+  double range_px(double angle) const { return 300.0 + 60.0 * std::sin(2.0 * angle); }
+};
+
+// Draws a fan image: background speckle of the given mean, a Gaussian echo (sigma 1.2 px) at
+// range R(angle), its reverberation at 2R - r0 (stronger than the first, to make sure the
+// filter keeps the first, not the brightest), and a bright overlay block outside the fan.
+std::vector<std::uint8_t> draw(const FanGeometry& fan, double background, double echo, bool reverb,
+                               unsigned seed = 1) {
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(fan.image_width) * fan.image_height, 0);
+  std::mt19937 rng(seed);
+  std::exponential_distribution<double> speckle(1.0);
+  const Scene s;
+  for (int y = 0; y < fan.image_height; ++y) {
+    for (int x = 0; x < fan.image_width; ++x) {
+      std::uint8_t& p = img[static_cast<std::size_t>(y) * fan.image_width + x];
+      if (!fan.contains(x, y)) {
+        p = (x < 60 && y > 500) ? 255 : 0;  // overlay text block outside the fan
+        continue;
+      }
+      const double dx = x - fan.origin_x_px, dy = y - fan.origin_y_px;
+      const double r = std::hypot(dx, dy), a = std::atan2(dx, dy);
+      const double R = s.range_px(a);
+      double v = background * speckle(rng);
+      v += echo * std::exp(-0.5 * std::pow((r - R) / 1.2, 2));
+      if (reverb) v += 1.2 * echo * std::exp(-0.5 * std::pow((r - (2 * R - fan.radius_start_px)) / 1.2, 2));
+      p = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));
+    }
+  }
+  return img;
+}
+
+EchoFilterParams params() {
+  EchoFilterParams p;
+  p.mm_per_px = kSimMmPerPx;
+  return p;
+}
+
+}  // namespace
+
+TEST(EchoFilter, FindsFirstEchoOnEveryBeamWithinHalfAPixel) {
+  const FanGeometry fan = default_sim_fan();
+  EchoFilter f(fan, params());
+  const auto img = draw(fan, 0.0, 200.0, /*reverb=*/true);
+  std::vector<Echo> out(kMaxBeams);
+  EchoFrameStats st;
+  const std::uint32_t n = f.process(img.data(), out.data(), &st);
+  // Beams whose echo lies outside the frame (the fan is clipped by the image edges) have none.
+  int checked = 0;
+  double worst = 0;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const double R = Scene().range_px(out[i].angle_rad);
+    worst = std::max(worst, std::fabs(out[i].range_px - R));
+    ++checked;
+  }
+  EXPECT_GT(checked, 200) << "most of the 256 beams cross the echo inside the frame";
+  EXPECT_LT(worst, 0.5) << "echo range error in pixels";
+  EXPECT_EQ(st.echoes, n);
+}
+
+TEST(EchoFilter, KeepsFirstEchoNotTheBrighterReverberation) {
+  const FanGeometry fan = default_sim_fan();
+  EchoFilter f(fan, params());
+  const auto img = draw(fan, 0.0, 150.0, true);
+  std::vector<Echo> out(kMaxBeams);
+  const std::uint32_t n = f.process(img.data(), out.data(), nullptr);
+  ASSERT_GT(n, 0u);
+  for (std::uint32_t i = 0; i < n; ++i)
+    EXPECT_NEAR(out[i].range_px, Scene().range_px(out[i].angle_rad), 1.0) << "beam " << out[i].beam;
+}
+
+TEST(EchoFilter, IgnoresOverlaysOutsideTheFanAndBlankFrames) {
+  const FanGeometry fan = default_sim_fan();
+  EchoFilter f(fan, params());
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(fan.image_width) * fan.image_height, 0);
+  for (int y = 0; y < fan.image_height; ++y)
+    for (int x = 0; x < fan.image_width; ++x)
+      if (!fan.contains(x, y)) img[static_cast<std::size_t>(y) * fan.image_width + x] = 255;
+  std::vector<Echo> out(kMaxBeams);
+  EXPECT_EQ(f.process(img.data(), out.data(), nullptr), 0u) << "white overlays outside the fan are not echoes";
+  std::fill(img.begin(), img.end(), 0);
+  EXPECT_EQ(f.process(img.data(), out.data(), nullptr), 0u) << "an empty fan has no echoes";
+}
+
+TEST(EchoFilter, NoiseAdaptiveThresholdRejectsBrightSpeckle) {
+  const FanGeometry fan = default_sim_fan();
+  EchoFilterParams p = params();
+  p.threshold_abs = 20;  // low on purpose: only the adaptive part can save us
+  EchoFilter f(fan, p);
+  const auto noise_only = draw(fan, 12.0, 0.0, false, 7);
+  std::vector<Echo> out(kMaxBeams);
+  EchoFrameStats st;
+  const std::uint32_t n = f.process(noise_only.data(), out.data(), &st);
+  EXPECT_GT(st.threshold, 20.0f) << "threshold followed the noise";
+  EXPECT_LT(n, 5u) << "speckle alone must not make echoes on most beams";
+  const auto with_echo = draw(fan, 12.0, 220.0, false, 7);
+  const std::uint32_t m = f.process(with_echo.data(), out.data(), &st);
+  EXPECT_GT(m, 200u);
+  int close = 0;
+  for (std::uint32_t i = 0; i < m; ++i)
+    if (std::fabs(out[i].range_px - Scene().range_px(out[i].angle_rad)) < 2.0) ++close;
+  EXPECT_GT(close, static_cast<int>(0.97 * m));
+}
+
+TEST(EchoFilter, NearFieldBlankingHidesRingDown) {
+  const FanGeometry fan = default_sim_fan();
+  EchoFilterParams p = params();
+  p.blank_near_mm = 3.0;
+  EchoFilter f(fan, p);
+  auto img = draw(fan, 0.0, 200.0, false);
+  // Ring-down: a bright band right at the probe face (first 2 mm).
+  for (int y = 0; y < fan.image_height; ++y)
+    for (int x = 0; x < fan.image_width; ++x) {
+      const double r = std::hypot(x - fan.origin_x_px, y - fan.origin_y_px);
+      if (fan.contains(x, y) && r < fan.radius_start_px + 2.0 / kSimMmPerPx)
+        img[static_cast<std::size_t>(y) * fan.image_width + x] = 250;
+    }
+  std::vector<Echo> out(kMaxBeams);
+  const std::uint32_t n = f.process(img.data(), out.data(), nullptr);
+  ASSERT_GT(n, 200u);
+  for (std::uint32_t i = 0; i < n; ++i)
+    EXPECT_NEAR(out[i].range_px, Scene().range_px(out[i].angle_rad), 1.0);
+}
+
+TEST(EchoFilter, RejectsBadParametersWithTheirName) {
+  const FanGeometry fan = default_sim_fan();
+  EchoFilterParams p = params();
+  p.beams = kMaxBeams + 1;
+  try {
+    EchoFilter f(fan, p);
+    FAIL() << "accepted too many beams";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("echo.beams"), std::string::npos) << e.what();
+  }
+  FanGeometry empty = fan;
+  empty.origin_y_px = 5000;  // the whole fan lies below the frame
+  empty.radius_stop_px = 600;
+  EXPECT_THROW(EchoFilter(empty, params()), std::invalid_argument);
+  FanGeometry bad = fan;
+  bad.angle_min_rad = bad.angle_max_rad;
+  EXPECT_THROW(EchoFilter(bad, params()), std::invalid_argument);
+}
+
+TEST(EchoFilter, LinearProbeBeamsAreColumns) {
+  FanGeometry fan;
+  fan.kind = FanGeometry::Kind::kLinear;
+  fan.image_width = 200;
+  fan.image_height = 300;
+  fan.origin_y_px = 10;
+  fan.radius_start_px = 0;
+  fan.radius_stop_px = 280;
+  fan.linear_x_start_px = 20;
+  fan.linear_x_stop_px = 180;
+  std::vector<std::uint8_t> img(200 * 300, 0);
+  for (int x = 0; x < 200; ++x)
+    for (int y = 100; y < 104; ++y) img[static_cast<std::size_t>(y) * 200 + x] = 200;  // a flat bottom
+  EchoFilterParams p = params();
+  p.beams = 64;
+  p.samples = 281;
+  EchoFilter f(fan, p);
+  std::vector<Echo> out(kMaxBeams);
+  const std::uint32_t n = f.process(img.data(), out.data(), nullptr);
+  ASSERT_EQ(n, 64u);
+  for (std::uint32_t i = 0; i < n; ++i) EXPECT_NEAR(out[i].range_px, 101.5 - 10.0, 1.0);
+}

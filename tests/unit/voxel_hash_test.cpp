@@ -1,0 +1,100 @@
+#include "voxel/voxel_hash.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <map>
+#include <random>
+#include <tuple>
+
+#include "voxel/voxel_snapshot.h"
+
+using namespace echosight;
+
+TEST(VoxelHash, KeysRoundTripIncludingNegative) {
+  for (std::int64_t v : {0LL, 1LL, -1LL, 123456LL, -1048576LL, 1048575LL}) {
+    std::uint64_t k;
+    ASSERT_TRUE(VoxelHash::pack_key(v, -v / 2, v / 3, &k));
+    std::int64_t a, b, c;
+    VoxelHash::unpack_key(k, &a, &b, &c);
+    EXPECT_EQ(a, v);
+    EXPECT_EQ(b, -v / 2);
+    EXPECT_EQ(c, v / 3);
+  }
+  std::uint64_t k;
+  EXPECT_FALSE(VoxelHash::pack_key(1 << 20, 0, 0, &k));
+}
+
+TEST(VoxelHash, AccumulatesMeanCountIntensityAndFrames) {
+  VoxelHash h(1024, 0.001, 0.75);
+  EXPECT_EQ(h.insert(0.0101f, 0.0202f, -0.0003f, 10, 3), VoxelHash::Insert::kNew);
+  EXPECT_EQ(h.insert(0.0105f, 0.0206f, -0.0007f, 30, 9), VoxelHash::Insert::kUpdated);
+  EXPECT_EQ(h.insert(0.0111f, 0.0202f, 0.0f, 5, 10), VoxelHash::Insert::kNew) << "next voxel in x";
+  ASSERT_EQ(h.size(), 2u);
+  const Voxel* v = h.find(0.0102f, 0.0201f, -0.0005f);
+  ASSERT_NE(v, nullptr);
+  EXPECT_EQ(v->count, 2u);
+  EXPECT_NEAR(v->mean[0], 0.0103, 1e-6);
+  EXPECT_NEAR(v->mean[2], -0.0005, 1e-6);
+  EXPECT_FLOAT_EQ(v->intensity_max, 30);
+  EXPECT_FLOAT_EQ(v->intensity_mean(), 20);
+  EXPECT_EQ(v->first_frame, 3u);
+  EXPECT_EQ(v->last_frame, 9u);
+}
+
+TEST(VoxelHash, FullTableRefusesNewVoxelsButUpdatesOldOnes) {
+  VoxelHash h(64, 0.001, 0.5);  // 32 voxels at most
+  EXPECT_EQ(h.max_voxels(), 32u);
+  for (int i = 0; i < 40; ++i) h.insert(i * 0.001f + 0.0005f, 0, 0, 1, 0);
+  EXPECT_EQ(h.size(), 32u);
+  EXPECT_EQ(h.refused_full(), 8u);
+  EXPECT_EQ(h.insert(0.0005f, 0, 0, 1, 1), VoxelHash::Insert::kUpdated);
+}
+
+TEST(VoxelHash, NonFiniteAndFarPointsAreCountedNotInserted) {
+  VoxelHash h(64, 0.001, 0.75);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(h.insert(nan, 0, 0, 1, 0), VoxelHash::Insert::kOutOfRange);
+  EXPECT_EQ(h.insert(std::numeric_limits<float>::infinity(), 0, 0, 1, 0), VoxelHash::Insert::kOutOfRange);
+  EXPECT_EQ(h.insert(5000.0f, 0, 0, 1, 0), VoxelHash::Insert::kOutOfRange);
+  EXPECT_EQ(h.size(), 0u);
+  EXPECT_EQ(h.out_of_range(), 3u);
+}
+
+TEST(VoxelHash, RandomPointsMatchAReferenceBinning) {
+  VoxelHash h(1 << 16, 0.002, 0.75);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-0.05f, 0.05f);
+  std::map<std::tuple<long, long, long>, int> ref;
+  for (int i = 0; i < 20000; ++i) {
+    const float x = u(rng), y = u(rng), z = u(rng);
+    h.insert(x, y, z, 1, 0);
+    ref[{std::lround(std::floor(x / 0.002f)), std::lround(std::floor(y / 0.002f)), std::lround(std::floor(z / 0.002f))}]++;
+  }
+  EXPECT_EQ(h.size(), ref.size());
+  std::uint64_t total = 0;
+  for (std::size_t i = 0; i < h.size(); ++i) total += h.occupied(i).count;
+  EXPECT_EQ(total, 20000u);
+}
+
+TEST(VoxelSnapshotExchange, CopiesOnlyWhenAskedAndKeepsTheHeldBuffer) {
+  VoxelHash h(256, 0.001, 0.75);
+  VoxelSnapshotExchange x(h.max_voxels());
+  h.insert(0.0005f, 0, 0, 1, 0);
+  EXPECT_FALSE(x.serve(h, 1)) << "no request, no copy";
+  EXPECT_EQ(x.latest(), nullptr);
+  x.request();
+  EXPECT_TRUE(x.serve(h, 1));
+  const VoxelSnapshot* s1 = x.latest();
+  ASSERT_NE(s1, nullptr);
+  EXPECT_EQ(s1->count, 1u);
+  h.insert(0.0015f, 0, 0, 1, 1);
+  EXPECT_FALSE(x.serve(h, 2));
+  EXPECT_EQ(x.latest()->count, 1u) << "the reader's snapshot does not change under it";
+  x.request();
+  EXPECT_TRUE(x.serve(h, 2));
+  EXPECT_EQ(x.latest()->count, 2u);
+  EXPECT_NE(x.latest(), s1) << "the other buffer was filled";
+  EXPECT_EQ(x.latest()->epoch, 2u);
+}
