@@ -79,7 +79,8 @@ int pin_to_one_core(int core) {
   cpu_set_t allowed;
   CPU_ZERO(&allowed);
   if (sched_getaffinity(0, sizeof allowed, &allowed) != 0) {
-    std::fprintf(stderr, "bench: warning: sched_getaffinity: %s; not pinned\n", std::strerror(errno));
+    std::fprintf(stderr, "bench: warning: sched_getaffinity: %s; not pinned\n",
+                 std::strerror(errno));
     return -1;
   }
   if (core < 0) {
@@ -90,7 +91,8 @@ int pin_to_one_core(int core) {
       }
   }
   if (core < 0 || core >= CPU_SETSIZE || !CPU_ISSET(core, &allowed)) {
-    std::fprintf(stderr, "bench: warning: CPU %d is not available to this process; not pinned\n", core);
+    std::fprintf(stderr, "bench: warning: CPU %d is not available to this process; not pinned\n",
+                 core);
     return -1;
   }
   cpu_set_t one;
@@ -129,6 +131,8 @@ Machine machine() {
   m.compiler = "unknown";
 #endif
   m.build_type = ECHOSIGHT_BUILD_TYPE;
+  double load[1] = {0};
+  m.load_average_1m = getloadavg(load, 1) == 1 ? load[0] : -1;
   return m;
 }
 
@@ -137,11 +141,21 @@ std::string json_string(const std::string& s) {
   for (const char ch : s) {
     const auto c = static_cast<unsigned char>(ch);
     switch (c) {
-      case '"': o += "\\\""; break;
-      case '\\': o += "\\\\"; break;
-      case '\n': o += "\\n"; break;
-      case '\t': o += "\\t"; break;
-      case '\r': o += "\\r"; break;
+      case '"':
+        o += "\\\"";
+        break;
+      case '\\':
+        o += "\\\\";
+        break;
+      case '\n':
+        o += "\\n";
+        break;
+      case '\t':
+        o += "\\t";
+        break;
+      case '\r':
+        o += "\\r";
+        break;
       default:
         if (c < 0x20) {
           char buf[8];
@@ -163,7 +177,8 @@ std::string json_number(double v) {
 }
 
 void write_comparison(const std::string& dir, const Comparison& c) {
-  std::printf("comparison %-36s ours %s %s", c.name.c_str(), json_number(c.ours).c_str(), c.unit.c_str());
+  std::printf("comparison %-36s ours %s %s", c.name.c_str(), json_number(c.ours).c_str(),
+              c.unit.c_str());
   for (const auto& [name, v] : c.anchors) {
     const double speedup = c.better == "lower" ? v / c.ours : c.ours / v;
     std::printf(" | %s %s (x%.2f)", name.c_str(), json_number(v).c_str(), speedup);
@@ -180,10 +195,12 @@ void write_comparison(const std::string& dir, const Comparison& c) {
     << ",\n  \"better\": " << json_string(c.better) << ",\n  \"ours\": " << json_number(c.ours)
     << ",\n  \"anchors\": {";
   for (std::size_t i = 0; i < c.anchors.size(); ++i)
-    j << (i ? ", " : "") << json_string(c.anchors[i].first) << ": " << json_number(c.anchors[i].second);
+    j << (i ? ", " : "") << json_string(c.anchors[i].first) << ": "
+      << json_number(c.anchors[i].second);
   j << "},\n  \"machine\": {\"cpu\": " << json_string(m.cpu) << ", \"cores\": " << m.cores
     << ", \"kernel\": " << json_string(m.kernel) << ", \"compiler\": " << json_string(m.compiler)
-    << ", \"build_type\": " << json_string(m.build_type) << "}";
+    << ", \"build_type\": " << json_string(m.build_type)
+    << ", \"load_average_1m\": " << json_number(m.load_average_1m) << "}";
   if (!c.description.empty()) j << ",\n  \"description\": " << json_string(c.description);
   j << ",\n  \"targets\": [";
   for (std::size_t i = 0; i < c.targets.size(); ++i) {

@@ -32,6 +32,7 @@ struct Machine {
   std::string kernel;  // uname -r
   std::string compiler;
   std::string build_type;
+  double load_average_1m = 0;  // when the comparison was written (others' load skews timings)
 };
 Machine machine();
 
@@ -55,6 +56,16 @@ struct Comparison {
   // made with json_string()).
   std::vector<std::pair<std::string, std::string>> details;
 };
+
+inline Comparison make_comparison(std::string name, std::string unit, std::string better,
+                                  double ours) {
+  Comparison c;
+  c.name = std::move(name);
+  c.unit = std::move(unit);
+  c.better = std::move(better);
+  c.ours = ours;
+  return c;
+}
 
 std::string json_string(const std::string& s);  // quoted and escaped
 std::string json_number(double v);              // null for NaN / inf

@@ -26,9 +26,9 @@ struct FrameSet {
   std::string origin;                             // where the frames came from, for the report
 };
 
-// Up to n frames from the simulator (config's rig, quick scan, sampled at sample_fps).
-// Returns an empty set and sets *why when the simulator is not available or fails.
-FrameSet simulator_frames(const Config& config, int n, double sample_fps, std::string* why);
+// About n frames from the simulator (the config's rig, quick_sim_config's scan, sampled evenly
+// over the whole scan). Returns an empty set and sets *why when the simulator fails.
+FrameSet simulator_frames(const Config& config, int n, std::string* why);
 
 FrameSet synthetic_frames(const FanGeometry& fan, int n, std::uint64_t seed);
 

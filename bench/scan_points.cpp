@@ -34,7 +34,8 @@ double object_height(double x, double y) {
 ScanStream scan_point_stream(const ScanStreamParams& p) {
   ScanStream s;
   const int frames = static_cast<int>(std::floor((p.x_stop_m - p.x_start_m) / p.step_m)) + 1;
-  s.points.reserve(static_cast<std::size_t>(frames) * p.beams * p.strip_centres_m.size() * p.repeats);
+  s.points.reserve(static_cast<std::size_t>(frames) * p.beams * p.strip_centres_m.size() *
+                   p.repeats);
   Rng rng(p.seed);
   for (int rep = 0; rep < p.repeats; ++rep) {
     for (std::size_t pass = 0; pass < p.strip_centres_m.size(); ++pass) {

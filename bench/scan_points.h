@@ -15,11 +15,11 @@ namespace echosight::bench {
 struct ScanStreamParams {
   double x_start_m = 0.05;  // pass extent along base x
   double x_stop_m = 0.55;
-  double step_m = 0.0005;   // probe advance per frame (0.5 mm: 30 mm/s at 60 frames/s)
-  int beams = 256;          // echoes per frame
-  double strip_m = 0.15;    // width covered by a frame's beams across the pass
+  double step_m = 0.0005;  // probe advance per frame (0.5 mm: 30 mm/s at 60 frames/s)
+  int beams = 256;         // echoes per frame
+  double strip_m = 0.15;   // width covered by a frame's beams across the pass
   std::vector<double> strip_centres_m = {0.10, 0.15, 0.20, 0.25, 0.30};  // base y of each pass
-  int repeats = 2;          // the pass pattern is scanned this many times (new noise each time)
+  int repeats = 2;             // the pass pattern is scanned this many times (new noise each time)
   double noise_xy_m = 0.0002;  // position noise sigma, lateral
   double noise_z_m = 0.0003;   // ... and vertical (mostly along the beam)
   std::uint64_t seed = 7;

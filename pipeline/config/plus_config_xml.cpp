@@ -125,8 +125,8 @@ class Scanner {
   void expect(char c, const std::string& where) {
     if (i_ >= s_.size()) fail(source_, line_, "file ends inside " + where);
     if (s_[i_] != c)
-      fail(source_, line_, std::string("expected '") + c + "' in " + where + ", got '" + s_[i_] +
-                               "'");
+      fail(source_, line_,
+           std::string("expected '") + c + "' in " + where + ", got '" + s_[i_] + "'");
     advance(1);
   }
   std::string read_name(const char* what) {
@@ -179,17 +179,22 @@ class Scanner {
       const auto semi = v.find(';', k);
       if (semi == std::string_view::npos) fail(source_, line, "'&' without ';' in a value");
       const std::string_view ent = v.substr(k + 1, semi - k - 1);
-      if (ent == "amp") out += '&';
-      else if (ent == "lt") out += '<';
-      else if (ent == "gt") out += '>';
-      else if (ent == "quot") out += '"';
-      else if (ent == "apos") out += '\'';
+      if (ent == "amp")
+        out += '&';
+      else if (ent == "lt")
+        out += '<';
+      else if (ent == "gt")
+        out += '>';
+      else if (ent == "quot")
+        out += '"';
+      else if (ent == "apos")
+        out += '\'';
       else if (ent.size() > 1 && ent[0] == '#') {
         const bool hex = ent[1] == 'x' || ent[1] == 'X';
         const std::string_view digits = ent.substr(hex ? 2 : 1);
         unsigned long cp = 0;
-        const auto r = std::from_chars(digits.data(), digits.data() + digits.size(), cp,
-                                       hex ? 16 : 10);
+        const auto r =
+            std::from_chars(digits.data(), digits.data() + digits.size(), cp, hex ? 16 : 10);
         if (digits.empty() || r.ec != std::errc() || r.ptr != digits.data() + digits.size() ||
             cp == 0 || cp > 0x10FFFF)
           fail(source_, line, "bad character reference &" + std::string(ent) + ";");
@@ -287,7 +292,8 @@ PlusConfigXml PlusConfigXml::parse(std::string_view xml, const std::string& sour
       const std::string* m = e.attribute("Matrix");
       if (!from || !to || from->empty() || to->empty())
         fail(source, e.line, "<Transform> needs From and To attributes");
-      if (!m) fail(source, e.line, "<Transform From=\"" + *from + "\" To=\"" + *to + "\"> has no Matrix");
+      if (!m)
+        fail(source, e.line, "<Transform From=\"" + *from + "\" To=\"" + *to + "\"> has no Matrix");
       t.from = *from;
       t.to = *to;
       const auto v = numbers_attr<16>(source, e, "Matrix", *m);
@@ -304,13 +310,20 @@ PlusConfigXml PlusConfigXml::parse(std::string_view xml, const std::string& sour
       v.present = true;
       v.line = e.line;
       for (const auto& [key, value] : e.attributes) {
-        if (key == "ClipRectangleOrigin") v.clip_origin_px = ints_attr<2>(source, e, "ClipRectangleOrigin", value);
-        else if (key == "ClipRectangleSize") v.clip_size_px = ints_attr<2>(source, e, "ClipRectangleSize", value);
-        else if (key == "OutputSpacing") v.output_spacing_mm = numbers_attr<3>(source, e, "OutputSpacing", value);
-        else if (key == "FanOriginPixel" || key == "FanOrigin") v.fan_origin_px = numbers_attr<2>(source, e, key.c_str(), value);
-        else if (key == "FanAnglesDeg" || key == "FanAngles") v.fan_angles_deg = numbers_attr<2>(source, e, key.c_str(), value);
-        else if (key == "FanRadiusStartPixel") v.fan_radius_start_px = numbers_attr<1>(source, e, key.c_str(), value)[0];
-        else if (key == "FanRadiusStopPixel") v.fan_radius_stop_px = numbers_attr<1>(source, e, key.c_str(), value)[0];
+        if (key == "ClipRectangleOrigin")
+          v.clip_origin_px = ints_attr<2>(source, e, "ClipRectangleOrigin", value);
+        else if (key == "ClipRectangleSize")
+          v.clip_size_px = ints_attr<2>(source, e, "ClipRectangleSize", value);
+        else if (key == "OutputSpacing")
+          v.output_spacing_mm = numbers_attr<3>(source, e, "OutputSpacing", value);
+        else if (key == "FanOriginPixel" || key == "FanOrigin")
+          v.fan_origin_px = numbers_attr<2>(source, e, key.c_str(), value);
+        else if (key == "FanAnglesDeg" || key == "FanAngles")
+          v.fan_angles_deg = numbers_attr<2>(source, e, key.c_str(), value);
+        else if (key == "FanRadiusStartPixel")
+          v.fan_radius_start_px = numbers_attr<1>(source, e, key.c_str(), value)[0];
+        else if (key == "FanRadiusStopPixel")
+          v.fan_radius_stop_px = numbers_attr<1>(source, e, key.c_str(), value)[0];
       }
     }
   }

@@ -29,13 +29,13 @@ struct PlusTransform {
 struct PlusVolumeReconstruction {
   bool present = false;
   int line = 0;
-  std::optional<std::array<int, 2>> clip_origin_px;      // ClipRectangleOrigin
-  std::optional<std::array<int, 2>> clip_size_px;        // ClipRectangleSize
+  std::optional<std::array<int, 2>> clip_origin_px;        // ClipRectangleOrigin
+  std::optional<std::array<int, 2>> clip_size_px;          // ClipRectangleSize
   std::optional<std::array<double, 3>> output_spacing_mm;  // OutputSpacing
-  std::optional<std::array<double, 2>> fan_origin_px;    // FanOriginPixel (or FanOrigin)
-  std::optional<std::array<double, 2>> fan_angles_deg;   // FanAnglesDeg (or FanAngles)
-  std::optional<double> fan_radius_start_px;             // FanRadiusStartPixel
-  std::optional<double> fan_radius_stop_px;              // FanRadiusStopPixel
+  std::optional<std::array<double, 2>> fan_origin_px;      // FanOriginPixel (or FanOrigin)
+  std::optional<std::array<double, 2>> fan_angles_deg;     // FanAnglesDeg (or FanAngles)
+  std::optional<double> fan_radius_start_px;               // FanRadiusStartPixel
+  std::optional<double> fan_radius_stop_px;                // FanRadiusStopPixel
 };
 
 class PlusConfigXml {

@@ -50,8 +50,14 @@ EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params)
       const double r = r0_ + s * dr_;
       const double x = sx + r * dx, y = sy + r * dy;
       Tap& t = taps_[static_cast<std::size_t>(b) * ns + s];
-      // The 2x2 block must lie inside the frame; the fan test keeps overlays out.
-      if (!fan_.contains(x, y) || x >= fan_.image_width - 1 || y >= fan_.image_height - 1) {
+      // All four pixels of the bilinear block must lie inside the fan: a block straddling the
+      // fan's edge would blend in the scanner's overlays drawn right next to it.
+      // (A neighbour with zero weight does not count.)
+      const double fx0 = std::floor(x), fy0 = std::floor(y);
+      const double nx = x > fx0 ? fx0 + 1 : fx0, ny = y > fy0 ? fy0 + 1 : fy0;
+      if (!fan_.contains(x, y) || !fan_.contains(fx0, fy0) || !fan_.contains(nx, fy0) ||
+          !fan_.contains(fx0, ny) || !fan_.contains(nx, ny) || fx0 + 1 > fan_.image_width - 1 ||
+          fy0 + 1 > fan_.image_height - 1) {
         t.offset = -1;
         t.fx = t.fy = 0;
         continue;
@@ -81,15 +87,25 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
                                   EchoFrameStats* stats) noexcept {
   const int nb = params_.beams, ns = params_.samples;
 
-  // Noise: median and MAD of a sparse subset, from a 256-bin histogram (no sorting, no heap).
+  const int w = params_.smooth_window;
+  const float inv_w = 1.0f / static_cast<float>(w);
+  // Noise: median and MAD of the smoothed signal (what the threshold is compared with) on a
+  // sparse subset of beams, from a 256-bin histogram (no sorting, no heap).
   std::fill(hist_.get(), hist_.get() + 256, 0u);
   std::uint32_t n = 0;
   for (int b = 0; b < nb; b += params_.noise_stride_beams) {
     const Tap* row = &taps_[static_cast<std::size_t>(b) * ns];
-    for (int s = first_sample_; s < ns; s += params_.noise_stride_samples) {
-      if (row[s].offset < 0) continue;
-      const float v = sample(image, row[s]) * gain_[s];
-      ++hist_[std::min(255, static_cast<int>(v))];
+    float window[32] = {};
+    float sum = 0;
+    for (int s = first_sample_; s < ns; ++s) {
+      const float v = row[s].offset < 0 ? 0.0f : sample(image, row[s]) * gain_[s];
+      const int k = s % w;
+      sum += v - window[k];
+      window[k] = v;
+      if ((s - first_sample_) % params_.noise_stride_samples != 0 || row[s].offset < 0 ||
+          s < first_sample_ + w - 1)
+        continue;
+      ++hist_[std::min(255, static_cast<int>(sum * inv_w))];
       ++n;
     }
   }
@@ -115,8 +131,6 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
   const float thr = std::max(static_cast<float>(params_.threshold_abs),
                              median + static_cast<float>(params_.noise_k) * sigma);
 
-  const int w = params_.smooth_window;
-  const float inv_w = 1.0f / static_cast<float>(w);
   // A causal box of width w reports the mean of s-w+1..s: its peak lags the signal's by this.
   const float lag = 0.5f * static_cast<float>(w - 1);
   std::uint32_t count = 0;

@@ -29,7 +29,7 @@ struct EchoFilterParams {
   double tgc_db_per_cm = 0.0;   // extra time-gain compensation, dB per cm of range
   double mm_per_px = 0.22;      // range scale for TGC and blanking, mm per pixel along a beam
   double threshold_abs = 60.0;  // grey level an echo must exceed, whatever the noise
-  double noise_k = 6.0;         // ... and median + noise_k * robust sigma of the frame
+  double noise_k = 4.0;         // ... and median + noise_k * robust sigma of the frame
   int min_run = 3;              // samples the signal must stay above threshold
   double blank_near_mm = 2.0;   // near-field blanking from radius_start (ring-down)
   int noise_stride_beams = 8;   // sparse grid for the per-frame noise estimate

@@ -82,8 +82,11 @@ class FanRenderer {
   std::vector<Eigen::Vector3d> elev_offset_p_;  // per elevation ray
   std::vector<double> elev_weight_;
 
-  std::unique_ptr<float[]> aline_, scratch_;  // beams x samples
+  std::unique_ptr<float[]> aline_;            // beams x samples
+  std::unique_ptr<float[]> scratch_;          // the blur's two rings of A-lines
+  std::unique_ptr<double[]> acc_;             // 2 x samples: running sums of the blur
   std::unique_ptr<float[]> background_;       // samples: volume scatter + ring-down
+  std::unique_ptr<float[]> scatter_;          // samples: the volume scatter alone
   std::unique_ptr<float[]> attenuation_;      // samples
   std::unique_ptr<float[]> kernel_;           // kPhases x (2 * kernel_half + 1)
   double tail_decay_ = 0;                     // per sample, gravel scatter tail

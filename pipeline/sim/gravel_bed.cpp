@@ -50,13 +50,15 @@ GravelBed::GravelBed(const SimSceneConfig& cfg, std::uint64_t seed) : mean_(cfg.
     const double gx = o.amp * 1.875 / o.cell * dmax_x;
     const double gy = o.amp * 1.875 / o.cell * dmax_y;
     slope_bound_ += std::hypot(gx, gy);
+    slope_x_ += gx;
+    slope_y_ += gy;
     amp_sum += o.amp;
   }
   z_min_ = mean_ - amp_sum;
   z_max_ = mean_ + amp_sum;
 }
 
-void GravelBed::add_octave(const Octave& o, double x, double y, double* h, double* hx,
+inline void GravelBed::add_octave(const Octave& o, double x, double y, double* h, double* hx,
                            double* hy) noexcept {
   // Lattice origin one cell before the tank corner.
   const double fx = x / o.cell + 1.0, fy = y / o.cell + 1.0;
@@ -118,27 +120,44 @@ bool GravelBed::intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, do
     return false;
   }
   if (t0 > t1) return false;
-  // f(t) = z(t) - h(x(t), y(t)) changes at most by (|dz| + L |dxy|) per metre along the ray:
-  // stepping by f / that never passes a zero.
-  const double lip = std::fabs(d.z()) + slope_bound_ * std::hypot(d.x(), d.y());
+  // f(t) = z(t) - h(x(t), y(t)) changes at most by |dz| + Lx |dx| + Ly |dy| per metre along
+  // the ray: stepping by f / that never passes a zero.
+  const double lip = std::fabs(d.z()) + slope_x_ * std::fabs(d.x()) + slope_y_ * std::fabs(d.y());
   double t = t0;
-  for (int i = 0; i < 2000; ++i) {
+  double f = 0;
+  for (int i = 0;; ++i) {
     const Eigen::Vector3d p = o + t * d;
-    const double f = p.z() - height(p.x(), p.y());
-    if (f < 1e-6) {
-      if (f > 0) {  // one Newton step (at most 1e-6 / 0.1 = 10 um) lands on the surface
-        double hx, hy;
-        height(p.x(), p.y(), &hx, &hy);
-        const double slope = d.z() - hx * d.x() - hy * d.y();
-        if (slope < -0.1) t += f / -slope;
-      }
-      *t_hit = t;
-      return t <= t1 + 1e-6;
-    }
+    f = p.z() - height(p.x(), p.y());
+    if (f < 1e-4) break;
+    t += f / lip;
+    if (t > t1 || i > 4000) return false;
+  }
+  // Bracketed Newton on f(t): lo keeps f > 0, hi (once found) f <= 0.
+  double lo = t, hi = -1;
+  for (int i = 0; i < 40; ++i) {
+    const Eigen::Vector3d p = o + t * d;
+    double hx, hy;
+    f = p.z() - height(p.x(), p.y(), &hx, &hy);
+    if (std::fabs(f) < 1e-8) break;
+    if (f > 0) lo = t; else hi = t;
+    const double slope = d.z() - hx * d.x() - hy * d.y();
+    double next = slope < 0 ? t - f / slope : -1;
+    const double cap = hi >= 0 ? hi : lo + 5e-4;
+    if (!(next > lo && next < cap)) next = hi >= 0 ? 0.5 * (lo + hi) : lo + f / lip;
+    if (hi >= 0 && hi - lo < 1e-10) break;
+    t = next;
+    if (hi < 0 && t > t1 + 1e-6) return false;
+  }
+  // No bracket and not converged (a ray grazing a bump): finish with the safe march.
+  for (int i = 0; hi < 0 && f > 1e-7 && i < 4000; ++i) {
     t += f / lip;
     if (t > t1) return false;
+    const Eigen::Vector3d p = o + t * d;
+    f = p.z() - height(p.x(), p.y());
   }
-  return false;
+  if (t > t1 + 1e-6) return false;
+  *t_hit = t;
+  return true;
 }
 
 }  // namespace echosight

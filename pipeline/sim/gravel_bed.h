@@ -29,8 +29,10 @@ class GravelBed {
   double signed_distance(const Eigen::Vector3d& p) const noexcept;
   Eigen::Vector3d normal(double x, double y) const noexcept;  // unit, upward
 
-  // First t in [t_min, t_max] where o + t d (d unit) goes below h: Lipschitz-bounded marching
-  // (never skips a crossing) to a vertical gap below 1e-6 m, then one Newton step.
+  // First t in [t_min, t_max] where o + t d (d unit) goes below h, to |z - h| < 1e-8 m:
+  // Lipschitz-bounded marching (never skips a crossing) until the vertical gap is under
+  // 0.1 mm, then bracketed Newton steps of at most 0.5 mm (a crossing can only be missed where
+  // the ray grazes a bump by less than 0.1 mm).
   bool intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max,
                  double* t_hit) const noexcept;
 
@@ -49,6 +51,7 @@ class GravelBed {
 
   double mean_ = 0;
   double z_min_ = 0, z_max_ = 0, slope_bound_ = 0;
+  double slope_x_ = 0, slope_y_ = 0;  // >= |dh/dx|, |dh/dy| everywhere
   Octave oct_[3];
 };
 

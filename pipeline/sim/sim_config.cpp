@@ -28,7 +28,8 @@ std::string SimConfig::validate() const {
   if (fan.kind != FanGeometry::Kind::kConvex) e << "sim.fan: the simulator renders convex fans; ";
   if (!pos(fps)) e << "sim.fps must be > 0; ";
   if (!pos(pose_rate_hz)) e << "sim.pose_rate_hz must be > 0; ";
-  if (!nonneg(video_delay_s)) e << "sim.video_delay_s must be >= 0; ";
+  if (!std::isfinite(video_delay_s) || std::fabs(video_delay_s) > 1.0)
+    e << "sim.video_delay_s must be within [-1, 1]; ";
   if (!nonneg(pose_tail_s)) e << "sim.pose_tail_s must be >= 0; ";
   if (!image_to_probe.matrix().allFinite()) e << "sim.image_to_probe not finite; ";
   if (!probe_to_flange.matrix().allFinite()) e << "sim.probe_to_flange not finite; ";

@@ -159,7 +159,7 @@ struct SimConfig {
 
   double fps = 30.0;            // frames per second (frame k is the scene at k / fps)
   double pose_rate_hz = 125.0;  // UR RTDE rate
-  double video_delay_s = 0.0;   // added to every frame stamp (capture latency to calibrate)
+  double video_delay_s = 0.0;   // added to every frame stamp (capture latency to calibrate; may be < 0)
   double pose_tail_s = 0.1;     // poses continue this long past the last frame
 
   FanGeometry fan = default_sim_fan();

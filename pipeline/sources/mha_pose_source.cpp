@@ -124,8 +124,8 @@ void MhaPoseSource::build(const MhaSequence& seq) {
 }
 
 std::size_t MhaPoseSource::rejected_count(PoseReject why) const {
-  return static_cast<std::size_t>(std::count_if(
-      entries_.begin(), entries_.end(), [&](const Entry& e) { return e.reject == why; }));
+  return static_cast<std::size_t>(std::count_if(entries_.begin(), entries_.end(),
+                                                [&](const Entry& e) { return e.reject == why; }));
 }
 
 PoseSource::ReadResult MhaPoseSource::read(PoseSample* out, PoseReject* why,

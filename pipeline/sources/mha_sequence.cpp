@@ -350,8 +350,7 @@ void MhaSequence::check_header() {
   for (const char* k : {"BinaryDataByteOrderMSB", "ElementByteOrderMSB"}) {
     // Irrelevant for 8-bit data, but a value other than True/False means a damaged header.
     if (const Field* b = find(k))
-      if (!parse_bool(b->value, &flag))
-        fail(b->line, b->key, "'" + b->value + "': not True/False");
+      if (!parse_bool(b->value, &flag)) fail(b->line, b->key, "'" + b->value + "': not True/False");
   }
   if (const Field* c = find("CompressedData")) {
     if (!parse_bool(c->value, &compressed_))
@@ -425,8 +424,8 @@ void MhaSequence::check_data() {
       fail(cs->line, cs->key, quoted_excerpt(cs->value) + " is not a byte count");
     if (static_cast<std::uint64_t>(n) != remaining)
       fail(cs->line, cs->key,
-           "says " + std::to_string(n) + " bytes but the file holds " +
-               std::to_string(remaining) + " after the header (" +
+           "says " + std::to_string(n) + " bytes but the file holds " + std::to_string(remaining) +
+               " after the header (" +
                (static_cast<std::uint64_t>(n) > remaining ? "truncated file" : "trailing bytes") +
                ", or the size is wrong)");
   }
@@ -574,10 +573,10 @@ bool MhaSequence::read_inflate(std::uint8_t* dst) noexcept {
   while (z.avail_out > 0) {
     if (z.avail_in == 0) {
       if (compressed_left_ == 0)
-        return set_error("%s: frame %zu: compressed data ends %u bytes into the frame "
-                         "(truncated data)",
-                         path_.c_str(), next_,
-                         static_cast<unsigned>(frame_bytes() - z.avail_out));
+        return set_error(
+            "%s: frame %zu: compressed data ends %u bytes into the frame "
+            "(truncated data)",
+            path_.c_str(), next_, static_cast<unsigned>(frame_bytes() - z.avail_out));
       const std::size_t want =
           static_cast<std::size_t>(std::min<std::uint64_t>(inf.in_capacity, compressed_left_));
       const std::size_t got = std::fread(inf.in.get(), 1, want, file_.get());
@@ -592,10 +591,10 @@ bool MhaSequence::read_inflate(std::uint8_t* dst) noexcept {
     if (rc == Z_STREAM_END) {
       stream_ended_ = true;
       if (z.avail_out > 0)
-        return set_error("%s: frame %zu: the zlib stream ends %u bytes into the frame "
-                         "(DimSize larger than the data)",
-                         path_.c_str(), next_,
-                         static_cast<unsigned>(frame_bytes() - z.avail_out));
+        return set_error(
+            "%s: frame %zu: the zlib stream ends %u bytes into the frame "
+            "(DimSize larger than the data)",
+            path_.c_str(), next_, static_cast<unsigned>(frame_bytes() - z.avail_out));
       break;
     }
     if (rc == Z_BUF_ERROR && z.avail_in == 0) continue;  // needs more input: loop reads it
@@ -630,16 +629,17 @@ bool MhaSequence::finish_stream() noexcept {
     }
     const int rc = inflate(&z, Z_NO_FLUSH);
     if (z.avail_out == 0)
-      return set_error("%s: the zlib stream holds more pixel data than DimSize's %zu frames "
-                       "(corrupt data, or DimSize too small)",
-                       path_.c_str(), frames_);
+      return set_error(
+          "%s: the zlib stream holds more pixel data than DimSize's %zu frames "
+          "(corrupt data, or DimSize too small)",
+          path_.c_str(), frames_);
     if (rc == Z_STREAM_END) {
       stream_ended_ = true;
       return true;
     }
     if (rc == Z_BUF_ERROR && z.avail_in == 0 && compressed_left_ == 0)
-      return set_error("%s: frame %zu: the zlib stream is truncated (no end marker)",
-                       path_.c_str(), next_);
+      return set_error("%s: frame %zu: the zlib stream is truncated (no end marker)", path_.c_str(),
+                       next_);
     if (rc != Z_OK && rc != Z_BUF_ERROR)
       return set_error("%s: frame %zu: corrupt compressed data (zlib: %s)", path_.c_str(), next_,
                        z.msg ? z.msg : zError(rc));

@@ -139,8 +139,8 @@ class MhaSequence {
   bool compressed_ = false;
   std::string orientation_;
   std::vector<Field> header_;
-  std::vector<FrameField> frame_fields_;    // sorted by (frame, name)
-  std::vector<std::size_t> frame_begin_;    // frame_fields_ range of frame i: [begin[i], begin[i+1])
+  std::vector<FrameField> frame_fields_;  // sorted by (frame, name)
+  std::vector<std::size_t> frame_begin_;  // frame_fields_ range of frame i: [begin[i], begin[i+1])
   std::vector<double> timestamps_;
   std::vector<std::uint8_t> image_ok_;
 

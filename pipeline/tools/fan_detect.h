@@ -21,9 +21,9 @@ namespace echosight {
 
 struct FanEdgeFit {
   double normal_x = 0, normal_y = 0, offset = 0;  // the line normal . p = offset (unit normal)
-  int points = 0;                                  // edge points on it
-  double length_px = 0;                            // extent of those points along the line
-  double rms_px = 0;                               // their distance to the line
+  int points = 0;                                 // edge points on it
+  double length_px = 0;                           // extent of those points along the line
+  double rms_px = 0;                              // their distance to the line
 };
 
 struct FanDetection {
@@ -35,7 +35,7 @@ struct FanDetection {
   double coverage = 0;   // share of content pixels inside the fan
   double precision = 0;  // share of fan pixels that are content
   double iou = 0;
-  FanEdgeFit left, right;             // the two sides (left = smaller x)
+  FanEdgeFit left, right;                          // the two sides (left = smaller x)
   int inner_arc_points = 0, outer_arc_points = 0;  // convex: edge points on the arcs
   double inner_arc_rms_px = 0, outer_arc_rms_px = 0;
 };

@@ -17,7 +17,8 @@ struct Scene {
   double range_px(double angle) const { return 300.0 + 60.0 * std::sin(2.0 * angle); }
 };
 
-// Draws a fan image: background speckle of the given mean, a Gaussian echo (sigma 1.2 px) at
+// Draws a fan image: background speckle (Rayleigh envelope, as a B-mode display shows) of the
+// given mean, a Gaussian echo (sigma 1.2 px) at
 // range R(angle), its reverberation at 2R - r0 (stronger than the first, to make sure the
 // filter keeps the first, not the brightest), and a bright overlay block outside the fan.
 std::vector<std::uint8_t> draw(const FanGeometry& fan, double background, double echo, bool reverb,
@@ -36,7 +37,7 @@ std::vector<std::uint8_t> draw(const FanGeometry& fan, double background, double
       const double dx = x - fan.origin_x_px, dy = y - fan.origin_y_px;
       const double r = std::hypot(dx, dy), a = std::atan2(dx, dy);
       const double R = s.range_px(a);
-      double v = background * speckle(rng);
+      double v = background * std::sqrt(speckle(rng)) / 0.8862;  // Rayleigh, mean `background`
       v += echo * std::exp(-0.5 * std::pow((r - R) / 1.2, 2));
       if (reverb) v += 1.2 * echo * std::exp(-0.5 * std::pow((r - (2 * R - fan.radius_start_px)) / 1.2, 2));
       p = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));

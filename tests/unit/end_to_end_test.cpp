@@ -122,3 +122,16 @@ TEST(EndToEnd, DeterministicBySeed) {
   EXPECT_TRUE(c.voxels.size() != a.voxels.size() ||
               std::memcmp(a.voxels.data(), c.voxels.data(), a.voxels.size() * sizeof(Voxel)) != 0);
 }
+
+// Small enough for ThreadSanitizer: every stage thread runs, drains and finishes; every frame
+// is accounted for.
+TEST(PipelineThreads, TinyScanDrainsAndAccountsEveryFrame) {
+  SimConfig s = quick_sim_config();
+  s.trajectory.pass_length_scale = 0.15;
+  s.trajectory.tilt_angles_deg.clear();
+  s.trajectory.grid_passes = 1;
+  const RunResult r = run(s);
+  EXPECT_GT(r.totals.used, 20u);
+  EXPECT_EQ(r.totals.in, r.totals.used + r.totals.dropped);
+  EXPECT_GT(r.voxels.size(), 500u);
+}

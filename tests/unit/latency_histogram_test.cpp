@@ -17,7 +17,9 @@ TEST(LatencyHistogram, BucketsAreMonotonicAndContainTheirValues) {
   for (std::uint64_t v : {0ULL, 1ULL, 15ULL, 16ULL, 17ULL, 1000ULL, 123456789ULL, 1ULL << 40}) {
     const int i = LatencyHistogram::index_of(v);
     EXPECT_LE(v, LatencyHistogram::upper_edge(i));
-    if (i > 0) EXPECT_GT(v, LatencyHistogram::upper_edge(i - 1));
+    if (i > 0) {
+      EXPECT_GT(v, LatencyHistogram::upper_edge(i - 1));
+    }
   }
 }
 

@@ -20,7 +20,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kUltrasonix = ECHOSIGHT_DATA_DIR "/plus/UltrasonixCurvilinearScanConvertedData.igs.mha";
+const std::string kUltrasonix =
+    ECHOSIGHT_DATA_DIR "/plus/UltrasonixCurvilinearScanConvertedData.igs.mha";
 const std::string kNwire = ECHOSIGHT_DATA_DIR "/plus/NwirePhantomFreehand.igs.mha";
 
 std::string slurp(const std::string& path) {
@@ -169,9 +170,9 @@ TEST(MhaSequence, ReadsNwireCompressedWithTransforms) {
             (std::vector<std::string>{"ProbeToTracker", "ReferenceToTracker", "StylusToTracker"}));
 
   // Seq_Frame0000_ProbeToTrackerTransform as written in the header.
-  const double h[16] = {0.956683, -0.263308, 0.124204, -190.886, 0.269031,  0.962616,
-                        -0.0315089, -98.0911, -0.111264, 0.0635588, 0.991756, -1949.07,
-                        0,         0,         0,         1};
+  const double h[16] = {0.956683,   -0.263308, 0.124204,  -190.886,  0.269031, 0.962616,
+                        -0.0315089, -98.0911,  -0.111264, 0.0635588, 0.991756, -1949.07,
+                        0,          0,         0,         1};
   const auto m = seq.transform(0, "ProbeToTracker");
   ASSERT_TRUE(m);
   for (int r = 0; r < 4; ++r)
@@ -258,25 +259,25 @@ TEST_F(MhaTemp, OpenErrorsNameFileAndKey) {
                     {"DimSize", "not integers"});
   expect_open_error(write("dim0.mha", replace(us, "DimSize = 820 616", "DimSize = 0 616")),
                     {"DimSize", "width and height"});
-  expect_open_error(write("dimneg.mha", replace(us, "616                      5",
-                                                "616                      -5")),
-                    {"DimSize", "frame count"});
+  expect_open_error(
+      write("dimneg.mha", replace(us, "616                      5", "616                      -5")),
+      {"DimSize", "frame count"});
   // DimSize claims more frames than the data holds (and there are no fields for frame 5).
-  expect_open_error(write("dimbig.mha", replace(us, "616                      5",
-                                                "616                      6")),
-                    {"DimSize", "needs 3030720 bytes", "holds 2525600", "truncated"});
-  expect_open_error(write("dimsmall.mha", replace(p.header, "616                      5",
-                                                  "616                      4") +
-                                              p.data),
-                    {"DimSize", "holds 2525600", "DimSize too small"});
+  expect_open_error(
+      write("dimbig.mha", replace(us, "616                      5", "616                      6")),
+      {"DimSize", "needs 3030720 bytes", "holds 2525600", "truncated"});
+  expect_open_error(
+      write("dimsmall.mha",
+            replace(p.header, "616                      5", "616                      4") + p.data),
+      {"DimSize", "holds 2525600", "DimSize too small"});
   // Data cut in the middle of frame 3: detected at open from the file size.
   expect_open_error(write("trunc_data.mha", us.substr(0, us.size() - 820 * 616 - 1000)),
                     {"DimSize", "truncated data"});
   expect_open_error(write("ushort.mha", replace(us, "MET_UCHAR", "MET_USHORT")),
                     {"ElementType", "only MET_UCHAR"});
-  expect_open_error(write("rgb.mha", replace(us, "ElementNumberOfChannels = 1",
-                                             "ElementNumberOfChannels = 3")),
-                    {"ElementNumberOfChannels", "only 1 channel"});
+  expect_open_error(
+      write("rgb.mha", replace(us, "ElementNumberOfChannels = 1", "ElementNumberOfChannels = 3")),
+      {"ElementNumberOfChannels", "only 1 channel"});
   expect_open_error(write("msb.mha", replace(us, "BinaryDataByteOrderMSB = False",
                                              "BinaryDataByteOrderMSB = Maybe")),
                     {"BinaryDataByteOrderMSB", "not True/False"});
@@ -287,9 +288,9 @@ TEST_F(MhaTemp, OpenErrorsNameFileAndKey) {
                     {"line 13", "expected 'Key = Value'"});
   expect_open_error(write("dup.mha", replace(us, "Offset = 0 0 0", "NDims = 3")),
                     {"NDims", "duplicate key"});
-  expect_open_error(write("badseq.mha", replace(us, "Seq_Frame0001_ImageStatus",
-                                                "Seq_FrameX_ImageStatus")),
-                    {"Seq_FrameX_ImageStatus", "malformed per-frame key"});
+  expect_open_error(
+      write("badseq.mha", replace(us, "Seq_Frame0001_ImageStatus", "Seq_FrameX_ImageStatus")),
+      {"Seq_FrameX_ImageStatus", "malformed per-frame key"});
 }
 
 TEST_F(MhaTemp, PerFrameFieldErrors) {
@@ -312,7 +313,8 @@ TEST_F(MhaTemp, PerFrameFieldErrors) {
                "Seq_Frame0003_ProbeToTrackerTransform = zero");
   nw = replace(nw, "Seq_Frame0004_ProbeToTrackerTransform = ",
                "Seq_Frame0004_ProbeToTrackerTransform = nan ");
-  nw = replace(nw, "Seq_Frame0005_ProbeToTrackerTransform = 0.9", "Seq_Frame0005_ProbeToTrackerTransform = 0 0.9");
+  nw = replace(nw, "Seq_Frame0005_ProbeToTrackerTransform = 0.9",
+               "Seq_Frame0005_ProbeToTrackerTransform = 0 0.9");
   nw = replace(nw, "Seq_Frame0006_ProbeToTrackerTransformStatus = OK",
                "Seq_Frame0006_ProbeToTrackerTransformStatus = INVALID");
   nw = drop_line(nw, "Seq_Frame0007_ProbeToTrackerTransform =");
@@ -348,8 +350,8 @@ TEST_F(MhaTemp, CompressedDataErrors) {
   expect_open_error(write("size_large.mha", replace(nw, "CompressedDataSize = 547799",
                                                     "CompressedDataSize = 999999")),
                     {"CompressedDataSize", "says 999999", "truncated"});
-  expect_open_error(write("size_text.mha", replace(nw, "CompressedDataSize = 547799",
-                                                   "CompressedDataSize = lots")),
+  expect_open_error(write("size_text.mha",
+                          replace(nw, "CompressedDataSize = 547799", "CompressedDataSize = lots")),
                     {"CompressedDataSize", "not a byte count"});
   // The file is cut, size field unchanged: caught at open.
   expect_open_error(write("cut.mha", nw.substr(0, nw.size() - 200000)),
@@ -360,10 +362,12 @@ TEST_F(MhaTemp, CompressedDataErrors) {
   garbage[1] = 'Z';
   expect_open_error(write("notzlib.mha", p.header + garbage), {"CompressedData", "zlib"});
   // DimSize far beyond what the compressed bytes can hold.
-  expect_open_error(write("huge.mha", replace(nw, "DimSize = 820 616 97", "DimSize = 30000 30000 97")),
-                    {"DimSize", "more than"});
-  expect_open_error(write("huge2.mha", replace(nw, "DimSize = 820 616 97", "DimSize = 65536 65536 1")),
-                    {"DimSize", "larger than 1 Gi"});
+  expect_open_error(
+      write("huge.mha", replace(nw, "DimSize = 820 616 97", "DimSize = 30000 30000 97")),
+      {"DimSize", "more than"});
+  expect_open_error(
+      write("huge2.mha", replace(nw, "DimSize = 820 616 97", "DimSize = 65536 65536 1")),
+      {"DimSize", "larger than 1 Gi"});
 }
 
 // Damage inside the data block is only visible while streaming: the read fails cleanly.

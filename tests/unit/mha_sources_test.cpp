@@ -18,7 +18,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kUltrasonix = ECHOSIGHT_DATA_DIR "/plus/UltrasonixCurvilinearScanConvertedData.igs.mha";
+const std::string kUltrasonix =
+    ECHOSIGHT_DATA_DIR "/plus/UltrasonixCurvilinearScanConvertedData.igs.mha";
 const std::string kNwire = ECHOSIGHT_DATA_DIR "/plus/NwirePhantomFreehand.igs.mha";
 
 std::string slurp(const std::string& path) {
@@ -133,7 +134,8 @@ TEST_F(MhaSourcesTemp, InvalidImageStatusIsRejectedAndPlaybackGoesOn) {
   std::vector<std::uint8_t> buf(820 * 616);
   std::vector<FrameSource::ReadResult> got;
   FrameInfo info;
-  for (FrameSource::ReadResult r; (r = src.read(buf.data(), &info)) != FrameSource::ReadResult::kEnd;) {
+  for (FrameSource::ReadResult r;
+       (r = src.read(buf.data(), &info)) != FrameSource::ReadResult::kEnd;) {
     got.push_back(r);
     if (r == FrameSource::ReadResult::kRejected) {
       EXPECT_EQ(info.reject, FrameReject::kCorrupt);
@@ -177,12 +179,12 @@ TEST_F(MhaSourcesTemp, CorruptDataGivesOneRejectionThenEnd) {
 }
 
 // Seq_Frame0000 of NwirePhantomFreehand.igs.mha, copied from the header.
-const double kProbe0[16] = {0.956683, -0.263308, 0.124204, -190.886, 0.269031, 0.962616,
-                            -0.0315089, -98.0911, -0.111264, 0.0635588, 0.991756, -1949.07,
-                            0, 0, 0, 1};
-const double kRef0[16] = {0.260287, 0.964665, 0.0408926, -208.632, -0.96117, 0.262899,
+const double kProbe0[16] = {0.956683,   -0.263308, 0.124204,  -190.886,  0.269031, 0.962616,
+                            -0.0315089, -98.0911,  -0.111264, 0.0635588, 0.991756, -1949.07,
+                            0,          0,         0,         1};
+const double kRef0[16] = {0.260287,   0.964665, 0.0408926,  -208.632,   -0.96117, 0.262899,
                           -0.0838866, -115.511, -0.0916731, -0.0174702, 0.995636, -1992.7,
-                          0, 0, 0, 1};
+                          0,          0,        0,          1};
 
 TEST(MhaPoseSource, ProbeToReferenceInMetres) {
   MhaPoseSource src(kNwire);
@@ -294,7 +296,8 @@ TEST_F(MhaSourcesTemp, DamagedTransformsAreCountedPerFrame) {
   PoseReject why;
   std::uint64_t where;
   int poses = 0;
-  for (PoseSource::ReadResult r; (r = src.read(&p, &why, &where)) != PoseSource::ReadResult::kEnd;) {
+  for (PoseSource::ReadResult r;
+       (r = src.read(&p, &why, &where)) != PoseSource::ReadResult::kEnd;) {
     if (r == PoseSource::ReadResult::kRejected)
       rejected.emplace_back(where, why);
     else

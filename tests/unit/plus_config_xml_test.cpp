@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
+#include <fstream>
+#include <random>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -21,7 +24,8 @@ void expect_parse_error(const std::string& xml, std::initializer_list<const char
   } catch (const std::runtime_error& e) {
     const std::string m = e.what();
     EXPECT_NE(m.find("test.xml"), std::string::npos) << m;
-    for (const char* n : needles) EXPECT_NE(m.find(n), std::string::npos) << "'" << n << "' not in: " << m;
+    for (const char* n : needles)
+      EXPECT_NE(m.find(n), std::string::npos) << "'" << n << "' not in: " << m;
   }
 }
 
@@ -29,9 +33,9 @@ TEST(PlusConfigXml, ReadsTheNwireDeviceSet) {
   const PlusConfigXml c = PlusConfigXml::load(kDeviceSet);
   ASSERT_EQ(c.transforms().size(), 2u);
   // <Transform From="Image" To="Probe" Matrix="..."/>, values as in the file (CRLF, multi-line).
-  const double image_to_probe[16] = {-0.0094, -0.0739, -0.0028, -103.5322, 0.0774, -0.0076,
-                                     -0.0049, -43.1227, 0.0046,  -0.0032,  0.0760, -93.3,
-                                     0,       0,       0,       1};
+  const double image_to_probe[16] = {-0.0094, -0.0739,  -0.0028, -103.5322, 0.0774, -0.0076,
+                                     -0.0049, -43.1227, 0.0046,  -0.0032,   0.0760, -93.3,
+                                     0,       0,        0,       1};
   const Eigen::Matrix4d m = c.transform("Image", "Probe");
   for (int r = 0; r < 4; ++r)
     for (int k = 0; k < 4; ++k) EXPECT_DOUBLE_EQ(m(r, k), image_to_probe[r * 4 + k]);
@@ -76,8 +80,7 @@ TEST(PlusConfigXml, MissingFile) {
     PlusConfigXml::load("/nonexistent/device.xml");
     FAIL();
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/device.xml: cannot open"),
-              std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/device.xml: cannot open"), std::string::npos)
         << e.what();
   }
 }
@@ -102,20 +105,27 @@ TEST(PlusConfigXml, FanAttributesAndEntities) {
 TEST(PlusConfigXml, BrokenFilesGiveClearErrors) {
   const std::string head = "<PlusConfiguration>\n<CoordinateDefinitions>\n";
   const std::string tail = "</CoordinateDefinitions>\n</PlusConfiguration>\n";
-  expect_parse_error(head + "<Transform From=\"Image\" To=\"Probe\" Matrix=\"1 0 0 0 1\"/>\n" + tail,
-                     {"line 3", "Matrix", "5 numbers, expected 16"});
-  expect_parse_error(head + "<Transform From=\"Image\" To=\"Probe\" Matrix=\"1 0 0 0 0 1 0 0 0 0 "
-                            "1 0 0 0 0 x\"/>\n" + tail,
+  expect_parse_error(
+      head + "<Transform From=\"Image\" To=\"Probe\" Matrix=\"1 0 0 0 1\"/>\n" + tail,
+      {"line 3", "Matrix", "5 numbers, expected 16"});
+  expect_parse_error(head +
+                         "<Transform From=\"Image\" To=\"Probe\" Matrix=\"1 0 0 0 0 1 0 0 0 0 "
+                         "1 0 0 0 0 x\"/>\n" +
+                         tail,
                      {"line 3", "not numbers"});
-  expect_parse_error(head + "<Transform From=\"Image\" To=\"Probe\" Matrix=\"1 0 0 0 0 1 0 0 0 0 "
-                            "1 0 0 0 0 nan\"/>\n" + tail,
+  expect_parse_error(head +
+                         "<Transform From=\"Image\" To=\"Probe\" Matrix=\"1 0 0 0 0 1 0 0 0 0 "
+                         "1 0 0 0 0 nan\"/>\n" +
+                         tail,
                      {"not numbers"});
   expect_parse_error(head + "<Transform From=\"Image\" Matrix=\"1\"/>\n" + tail,
                      {"line 3", "From and To"});
   expect_parse_error(head + "<Transform From=\"Image\" To=\"Probe\"/>\n" + tail, {"no Matrix"});
-  expect_parse_error(head + "<Transform From=\"Image\" To=\"Probe\" Matrix=\"1 0 0 0 0 1 0 0 0 "
-                            "0 1 0 0 0 0 1\"/>\n<Transform From=\"Image\" To=\"Probe\" "
-                            "Matrix=\"1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\"/>\n" + tail,
+  expect_parse_error(head +
+                         "<Transform From=\"Image\" To=\"Probe\" Matrix=\"1 0 0 0 0 1 0 0 0 "
+                         "0 1 0 0 0 0 1\"/>\n<Transform From=\"Image\" To=\"Probe\" "
+                         "Matrix=\"1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\"/>\n" +
+                         tail,
                      {"line 4", "defined twice"});
   expect_parse_error(head + "<Transform From=\"Image\n", {"line 3", "unterminated quote"});
   expect_parse_error(head + "<Transform From=Image/>\n" + tail, {"must be quoted"});
@@ -131,6 +141,31 @@ TEST(PlusConfigXml, BrokenFilesGiveClearErrors) {
                      {"ClipRectangleSize", "whole pixels"});
   expect_parse_error("<VolumeReconstruction OutputSpacing=\"0.5 0.5\"/>",
                      {"OutputSpacing", "2 numbers, expected 3"});
+}
+
+// Damaged copies of the real file: parse() either succeeds or throws std::runtime_error.
+TEST(PlusConfigXml, FuzzedFilesNeverCrash) {
+  std::ifstream in(kDeviceSet, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  const std::string good = ss.str();
+  std::mt19937 rng(99);
+  for (int iter = 0; iter < 2000; ++iter) {
+    std::string bad = good;
+    if (iter % 3 == 0) {
+      bad.resize(rng() % bad.size());
+    } else if (iter % 3 == 1) {
+      for (int k = 0; k < 4; ++k) bad[rng() % bad.size()] = "<>\"'=&;/ x1!-?["[rng() % 15];
+    } else {
+      bad.erase(rng() % bad.size(), 1 + rng() % 20);
+    }
+    try {
+      const PlusConfigXml c = PlusConfigXml::parse(bad, "fuzz.xml");
+      (void)c.find_transform("Image", "Probe");
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("fuzz.xml"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace

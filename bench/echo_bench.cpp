@@ -1,0 +1,235 @@
+// echosight_bench_echo: the per-frame kernels on one core.
+//   echo filter alone (frames/s), back-projection alone (points/s), echo filter +
+//   back-projection together (frames/s, target: at least 3000 frames/s on one core).
+// Inputs: 820 x 616 fan frames rendered by the simulator once at start-up (or synthesized with
+// --frames-from synthetic, or when the simulator is not available), cycled through so each
+// iteration reads a frame that is not hot in cache, as the pipeline's echo filter does.
+// Kernels and parameters are the daemon's defaults (the config with no file).
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bench_common.h"
+#include "config/config.h"
+#include "echo/back_projector.h"
+#include "echo/echo_filter.h"
+#include "fan_frames.h"
+#include "gbench_collect.h"
+#include "geometry/rigid.h"
+#include "runtime/clock.h"
+
+using namespace echosight;
+using namespace echosight::bench;
+
+namespace {
+
+struct Inputs {
+  FrameSet set;
+  std::unique_ptr<EchoFilter> filter;
+  std::unique_ptr<BackProjector> projector;
+  std::vector<std::unique_ptr<EchoBatchMsg>> batches;  // each frame's echoes and pose
+  std::unique_ptr<PointBatchMsg> points;
+  double echoes_per_frame = 0;
+};
+
+void set_pose(EchoBatchMsg* b, const Eigen::Isometry3d& pose) {
+  to_arrays(pose, b->tracked_to_base_position_m, b->tracked_to_base_xyzw);
+}
+
+void bm_echo_filter(benchmark::State& state, Inputs* in) {
+  const std::size_t n = in->set.frames.size();
+  std::size_t i = 0;
+  Echo out[kMaxBeams];
+  EchoFrameStats stats;
+  for (auto _ : state) {
+    const std::uint32_t c = in->filter->process(in->set.frames[i].data(), out, &stats);
+    benchmark::DoNotOptimize(c);
+    benchmark::ClobberMemory();
+    if (++i == n) i = 0;
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.SetLabel("frames");
+}
+
+void bm_back_projection(benchmark::State& state, Inputs* in) {
+  const std::size_t n = in->batches.size();
+  std::size_t i = 0;
+  std::int64_t points = 0;
+  for (auto _ : state) {
+    points += in->projector->project(*in->batches[i], in->points.get());
+    benchmark::ClobberMemory();
+    if (++i == n) i = 0;
+  }
+  state.SetItemsProcessed(points);
+  state.counters["frames_per_second"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.SetLabel("points");
+}
+
+void bm_echo_plus_back_projection(benchmark::State& state, Inputs* in) {
+  const std::size_t n = in->set.frames.size();
+  std::size_t i = 0;
+  EchoBatchMsg batch;
+  EchoFrameStats stats;
+  std::int64_t points = 0;
+  for (auto _ : state) {
+    // What the echo filter and back-projector stages do per frame, minus the rings.
+    batch.count = in->filter->process(in->set.frames[i].data(), batch.echoes, &stats);
+    set_pose(&batch, in->set.poses[i]);
+    points += in->projector->project(batch, in->points.get());
+    benchmark::ClobberMemory();
+    if (++i == n) i = 0;
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.counters["points_per_second"] =
+      benchmark::Counter(static_cast<double>(points), benchmark::Counter::kIsRate);
+  state.SetLabel("frames");
+}
+
+void usage() {
+  std::printf(
+      "echosight_bench_echo: echo filter and back-projection throughput on one core.\n"
+      "usage: echosight_bench_echo [options] [Google Benchmark flags]\n%s"
+      "  --frames N          input frames, cycled through (default 48)\n"
+      "  --frames-from SRC   sim (default; falls back to synthetic if the simulator fails) or "
+      "synthetic\n\n",
+      common_usage());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  BenchArgs args = parse_bench_args(&argc, argv);
+  int n_frames = 48;
+  std::string from = "sim";
+  {
+    int out = 1;
+    for (int i = 1; i < argc; ++i) {
+      if (std::strcmp(argv[i], "--frames") == 0 && i + 1 < argc)
+        n_frames = std::atoi(argv[++i]);
+      else if (std::strcmp(argv[i], "--frames-from") == 0 && i + 1 < argc)
+        from = argv[++i];
+      else
+        argv[out++] = argv[i];
+    }
+    argc = out;
+    argv[out] = nullptr;
+  }
+  if (args.help) usage();
+  benchmark::Initialize(&argc, argv);  // exits on --help
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
+  if (n_frames < 1 || (from != "sim" && from != "synthetic")) {
+    usage();
+    return 2;
+  }
+  const int core = pin_to_one_core(args.core);
+
+  const ConfigResult cr = load_config("");
+  if (!cr.errors.empty()) {
+    std::fprintf(stderr, "echosight_bench_echo: default config invalid: %s\n",
+                 cr.errors[0].c_str());
+    return 1;
+  }
+  const Config& cfg = cr.config;
+  Inputs in;
+  const TimeNs t0 = monotonic_ns();
+  if (from == "sim") {
+    std::string why;
+    in.set = simulator_frames(cfg, n_frames, &why);
+    if (in.set.frames.empty())
+      std::fprintf(
+          stderr,
+          "echosight_bench_echo: simulator frames unavailable (%s); using synthetic frames\n",
+          why.c_str());
+  }
+  if (in.set.frames.empty()) in.set = synthetic_frames(cfg.fan, n_frames, 11);
+  std::fprintf(stderr,
+               "echosight_bench_echo: %zu frames %dx%d from %s in %.1f s, pinned to CPU %d\n",
+               in.set.frames.size(), in.set.width, in.set.height, in.set.origin.c_str(),
+               seconds_from_ns(monotonic_ns() - t0), core);
+
+  in.filter = std::make_unique<EchoFilter>(cfg.fan, cfg.echo);
+  in.projector = std::make_unique<BackProjector>(cfg.fan, cfg.echo.beams, cfg.image_to_probe,
+                                                 cfg.probe_to_flange);
+  in.points = std::make_unique<PointBatchMsg>();
+  std::uint64_t echoes = 0;
+  for (std::size_t i = 0; i < in.set.frames.size(); ++i) {
+    auto b = std::make_unique<EchoBatchMsg>();
+    EchoFrameStats stats;
+    b->count = in.filter->process(in.set.frames[i].data(), b->echoes, &stats);
+    b->frame_seq = i;
+    set_pose(b.get(), in.set.poses[i]);
+    echoes += b->count;
+    in.batches.push_back(std::move(b));
+  }
+  in.echoes_per_frame = static_cast<double>(echoes) / static_cast<double>(in.set.frames.size());
+  std::fprintf(stderr, "echosight_bench_echo: %.1f echoes per frame of %d beams\n",
+               in.echoes_per_frame, cfg.echo.beams);
+  if (in.echoes_per_frame < 0.1 * cfg.echo.beams)
+    std::fprintf(stderr,
+                 "echosight_bench_echo: warning: fewer than 10%% of the beams have an echo; "
+                 "the figures would not be representative\n");
+
+  benchmark::RegisterBenchmark("echo_filter", bm_echo_filter, &in)->MinTime(1.0);
+  benchmark::RegisterBenchmark("back_projection", bm_back_projection, &in)->MinTime(1.0);
+  benchmark::RegisterBenchmark("echo_filter_plus_back_projection", bm_echo_plus_back_projection,
+                               &in)
+      ->MinTime(1.0);
+  CollectingReporter rep;
+  benchmark::RunSpecifiedBenchmarks(&rep);
+  benchmark::Shutdown();
+
+  const std::string frames_desc = json_string(in.set.origin);
+  auto common_details = [&](Comparison* c) {
+    c->details.emplace_back("frames_source", frames_desc);
+    c->details.emplace_back("frames", std::to_string(in.set.frames.size()));
+    c->details.emplace_back("image_size", json_string(std::to_string(in.set.width) + "x" +
+                                                      std::to_string(in.set.height)));
+    c->details.emplace_back("beams", std::to_string(cfg.echo.beams));
+    c->details.emplace_back("samples_per_beam", std::to_string(cfg.echo.samples));
+    c->details.emplace_back("echoes_per_frame", json_number(in.echoes_per_frame));
+    c->details.emplace_back("pinned_cpu", std::to_string(core));
+    c->details.emplace_back("timing",
+                            json_string("Google Benchmark, CPU time of the pinned thread"));
+  };
+  try {
+    if (rep.ran("echo_filter")) {
+      Comparison c = make_comparison("echo_filter_frames", "frames/s", "higher",
+                                     rep.items_per_second("echo_filter"));
+      c.description = "EchoFilter::process on one 820x616 frame (daemon defaults), one core";
+      common_details(&c);
+      write_comparison(args.out_dir, c);
+    }
+    if (rep.ran("back_projection")) {
+      Comparison c = make_comparison("back_projection_points", "points/s", "higher",
+                                     rep.items_per_second("back_projection"));
+      c.description =
+          "BackProjector::project of one frame's echoes (pose from the batch), one core";
+      common_details(&c);
+      c.details.emplace_back("frames_per_second",
+                             json_number(rep.counter("back_projection", "frames_per_second")));
+      write_comparison(args.out_dir, c);
+    }
+    if (rep.ran("echo_filter_plus_back_projection")) {
+      Comparison c =
+          make_comparison("echo_filter_plus_back_projection_frames", "frames/s", "higher",
+                          rep.items_per_second("echo_filter_plus_back_projection"));
+      c.description = "echo filter then back-projection of each frame, one core";
+      c.targets.push_back(
+          {"echo filter + back-projection at least 3000 frames/s on one core", "", 3000});
+      common_details(&c);
+      c.details.emplace_back(
+          "points_per_second",
+          json_number(rep.counter("echo_filter_plus_back_projection", "points_per_second")));
+      write_comparison(args.out_dir, c);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "echosight_bench_echo: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,52 @@
+#pragma once
+// A Google Benchmark console reporter that also keeps every run's result, so a bench binary
+// can turn them into comparison JSON files after RunSpecifiedBenchmarks().
+#include <benchmark/benchmark.h>
+#include <unistd.h>
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace echosight::bench {
+
+class CollectingReporter : public benchmark::ConsoleReporter {
+ public:
+  // Colours only on a terminal (RunSpecifiedBenchmarks adjusts only its own default reporter).
+  CollectingReporter() : ConsoleReporter(isatty(STDOUT_FILENO) ? OO_ColorTabular : OO_Tabular) {}
+
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& r : runs) {
+      if (r.error_occurred) continue;
+      // With --benchmark_repetitions the median aggregate stands for the benchmark.
+      if (r.run_type == Run::RT_Aggregate && r.aggregate_name != "median") continue;
+      const std::string name = r.run_name.function_name;
+      if (r.run_type == Run::RT_Aggregate || results_.count(name) == 0 || !has_median_[name]) {
+        results_[name] = r;
+        has_median_[name] = r.run_type == Run::RT_Aggregate;
+      }
+    }
+    ConsoleReporter::ReportRuns(runs);
+  }
+  // items_per_second of the benchmark registered under name (0 when it did not run).
+  double items_per_second(const std::string& name) const {
+    return counter(name, "items_per_second");
+  }
+  double counter(const std::string& name, const std::string& key) const {
+    const auto it = results_.find(name);
+    if (it == results_.end()) return 0;
+    const auto c = it->second.counters.find(key);
+    return c == it->second.counters.end() ? 0 : c->second.value;
+  }
+  bool ran(const std::string& name) const { return results_.count(name) != 0; }
+  std::int64_t iterations(const std::string& name) const {
+    const auto it = results_.find(name);
+    return it == results_.end() ? 0 : static_cast<std::int64_t>(it->second.iterations);
+  }
+
+ private:
+  std::map<std::string, Run> results_;
+  std::map<std::string, bool> has_median_;
+};
+
+}  // namespace echosight::bench

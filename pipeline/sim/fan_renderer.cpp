@@ -1,0 +1,385 @@
+#include "sim/fan_renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+#include "sim/scanner_overlay.h"
+#include "sim/sim_random.h"
+
+namespace echosight {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+// Standard normal quantile by bisection on erfc (construction only).
+double normal_quantile(double u) {
+  double lo = -9, hi = 9;
+  for (int i = 0; i < 80; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    if (0.5 * std::erfc(-mid / std::sqrt(2.0)) < u) lo = mid; else hi = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+}  // namespace
+
+FanRenderer::FanRenderer(std::shared_ptr<const Simulation> sim)
+    : sim_(std::move(sim)), rc_(sim_->config().render) {
+  const SimConfig& c = sim_->config();
+  const FanGeometry& fan = c.fan;
+  if (fan.kind != FanGeometry::Kind::kConvex)
+    throw std::invalid_argument("sim: FanRenderer renders convex fans only");
+  w_ = fan.image_width;
+  h_ = fan.image_height;
+  noise_ = c.noise;
+  seed_ = c.seed;
+  r0_ = fan.radius_start_px;
+  r_stop_ = fan.radius_stop_px;
+  dr_ = rc_.aline_step_px;
+  depth_scale_ = rc_.scanner_speed_of_sound_mps / rc_.speed_of_sound_mps;
+  const double span = fan.angle_max_rad - fan.angle_min_rad;
+  // Auto: two beams per pixel of arc at mid-range (about one per pixel at the deepest row).
+  beams_ = rc_.render_beams > 0
+               ? rc_.render_beams
+               : static_cast<int>(std::ceil(2.0 * span * 0.5 * (r0_ + r_stop_))) | 1;
+  elev_ = rc_.elevation_rays;
+  // One sample past radius_stop for the bilinear taps, padded to a multiple of 8 (blur_beams).
+  samples_ = (static_cast<int>(std::ceil((r_stop_ - r0_) / dr_)) + 2 + 7) / 8 * 8;
+
+  // Per-beam rays in the probe frame: the pixel apex and direction through ImageToProbe.
+  const Eigen::Matrix3d L = c.image_to_probe.linear();
+  origin_p_.resize(static_cast<std::size_t>(beams_));
+  dir_p_.resize(static_cast<std::size_t>(beams_));
+  m_per_px_.resize(static_cast<std::size_t>(beams_));
+  double mean_mpp = 0;
+  for (int b = 0; b < beams_; ++b) {
+    double sx, sy, dx, dy;
+    fan.beam(b, beams_, &sx, &sy, &dx, &dy);
+    const Eigen::Vector3d dv = L * Eigen::Vector3d(dx, dy, 0);
+    origin_p_[b] = c.image_to_probe * Eigen::Vector3d(sx, sy, 0);
+    m_per_px_[b] = dv.norm();
+    dir_p_[b] = dv / m_per_px_[b];
+    mean_mpp += m_per_px_[b] / beams_;
+  }
+  // Elevation rays: parallel, spread across the slice's FWHM, Gaussian weights.
+  const Eigen::Vector3d normal = L.col(0).cross(L.col(1)).normalized();
+  const double sigma_e = std::max(rc_.slice_thickness_m / 2.3548, 1e-12);
+  double wsum = 0;
+  for (int k = 0; k < elev_; ++k) {
+    const double off =
+        elev_ == 1 ? 0.0 : rc_.slice_thickness_m * (static_cast<double>(k) / (elev_ - 1) - 0.5);
+    elev_offset_p_.push_back(off * normal);
+    elev_weight_.push_back(std::exp(-0.5 * off * off / (sigma_e * sigma_e)));
+    wsum += elev_weight_.back();
+  }
+  for (double& w : elev_weight_) w /= wsum;
+
+  // Lateral blur: two box passes of width 2h+1 make a triangle of FWHM about 2h+1 beams.
+  const double beam_step_deg = span / (beams_ - 1) * 180.0 / kPi;
+  blur_half_ = static_cast<int>(std::lround(0.5 * (rc_.lateral_beamwidth_deg / beam_step_deg - 1)));
+  blur_half_ = std::clamp(blur_half_, 0, beams_ / 4);
+
+  const std::size_t n = static_cast<std::size_t>(beams_) * static_cast<std::size_t>(samples_);
+  aline_.reset(new float[n]());
+  scratch_.reset(new float[2 * static_cast<std::size_t>(2 * blur_half_ + 2) * samples_]());
+  acc_.reset(new double[2 * static_cast<std::size_t>(samples_)]());
+  background_.reset(new float[static_cast<std::size_t>(samples_)]);
+  scatter_.reset(new float[static_cast<std::size_t>(samples_)]);
+  attenuation_.reset(new float[static_cast<std::size_t>(samples_)]);
+  // Sample j lies (j * dr) pixels below the face, i.e. j * dr * m/px / depth_scale metres.
+  const double m_per_sample = dr_ * mean_mpp / depth_scale_;
+  for (int j = 0; j < samples_; ++j) {
+    const double depth_m = j * m_per_sample;
+    attenuation_[j] = static_cast<float>(std::pow(10.0, -rc_.attenuation_db_per_cm * depth_m * 100.0 / 20.0));
+    scatter_[j] = static_cast<float>(rc_.volume_scatter * attenuation_[j]);
+    background_[j] = static_cast<float>(scatter_[j] + rc_.ringdown_amp * std::exp(-depth_m / rc_.ringdown_m));
+  }
+  // Axial PSF in samples (the scanner's depth axis is stretched by depth_scale too).
+  const double sigma_s = rc_.axial_sigma_m / m_per_sample;
+  kernel_half_ = static_cast<int>(std::ceil(4.0 * sigma_s));
+  const int taps = 2 * kernel_half_ + 1;
+  kernel_.reset(new float[static_cast<std::size_t>(kPhases * taps)]);
+  for (int p = 0; p < kPhases; ++p)
+    for (int m = 0; m < taps; ++m) {
+      const double x = (m - kernel_half_) - static_cast<double>(p) / kPhases;
+      kernel_[p * taps + m] = static_cast<float>(std::exp(-0.5 * x * x / (sigma_s * sigma_s)));
+    }
+  tail_decay_ = std::exp(-m_per_sample / rc_.gravel_tail_m);
+  tail_rise_ = std::exp(-1.0 / sigma_s);
+
+  // Pixel taps: every pixel the fan contains, its (beam, sample) bilinear corner and weights.
+  std::vector<PixelTap> taps_v;
+  taps_v.reserve(static_cast<std::size_t>(w_) * h_ / 2);
+  for (int y = 0; y < h_; ++y)
+    for (int x = 0; x < w_; ++x) {
+      if (!fan.contains(x, y)) continue;
+      const double dx = x - fan.origin_x_px, dy = y - fan.origin_y_px;
+      const double r = std::hypot(dx, dy), a = std::atan2(dx, dy);
+      const double fb = (a - fan.angle_min_rad) / span * (beams_ - 1);
+      const double fj = (r - r0_) / dr_;
+      const int b0 = std::clamp(static_cast<int>(std::floor(fb)), 0, beams_ - 2);
+      const int j0 = std::clamp(static_cast<int>(std::floor(fj)), 0, samples_ - 2);
+      PixelTap t;
+      t.pixel = static_cast<std::uint32_t>(y * w_ + x);
+      t.offset = static_cast<std::uint32_t>(b0 * samples_ + j0);
+      t.wb = static_cast<float>(std::clamp(fb - b0, 0.0, 1.0));
+      t.wr = static_cast<float>(std::clamp(fj - j0, 0.0, 1.0));
+      taps_v.push_back(t);
+    }
+  // In A-line order, so the pixel pass streams through the A-lines (the frame it writes at
+  // random fits in the L2 cache; the A-lines do not).
+  std::sort(taps_v.begin(), taps_v.end(),
+            [](const PixelTap& a, const PixelTap& b) { return a.offset < b.offset; });
+  tap_count_ = taps_v.size();
+  taps_.reset(new PixelTap[tap_count_]);
+  std::copy(taps_v.begin(), taps_v.end(), taps_.get());
+
+  overlay_.reset(new std::uint8_t[static_cast<std::size_t>(w_) * h_]);
+  if (rc_.overlays)
+    draw_scanner_overlay(fan, mean_mpp * 1e3, overlay_.get());  // ticks per displayed cm
+  else
+    std::memset(overlay_.get(), 0, static_cast<std::size_t>(w_) * h_);
+
+  // Speckle: Rayleigh amplitude of unit mean (fully developed speckle, Goodman); noise: N(0,1).
+  double mean = 0;
+  for (int i = 0; i < 4096; ++i) {
+    const double u = (i + 0.5) / 4096.0;
+    speckle_lut_[i] = static_cast<float>(std::sqrt(-2.0 * std::log(1.0 - u)));
+    mean += speckle_lut_[i] / 4096.0;
+    gauss_lut_[i] = static_cast<float>(normal_quantile(u));
+  }
+  for (float& s : speckle_lut_) s = static_cast<float>(s / mean);
+  // Log compression: amplitude 1 -> 255, -dynamic_range dB -> 0.
+  for (int i = 0; i < kCompressSize; ++i) {
+    const double a = static_cast<double>(i) / (kCompressSize - 1);
+    const double g = a > 0 ? 255.0 * (1.0 + 20.0 * std::log10(a) / rc_.dynamic_range_db) : 0.0;
+    compress_lut_[i] = static_cast<std::uint8_t>(std::clamp(std::lround(g), 0L, 255L));
+  }
+}
+
+double FanRenderer::surface_amplitude(SurfaceKind kind, double c) const noexcept {
+  c = std::clamp(c, 0.0, 1.0);
+  switch (kind) {
+    case SurfaceKind::kBed:
+      return rc_.gravel_reflectivity *
+             (rc_.gravel_specular * std::pow(c, rc_.gravel_specular_exp) + rc_.gravel_diffuse * c);
+    case SurfaceKind::kWall:
+      return rc_.wall_reflectivity *
+             (rc_.object_specular * std::pow(c, rc_.object_specular_exp) + rc_.object_diffuse * c);
+    case SurfaceKind::kObject:
+      return rc_.object_reflectivity *
+             (rc_.object_specular * std::pow(c, rc_.object_specular_exp) + rc_.object_diffuse * c);
+    case SurfaceKind::kNone:
+      break;
+  }
+  return 0.0;
+}
+
+void FanRenderer::splat(float* line, double j, double amp) const noexcept {
+  const double fl = std::floor(j);
+  int p = static_cast<int>(std::lround((j - fl) * kPhases));
+  int base = static_cast<int>(fl) - kernel_half_;
+  if (p == kPhases) {
+    p = 0;
+    ++base;
+  }
+  const int taps = 2 * kernel_half_ + 1;
+  const float* k = kernel_.get() + p * taps;
+  const int m0 = std::max(0, -base), m1 = std::min(taps, samples_ - base);
+  const float a = static_cast<float>(amp);
+  for (int m = m0; m < m1; ++m) line[base + m] += a * k[m];
+}
+
+void FanRenderer::splat_tail(float* line, double j, double amp) const noexcept {
+  // Scatter from inside the gravel: exp(-x / tail) after the surface, with a smooth onset over
+  // the axial PSF so the surface echo's peak stays at the surface.
+  int s = static_cast<int>(std::ceil(j));
+  double v = amp * std::pow(tail_decay_, s - j), rise = std::pow(tail_rise_, s - j);
+  for (; s < samples_ && v > 1e-4; ++s) {  // 1e-4: 30 dB under the display floor
+    line[s] += static_cast<float>(v * (1.0 - rise));
+    v *= tail_decay_;
+    rise *= tail_rise_;
+  }
+}
+
+void FanRenderer::cast_rays(const Eigen::Isometry3d& T) noexcept {
+  const Scene& scene = sim_->scene();
+  const Eigen::Matrix3d R = T.linear();
+  const double shadow = rc_.shadow;
+  // Per beam: cast the elevation rays first, then write the A-line once (background with the
+  // shadow cuts), then add the echoes. Fixed-size scratch: no allocation.
+  struct Echo {
+    double j, amp;
+    bool tail;
+  };
+  constexpr int kMaxEchoes = 9 * (3 + 4);  // elevation rays x (hit, bed, bed tail, reverbs)
+  Echo echoes[kMaxEchoes];
+  double cut_j[9], cut_w[9];
+  for (int b = 0; b < beams_; ++b) {
+    float* line = aline_.get() + static_cast<std::size_t>(b) * samples_;
+    const Eigen::Vector3d ob = T * origin_p_[b];
+    const Eigen::Vector3d d = R * dir_p_[b];
+    const double mpp = m_per_px_[b];
+    const double t0 = r0_ * mpp, t1 = t0 + (r_stop_ - r0_) * mpp / depth_scale_;
+    const double to_sample = depth_scale_ / (mpp * dr_);  // metres along the ray -> samples
+    int n_echo = 0, n_cut = 0;
+    auto att = [&](double j) {
+      return attenuation_[std::clamp(static_cast<int>(std::lround(j)), 0, samples_ - 1)];
+    };
+    for (int k = 0; k < elev_; ++k) {
+      const double w = elev_weight_[k];
+      RayCast rc;
+      scene.cast(ob + R * elev_offset_p_[k], d, t0, t1, &rc);
+      if (!rc.first.hit) continue;
+      const double j = (rc.first.t - t0) * to_sample;
+      const double a0 = surface_amplitude(rc.first.kind, std::fabs(rc.first.normal.dot(d)));
+      echoes[n_echo++] = {j, w * a0 * att(j), false};
+      // No talc inside a solid: behind the hit only the shadowed share of the scatter remains.
+      cut_j[n_cut] = j;
+      cut_w[n_cut++] = w * (1.0 - shadow);
+      if (rc.first.kind == SurfaceKind::kBed) {
+        echoes[n_echo++] = {j, w * a0 * att(j) * rc_.gravel_tail_amp, true};
+      } else if (rc.bed_behind.hit) {
+        const double jb = (rc.bed_behind.t - t0) * to_sample;
+        const double ab =
+            w * shadow * surface_amplitude(SurfaceKind::kBed, std::fabs(rc.bed_behind.normal.dot(d))) * att(jb);
+        echoes[n_echo++] = {jb, ab, false};
+        echoes[n_echo++] = {jb, ab * rc_.gravel_tail_amp, true};
+      }
+      // Reverberation: the echo bounces between face and reflector, m round trips.
+      double am = a0;
+      for (int m = 2; m <= rc_.reverb_count + 1; ++m) {
+        am *= rc_.reverb_coeff * a0;
+        const double jm = m * j;
+        if (jm >= samples_ - 1) break;
+        echoes[n_echo++] = {jm, w * am * att(jm), false};
+      }
+    }
+    // Background, cut step by step at each (sorted) hit.
+    for (int i = 1; i < n_cut; ++i)
+      for (int m = i; m > 0 && cut_j[m] < cut_j[m - 1]; --m) {
+        std::swap(cut_j[m], cut_j[m - 1]);
+        std::swap(cut_w[m], cut_w[m - 1]);
+      }
+    int s = 0;
+    float cut = 0;
+    for (int c = 0; c <= n_cut; ++c) {
+      const int end = c < n_cut ? std::clamp(static_cast<int>(std::ceil(cut_j[c])), 0, samples_) : samples_;
+      for (; s < end; ++s) line[s] = background_[s] - cut * scatter_[s];
+      if (c < n_cut) cut += static_cast<float>(cut_w[c]);
+    }
+    for (int e = 0; e < n_echo; ++e) {
+      if (echoes[e].tail) splat_tail(line, echoes[e].j, echoes[e].amp);
+      else splat(line, echoes[e].j, echoes[e].amp);
+    }
+  }
+}
+
+namespace {
+// Row kernels of the blur. n is a multiple of 8 (samples_ is padded): the fixed 8-wide inner
+// loops let GCC vectorise at -O2, whose cost model refuses loops that need a scalar epilogue.
+void add_row(double* __restrict acc, const float* __restrict r, int n) noexcept {
+  for (int s = 0; s < n; s += 8)
+    for (int k = 0; k < 8; ++k) acc[s + k] += r[s + k];
+}
+void slide_row(double* __restrict acc, const float* __restrict add, const float* __restrict sub,
+               int n) noexcept {
+  for (int s = 0; s < n; s += 8)
+    for (int k = 0; k < 8; ++k) acc[s + k] += static_cast<double>(add[s + k]) - sub[s + k];
+}
+void scale_row(const double* __restrict acc, float* __restrict out, double inv, int n) noexcept {
+  for (int s = 0; s < n; s += 8)
+    for (int k = 0; k < 8; ++k) out[s + k] = static_cast<float>(acc[s + k] * inv);
+}
+}  // namespace
+
+void FanRenderer::blur_beams() noexcept {
+  // Two box passes of width 2h+1 across beams (edges clamped), fused in one sweep over the
+  // A-lines: pass 1 keeps its rows in a ring of 2h+2 A-lines, pass 2 runs h rows behind it and
+  // writes back in place; the originals it overwrites were copied into a second ring first.
+  // Both rings stay in cache, so the A-lines are read once and written once. Double running
+  // sums: no drift over a thousand beams.
+  if (blur_half_ <= 0) return;
+  const int S = samples_, B = beams_, hw = blur_half_, ring = 2 * hw + 2;
+  const double inv = 1.0 / (2 * hw + 1);
+  float* al = aline_.get();
+  float* src_ring = scratch_.get();
+  float* p1_ring = scratch_.get() + static_cast<std::size_t>(ring) * S;
+  double* acc1 = acc_.get();
+  double* acc2 = acc_.get() + S;
+  auto clampb = [B](int i) { return std::clamp(i, 0, B - 1); };
+  auto src = [&](int i) { return src_ring + static_cast<std::size_t>(clampb(i) % ring) * S; };
+  auto p1 = [&](int i) { return p1_ring + static_cast<std::size_t>(clampb(i) % ring) * S; };
+  int loaded = -1;
+  auto load_upto = [&](int i) {
+    for (i = clampb(i); loaded < i;) {
+      ++loaded;
+      std::memcpy(src_ring + static_cast<std::size_t>(loaded % ring) * S,
+                  al + static_cast<std::size_t>(loaded) * S, sizeof(float) * S);
+    }
+  };
+  auto pass2 = [&](int b) {  // needs pass-1 rows up to b + hw
+    if (b == 0) {
+      std::fill(acc2, acc2 + S, 0.0);
+      for (int i = -hw; i <= hw; ++i) add_row(acc2, p1(i), S);
+    } else {
+      slide_row(acc2, p1(b + hw), p1(b - hw - 1), S);
+    }
+    scale_row(acc2, al + static_cast<std::size_t>(b) * S, inv, S);
+  };
+  for (int b = 0; b < B; ++b) {
+    load_upto(b + hw);
+    if (b == 0) {
+      std::fill(acc1, acc1 + S, 0.0);
+      for (int i = -hw; i <= hw; ++i) add_row(acc1, src(i), S);
+    } else {
+      slide_row(acc1, src(b + hw), src(b - hw - 1), S);
+    }
+    scale_row(acc1, p1(b), inv, S);
+    if (b >= hw) pass2(b - hw);
+  }
+  for (int b = std::max(0, B - hw); b < B; ++b) pass2(b);
+}
+
+void FanRenderer::render(double t_s, std::uint64_t frame_index, std::uint8_t* dst) noexcept {
+  render_pose(sim_->trajectory().flange_to_base(t_s), frame_index, dst);
+}
+
+void FanRenderer::render_pose(const Eigen::Isometry3d& flange_to_base, std::uint64_t frame_index,
+                              std::uint8_t* dst) noexcept {
+  std::memcpy(dst, overlay_.get(), static_cast<std::size_t>(w_) * h_);
+  cast_rays(flange_to_base * sim_->config().probe_to_flange);
+  blur_beams();
+  const float* al = aline_.get();
+  const std::size_t S = static_cast<std::size_t>(samples_);
+  const float scale = static_cast<float>(kCompressSize - 1);
+  const PixelTap* taps = taps_.get();
+  if (noise_) {
+    const std::uint64_t key = sim_random::hash(seed_, sim_random::kSpeckle, frame_index);
+    const float en = static_cast<float>(rc_.electronic_noise);
+    for (std::size_t i = 0; i < tap_count_; ++i) {
+      const PixelTap& t = taps[i];
+      const float* p = al + t.offset;
+      const float v0 = p[0] + t.wb * (p[S] - p[0]);
+      const float v1 = p[1] + t.wb * (p[S + 1] - p[1]);
+      float v = v0 + t.wr * (v1 - v0);
+      const std::uint64_t h = sim_random::mix64(key + t.pixel);
+      v = v * speckle_lut_[h & 4095] + en * gauss_lut_[(h >> 12) & 4095];
+      const int idx = std::clamp(static_cast<int>(v * scale + 0.5f), 0, kCompressSize - 1);
+      dst[t.pixel] = compress_lut_[idx];
+    }
+  } else {
+    for (std::size_t i = 0; i < tap_count_; ++i) {
+      const PixelTap& t = taps[i];
+      const float* p = al + t.offset;
+      const float v0 = p[0] + t.wb * (p[S] - p[0]);
+      const float v1 = p[1] + t.wb * (p[S + 1] - p[1]);
+      const float v = v0 + t.wr * (v1 - v0);
+      const int idx = std::clamp(static_cast<int>(v * scale + 0.5f), 0, kCompressSize - 1);
+      dst[t.pixel] = compress_lut_[idx];
+    }
+  }
+}
+
+}  // namespace echosight

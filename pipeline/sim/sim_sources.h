@@ -1,0 +1,61 @@
+#pragma once
+// The simulator as the daemon's frame and pose sources. Both share one immutable Simulation
+// (built once at start-up), so their clocks agree: frame k shows the scene at
+// Simulation::frame_time_ns(k), pose k is the robot at Simulation::pose_time_ns(k).
+//
+// SimFrameSource: renders frame k on read() (FanRenderer; no allocation, no sleeping: the
+//   grabber paces replay sources). t_capture_ns = shift + frame_time_ns(k) + video_delay_s.
+//   frame_count() is known, is_live() is false, kEnd after the last frame.
+// SimPoseSource: FlangeToBase at pose_rate_hz from t = 0 to pose_tail_s past the last frame.
+//   With noise on: per-axis position noise, small-angle rotation noise and a time-stamp jitter
+//   (the pose is the robot's at the nominal instant; the stamp is off by the jitter, clipped at
+//   3 sigma; pose 0 is stamped exactly 0), all drawn from a counter-based hash of (seed, k).
+//   seq = k; t_published_ns = t_sample_ns (the pose reader stage stamps the real push time).
+// Both report first_timestamp_ns() = 0. read() is noexcept, allocation-free, and is called by
+// one thread per source.
+#include <cstdint>
+#include <memory>
+#include <optional>
+
+#include "sim/fan_renderer.h"
+#include "sim/simulation.h"
+#include "sources/frame_source.h"
+#include "sources/pose_source.h"
+
+namespace echosight {
+
+class SimFrameSource : public FrameSource {
+ public:
+  explicit SimFrameSource(std::shared_ptr<const Simulation> sim);
+  const char* name() const override { return "sim"; }
+  int width() const override { return renderer_.width(); }
+  int height() const override { return renderer_.height(); }
+  bool is_live() const override { return false; }
+  std::optional<TimeNs> first_timestamp_ns() const override { return TimeNs{0}; }
+  std::optional<std::uint64_t> frame_count() const override { return sim_->frame_count(); }
+  ReadResult read(std::uint8_t* dst, FrameInfo* info) noexcept override;
+
+ private:
+  std::shared_ptr<const Simulation> sim_;
+  FanRenderer renderer_;
+  TimeNs video_delay_ns_ = 0;
+  std::uint64_t next_ = 0;
+};
+
+class SimPoseSource : public PoseSource {
+ public:
+  explicit SimPoseSource(std::shared_ptr<const Simulation> sim);
+  const char* name() const override { return "sim"; }
+  bool is_live() const override { return false; }
+  std::optional<TimeNs> first_timestamp_ns() const override { return TimeNs{0}; }
+  ReadResult read(PoseSample* out, PoseReject* why, std::uint64_t* where) noexcept override;
+
+  // Pose k as this source reports it (noise included), shift not applied. For tests and tools.
+  void sample(std::uint64_t k, PoseSample* out) const noexcept;
+
+ private:
+  std::shared_ptr<const Simulation> sim_;
+  std::uint64_t next_ = 0;
+};
+
+}  // namespace echosight
