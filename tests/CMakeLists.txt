@@ -3,7 +3,12 @@ include(GoogleTest)
 
 option(ECHOSIGHT_SANITIZER_RUN "Sanitizer build: tests use shorter scans" OFF)
 # Where the tests find the real recordings (PLUS test data) shared with this project.
-set(ECHOSIGHT_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Folder holding plus/*.mha")
+# A clone next to shared/ finds it there; a clone elsewhere on this rig uses /work/shared.
+set(_es_data "${CMAKE_SOURCE_DIR}/../shared/data")
+if(NOT EXISTS "${_es_data}/plus" AND EXISTS "/work/shared/data/plus")
+  set(_es_data "/work/shared/data")
+endif()
+set(ECHOSIGHT_DATA_DIR "${_es_data}" CACHE PATH "Folder holding plus/*.mha")
 
 set(ECHOSIGHT_TEST_DEFS
   ECHOSIGHT_DATA_DIR="${ECHOSIGHT_DATA_DIR}"

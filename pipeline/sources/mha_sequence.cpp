@@ -9,6 +9,7 @@
 #include <cstdarg>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 #include <stdexcept>
 
@@ -177,6 +178,8 @@ void MhaSequence::fail(int line, std::string_view key, const std::string& what) 
 
 void MhaSequence::open_impl(const std::string& path) {
   path_ = path;
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) fail(0, "", "is a directory, not a .mha file");
   errno = 0;
   file_.reset(std::fopen(path.c_str(), "rb"));
   if (!file_) fail(0, "", std::string("cannot open: ") + std::strerror(errno));

@@ -242,6 +242,7 @@ TEST_F(MhaTemp, SyntheticRoundTrip) {
 TEST_F(MhaTemp, OpenErrorsNameFileAndKey) {
   expect_open_error((dir_ / "missing.mha").string(), {"cannot open"});
   expect_open_error(write("empty.mha", ""), {"empty file"});
+  expect_open_error(dir_.string(), {"is a directory"});
 
   const std::string us = slurp(kUltrasonix);
   const Parts p = split(us);

@@ -1,0 +1,127 @@
+// Real data, recorded by others: the PLUS toolkit's tracked freehand sweep over an fCal N-wire
+// phantom. The whole pipeline (mha reader -> synchronizer -> echo filter -> back-projector ->
+// voxel map) with PLUS's own Image -> Probe calibration must put the wire echoes on the wires:
+// the six wire segments of the phantom definition, mapped by its PhantomToPhantomReference
+// registration, in the Reference frame the poses are expressed in. A wrong link in the
+// calibration chain (units, transform direction, pose composition) moves the echoes by
+// centimetres, which the negative control below shows.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <sstream>
+#include <vector>
+
+#include "config/config.h"
+#include "config/plus_config_xml.h"
+#include "daemon/pipeline.h"
+#include "daemon/source_factory.h"
+
+using namespace echosight;
+
+namespace {
+
+const std::string kData = ECHOSIGHT_DATA_DIR "/plus/";
+
+struct Wire {
+  Eigen::Vector3d a, b;  // mm, Reference frame
+};
+
+Eigen::Vector3d parse3(const std::string& s) {
+  std::istringstream in(s);
+  Eigen::Vector3d v;
+  in >> v.x() >> v.y() >> v.z();
+  return v;
+}
+
+std::vector<Wire> wires_in_reference(const PlusConfigXml& xml) {
+  const PlusConfigXml::Element* reg = xml.find_element("Registration");
+  EXPECT_NE(reg, nullptr);
+  std::istringstream m(*reg->attribute("MatrixValue"));
+  Eigen::Matrix4d phantom_to_reference;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m >> phantom_to_reference(r, c);
+  std::vector<Wire> w;
+  for (const auto& e : xml.elements()) {
+    if (e.name != "Wire") continue;
+    const Eigen::Vector3d a = parse3(*e.attribute("EndPointFront")), b = parse3(*e.attribute("EndPointBack"));
+    w.push_back({(phantom_to_reference * a.homogeneous()).head<3>(), (phantom_to_reference * b.homogeneous()).head<3>()});
+  }
+  return w;
+}
+
+double distance_to_wires(const Eigen::Vector3d& p, const std::vector<Wire>& wires) {
+  double best = 1e9;
+  for (const Wire& w : wires) {
+    const Eigen::Vector3d ab = w.b - w.a;
+    const double t = std::clamp((p - w.a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    best = std::min(best, (w.a + t * ab - p).norm());
+  }
+  return best;
+}
+
+struct Fit {
+  std::size_t voxels = 0;
+  std::uint64_t used = 0;
+  double median_mm = 0, within_3mm = 0;
+};
+
+Fit run(Config cfg, const std::vector<Wire>& wires) {
+  cfg.frames.path = kData + "NwirePhantomFreehand.igs.mha";
+  cfg.poses.path = cfg.frames.path;
+  Sources src = make_sources(cfg);
+  Pipeline p(cfg, std::move(src.frames), std::move(src.poses), false, false);
+  p.start();
+  p.join();
+  Fit f;
+  f.used = p.frame_totals().used;
+  std::vector<double> d;
+  for (std::size_t i = 0; i < p.hash().size(); ++i) {
+    const Voxel& v = p.hash().occupied(i);
+    d.push_back(distance_to_wires(1e3 * Eigen::Vector3d(v.mean[0], v.mean[1], v.mean[2]), wires));
+  }
+  f.voxels = d.size();
+  if (d.empty()) return f;
+  std::sort(d.begin(), d.end());
+  f.median_mm = d[d.size() / 2];
+  f.within_3mm = static_cast<double>(std::lower_bound(d.begin(), d.end(), 3.0) - d.begin()) / d.size();
+  return f;
+}
+
+Config nwire_config() {
+  ConfigResult r = load_config(ECHOSIGHT_SOURCE_DIR "/systemd/examples/plus-nwire.toml");
+  for (const auto& e : r.errors) ADD_FAILURE() << e;
+  return r.config;
+}
+
+}  // namespace
+
+TEST(PlusNwireRealData, WireEchoesLieOnThePhantomsWires) {
+  const PlusConfigXml xml =
+      PlusConfigXml::load(kData + "PlusDeviceSet_NwirePhantomFreehand_vtkVolumeReconstructorTest2.xml");
+  const std::vector<Wire> wires = wires_in_reference(xml);
+  ASSERT_EQ(wires.size(), 6u);
+  const Fit f = run(nwire_config(), wires);
+  std::printf("N-wire: %llu frames used, %zu voxels, median distance to the wires %.2f mm, %.1f%% within 3 mm\n",
+              static_cast<unsigned long long>(f.used), f.voxels, f.median_mm, 100 * f.within_3mm);
+  EXPECT_EQ(f.used, 97u) << "every frame of the recording has wire echoes";
+  EXPECT_GT(f.voxels, 300u);
+  EXPECT_LT(f.median_mm, 1.5);
+  EXPECT_GT(f.within_3mm, 0.8);
+}
+
+TEST(PlusNwireRealData, NegativeControlAWrongCalibrationMissesTheWires) {
+  const PlusConfigXml xml =
+      PlusConfigXml::load(kData + "PlusDeviceSet_NwirePhantomFreehand_vtkVolumeReconstructorTest2.xml");
+  const std::vector<Wire> wires = wires_in_reference(xml);
+  Config cfg = nwire_config();
+  // A classic mistake: the image's x and y axes swapped in the calibration (a transposed
+  // pixel index). The cloud still forms, only in the wrong place.
+  const Eigen::Vector4d c0 = cfg.image_to_probe.matrix().col(0);
+  cfg.image_to_probe.matrix().col(0) = cfg.image_to_probe.matrix().col(1);
+  cfg.image_to_probe.matrix().col(1) = c0;
+  const Fit f = run(cfg, wires);
+  std::printf("N-wire, x/y swapped: median %.2f mm, %.1f%% within 3 mm\n", f.median_mm, 100 * f.within_3mm);
+  EXPECT_GT(f.voxels, 300u);
+  EXPECT_LT(f.within_3mm, 0.3) << "the check must be able to fail";
+}
