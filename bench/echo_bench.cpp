@@ -120,8 +120,11 @@ int main(int argc, char** argv) {
     argv[out] = nullptr;
   }
   if (args.help) usage();
-  benchmark::Initialize(&argc, argv);  // exits on --help
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
+  std::string min_time_flag;
+  std::vector<char*> gb_argv = with_default_min_time(argc, argv, "1", &min_time_flag);
+  int gb_argc = static_cast<int>(gb_argv.size()) - 1;
+  benchmark::Initialize(&gb_argc, gb_argv.data());  // exits on --help
+  if (benchmark::ReportUnrecognizedArguments(gb_argc, gb_argv.data())) return 2;
   if (n_frames < 1 || (from != "sim" && from != "synthetic")) {
     usage();
     return 2;
@@ -174,11 +177,10 @@ int main(int argc, char** argv) {
                  "echosight_bench_echo: warning: fewer than 10%% of the beams have an echo; "
                  "the figures would not be representative\n");
 
-  benchmark::RegisterBenchmark("echo_filter", bm_echo_filter, &in)->MinTime(1.0);
-  benchmark::RegisterBenchmark("back_projection", bm_back_projection, &in)->MinTime(1.0);
+  benchmark::RegisterBenchmark("echo_filter", bm_echo_filter, &in);
+  benchmark::RegisterBenchmark("back_projection", bm_back_projection, &in);
   benchmark::RegisterBenchmark("echo_filter_plus_back_projection", bm_echo_plus_back_projection,
-                               &in)
-      ->MinTime(1.0);
+                               &in);
   CollectingReporter rep;
   benchmark::RunSpecifiedBenchmarks(&rep);
   benchmark::Shutdown();

@@ -4,11 +4,29 @@
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
+#include <cstring>
 #include <map>
 #include <string>
 #include <vector>
 
 namespace echosight::bench {
+
+// Google Benchmark's argv with --benchmark_min_time=<seconds> added unless the command line has
+// one (a MinTime() set in code would override the flag; this keeps the flag in charge).
+// *storage holds the strings the returned pointers point into; keep it alive while used.
+inline std::vector<char*> with_default_min_time(int argc, char** argv, const char* seconds,
+                                                std::string* storage) {
+  std::vector<char*> v(argv, argv + argc);
+  bool given = false;
+  for (int i = 1; i < argc; ++i)
+    given = given || std::strncmp(argv[i], "--benchmark_min_time", 20) == 0;
+  if (!given) {
+    *storage = std::string("--benchmark_min_time=") + seconds;
+    v.insert(v.begin() + 1, storage->data());
+  }
+  v.push_back(nullptr);
+  return v;
+}
 
 class CollectingReporter : public benchmark::ConsoleReporter {
  public:

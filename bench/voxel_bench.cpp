@@ -159,8 +159,11 @@ int main(int argc, char** argv) {
     argv[out] = nullptr;
   }
   if (args.help) usage();
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
+  std::string min_time_flag;
+  std::vector<char*> gb_argv = with_default_min_time(argc, argv, "0.5", &min_time_flag);
+  int gb_argc = static_cast<int>(gb_argv.size()) - 1;
+  benchmark::Initialize(&gb_argc, gb_argv.data());  // exits on --help
+  if (benchmark::ReportUnrecognizedArguments(gb_argc, gb_argv.data())) return 2;
   if (sp.repeats < 1) {
     usage();
     return 2;
@@ -195,24 +198,24 @@ int main(int argc, char** argv) {
                s.capacity, seconds_from_ns(monotonic_ns() - t0), core);
 
   benchmark::RegisterBenchmark("ours_voxel_hash", bm_ours, &s)
-      ->MinTime(0.5)
+
       ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("std_unordered_map", bm_unordered_map, &s, true)
-      ->MinTime(0.5)
+
       ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("std_unordered_map_no_reserve", bm_unordered_map, &s, false)
-      ->MinTime(0.5)
+
       ->Unit(benchmark::kMillisecond);
 #ifdef ECHOSIGHT_BENCH_HAVE_PCL
   benchmark::RegisterBenchmark("pcl_voxelgrid", bm_pcl_voxelgrid, &s.points, kVoxelM, &s.pcl_voxels)
-      ->MinTime(0.5)
+
       ->Unit(benchmark::kMillisecond);
 #else
   std::fprintf(stderr, "echosight_bench_voxel: built without PCL: no pcl_voxelgrid anchor\n");
 #endif
 #ifdef ECHOSIGHT_BENCH_HAVE_OCTOMAP
   benchmark::RegisterBenchmark("octomap", bm_octomap, &s.points, kVoxelM, &s.octomap_voxels)
-      ->MinTime(0.5)
+
       ->Unit(benchmark::kMillisecond);
 #else
   std::fprintf(stderr, "echosight_bench_voxel: built without OctoMap: no octomap anchor\n");

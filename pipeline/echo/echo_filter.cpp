@@ -1,6 +1,7 @@
 #include "echo/echo_filter.h"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <stdexcept>
 
@@ -30,16 +31,18 @@ EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params)
   r0_ = fan_.radius_start_px;
   dr_ = (fan_.radius_stop_px - fan_.radius_start_px) / (ns - 1);
   taps_.reset(new Tap[static_cast<std::size_t>(nb) * ns]);
-  gain_.reset(new float[ns]);
+  gain_q12_.reset(new std::int32_t[ns]);
   angles_.reset(new float[nb]);
   hist_.reset(new std::uint32_t[256]);
-  line_.reset(new float[ns]);
+  line_.reset(new std::int32_t[ns]);
+  has_tgc_ = params_.tgc_db_per_cm != 0.0;
 
   const double blank_px = params_.blank_near_mm / params_.mm_per_px;
   first_sample_ = std::clamp(static_cast<int>(std::ceil(blank_px / dr_)), 0, ns - 1);
   for (int s = 0; s < ns; ++s) {
     const double range_cm = (s * dr_) * params_.mm_per_px * 0.1;
-    gain_[s] = static_cast<float>(std::pow(10.0, params_.tgc_db_per_cm * range_cm / 20.0));
+    const double g = std::pow(10.0, params_.tgc_db_per_cm * range_cm / 20.0);
+    gain_q12_[s] = static_cast<std::int32_t>(std::lround(std::min(g, 1e5) * 4096.0));
   }
   int inside = 0;
   for (int b = 0; b < nb; ++b) {
@@ -75,37 +78,50 @@ EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params)
 
 EchoFilter::~EchoFilter() = default;
 
-inline float EchoFilter::sample(const std::uint8_t* image, const Tap& t) const noexcept {
+// Fixed point: a bilinear sample is grey * 65536 in an int32; a box sum of up to 31 of them
+// still fits (255 * 65536 * 31 < 2^31), so the per-sample loop has no float dependency chain.
+inline std::int32_t EchoFilter::sample_q16(const std::uint8_t* image, const Tap& t) const noexcept {
   const std::uint8_t* p = image + t.offset;
   const int fx = t.fx, fy = t.fy;
   const int top = p[0] * (256 - fx) + p[1] * fx;
   const int bot = p[stride_] * (256 - fx) + p[stride_ + 1] * fx;
-  return static_cast<float>(top * (256 - fy) + bot * fy) * (1.0f / 65536.0f);
+  return top * (256 - fy) + bot * fy;
+}
+
+inline std::int32_t EchoFilter::value_q16(const std::uint8_t* image, const Tap* row, int s) const noexcept {
+  if (row[s].offset < 0) return 0;
+  std::int32_t v = sample_q16(image, row[s]);
+  if (has_tgc_) {
+    const std::int64_t g = static_cast<std::int64_t>(v) * gain_q12_[s] >> 12;
+    v = static_cast<std::int32_t>(g < kMaxQ16 ? g : kMaxQ16);
+  }
+  return v;
 }
 
 std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
                                   EchoFrameStats* stats) noexcept {
   const int nb = params_.beams, ns = params_.samples;
-
   const int w = params_.smooth_window;
-  const float inv_w = 1.0f / static_cast<float>(w);
+  const float to_grey = 1.0f / (65536.0f * static_cast<float>(w));  // box sum -> mean grey
+
   // Noise: median and MAD of the smoothed signal (what the threshold is compared with) on a
   // sparse subset of beams, from a 256-bin histogram (no sorting, no heap).
   std::fill(hist_.get(), hist_.get() + 256, 0u);
   std::uint32_t n = 0;
   for (int b = 0; b < nb; b += params_.noise_stride_beams) {
     const Tap* row = &taps_[static_cast<std::size_t>(b) * ns];
-    float window[32] = {};
-    float sum = 0;
+    std::int32_t window[32] = {};
+    std::int32_t sum = 0;
+    int k = 0, stride_left = w - 1;  // counters, not %: an integer division per sample shows
     for (int s = first_sample_; s < ns; ++s) {
-      const float v = row[s].offset < 0 ? 0.0f : sample(image, row[s]) * gain_[s];
-      const int k = s % w;
+      const std::int32_t v = value_q16(image, row, s);
       sum += v - window[k];
       window[k] = v;
-      if ((s - first_sample_) % params_.noise_stride_samples != 0 || row[s].offset < 0 ||
-          s < first_sample_ + w - 1)
-        continue;
-      ++hist_[std::min(255, static_cast<int>(sum * inv_w))];
+      if (++k == w) k = 0;
+      if (stride_left-- > 0) continue;
+      stride_left = params_.noise_stride_samples - 1;
+      if (row[s].offset < 0) continue;
+      ++hist_[std::min(255, static_cast<int>(static_cast<float>(sum) * to_grey))];
       ++n;
     }
   }
@@ -130,29 +146,32 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
   }
   const float thr = std::max(static_cast<float>(params_.threshold_abs),
                              median + static_cast<float>(params_.noise_k) * sigma);
+  // The threshold in box-sum units; a smoothed value above it is above thr grey.
+  const std::int64_t thr_sum64 = static_cast<std::int64_t>(thr * 65536.0f * static_cast<float>(w));
+  const std::int32_t thr_sum = static_cast<std::int32_t>(std::min<std::int64_t>(thr_sum64, INT32_MAX));
 
   // A causal box of width w reports the mean of s-w+1..s: its peak lags the signal's by this.
   const float lag = 0.5f * static_cast<float>(w - 1);
+  const int min_run = params_.min_run;
   std::uint32_t count = 0;
-  float* line = line_.get();
+  std::int32_t* line = line_.get();
   for (int b = 0; b < nb; ++b) {
     const Tap* row = &taps_[static_cast<std::size_t>(b) * ns];
-    float window[32] = {};
-    float sum = 0;
-    int run = 0, run_start = -1;
+    std::int32_t window[32] = {};
+    std::int32_t sum = 0;
+    int run = 0, run_start = -1, k = 0;
     int found_peak = -1;
     for (int s = first_sample_; s < ns; ++s) {
-      const float v = row[s].offset < 0 ? 0.0f : sample(image, row[s]) * gain_[s];
-      const int k = s % w;
+      const std::int32_t v = value_q16(image, row, s);
       sum += v - window[k];
       window[k] = v;
-      const float sm = sum * inv_w;
-      line[s] = sm;
-      if (sm > thr) {
+      if (++k == w) k = 0;
+      line[s] = sum;
+      if (sum > thr_sum) {
         if (run == 0) run_start = s;
         ++run;
-      } else {
-        if (run >= params_.min_run) {
+      } else if (run != 0) {
+        if (run >= min_run) {
           found_peak = run_start;
           for (int j = run_start; j < s; ++j)
             if (line[j] > line[found_peak]) found_peak = j;
@@ -161,7 +180,7 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
         run = 0;
       }
     }
-    if (found_peak < 0 && run >= params_.min_run) {  // run reaching the end of the beam
+    if (found_peak < 0 && run >= min_run) {  // run reaching the end of the beam
       found_peak = run_start;
       for (int j = run_start; j < ns; ++j)
         if (line[j] > line[found_peak]) found_peak = j;
@@ -169,7 +188,8 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
     if (found_peak < 0) continue;
     float offset = 0;
     if (found_peak > first_sample_ && found_peak + 1 < ns) {
-      const float a = line[found_peak - 1], c = line[found_peak], e = line[found_peak + 1];
+      const float a = static_cast<float>(line[found_peak - 1]), c = static_cast<float>(line[found_peak]),
+                  e = static_cast<float>(line[found_peak + 1]);
       const float den = a - 2 * c + e;
       if (den < 0) offset = std::clamp(0.5f * (a - e) / den, -0.5f, 0.5f);
     }
@@ -177,7 +197,7 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
     o.beam = static_cast<std::uint16_t>(b);
     o.range_px = static_cast<float>(range_px_of_sample(found_peak + offset - lag));
     o.angle_rad = angles_[b];
-    o.intensity = line[found_peak];
+    o.intensity = static_cast<float>(line[found_peak]) * to_grey;
   }
   if (stats) {
     stats->median = median;

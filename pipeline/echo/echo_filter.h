@@ -32,7 +32,7 @@ struct EchoFilterParams {
   double noise_k = 4.0;         // ... and median + noise_k * robust sigma of the frame
   int min_run = 3;              // samples the signal must stay above threshold
   double blank_near_mm = 2.0;   // near-field blanking from radius_start (ring-down)
-  int noise_stride_beams = 8;   // sparse grid for the per-frame noise estimate
+  int noise_stride_beams = 16;  // sparse grid for the per-frame noise estimate
   int noise_stride_samples = 4;
 
   std::string validate() const;  // empty when usable, else names the bad field
@@ -65,7 +65,9 @@ class EchoFilter {
     std::int32_t offset;  // top-left pixel of the bilinear 2x2 block; -1 = outside the fan
     std::uint8_t fx, fy;  // fractional position, 1/256 pixel
   };
-  float sample(const std::uint8_t* image, const Tap& t) const noexcept;
+  static constexpr std::int32_t kMaxQ16 = 255 * 65536;
+  std::int32_t sample_q16(const std::uint8_t* image, const Tap& t) const noexcept;
+  std::int32_t value_q16(const std::uint8_t* image, const Tap* row, int s) const noexcept;
 
   FanGeometry fan_;
   EchoFilterParams params_;
@@ -73,10 +75,11 @@ class EchoFilter {
   int first_sample_ = 0;              // after near-field blanking
   int stride_ = 0;                    // image row stride
   std::unique_ptr<Tap[]> taps_;       // beams * samples
-  std::unique_ptr<float[]> gain_;     // samples, linear TGC gain
+  std::unique_ptr<std::int32_t[]> gain_q12_;  // samples, linear TGC gain * 4096
+  bool has_tgc_ = false;
   std::unique_ptr<float[]> angles_;   // beams
   std::unique_ptr<std::uint32_t[]> hist_;  // 256 bins, noise estimate
-  std::unique_ptr<float[]> line_;     // samples, one beam's smoothed signal
+  std::unique_ptr<std::int32_t[]> line_;  // samples, one beam's box sums (grey * 65536 * w)
 };
 
 }  // namespace echosight

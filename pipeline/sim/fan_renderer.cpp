@@ -18,7 +18,10 @@ double normal_quantile(double u) {
   double lo = -9, hi = 9;
   for (int i = 0; i < 80; ++i) {
     const double mid = 0.5 * (lo + hi);
-    if (0.5 * std::erfc(-mid / std::sqrt(2.0)) < u) lo = mid; else hi = mid;
+    if (0.5 * std::erfc(-mid / std::sqrt(2.0)) < u)
+      lo = mid;
+    else
+      hi = mid;
   }
   return 0.5 * (lo + hi);
 }
@@ -91,9 +94,11 @@ FanRenderer::FanRenderer(std::shared_ptr<const Simulation> sim)
   const double m_per_sample = dr_ * mean_mpp / depth_scale_;
   for (int j = 0; j < samples_; ++j) {
     const double depth_m = j * m_per_sample;
-    attenuation_[j] = static_cast<float>(std::pow(10.0, -rc_.attenuation_db_per_cm * depth_m * 100.0 / 20.0));
+    attenuation_[j] =
+        static_cast<float>(std::pow(10.0, -rc_.attenuation_db_per_cm * depth_m * 100.0 / 20.0));
     scatter_[j] = static_cast<float>(rc_.volume_scatter * attenuation_[j]);
-    background_[j] = static_cast<float>(scatter_[j] + rc_.ringdown_amp * std::exp(-depth_m / rc_.ringdown_m));
+    background_[j] =
+        static_cast<float>(scatter_[j] + rc_.ringdown_amp * std::exp(-depth_m / rc_.ringdown_m));
   }
   // Axial PSF in samples (the scanner's depth axis is stretched by depth_scale too).
   const double sigma_s = rc_.axial_sigma_m / m_per_sample;
@@ -243,7 +248,8 @@ void FanRenderer::cast_rays(const Eigen::Isometry3d& T) noexcept {
       } else if (rc.bed_behind.hit) {
         const double jb = (rc.bed_behind.t - t0) * to_sample;
         const double ab =
-            w * shadow * surface_amplitude(SurfaceKind::kBed, std::fabs(rc.bed_behind.normal.dot(d))) * att(jb);
+            w * shadow *
+            surface_amplitude(SurfaceKind::kBed, std::fabs(rc.bed_behind.normal.dot(d))) * att(jb);
         echoes[n_echo++] = {jb, ab, false};
         echoes[n_echo++] = {jb, ab * rc_.gravel_tail_amp, true};
       }
@@ -265,13 +271,16 @@ void FanRenderer::cast_rays(const Eigen::Isometry3d& T) noexcept {
     int s = 0;
     float cut = 0;
     for (int c = 0; c <= n_cut; ++c) {
-      const int end = c < n_cut ? std::clamp(static_cast<int>(std::ceil(cut_j[c])), 0, samples_) : samples_;
+      const int end =
+          c < n_cut ? std::clamp(static_cast<int>(std::ceil(cut_j[c])), 0, samples_) : samples_;
       for (; s < end; ++s) line[s] = background_[s] - cut * scatter_[s];
       if (c < n_cut) cut += static_cast<float>(cut_w[c]);
     }
     for (int e = 0; e < n_echo; ++e) {
-      if (echoes[e].tail) splat_tail(line, echoes[e].j, echoes[e].amp);
-      else splat(line, echoes[e].j, echoes[e].amp);
+      if (echoes[e].tail)
+        splat_tail(line, echoes[e].j, echoes[e].amp);
+      else
+        splat(line, echoes[e].j, echoes[e].amp);
     }
   }
 }

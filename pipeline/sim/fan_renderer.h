@@ -21,11 +21,10 @@
 // Contract: construction allocates every buffer (and may throw std::invalid_argument); render()
 // allocates nothing, is noexcept, and is called by one thread at a time (it owns its scratch).
 // Output depends only on (config, t, frame index): same seed, same bytes.
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <memory>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "sim/simulation.h"
 
@@ -69,9 +68,9 @@ class FanRenderer {
   int w_ = 0, h_ = 0;
   int beams_ = 0, samples_ = 0, elev_ = 0;
   double r0_ = 0, dr_ = 0, r_stop_ = 0;
-  double depth_scale_ = 1;   // scanner / water speed of sound
-  int blur_half_ = 0;        // box half-width, beams
-  int kernel_half_ = 0;      // Gaussian taps each side
+  double depth_scale_ = 1;  // scanner / water speed of sound
+  int blur_half_ = 0;       // box half-width, beams
+  int kernel_half_ = 0;     // Gaussian taps each side
   static constexpr int kPhases = 32;
   bool noise_ = true;
   std::uint64_t seed_ = 0;
@@ -82,18 +81,18 @@ class FanRenderer {
   std::vector<Eigen::Vector3d> elev_offset_p_;  // per elevation ray
   std::vector<double> elev_weight_;
 
-  std::unique_ptr<float[]> aline_;            // beams x samples
-  std::unique_ptr<float[]> scratch_;          // the blur's two rings of A-lines
-  std::unique_ptr<double[]> acc_;             // 2 x samples: running sums of the blur
-  std::unique_ptr<float[]> background_;       // samples: volume scatter + ring-down
-  std::unique_ptr<float[]> scatter_;          // samples: the volume scatter alone
-  std::unique_ptr<float[]> attenuation_;      // samples
-  std::unique_ptr<float[]> kernel_;           // kPhases x (2 * kernel_half + 1)
-  double tail_decay_ = 0;                     // per sample, gravel scatter tail
-  double tail_rise_ = 0;                      // per sample, its onset
+  std::unique_ptr<float[]> aline_;        // beams x samples
+  std::unique_ptr<float[]> scratch_;      // the blur's two rings of A-lines
+  std::unique_ptr<double[]> acc_;         // 2 x samples: running sums of the blur
+  std::unique_ptr<float[]> background_;   // samples: volume scatter + ring-down
+  std::unique_ptr<float[]> scatter_;      // samples: the volume scatter alone
+  std::unique_ptr<float[]> attenuation_;  // samples
+  std::unique_ptr<float[]> kernel_;       // kPhases x (2 * kernel_half + 1)
+  double tail_decay_ = 0;                 // per sample, gravel scatter tail
+  double tail_rise_ = 0;                  // per sample, its onset
   std::unique_ptr<PixelTap[]> taps_;
   std::size_t tap_count_ = 0;
-  std::unique_ptr<std::uint8_t[]> overlay_;   // the frame outside the fan
+  std::unique_ptr<std::uint8_t[]> overlay_;  // the frame outside the fan
   float speckle_lut_[4096];
   float gauss_lut_[4096];
   static constexpr int kCompressSize = 16384;

@@ -31,19 +31,21 @@ GravelBed::GravelBed(const SimSceneConfig& cfg, std::uint64_t seed) : mean_(cfg.
     double dmax_x = 0, dmax_y = 0;
     for (int j = 0; j <= o.ny; ++j)
       for (int i = 0; i <= o.nx; ++i)
-        o.lattice[static_cast<std::size_t>(j) * (o.nx + 1) + i] = static_cast<float>(
-            sim_random::symmetric(sim_random::hash(seed, sim_random::kBedLattice,
-                                                   static_cast<std::uint64_t>(k),
-                                                   static_cast<std::uint64_t>(j) * 65536u + i)));
+        o.lattice[static_cast<std::size_t>(j) * (o.nx + 1) + i] =
+            static_cast<float>(sim_random::symmetric(
+                sim_random::hash(seed, sim_random::kBedLattice, static_cast<std::uint64_t>(k),
+                                 static_cast<std::uint64_t>(j) * 65536u + i)));
     for (int j = 0; j <= o.ny; ++j)
       for (int i = 0; i <= o.nx; ++i) {
         const float c = o.lattice[static_cast<std::size_t>(j) * (o.nx + 1) + i];
         if (i < o.nx)
-          dmax_x = std::max(dmax_x, std::fabs(static_cast<double>(
-                                        o.lattice[static_cast<std::size_t>(j) * (o.nx + 1) + i + 1] - c)));
+          dmax_x = std::max(dmax_x,
+                            std::fabs(static_cast<double>(
+                                o.lattice[static_cast<std::size_t>(j) * (o.nx + 1) + i + 1] - c)));
         if (j < o.ny)
-          dmax_y = std::max(dmax_y, std::fabs(static_cast<double>(
-                                        o.lattice[static_cast<std::size_t>(j + 1) * (o.nx + 1) + i] - c)));
+          dmax_y = std::max(dmax_y,
+                            std::fabs(static_cast<double>(
+                                o.lattice[static_cast<std::size_t>(j + 1) * (o.nx + 1) + i] - c)));
       }
     // d/dx of bilinear-with-fade value noise: fade'(u) / cell * (a lerp of two lattice
     // differences along x), so |d/dx| <= 1.875 / cell * max |difference|.
@@ -59,7 +61,7 @@ GravelBed::GravelBed(const SimSceneConfig& cfg, std::uint64_t seed) : mean_(cfg.
 }
 
 inline void GravelBed::add_octave(const Octave& o, double x, double y, double* h, double* hx,
-                           double* hy) noexcept {
+                                  double* hy) noexcept {
   // Lattice origin one cell before the tank corner.
   const double fx = x / o.cell + 1.0, fy = y / o.cell + 1.0;
   double ix = std::floor(fx), iy = std::floor(fy);
@@ -139,7 +141,10 @@ bool GravelBed::intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, do
     double hx, hy;
     f = p.z() - height(p.x(), p.y(), &hx, &hy);
     if (std::fabs(f) < 1e-8) break;
-    if (f > 0) lo = t; else hi = t;
+    if (f > 0)
+      lo = t;
+    else
+      hi = t;
     const double slope = d.z() - hx * d.x() - hy * d.y();
     double next = slope < 0 ? t - f / slope : -1;
     const double cap = hi >= 0 ? hi : lo + 5e-4;

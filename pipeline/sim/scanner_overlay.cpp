@@ -52,7 +52,8 @@ void draw_scanner_overlay(const FanGeometry& fan, double mm_per_px, std::uint8_t
   std::memset(img, 0, static_cast<std::size_t>(w) * h);
   const Canvas c{img, w, h};
   // Top left: patient / preset / probe lines; bottom left: gain, depth, frame rate.
-  for (int line = 0; line < 4; ++line) c.text(8, 8 + line * 11, 22 - 3 * line, 0x7465787400 + line, 210);
+  for (int line = 0; line < 4; ++line)
+    c.text(8, 8 + line * 11, 22 - 3 * line, 0x7465787400 + line, 210);
   for (int line = 0; line < 3; ++line) c.text(8, h - 40 + line * 11, 14, 0x6761696e00 + line, 190);
   // Top right: a logo (ring around a disc) and a short label under it.
   c.ring(w - 34.0, 26.0, 11.0, 15.0, 230);
@@ -67,7 +68,8 @@ void draw_scanner_overlay(const FanGeometry& fan, double mm_per_px, std::uint8_t
     const int len = k % 5 == 0 ? 9 : 5;
     c.rect(w - 2 - len, static_cast<int>(std::lround(y)), len, 2, 180);
   }
-  const int fy = static_cast<int>(std::lround(fan.origin_y_px + fan.radius_start_px + 6 * px_per_cm));
+  const int fy =
+      static_cast<int>(std::lround(fan.origin_y_px + fan.radius_start_px + 6 * px_per_cm));
   for (int i = 0; i < 5; ++i) c.rect(w - 20 + i, fy - (4 - i), 1, 2 * (4 - i) + 1, 220);
   // Nothing may touch the fan: clear a 3 px margin around it (the scale's ticks pass close to
   // the fan's far corner).

@@ -54,10 +54,10 @@ Scene::Scene(const SimSceneConfig& cfg, std::uint64_t seed) : cfg_(cfg), bed_(cf
     objects_box_.extend(hi);
   }
   if (prims_.empty()) {
-    objects_box_.min() = Eigen::Vector3d(cfg.tank_length_m / 3, cfg.tank_width_m / 3,
-                                         bed_.min_height());
-    objects_box_.max() = Eigen::Vector3d(2 * cfg.tank_length_m / 3, 2 * cfg.tank_width_m / 3,
-                                         bed_.max_height());
+    objects_box_.min() =
+        Eigen::Vector3d(cfg.tank_length_m / 3, cfg.tank_width_m / 3, bed_.min_height());
+    objects_box_.max() =
+        Eigen::Vector3d(2 * cfg.tank_length_m / 3, 2 * cfg.tank_width_m / 3, bed_.max_height());
   }
 }
 

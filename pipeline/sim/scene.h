@@ -33,7 +33,7 @@ enum class SurfaceKind : std::uint8_t { kNone = 0, kBed, kWall, kObject };
 
 struct RayHit {
   bool hit = false;
-  double t = 0;                                    // distance along the ray, metres
+  double t = 0;                                       // distance along the ray, metres
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // unit, outward of the solid hit
   std::uint8_t label = 0;
   SurfaceKind kind = SurfaceKind::kNone;
@@ -71,8 +71,8 @@ class Scene {
  private:
   double objects_sdf(const Eigen::Vector3d& p, int* nearest) const noexcept;
   double walls_sdf(const Eigen::Vector3d& p) const noexcept;
-  bool cast_objects(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
-                    double t_max, RayHit* hit) const noexcept;
+  bool cast_objects(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max,
+                    RayHit* hit) const noexcept;
   bool cast_walls(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max,
                   RayHit* hit) const noexcept;
   bool on_union_surface(const Eigen::Vector3d& q, int own_primitive) const noexcept;

@@ -6,13 +6,20 @@ namespace echosight {
 
 const char* part_label_name(int label) {
   switch (label) {
-    case kLabelNone: return "none";
-    case kLabelBody: return "body";
-    case kLabelWing: return "wing";
-    case kLabelTail: return "tail";
-    case kLabelEngine: return "engine";
-    case kLabelShip: return "ship";
-    default: return "?";
+    case kLabelNone:
+      return "none";
+    case kLabelBody:
+      return "body";
+    case kLabelWing:
+      return "wing";
+    case kLabelTail:
+      return "tail";
+    case kLabelEngine:
+      return "engine";
+    case kLabelShip:
+      return "ship";
+    default:
+      return "?";
   }
 }
 
@@ -26,13 +33,16 @@ struct Placer {
   double k;
   std::vector<SdfPrimitive>* out;
 
-  Eigen::Vector3d p(double x, double y, double z) const { return to_base * (k * Eigen::Vector3d(x, y, z)); }
+  Eigen::Vector3d p(double x, double y, double z) const {
+    return to_base * (k * Eigen::Vector3d(x, y, z));
+  }
   void capsule(Eigen::Vector3d a, Eigen::Vector3d b, double r, std::uint8_t label) const {
-    out->push_back(SdfPrimitive::capsule(p(a.x(), a.y(), a.z()), p(b.x(), b.y(), b.z()), k * r, label));
+    out->push_back(
+        SdfPrimitive::capsule(p(a.x(), a.y(), a.z()), p(b.x(), b.y(), b.z()), k * r, label));
   }
   void cone(Eigen::Vector3d a, double ra, Eigen::Vector3d b, double rb, std::uint8_t label) const {
-    out->push_back(
-        SdfPrimitive::round_cone(p(a.x(), a.y(), a.z()), k * ra, p(b.x(), b.y(), b.z()), k * rb, label));
+    out->push_back(SdfPrimitive::round_cone(p(a.x(), a.y(), a.z()), k * ra, p(b.x(), b.y(), b.z()),
+                                            k * rb, label));
   }
   // Box of outer size (sx, sy, sz) around c, rotated by rot (object frame), edges rounded by r.
   void box(Eigen::Vector3d c, const Eigen::Matrix3d& rot, Eigen::Vector3d size, double r,
@@ -42,9 +52,15 @@ struct Placer {
   }
 };
 
-Eigen::Matrix3d rz(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix(); }
-Eigen::Matrix3d rx(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix(); }
-Eigen::Matrix3d ry(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix(); }
+Eigen::Matrix3d rz(double a) {
+  return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+Eigen::Matrix3d rx(double a) {
+  return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix();
+}
+Eigen::Matrix3d ry(double a) {
+  return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix();
+}
 
 }  // namespace
 
@@ -83,7 +99,7 @@ void add_ship(const Eigen::Isometry3d& object_to_base, double length_m,
   P.box(V(-0.004, 0, 0.013), I, V(0.104, 0.034, 0.026), 0.006, kLabelShip);  // hull
   P.cone(V(0.040, 0, 0.014), 0.012, V(0.056, 0, 0.017), 0.004, kLabelShip);  // bow
   P.box(V(-0.012, 0, 0.032), I, V(0.032, 0.020, 0.016), 0.002, kLabelShip);  // superstructure
-  P.capsule(V(-0.016, 0, 0.040), V(-0.016, 0, 0.050), 0.004, kLabelShip);   // funnel
+  P.capsule(V(-0.016, 0, 0.040), V(-0.016, 0, 0.050), 0.004, kLabelShip);    // funnel
 }
 
 }  // namespace echosight

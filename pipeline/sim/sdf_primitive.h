@@ -18,10 +18,10 @@ namespace echosight {
 struct SdfPrimitive {
   enum class Kind : std::uint8_t { kCapsule, kRoundCone, kRoundBox };
   Kind kind = Kind::kCapsule;
-  std::uint8_t label = 0;              // part label of the points on its surface
+  std::uint8_t label = 0;                       // part label of the points on its surface
   Eigen::Vector3d a = Eigen::Vector3d::Zero();  // segment start, or box centre
   Eigen::Vector3d b = Eigen::Vector3d::Zero();  // segment end (capsule, round cone)
-  double ra = 0, rb = 0;                         // radii; round box: edge rounding in ra
+  double ra = 0, rb = 0;                        // radii; round box: edge rounding in ra
   Eigen::Matrix3d to_local = Eigen::Matrix3d::Identity();  // round box: base -> box axes
   Eigen::Vector3d half = Eigen::Vector3d::Zero();          // round box: inner half extents
   Eigen::Vector3d bound_centre = Eigen::Vector3d::Zero();  // bounding sphere

@@ -84,11 +84,11 @@ std::string SimConfig::validate() const {
   if (!pos(r.dynamic_range_db)) e << "sim.render.dynamic_range_db must be > 0; ";
   if (r.reverb_count < 0 || r.reverb_count > 4) e << "sim.render.reverb_count in [0, 4]; ";
   if (!pos(r.gravel_tail_m) || !pos(r.ringdown_m)) e << "sim.render: decay lengths must be > 0; ";
-  for (double v : {r.object_reflectivity, r.object_specular, r.object_specular_exp,
-                   r.object_diffuse, r.gravel_reflectivity, r.gravel_specular,
-                   r.gravel_specular_exp, r.gravel_diffuse, r.gravel_tail_amp,
-                   r.wall_reflectivity, r.shadow, r.reverb_coeff, r.volume_scatter,
-                   r.ringdown_amp, r.attenuation_db_per_cm, r.electronic_noise})
+  for (double v :
+       {r.object_reflectivity, r.object_specular, r.object_specular_exp, r.object_diffuse,
+        r.gravel_reflectivity, r.gravel_specular, r.gravel_specular_exp, r.gravel_diffuse,
+        r.gravel_tail_amp, r.wall_reflectivity, r.shadow, r.reverb_coeff, r.volume_scatter,
+        r.ringdown_amp, r.attenuation_db_per_cm, r.electronic_noise})
     if (!nonneg(v)) {
       e << "sim.render: amplitudes, exponents and noise must be >= 0; ";
       break;

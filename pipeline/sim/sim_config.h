@@ -48,8 +48,8 @@ inline constexpr double kSimMmPerPx = 0.22;
 // probe y = -flange x, probe z = flange z), so an ImageToProbe / ProbeToFlange mix-up shows.
 inline Eigen::Isometry3d default_sim_probe_to_flange() {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = Eigen::AngleAxisd(0.5 * 3.14159265358979323846, Eigen::Vector3d::UnitZ())
-                   .toRotationMatrix();
+  t.linear() =
+      Eigen::AngleAxisd(0.5 * 3.14159265358979323846, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   t.translation() = Eigen::Vector3d(0.003, -0.002, 0.120);
   return t;
 }
@@ -63,21 +63,21 @@ struct SimSceneConfig {
 
   // Gravel bed: a height field z = h(x, y), mean bed_thickness_m, made of three octaves of
   // seeded value noise (a gentle undulation, stone-sized bumps, grit).
-  double bed_thickness_m = 0.025;        // mean top of the gravel above the tank floor
-  double bed_undulation_amp_m = 0.003;   // amplitude of the large-scale undulation
-  double bed_undulation_size_m = 0.08;   // its lattice cell size
-  double bed_stone_amp_m = 0.0015;       // amplitude of the stone-sized bumps
-  double bed_stone_size_m = 0.010;       // their lattice cell size (roughly stone diameter)
-  double bed_grit_amp_m = 0.0004;        // amplitude of the fine grit
-  double bed_grit_size_m = 0.004;        // its lattice cell size
+  double bed_thickness_m = 0.025;       // mean top of the gravel above the tank floor
+  double bed_undulation_amp_m = 0.003;  // amplitude of the large-scale undulation
+  double bed_undulation_size_m = 0.08;  // its lattice cell size
+  double bed_stone_amp_m = 0.0015;      // amplitude of the stone-sized bumps
+  double bed_stone_size_m = 0.010;      // their lattice cell size (roughly stone diameter)
+  double bed_grit_amp_m = 0.0004;       // amplitude of the fine grit
+  double bed_grit_size_m = 0.004;       // its lattice cell size
 
   // The procedural airplane (parts: body=1, wing=2, tail=3, engine=4), lying belly-down.
   bool airplane = true;
-  double airplane_x_m = 0.30;          // centre (mid-fuselage) in base x
-  double airplane_y_m = 0.20;          // ... and base y
-  double airplane_yaw_deg = 15.0;      // nose direction, from +x towards +y
-  double airplane_length_m = 0.175;    // nose to tail (all parts scale with it)
-  double airplane_sink_m = 0.002;      // how deep the fuselage bottom sits in the gravel
+  double airplane_x_m = 0.30;        // centre (mid-fuselage) in base x
+  double airplane_y_m = 0.20;        // ... and base y
+  double airplane_yaw_deg = 15.0;    // nose direction, from +x towards +y
+  double airplane_length_m = 0.175;  // nose to tail (all parts scale with it)
+  double airplane_sink_m = 0.002;    // how deep the fuselage bottom sits in the gravel
 
   // Optional second object: a small ship (label 5), off by default.
   bool ship = false;
@@ -91,13 +91,13 @@ struct SimSceneConfig {
 struct SimTrajectoryConfig {
   // Sweeps: straight passes along the sweep direction (base x rotated by sweep_yaw_deg), the
   // probe looking down, the image plane across the sweep; the passes cover the objects' box.
-  double sweep_speed_mps = 0.030;  // cruise speed of a pass (1 mm per frame at 30 fps)
-  double sweep_yaw_deg = 0.0;      // sweep direction in the base xy plane, from +x
-  double probe_height_m = 0.105;   // apex height above the tank floor during level passes
-  double pass_margin_m = 0.02;     // passes start / end this far beyond the objects' box
-  double pass_length_scale = 1.0;  // < 1 shortens every pass about the box centre (short scans)
-  double ramp_s = 0.5;             // smooth speed-up / slow-down at each end of a pass
-  int grid_passes = 3;             // level passes, side by side
+  double sweep_speed_mps = 0.030;     // cruise speed of a pass (1 mm per frame at 30 fps)
+  double sweep_yaw_deg = 0.0;         // sweep direction in the base xy plane, from +x
+  double probe_height_m = 0.105;      // apex height above the tank floor during level passes
+  double pass_margin_m = 0.02;        // passes start / end this far beyond the objects' box
+  double pass_length_scale = 1.0;     // < 1 shortens every pass about the box centre (short scans)
+  double ramp_s = 0.5;                // smooth speed-up / slow-down at each end of a pass
+  int grid_passes = 3;                // level passes, side by side
   double grid_pass_spacing_m = 0.04;  // between level passes (across the sweep)
   // Tilted passes: the probe rolled about the sweep direction (the fan tilted in its own plane)
   // by each angle, offset sideways so the central beam still hits the objects' centre.
@@ -105,46 +105,46 @@ struct SimTrajectoryConfig {
   int passes_per_tilt = 2;
   double tilt_pass_spacing_m = 0.04;
   // Transitions between passes: minimum-jerk moves (rest to rest), frames keep coming.
-  double transition_speed_mps = 0.03;      // mean translation speed of a transition
-  double transition_rate_deg_s = 15.0;     // mean rotation rate of a transition
-  double min_transition_s = 1.0;           // shortest transition
+  double transition_speed_mps = 0.03;   // mean translation speed of a transition
+  double transition_rate_deg_s = 15.0;  // mean rotation rate of a transition
+  double min_transition_s = 1.0;        // shortest transition
 };
 
 struct SimRenderConfig {
   // Beams and slice: rays cast per frame = render_beams * elevation_rays.
-  int render_beams = 0;             // rendering beams across the fan; 0 = auto (see docs)
-  int elevation_rays = 3;           // rays across the slice thickness (1 = ideal thin slice)
-  double slice_thickness_m = 1.5e-3;  // elevation beam width (FWHM) the rays span
-  double aline_step_px = 0.5;       // range sampling of the A-lines, pixels along the beam
+  int render_beams = 0;                // rendering beams across the fan; 0 = auto (see docs)
+  int elevation_rays = 3;              // rays across the slice thickness (1 = ideal thin slice)
+  double slice_thickness_m = 1.5e-3;   // elevation beam width (FWHM) the rays span
+  double aline_step_px = 0.5;          // range sampling of the A-lines, pixels along the beam
   double lateral_beamwidth_deg = 0.8;  // lateral beam width (FWHM of the beam-to-beam blur)
-  double axial_sigma_m = 0.25e-3;   // axial point-spread (Gaussian sigma)
+  double axial_sigma_m = 0.25e-3;      // axial point-spread (Gaussian sigma)
 
   // Echo strengths (linear amplitude; 1.0 maps to full white before speckle).
-  double object_reflectivity = 1.0;  // PLA: strong
-  double object_specular = 0.75;     // specular lobe weight: cos^n of the incidence angle
-  double object_specular_exp = 8.0;  // n
-  double object_diffuse = 0.25;      // diffuse (Lambert-like) weight: cos
-  double gravel_reflectivity = 0.30; // gravel: rough, weaker
+  double object_reflectivity = 1.0;   // PLA: strong
+  double object_specular = 0.75;      // specular lobe weight: cos^n of the incidence angle
+  double object_specular_exp = 8.0;   // n
+  double object_diffuse = 0.25;       // diffuse (Lambert-like) weight: cos
+  double gravel_reflectivity = 0.30;  // gravel: rough, weaker
   double gravel_specular = 0.25;
   double gravel_specular_exp = 2.0;
   double gravel_diffuse = 0.75;
-  double gravel_tail_m = 2.0e-3;     // exponential decay length of scatter inside the gravel
-  double gravel_tail_amp = 0.35;     // that tail's start, relative to the bed echo
-  double wall_reflectivity = 0.6;    // tank walls (smooth plastic)
-  double shadow = 0.08;              // amplitude transmitted past an object (acoustic shadow)
-  double reverb_coeff = 0.35;        // k-th reverberation: A * (reverb_coeff * A)^(k-1)
-  int reverb_count = 2;              // copies at 2x and 3x the depth from the probe face
-  double volume_scatter = 0.0065;    // turbidity (talc) backscatter, per unit range
-  double ringdown_amp = 0.01;        // near-field ring-down at the probe face
-  double ringdown_m = 1.5e-3;        // its decay length
+  double gravel_tail_m = 2.0e-3;       // exponential decay length of scatter inside the gravel
+  double gravel_tail_amp = 0.35;       // that tail's start, relative to the bed echo
+  double wall_reflectivity = 0.6;      // tank walls (smooth plastic)
+  double shadow = 0.08;                // amplitude transmitted past an object (acoustic shadow)
+  double reverb_coeff = 0.35;          // k-th reverberation: A * (reverb_coeff * A)^(k-1)
+  int reverb_count = 2;                // copies at 2x and 3x the depth from the probe face
+  double volume_scatter = 0.0065;      // turbidity (talc) backscatter, per unit range
+  double ringdown_amp = 0.01;          // near-field ring-down at the probe face
+  double ringdown_m = 1.5e-3;          // its decay length
   double attenuation_db_per_cm = 0.4;  // two-way attenuation left after the scanner's TGC
   double speed_of_sound_mps = 1480.0;  // water (20 C)
   double scanner_speed_of_sound_mps = 1480.0;  // what the scanner assumes to compute depth
 
   // Display.
-  double dynamic_range_db = 50.0;    // log compression: amplitude 1.0 -> 255, -DR dB -> 0
-  double electronic_noise = 0.003;   // additive Gaussian noise sigma (linear amplitude)
-  bool overlays = true;              // scanner text, depth scale and logo outside the fan
+  double dynamic_range_db = 50.0;   // log compression: amplitude 1.0 -> 255, -DR dB -> 0
+  double electronic_noise = 0.003;  // additive Gaussian noise sigma (linear amplitude)
+  bool overlays = true;             // scanner text, depth scale and logo outside the fan
 };
 
 struct SimPoseNoiseConfig {
@@ -159,12 +159,13 @@ struct SimConfig {
 
   double fps = 30.0;            // frames per second (frame k is the scene at k / fps)
   double pose_rate_hz = 125.0;  // UR RTDE rate
-  double video_delay_s = 0.0;   // added to every frame stamp (capture latency to calibrate; may be < 0)
-  double pose_tail_s = 0.1;     // poses continue this long past the last frame
+  double video_delay_s =
+      0.0;  // added to every frame stamp (capture latency to calibrate; may be < 0)
+  double pose_tail_s = 0.1;  // poses continue this long past the last frame
 
   FanGeometry fan = default_sim_fan();
-  Eigen::Affine3d image_to_probe = image_to_probe_from_fan(default_sim_fan(), kSimMmPerPx,
-                                                           kSimMmPerPx);
+  Eigen::Affine3d image_to_probe =
+      image_to_probe_from_fan(default_sim_fan(), kSimMmPerPx, kSimMmPerPx);
   Eigen::Isometry3d probe_to_flange = default_sim_probe_to_flange();
 
   SimSceneConfig scene;

@@ -19,10 +19,12 @@ Simulation::Simulation(const SimConfig& cfg, int)
       scene_(cfg.scene, cfg.seed),
       trajectory_(cfg.trajectory, scene_.objects_box(), cfg.probe_to_flange) {
   // Frames at k / fps for every k with k / fps <= duration (the scan's last pose included).
-  frame_count_ = static_cast<std::uint64_t>(std::floor(trajectory_.duration_s() * cfg.fps + 1e-9)) + 1;
+  frame_count_ =
+      static_cast<std::uint64_t>(std::floor(trajectory_.duration_s() * cfg.fps + 1e-9)) + 1;
   const double last_frame_s = static_cast<double>(frame_count_ - 1) / cfg.fps;
-  pose_count_ =
-      static_cast<std::uint64_t>(std::floor((last_frame_s + cfg.pose_tail_s) * cfg.pose_rate_hz + 1e-9)) + 1;
+  pose_count_ = static_cast<std::uint64_t>(
+                    std::floor((last_frame_s + cfg.pose_tail_s) * cfg.pose_rate_hz + 1e-9)) +
+                1;
 }
 
 std::shared_ptr<const Simulation> Simulation::create(const SimConfig& cfg) {

@@ -23,7 +23,7 @@ namespace echosight {
 // The probe as mounted: where the image lies in the probe, where the probe sits on the flange.
 struct Rig {
   FanGeometry fan;
-  Eigen::Affine3d image_to_probe = Eigen::Affine3d::Identity();      // pixels -> probe, metres
+  Eigen::Affine3d image_to_probe = Eigen::Affine3d::Identity();       // pixels -> probe, metres
   Eigen::Isometry3d probe_to_flange = Eigen::Isometry3d::Identity();  // hand-eye
 };
 

@@ -139,7 +139,8 @@ double Trajectory::progress(const Segment& s, double tau) noexcept {
 Eigen::Isometry3d Trajectory::probe_to_base(double t_s) const noexcept {
   t_s = std::clamp(t_s, 0.0, duration_s_);
   auto it = std::upper_bound(starts_.begin(), starts_.end(), t_s);
-  const std::size_t i = it == starts_.begin() ? 0 : static_cast<std::size_t>(it - starts_.begin() - 1);
+  const std::size_t i =
+      it == starts_.begin() ? 0 : static_cast<std::size_t>(it - starts_.begin() - 1);
   const Segment& s = segments_[i];
   const double a = progress(s, t_s - s.t0);
   Eigen::Isometry3d out = Eigen::Isometry3d::Identity();

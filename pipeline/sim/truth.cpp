@@ -18,8 +18,9 @@ std::vector<TruthPoint> visible_surface(const Scene& scene, const Trajectory& tr
   if (!(opt.fps > 0) || !(opt.grid_m > 0) || !(opt.depth_scale > 0))
     throw std::invalid_argument("visible_surface: fps, grid_m and depth_scale must be > 0");
   const std::uint64_t frames =
-      opt.frames ? opt.frames
-                 : static_cast<std::uint64_t>(std::floor(trajectory.duration_s() * opt.fps + 1e-9)) + 1;
+      opt.frames
+          ? opt.frames
+          : static_cast<std::uint64_t>(std::floor(trajectory.duration_s() * opt.fps + 1e-9)) + 1;
   const Eigen::Affine3d image_to_flange = rig.probe_to_flange * rig.image_to_probe;
   const double r0 = rig.fan.radius_start_px, r1 = rig.fan.radius_stop_px;
 
@@ -45,7 +46,8 @@ std::vector<TruthPoint> visible_surface(const Scene& scene, const Trajectory& tr
       const Eigen::Vector3d p = o + rc.first.t * d;
       const auto cell = [&](int i) {
         return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(p[i] / opt.grid_m)) +
-                                          (1 << 20)) & 0x1fffff;
+                                          (1 << 20)) &
+               0x1fffff;
       };
       const std::uint64_t key = cell(0) | (cell(1) << 21) | (cell(2) << 42);
       if (cells.insert(key).second) out.push_back({p, rc.first.label});

@@ -19,10 +19,10 @@
 namespace echosight {
 
 struct VisibleSurfaceOptions {
-  double fps = 30.0;               // frame k at round(k * 1e9 / fps) ns, as SimFrameSource
-  std::uint64_t frames = 0;        // 0: every frame of the trajectory (floor(duration * fps) + 1)
-  double grid_m = 1e-3;            // deduplication grid
-  double depth_scale = 1.0;        // scanner / water speed of sound (image depth stretch)
+  double fps = 30.0;         // frame k at round(k * 1e9 / fps) ns, as SimFrameSource
+  std::uint64_t frames = 0;  // 0: every frame of the trajectory (floor(duration * fps) + 1)
+  double grid_m = 1e-3;      // deduplication grid
+  double depth_scale = 1.0;  // scanner / water speed of sound (image depth stretch)
 };
 
 std::vector<TruthPoint> visible_surface(const Scene& scene, const Trajectory& trajectory,

@@ -101,3 +101,17 @@ TEST(Config, RejectsANonRigidProbeToFlange) {
       "es_cfg_rigid.toml", "[calibration]\nprobe_to_flange = [2,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n"));
   EXPECT_TRUE(any_contains(r.errors, "calibration.probe_to_flange: not a rigid transform")) << joined(r.errors);
 }
+
+// The shipped example configs stay valid, and the written-out defaults equal the built-in ones.
+TEST(Config, ShippedExamplesAreValid) {
+  for (const char* f : {"/systemd/examples/sim-default.toml", "/systemd/examples/plus-nwire.toml"}) {
+    const ConfigResult r = load_config(std::string(ECHOSIGHT_SOURCE_DIR) + f);
+    EXPECT_TRUE(r.errors.empty()) << f << "\n" << joined(r.errors);
+  }
+  const Config def = load_config("").config;
+  const Config file = load_config(std::string(ECHOSIGHT_SOURCE_DIR) + "/systemd/examples/sim-default.toml").config;
+  EXPECT_TRUE(def.probe_to_flange.isApprox(file.probe_to_flange, 1e-12)) << "sim-default.toml's bracket drifted";
+  EXPECT_TRUE(def.image_to_probe.isApprox(file.image_to_probe, 1e-12));
+  EXPECT_EQ(def.echo.noise_k, file.echo.noise_k);
+  EXPECT_EQ(def.voxel.capacity, file.voxel.capacity);
+}

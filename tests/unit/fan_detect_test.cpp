@@ -161,6 +161,35 @@ TEST(FanDetect, SyntheticConvexWithApexInView) {
   expect_close(got, g, report);
 }
 
+TEST(FanDetect, SyntheticDeepFanWhoseOuterArcIsBelowTheImage) {
+  FanGeometry g;
+  g.image_width = 640;
+  g.image_height = 480;
+  g.origin_x_px = 330.7;
+  g.origin_y_px = 12.2;
+  g.angle_min_rad = -20.0 * kDeg;
+  g.angle_max_rad = 20.0 * kDeg;
+  g.radius_start_px = 30.0;
+  g.radius_stop_px = 600.0;
+  std::string report;
+  const std::vector<cv::Mat> frames = draw_fan(g, 2, 13);
+  const FanGeometry got = detect_fan(frames, &report);
+  SCOPED_TRACE(report);
+  ASSERT_EQ(got.kind, FanGeometry::Kind::kConvex);
+  EXPECT_NEAR(got.origin_x_px, g.origin_x_px, 1.0);
+  EXPECT_NEAR(got.origin_y_px, g.origin_y_px, 1.0);
+  EXPECT_NEAR(got.angle_min_rad / kDeg, -20.0, 0.25);
+  EXPECT_NEAR(got.angle_max_rad / kDeg, 20.0, 0.25);
+  EXPECT_NEAR(got.radius_start_px, 30.0, 1.0);
+  // The arc is out of view: the radius reaches the fan's farthest pixel in the image (the
+  // bottom corners of the sector) and no further.
+  const double corner = (479 - 12.2) / std::cos(20.0 * kDeg);
+  EXPECT_NEAR(got.radius_stop_px, corner, 2.0);
+  const Agreement a = agreement(got, frames[0]);
+  EXPECT_GE(a.coverage, 0.97);  // frame 0 has 2 % black speckle: it counts as non-content here
+  EXPECT_GE(a.precision, 0.97);
+}
+
 TEST(FanDetect, SyntheticLinear) {
   FanGeometry g;
   g.kind = FanGeometry::Kind::kLinear;

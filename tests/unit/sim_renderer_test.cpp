@@ -2,7 +2,6 @@
 // object, reverberation, nothing outside the fan but the overlay, speckle only with noise on,
 // determinism by seed, and the render time (printed, not asserted).
 #include <gtest/gtest.h>
-
 #include <time.h>
 
 #include <algorithm>
@@ -34,12 +33,14 @@ CentreRay centre_ray(const Simulation& sim, std::uint64_t k) {
   const double t = seconds_from_ns(sim.frame_time_ns(k));
   const Eigen::Affine3d image_to_base =
       sim.trajectory().flange_to_base(t) * rig.probe_to_flange * rig.image_to_probe;
-  const Eigen::Vector3d o = image_to_base * Eigen::Vector3d(rig.fan.origin_x_px, rig.fan.origin_y_px, 0);
+  const Eigen::Vector3d o =
+      image_to_base * Eigen::Vector3d(rig.fan.origin_x_px, rig.fan.origin_y_px, 0);
   const Eigen::Vector3d dv = image_to_base.linear() * Eigen::Vector3d(0, 1, 0);
   const double mpp = dv.norm();
   CentreRay c;
   c.frame = k;
-  sim.scene().cast(o, dv / mpp, rig.fan.radius_start_px * mpp, rig.fan.radius_stop_px * mpp, &c.cast);
+  sim.scene().cast(o, dv / mpp, rig.fan.radius_start_px * mpp, rig.fan.radius_stop_px * mpp,
+                   &c.cast);
   c.r_hit_px = c.cast.first.t / mpp;
   c.r_bed_px = c.cast.bed_behind.t / mpp;
   return c;
@@ -74,9 +75,11 @@ SimConfig quiet(int elevation_rays) {
 std::vector<int> centre_column(const std::vector<std::uint8_t>& img, const FanGeometry& fan) {
   std::vector<int> col(static_cast<std::size_t>(fan.radius_stop_px) + 1, 0);
   const int x = static_cast<int>(fan.origin_x_px);
-  for (int r = static_cast<int>(fan.radius_start_px); r <= static_cast<int>(fan.radius_stop_px); ++r) {
+  for (int r = static_cast<int>(fan.radius_start_px); r <= static_cast<int>(fan.radius_stop_px);
+       ++r) {
     const int y = static_cast<int>(fan.origin_y_px) + r;
-    if (y >= 0 && y < fan.image_height) col[r] = img[static_cast<std::size_t>(y) * fan.image_width + x];
+    if (y >= 0 && y < fan.image_height)
+      col[r] = img[static_cast<std::size_t>(y) * fan.image_width + x];
   }
   return col;
 }
@@ -133,7 +136,8 @@ TEST(SimRenderer, BedBehindTheObjectIsShadowedAndReverberationFollows) {
   const std::vector<int> c_bed = centre_column(render(r, *sim, bed.frame), fan);
   const int b = static_cast<int>(std::lround(obj.r_bed_px));
   const int shadowed = c_obj[argmax(c_obj, b - 2, b + 2)];
-  const int open = c_bed[argmax(c_bed, static_cast<int>(bed.r_hit_px) - 2, static_cast<int>(bed.r_hit_px) + 2)];
+  const int open =
+      c_bed[argmax(c_bed, static_cast<int>(bed.r_hit_px) - 2, static_cast<int>(bed.r_hit_px) + 2)];
   std::printf("[ shadow ] bed echo grey: open %d, behind the fuselage %d\n", open, shadowed);
   EXPECT_LT(shadowed, open - 60);
   // Water just before the shadowed bed is darker still, but the bed is still there.
@@ -145,7 +149,9 @@ TEST(SimRenderer, BedBehindTheObjectIsShadowedAndReverberationFollows) {
   const int rev_peak = argmax(c_obj, rev - 3, rev + 3);
   EXPECT_LE(std::abs(rev_peak - rev), 1);
   EXPECT_GT(c_obj[rev_peak], c_obj[rev - 15] + 60);
-  EXPECT_LT(c_obj[rev_peak], c_obj[argmax(c_obj, static_cast<int>(obj.r_hit_px) - 2, static_cast<int>(obj.r_hit_px) + 2)]);
+  EXPECT_LT(
+      c_obj[rev_peak],
+      c_obj[argmax(c_obj, static_cast<int>(obj.r_hit_px) - 2, static_cast<int>(obj.r_hit_px) + 2)]);
 }
 
 TEST(SimRenderer, NothingOutsideTheFanButTheOverlay) {
@@ -176,7 +182,8 @@ TEST(SimRenderer, NothingOutsideTheFanButTheOverlay) {
   int lit_outside = 0;
   for (int y = 0; y < fan.image_height; ++y)
     for (int x = 0; x < fan.image_width; ++x)
-      if (!fan.contains(x, y)) lit_outside += img2[static_cast<std::size_t>(y) * fan.image_width + x] != 0;
+      if (!fan.contains(x, y))
+        lit_outside += img2[static_cast<std::size_t>(y) * fan.image_width + x] != 0;
   EXPECT_EQ(lit_outside, 0);
 }
 
@@ -226,7 +233,8 @@ TEST(SimRenderer, DeterministicBySeed) {
   const SimConfig cfg = quick_sim_config();
   SimConfig other = cfg;
   other.seed = cfg.seed + 1;
-  const auto a = Simulation::create(cfg), b = Simulation::create(cfg), c = Simulation::create(other);
+  const auto a = Simulation::create(cfg), b = Simulation::create(cfg),
+             c = Simulation::create(other);
   FanRenderer ra(a), rb(b), rc(c);
   const std::vector<std::uint8_t> a1 = render(ra, *a, 120);
   const std::vector<std::uint8_t> a2 = render(ra, *a, 7);
@@ -256,9 +264,10 @@ TEST(SimRenderer, RenderTime) {
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   std::sort(cpu.begin(), cpu.end());
-  std::printf("[ render ] %d beams x %d elevation rays, %dx%d: wall %.2f ms/frame, thread CPU "
-              "median %.2f ms, min %.2f ms, max %.2f ms\n",
-              r.beams(), sim->config().render.elevation_rays, r.width(), r.height(),
-              1e3 * wall / n, 1e3 * cpu[n / 2], 1e3 * cpu.front(), 1e3 * cpu.back());
+  std::printf(
+      "[ render ] %d beams x %d elevation rays, %dx%d: wall %.2f ms/frame, thread CPU "
+      "median %.2f ms, min %.2f ms, max %.2f ms\n",
+      r.beams(), sim->config().render.elevation_rays, r.width(), r.height(), 1e3 * wall / n,
+      1e3 * cpu[n / 2], 1e3 * cpu.front(), 1e3 * cpu.back());
   SUCCEED();
 }

@@ -24,7 +24,8 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-Eigen::Vector3d random_point(std::uint64_t k, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+Eigen::Vector3d random_point(std::uint64_t k, const Eigen::Vector3d& lo,
+                             const Eigen::Vector3d& hi) {
   Eigen::Vector3d p;
   for (int i = 0; i < 3; ++i)
     p[i] = lo[i] + (hi[i] - lo[i]) * sim_random::uniform(sim_random::hash(77, k, i));
@@ -34,8 +35,10 @@ Eigen::Vector3d random_point(std::uint64_t k, const Eigen::Vector3d& lo, const E
 // The object frame the scene places the airplane with (scene.cpp), to name points on it.
 Eigen::Isometry3d airplane_frame(const SimSceneConfig& c) {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = Eigen::AngleAxisd(c.airplane_yaw_deg * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  t.translation() = Eigen::Vector3d(c.airplane_x_m, c.airplane_y_m, c.bed_thickness_m - c.airplane_sink_m);
+  t.linear() =
+      Eigen::AngleAxisd(c.airplane_yaw_deg * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  t.translation() =
+      Eigen::Vector3d(c.airplane_x_m, c.airplane_y_m, c.bed_thickness_m - c.airplane_sink_m);
   return t;
 }
 
@@ -52,7 +55,8 @@ TEST(SimSdf, CapsuleIsExact) {
 TEST(SimSdf, RoundBoxIsExactInsideAndOutside) {
   const Eigen::Vector3d half(0.2, 0.1, 0.05);
   const double r = 0.01;
-  const SdfPrimitive box = SdfPrimitive::round_box({0, 0, 0}, Eigen::Matrix3d::Identity(), half, r, 2);
+  const SdfPrimitive box =
+      SdfPrimitive::round_box({0, 0, 0}, Eigen::Matrix3d::Identity(), half, r, 2);
   EXPECT_NEAR(box.sdf({0.5, 0, 0}), 0.3, 1e-15);
   EXPECT_NEAR(box.sdf({0, 0, 0}), -0.05, 1e-15);  // nearest face: z
   // Off a rounded corner: distance to the inner box's corner minus the rounding.
@@ -64,7 +68,8 @@ TEST(SimSdf, RoundBoxIsExactInsideAndOutside) {
   const Eigen::Vector3d c(0.1, -0.2, 0.3);
   const SdfPrimitive rb = SdfPrimitive::round_box(c, R, half, r, 2);
   for (std::uint64_t k = 0; k < 200; ++k) {
-    const Eigen::Vector3d p = random_point(k, Eigen::Vector3d::Constant(-0.4), Eigen::Vector3d::Constant(0.4));
+    const Eigen::Vector3d p =
+        random_point(k, Eigen::Vector3d::Constant(-0.4), Eigen::Vector3d::Constant(0.4));
     EXPECT_NEAR(rb.sdf(c + R * p), box.sdf(p), 1e-14);
   }
 }
@@ -105,12 +110,13 @@ TEST(SimSdf, RayIntersectionLandsOnTheSurface) {
   EXPECT_NEAR(t, 0.09, 1e-8);
   ASSERT_TRUE(box.intersect({0, 0, 0.1}, {0, 0, -1}, 0, 1, &t));
   EXPECT_NEAR(t, 0.1 - 0.004, 1e-8);
-  EXPECT_FALSE(box.intersect({0, 0, 0.1}, {0, 0, 1}, 0, 1, &t));  // looking away
+  EXPECT_FALSE(box.intersect({0, 0, 0.1}, {0, 0, 1}, 0, 1, &t));      // looking away
   EXPECT_FALSE(box.intersect({0, 0, 0.1}, {0, 0, -1}, 0, 0.05, &t));  // out of range
   // Oblique rays: the hit is on the surface and nothing of the solid lies before it.
   for (std::uint64_t k = 0; k < 300; ++k) {
     const Eigen::Vector3d o = random_point(k, {-0.1, -0.1, 0.03}, {0.1, 0.1, 0.08});
-    const Eigen::Vector3d target = random_point(k + 1000, {-0.05, -0.02, -0.004}, {0.05, 0.02, 0.004});
+    const Eigen::Vector3d target =
+        random_point(k + 1000, {-0.05, -0.02, -0.004}, {0.05, 0.02, 0.004});
     const Eigen::Vector3d d = (target - o).normalized();
     if (!box.intersect(o, d, 0, 1, &t)) continue;
     EXPECT_LT(std::fabs(box.sdf(o + t * d)), 1e-8);
@@ -176,12 +182,12 @@ TEST(SimScene, LabelsOfKnownParts) {
   const Eigen::Isometry3d T = airplane_frame(cfg);
   const double k = cfg.airplane_length_m / 0.175;
   auto at = [&](double x, double y, double z) { return T * (k * Eigen::Vector3d(x, y, z)); };
-  EXPECT_EQ(scene.label_at(at(0.03, 0, 0.0225)), kLabelBody);     // just above the cabin
-  EXPECT_EQ(scene.label_at(at(-0.02, -0.07, 0.018)), kLabelWing);  // above the right wing
-  EXPECT_EQ(scene.label_at(at(-0.02, 0.07, 0.018)), kLabelWing);   // above the left wing
-  EXPECT_EQ(scene.label_at(at(-0.082, 0, 0.046)), kLabelTail);     // over the fin's top
+  EXPECT_EQ(scene.label_at(at(0.03, 0, 0.0225)), kLabelBody);         // just above the cabin
+  EXPECT_EQ(scene.label_at(at(-0.02, -0.07, 0.018)), kLabelWing);     // above the right wing
+  EXPECT_EQ(scene.label_at(at(-0.02, 0.07, 0.018)), kLabelWing);      // above the left wing
+  EXPECT_EQ(scene.label_at(at(-0.082, 0, 0.046)), kLabelTail);        // over the fin's top
   EXPECT_EQ(scene.label_at(at(0.034, 0.036, 0.0095)), kLabelEngine);  // by the engine intake
-  EXPECT_EQ(scene.label_at({0.05, 0.05, 0.04}), kLabelNone);       // over bare gravel
+  EXPECT_EQ(scene.label_at({0.05, 0.05, 0.04}), kLabelNone);          // over bare gravel
   EXPECT_STREQ(part_label_name(kLabelWing), "wing");
 }
 
@@ -282,7 +288,8 @@ TEST(SimTruth, VisibleSurfaceIsOnTheSurfaceAndSeesTheAirplane) {
     relabelled += sim->scene().label_at(p.position) != p.label;
   }
   EXPECT_LT(relabelled, vis.size() / 1000 + 1);
-  for (int l = kLabelNone; l <= kLabelEngine; ++l) EXPECT_GT(per_label[l], 20) << part_label_name(l);
+  for (int l = kLabelNone; l <= kLabelEngine; ++l)
+    EXPECT_GT(per_label[l], 20) << part_label_name(l);
   // Deduplicated on the 1 mm grid: no two points share a cell.
   std::vector<std::tuple<long, long, long>> cells;
   for (const TruthPoint& p : vis)

@@ -1,5 +1,7 @@
 // Simulator sources and trajectory: frame clock and count, pose rate / jitter / noise statistics,
 // exact poses with noise off, continuity and coverage of the scan, the default scan's length.
+#include "sim/sim_sources.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -9,7 +11,6 @@
 #include <vector>
 
 #include "geometry/rigid.h"
-#include "sim/sim_sources.h"
 #include "sim/simulation.h"
 
 using namespace echosight;
@@ -28,12 +29,15 @@ TEST(SimSources, DefaultScanLengthAndPasses) {
   const auto sim = Simulation::create(default_sim_config());
   std::printf("[ default scan ] %.2f s, %llu frames, %llu poses, %zu segments\n", sim->duration_s(),
               static_cast<unsigned long long>(sim->frame_count()),
-              static_cast<unsigned long long>(sim->pose_count()), sim->trajectory().segments().size());
+              static_cast<unsigned long long>(sim->pose_count()),
+              sim->trajectory().segments().size());
   EXPECT_LE(sim->duration_s(), 100.0);
   EXPECT_GE(sim->duration_s(), 40.0);
-  EXPECT_EQ(sim->frame_count(), static_cast<std::uint64_t>(std::floor(sim->duration_s() * 30.0)) + 1);
+  EXPECT_EQ(sim->frame_count(),
+            static_cast<std::uint64_t>(std::floor(sim->duration_s() * 30.0)) + 1);
   int passes = 0;
-  for (const Trajectory::Segment& s : sim->trajectory().segments()) passes += s.kind == Trajectory::Segment::Kind::kPass;
+  for (const Trajectory::Segment& s : sim->trajectory().segments())
+    passes += s.kind == Trajectory::Segment::Kind::kPass;
   EXPECT_EQ(passes, 3 + 2 * 2);
   const auto quick = Simulation::create(quick_sim_config());
   std::printf("[ quick scan ] %.2f s, %llu frames\n", quick->duration_s(),
@@ -62,9 +66,11 @@ TEST(SimSources, TrajectoryIsContinuousAndCoversTheObjects) {
   EXPECT_LT(min_x, box.min().x());
   EXPECT_GT(max_x, box.max().x());
   // Starts and ends at rest.
-  EXPECT_LT((tr.probe_to_base(0.01).translation() - tr.probe_to_base(0).translation()).norm(), 1e-5);
+  EXPECT_LT((tr.probe_to_base(0.01).translation() - tr.probe_to_base(0).translation()).norm(),
+            1e-5);
   const double T = tr.duration_s();
-  EXPECT_LT((tr.probe_to_base(T).translation() - tr.probe_to_base(T - 0.01).translation()).norm(), 1e-5);
+  EXPECT_LT((tr.probe_to_base(T).translation() - tr.probe_to_base(T - 0.01).translation()).norm(),
+            1e-5);
   // FlangeToBase = ProbeToBase * ProbeToFlange^-1.
   const Eigen::Isometry3d f = tr.flange_to_base(12.3) * sim->rig().probe_to_flange;
   EXPECT_LT((f.matrix() - tr.probe_to_base(12.3).matrix()).norm(), 1e-12);
@@ -141,7 +147,8 @@ TEST(SimSources, PoseRateJitterAndNoiseStatistics) {
     sj2 += jitter * jitter;
     max_jit = std::max(max_jit, std::fabs(jitter));
     // The pose is the robot's at the nominal instant, plus noise.
-    const Eigen::Isometry3d truth = sim->trajectory().flange_to_base(1e-9 * static_cast<double>(nominal - 5'000));
+    const Eigen::Isometry3d truth =
+        sim->trajectory().flange_to_base(1e-9 * static_cast<double>(nominal - 5'000));
     const Eigen::Isometry3d got = isometry_from(p.position_m, p.orientation_xyzw);
     for (int i = 0; i < 3; ++i) {
       const double e = got.translation()[i] - truth.translation()[i];
@@ -157,16 +164,18 @@ TEST(SimSources, PoseRateJitterAndNoiseStatistics) {
   const double last_frame_s = (sim->frame_count() - 1) / 30.0;
   EXPECT_NEAR((n - 1) / 125.0, last_frame_s + cfg.pose_tail_s, 1.0 / 125.0);
   const double jit_sd = std::sqrt(sj2 / n - (sj / n) * (sj / n));
-  std::printf("[ poses ] %llu poses, stamp jitter sd %.1f us (max %.1f us), position sd %.1f %.1f %.1f um, "
-              "max rotation error %.4f deg\n",
-              static_cast<unsigned long long>(n), 1e6 * jit_sd, 1e6 * max_jit,
-              1e6 * std::sqrt(sp2[0] / n), 1e6 * std::sqrt(sp2[1] / n), 1e6 * std::sqrt(sp2[2] / n),
-              max_rot / kDeg);
+  std::printf(
+      "[ poses ] %llu poses, stamp jitter sd %.1f us (max %.1f us), position sd %.1f %.1f %.1f um, "
+      "max rotation error %.4f deg\n",
+      static_cast<unsigned long long>(n), 1e6 * jit_sd, 1e6 * max_jit, 1e6 * std::sqrt(sp2[0] / n),
+      1e6 * std::sqrt(sp2[1] / n), 1e6 * std::sqrt(sp2[2] / n), max_rot / kDeg);
   EXPECT_NEAR(jit_sd, cfg.pose_noise.stamp_jitter_s, 0.1 * cfg.pose_noise.stamp_jitter_s);
   EXPECT_LE(max_jit, 3 * cfg.pose_noise.stamp_jitter_s + 1e-9);
   for (int i = 0; i < 3; ++i) {
-    EXPECT_NEAR(std::sqrt(sp2[i] / n), cfg.pose_noise.position_sigma_m, 0.1 * cfg.pose_noise.position_sigma_m);
-    EXPECT_NEAR(sp[i] / n, 0.0, 5 * cfg.pose_noise.position_sigma_m / std::sqrt(static_cast<double>(n)));
+    EXPECT_NEAR(std::sqrt(sp2[i] / n), cfg.pose_noise.position_sigma_m,
+                0.1 * cfg.pose_noise.position_sigma_m);
+    EXPECT_NEAR(sp[i] / n, 0.0,
+                5 * cfg.pose_noise.position_sigma_m / std::sqrt(static_cast<double>(n)));
   }
   EXPECT_LT(max_rot, 6 * cfg.pose_noise.rotation_sigma_rad * std::sqrt(3.0));
   EXPECT_GT(max_rot, 0.0);
@@ -182,7 +191,8 @@ TEST(SimSources, NoiseOffGivesExactPosesAndStamps) {
   std::uint64_t where, n = 0;
   while (src.read(&p, &why, &where) == PoseSource::ReadResult::kPose) {
     ASSERT_EQ(p.t_sample_ns, std::llround(n * 1e9 / 125.0));
-    const Eigen::Isometry3d truth = sim->trajectory().flange_to_base(1e-9 * static_cast<double>(p.t_sample_ns));
+    const Eigen::Isometry3d truth =
+        sim->trajectory().flange_to_base(1e-9 * static_cast<double>(p.t_sample_ns));
     const Eigen::Isometry3d got = isometry_from(p.position_m, p.orientation_xyzw);
     ASSERT_LT((got.matrix() - truth.matrix()).norm(), 1e-12);
     ++n;
