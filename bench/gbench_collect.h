@@ -28,6 +28,16 @@ inline std::vector<char*> with_default_min_time(int argc, char** argv, const cha
   return v;
 }
 
+// Google Benchmark 1.7 marks failed runs with error_occurred, 1.8 with skipped.
+template <class R>
+auto run_failed(const R& r, int) -> decltype(static_cast<bool>(r.error_occurred)) {
+  return r.error_occurred;
+}
+template <class R>
+bool run_failed(const R& r, long) {
+  return static_cast<int>(r.skipped) != 0;
+}
+
 class CollectingReporter : public benchmark::ConsoleReporter {
  public:
   // Colours only on a terminal (RunSpecifiedBenchmarks adjusts only its own default reporter).
@@ -35,7 +45,7 @@ class CollectingReporter : public benchmark::ConsoleReporter {
 
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& r : runs) {
-      if (r.error_occurred) continue;
+      if (run_failed(r, 0)) continue;
       // With --benchmark_repetitions the median aggregate stands for the benchmark.
       if (r.run_type == Run::RT_Aggregate && r.aggregate_name != "median") continue;
       const std::string name = r.run_name.function_name;

@@ -12,6 +12,7 @@
 // Every binner gets the same points in the same order; each iteration bins the whole stream.
 // Allocation that the daemon does once at start-up (our fixed table, the map's reserve) is
 // outside the timing; everything a binner does per point is inside.
+#include <algorithm>
 #include <benchmark/benchmark.h>
 
 #include <climits>
@@ -73,14 +74,14 @@ void bm_ours(benchmark::State& state, Setup* s) {
     hash.reset();
     hash = std::make_unique<VoxelHash>(s->capacity, kVoxelM, s->max_load_factor);
     state.ResumeTiming();
-    // As VoxelHashStage::step: insert each point of each frame's batch, count refusals.
+    // As VoxelHashStage::step: insert_batch per frame's batch (256 points), count refusals.
     std::uint64_t refused = 0;
     const std::size_t n = s->points.size();
-    for (std::size_t i = 0; i < n; ++i) {
-      const PointXYZI& p = s->points[i];
-      const VoxelHash::Insert r =
-          hash->insert(p.x, p.y, p.z, p.intensity, static_cast<std::uint32_t>(i >> 8));
-      refused += r == VoxelHash::Insert::kRefusedFull || r == VoxelHash::Insert::kOutOfRange;
+    for (std::size_t i = 0; i < n; i += 256) {
+      const std::uint32_t m = static_cast<std::uint32_t>(std::min<std::size_t>(256, n - i));
+      const VoxelHash::BatchCounts c =
+          hash->insert_batch(&s->points[i], m, static_cast<std::uint32_t>(i >> 8));
+      refused += c.refused_full + c.out_of_range;
     }
     benchmark::DoNotOptimize(refused);
     benchmark::ClobberMemory();

@@ -32,7 +32,7 @@ void read_sim_section(ConfigReader& r, SimConfig* s) {
   r.get_vector("sim.trajectory.tilt_angles_deg", &t.tilt_angles_deg, 16);
   r.get("sim.trajectory.passes_per_tilt", &t.passes_per_tilt, 0, 100);
 
-  r.get("sim.render.elevation_rays", &s->render.elevation_rays, 1, 15);
+  r.get("sim.render.elevation_rays", &s->render.elevation_rays, 1, 9);
   r.get("sim.render.overlays", &s->render.overlays);
   r.get("sim.render.attenuation_db_per_cm", &s->render.attenuation_db_per_cm, 0, 10);
   r.get("sim.render.volume_scatter", &s->render.volume_scatter, 0, 1);

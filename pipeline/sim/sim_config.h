@@ -134,7 +134,7 @@ struct SimRenderConfig {
   double shadow = 0.08;                // amplitude transmitted past an object (acoustic shadow)
   double reverb_coeff = 0.35;          // k-th reverberation: A * (reverb_coeff * A)^(k-1)
   int reverb_count = 2;                // copies at 2x and 3x the depth from the probe face
-  double volume_scatter = 0.0065;      // turbidity (talc) backscatter, per unit range
+  double volume_scatter = 0.0065;      // turbidity (talc) backscatter level in the water
   double ringdown_amp = 0.01;          // near-field ring-down at the probe face
   double ringdown_m = 1.5e-3;          // its decay length
   double attenuation_db_per_cm = 0.4;  // two-way attenuation left after the scanner's TGC

@@ -20,19 +20,10 @@ Stage::Step VoxelHashStage::step() noexcept {
   const TimeNs t0 = monotonic_ns();
   counters_.count_in();
   const std::uint32_t frame = static_cast<std::uint32_t>(p->frame_seq);
-  std::uint64_t full = 0, range = 0;
-  for (std::uint32_t i = 0; i < p->count; ++i) {
-    const PointXYZI& q = p->points[i];
-    switch (hash_->insert(q.x, q.y, q.z, q.intensity, frame)) {
-      case VoxelHash::Insert::kRefusedFull: ++full; break;
-      case VoxelHash::Insert::kOutOfRange: ++range; break;
-      default: break;
-    }
-  }
-  if (full) counters_.count_drop(refused_full_, full);
-  if (range) counters_.count_drop(out_of_range_, range);
-  points_.store(points_.load(std::memory_order_relaxed) + p->count - full - range,
-                std::memory_order_relaxed);
+  const VoxelHash::BatchCounts c = hash_->insert_batch(p->points, p->count, frame);
+  if (c.refused_full) counters_.count_drop(refused_full_, c.refused_full);
+  if (c.out_of_range) counters_.count_drop(out_of_range_, c.out_of_range);
+  points_.store(points_.load(std::memory_order_relaxed) + c.added + c.updated, std::memory_order_relaxed);
   const TimeNs t_ready = p->t_ready_ns;
   in_->pop();
   const TimeNs t1 = monotonic_ns();

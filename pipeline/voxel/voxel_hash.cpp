@@ -20,6 +20,24 @@ inline std::uint64_t mix(std::uint64_t k) noexcept {  // murmur3 fmix64
   return k;
 }
 
+// Home slot of a voxel: the 4x4x4 block it belongs to picks a 64-slot region (hashed), its
+// place in the block the slot within it. A scan streams points along surfaces, so consecutive
+// inserts land in the same few regions, i.e. the same cache lines, instead of one random line
+// of a table far larger than the caches per point.
+constexpr std::uint64_t kLocalBits = 3ULL | (3ULL << kBits) | (3ULL << (2 * kBits));
+inline std::size_t home_slot(std::uint64_t key, std::size_t mask) noexcept {
+  const std::uint64_t local = (key & 3) | ((key >> kBits) & 3) << 2 | ((key >> (2 * kBits)) & 3) << 4;
+  return static_cast<std::size_t>((mix(key & ~kLocalBits) << 6) | local) & mask;
+}
+
+inline bool key_of(float x, float y, float z, float inv, std::uint64_t* key) noexcept {
+  const float fx = std::floor(x * inv), fy = std::floor(y * inv), fz = std::floor(z * inv);
+  // The float range check first: casting a NaN or huge float to int64 is undefined.
+  if (!(std::fabs(fx) < 2e6f && std::fabs(fy) < 2e6f && std::fabs(fz) < 2e6f)) return false;
+  return VoxelHash::pack_key(static_cast<std::int64_t>(fx), static_cast<std::int64_t>(fy),
+                             static_cast<std::int64_t>(fz), key);
+}
+
 }  // namespace
 
 VoxelHash::VoxelHash(std::size_t capacity, double voxel_size_m, double max_load_factor) {
@@ -61,25 +79,24 @@ void VoxelHash::unpack_key(std::uint64_t key, std::int64_t* ix, std::int64_t* iy
 
 VoxelHash::Insert VoxelHash::insert(float x, float y, float z, float intensity,
                                     std::uint32_t frame) noexcept {
-  const float fx = std::floor(x * inv_voxel_size_), fy = std::floor(y * inv_voxel_size_),
-              fz = std::floor(z * inv_voxel_size_);
   std::uint64_t key;
-  // The float range check first: casting a NaN or huge float to int64 is undefined.
-  if (!(std::fabs(fx) < 2e6f && std::fabs(fy) < 2e6f && std::fabs(fz) < 2e6f) ||
-      !pack_key(static_cast<std::int64_t>(fx), static_cast<std::int64_t>(fy),
-                static_cast<std::int64_t>(fz), &key)) {
+  if (!key_of(x, y, z, inv_voxel_size_, &key)) {
     ++out_of_range_;
     return Insert::kOutOfRange;
   }
-  std::size_t i = mix(key) & mask_;
+  return insert_at(key, home_slot(key, mask_), x, y, z, intensity, frame);
+}
+
+inline VoxelHash::Insert VoxelHash::insert_at(std::uint64_t key, std::size_t i, float x, float y,
+                                              float z, float intensity, std::uint32_t frame) noexcept {
   for (;;) {
     Voxel& v = table_[i];
     ++probes_;
     if (v.key == key) {
-      const float n = static_cast<float>(++v.count);
-      v.mean[0] += (x - v.mean[0]) / n;
-      v.mean[1] += (y - v.mean[1]) / n;
-      v.mean[2] += (z - v.mean[2]) / n;
+      const float inv_n = 1.0f / static_cast<float>(++v.count);  // one division, not three
+      v.mean[0] += (x - v.mean[0]) * inv_n;
+      v.mean[1] += (y - v.mean[1]) * inv_n;
+      v.mean[2] += (z - v.mean[2]) * inv_n;
       v.intensity_sum += intensity;
       if (intensity > v.intensity_max) v.intensity_max = intensity;
       v.last_frame = frame;
@@ -105,15 +122,46 @@ VoxelHash::Insert VoxelHash::insert(float x, float y, float z, float intensity,
   }
 }
 
+VoxelHash::BatchCounts VoxelHash::insert_batch(const PointXYZI* points, std::uint32_t n,
+                                               std::uint32_t frame) noexcept {
+  // Keys and home slots of a chunk first, with a prefetch of each slot, then the inserts:
+  // the cache misses of a chunk overlap instead of queueing one behind the other.
+  constexpr std::uint32_t kChunk = 64;
+  BatchCounts c;
+  std::uint64_t keys[kChunk];
+  std::size_t homes[kChunk];
+  bool ok[kChunk];
+  for (std::uint32_t base = 0; base < n; base += kChunk) {
+    const std::uint32_t m = n - base < kChunk ? n - base : kChunk;
+    for (std::uint32_t j = 0; j < m; ++j) {
+      const PointXYZI& p = points[base + j];
+      ok[j] = key_of(p.x, p.y, p.z, inv_voxel_size_, &keys[j]);
+      if (!ok[j]) continue;
+      homes[j] = home_slot(keys[j], mask_);
+      __builtin_prefetch(&table_[homes[j]], 1, 1);
+    }
+    for (std::uint32_t j = 0; j < m; ++j) {
+      if (!ok[j]) {
+        ++out_of_range_;
+        ++c.out_of_range;
+        continue;
+      }
+      const PointXYZI& p = points[base + j];
+      switch (insert_at(keys[j], homes[j], p.x, p.y, p.z, p.intensity, frame)) {
+        case Insert::kNew: ++c.added; break;
+        case Insert::kUpdated: ++c.updated; break;
+        case Insert::kRefusedFull: ++c.refused_full; break;
+        case Insert::kOutOfRange: ++c.out_of_range; break;
+      }
+    }
+  }
+  return c;
+}
+
 const Voxel* VoxelHash::find(float x, float y, float z) const noexcept {
   std::uint64_t key;
-  const float fx = std::floor(x * inv_voxel_size_), fy = std::floor(y * inv_voxel_size_),
-              fz = std::floor(z * inv_voxel_size_);
-  if (!(std::fabs(fx) < 2e6f && std::fabs(fy) < 2e6f && std::fabs(fz) < 2e6f) ||
-      !pack_key(static_cast<std::int64_t>(fx), static_cast<std::int64_t>(fy),
-                static_cast<std::int64_t>(fz), &key))
-    return nullptr;
-  std::size_t i = mix(key) & mask_;
+  if (!key_of(x, y, z, inv_voxel_size_, &key)) return nullptr;
+  std::size_t i = home_slot(key, mask_);
   for (;;) {
     const Voxel& v = table_[i];
     if (v.key == key) return &v;

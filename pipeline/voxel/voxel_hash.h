@@ -1,8 +1,10 @@
 #pragma once
 // VoxelHash: the growing point cloud, binned into cubic voxels (default 1 mm).
 //
-// Fixed-capacity open addressing (linear probing, power-of-two table, murmur3 finaliser over
-// the packed voxel key) allocated once at construction. Each voxel keeps the running mean
+// Fixed-capacity open addressing (linear probing, power-of-two table) allocated once at
+// construction. A voxel's home slot is its 4x4x4 block's region (murmur3 finaliser of the
+// block key, 64 slots) plus its place in the block, so the points of a sweep, which follow
+// surfaces, keep hitting the same cache lines. Each voxel keeps the running mean
 // position of its points, hit count, max and mean intensity, first and last frame.
 // When the table holds max_load_factor * capacity voxels, new voxels are refused and counted
 // (existing voxels still update): the table never grows, so insert() never allocates.
@@ -15,6 +17,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+
+#include "messages/point_batch_msg.h"
 
 namespace echosight {
 
@@ -39,6 +43,12 @@ class VoxelHash {
   VoxelHash(std::size_t capacity, double voxel_size_m, double max_load_factor);
 
   Insert insert(float x, float y, float z, float intensity, std::uint32_t frame) noexcept;
+  struct BatchCounts {
+    std::uint32_t added = 0, updated = 0, refused_full = 0, out_of_range = 0;
+  };
+  // The same as insert() for each point, in order (identical result), faster: the slots of a
+  // chunk of points are prefetched before they are touched.
+  BatchCounts insert_batch(const PointXYZI* points, std::uint32_t n, std::uint32_t frame) noexcept;
 
   std::size_t size() const noexcept { return size_; }
   std::size_t capacity() const noexcept { return capacity_; }
@@ -58,6 +68,8 @@ class VoxelHash {
   const Voxel* find(float x, float y, float z) const noexcept;
 
  private:
+  Insert insert_at(std::uint64_t key, std::size_t home, float x, float y, float z, float intensity,
+                   std::uint32_t frame) noexcept;
   std::size_t capacity_;
   std::size_t mask_;
   std::size_t max_voxels_;

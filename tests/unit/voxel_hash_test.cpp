@@ -4,7 +4,9 @@
 
 #include <cmath>
 #include <limits>
+#include <cstring>
 #include <map>
+#include <vector>
 #include <random>
 #include <tuple>
 
@@ -97,4 +99,22 @@ TEST(VoxelSnapshotExchange, CopiesOnlyWhenAskedAndKeepsTheHeldBuffer) {
   EXPECT_EQ(x.latest()->count, 2u);
   EXPECT_NE(x.latest(), s1) << "the other buffer was filled";
   EXPECT_EQ(x.latest()->epoch, 2u);
+}
+
+TEST(VoxelHash, BatchInsertEqualsPointByPointInsert) {
+  VoxelHash a(1 << 14, 0.001, 0.75), b(1 << 14, 0.001, 0.75);
+  std::mt19937 rng(5);
+  std::normal_distribution<float> g(0.0f, 0.01f);
+  std::vector<PointXYZI> pts(1000);
+  for (auto& p : pts) p = {g(rng), g(rng), 0.001f * g(rng), 100.0f + g(rng)};
+  pts[17].x = std::numeric_limits<float>::quiet_NaN();
+  for (std::uint32_t f = 0; f < 5; ++f) {
+    for (const auto& p : pts) a.insert(p.x, p.y, p.z, p.intensity, f);
+    const auto c = b.insert_batch(pts.data(), static_cast<std::uint32_t>(pts.size()), f);
+    EXPECT_EQ(c.out_of_range, 1u);
+    EXPECT_EQ(c.added + c.updated + c.out_of_range + c.refused_full, pts.size());
+  }
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i)
+    EXPECT_EQ(std::memcmp(&a.occupied(i), &b.occupied(i), sizeof(Voxel)), 0) << i;
 }
