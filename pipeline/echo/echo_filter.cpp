@@ -30,7 +30,9 @@ EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params)
   stride_ = fan_.image_width;
   r0_ = fan_.radius_start_px;
   dr_ = (fan_.radius_stop_px - fan_.radius_start_px) / (ns - 1);
-  taps_.reset(new Tap[static_cast<std::size_t>(nb) * ns]);
+  if (static_cast<long long>(fan_.image_width) * fan_.image_height >= (1LL << 24) - 1)
+    throw std::invalid_argument("fan: frames above 16.7 Mpixel are not supported by the echo filter's taps");
+  taps_.reset(new std::uint32_t[static_cast<std::size_t>(nb) * ns]);
   gain_q12_.reset(new std::int32_t[ns]);
   angles_.reset(new float[nb]);
   hist_.reset(new std::uint32_t[256]);
@@ -52,7 +54,7 @@ EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params)
     for (int s = 0; s < ns; ++s) {
       const double r = r0_ + s * dr_;
       const double x = sx + r * dx, y = sy + r * dy;
-      Tap& t = taps_[static_cast<std::size_t>(b) * ns + s];
+      std::uint32_t& t = taps_[static_cast<std::size_t>(b) * ns + s];
       // All four pixels of the bilinear block must lie inside the fan: a block straddling the
       // fan's edge would blend in the scanner's overlays drawn right next to it.
       // (A neighbour with zero weight does not count.)
@@ -61,14 +63,13 @@ EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params)
       if (!fan_.contains(x, y) || !fan_.contains(fx0, fy0) || !fan_.contains(nx, fy0) ||
           !fan_.contains(fx0, ny) || !fan_.contains(nx, ny) || fx0 + 1 > fan_.image_width - 1 ||
           fy0 + 1 > fan_.image_height - 1) {
-        t.offset = -1;
-        t.fx = t.fy = 0;
+        t = kOutside;
         continue;
       }
       const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(y));
-      t.offset = iy * stride_ + ix;
-      t.fx = static_cast<std::uint8_t>(std::min(255.0, std::floor((x - ix) * 256.0)));
-      t.fy = static_cast<std::uint8_t>(std::min(255.0, std::floor((y - iy) * 256.0)));
+      const auto fx = static_cast<std::uint32_t>(std::min(15.0, std::floor((x - ix) * 16.0)));
+      const auto fy = static_cast<std::uint32_t>(std::min(15.0, std::floor((y - iy) * 16.0)));
+      t = static_cast<std::uint32_t>(iy * stride_ + ix) | (fx << 24) | (fy << 28);
       ++inside;
     }
   }
@@ -78,22 +79,26 @@ EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params)
 
 EchoFilter::~EchoFilter() = default;
 
-// Fixed point: a bilinear sample is grey * 65536 in an int32; a box sum of up to 31 of them
-// still fits (255 * 65536 * 31 < 2^31), so the per-sample loop has no float dependency chain.
-inline std::int32_t EchoFilter::sample_q16(const std::uint8_t* image, const Tap& t) const noexcept {
-  const std::uint8_t* p = image + t.offset;
-  const int fx = t.fx, fy = t.fy;
-  const int top = p[0] * (256 - fx) + p[1] * fx;
-  const int bot = p[stride_] * (256 - fx) + p[stride_ + 1] * fx;
-  return top * (256 - fy) + bot * fy;
+// A tap packs the top-left pixel of its bilinear block (24 bits) and 4-bit fractions: 4 bytes
+// per polar sample keeps the table half the size of the frame. The sample is grey * 256 in an
+// int32; box sums of up to 31 fit easily, so the loops carry no float dependency chain.
+namespace {
+inline std::int32_t value_q8(const std::uint8_t* image, std::uint32_t tap, int stride) noexcept {
+  if (tap == EchoFilter::kOutside) return 0;
+  const std::uint8_t* p = image + (tap & 0xFFFFFFu);
+  const int fx = static_cast<int>((tap >> 24) & 15u), fy = static_cast<int>(tap >> 28);
+  const int top = p[0] * (16 - fx) + p[1] * fx;
+  const int bot = p[stride] * (16 - fx) + p[stride + 1] * fx;
+  return top * (16 - fy) + bot * fy;
 }
+}  // namespace
 
-inline std::int32_t EchoFilter::value_q16(const std::uint8_t* image, const Tap* row, int s) const noexcept {
-  if (row[s].offset < 0) return 0;
-  std::int32_t v = sample_q16(image, row[s]);
+inline std::int32_t EchoFilter::value_q16(const std::uint8_t* image, const std::uint32_t* row, int s,
+                                          int stride) const noexcept {
+  std::int32_t v = value_q8(image, row[s], stride);
   if (has_tgc_) {
     const std::int64_t g = static_cast<std::int64_t>(v) * gain_q12_[s] >> 12;
-    v = static_cast<std::int32_t>(g < kMaxQ16 ? g : kMaxQ16);
+    v = static_cast<std::int32_t>(g < kMaxQ8 ? g : kMaxQ8);
   }
   return v;
 }
@@ -102,25 +107,26 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
                                   EchoFrameStats* stats) noexcept {
   const int nb = params_.beams, ns = params_.samples;
   const int w = params_.smooth_window;
-  const float to_grey = 1.0f / (65536.0f * static_cast<float>(w));  // box sum -> mean grey
+  const float to_grey = 1.0f / (256.0f * static_cast<float>(w));  // box sum -> mean grey
+  const int stride = stride_;  // a local: stores to the int32 buffers could alias a member
 
   // Noise: median and MAD of the smoothed signal (what the threshold is compared with) on a
   // sparse subset of beams, from a 256-bin histogram (no sorting, no heap).
   std::fill(hist_.get(), hist_.get() + 256, 0u);
   std::uint32_t n = 0;
   for (int b = 0; b < nb; b += params_.noise_stride_beams) {
-    const Tap* row = &taps_[static_cast<std::size_t>(b) * ns];
+    const std::uint32_t* row = &taps_[static_cast<std::size_t>(b) * ns];
     std::int32_t window[32] = {};
     std::int32_t sum = 0;
     int k = 0, stride_left = w - 1;  // counters, not %: an integer division per sample shows
     for (int s = first_sample_; s < ns; ++s) {
-      const std::int32_t v = value_q16(image, row, s);
+      const std::int32_t v = value_q16(image, row, s, stride);
       sum += v - window[k];
       window[k] = v;
       if (++k == w) k = 0;
       if (stride_left-- > 0) continue;
       stride_left = params_.noise_stride_samples - 1;
-      if (row[s].offset < 0) continue;
+      if (row[s] == kOutside) continue;
       ++hist_[std::min(255, static_cast<int>(static_cast<float>(sum) * to_grey))];
       ++n;
     }
@@ -147,7 +153,7 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
   const float thr = std::max(static_cast<float>(params_.threshold_abs),
                              median + static_cast<float>(params_.noise_k) * sigma);
   // The threshold in box-sum units; a smoothed value above it is above thr grey.
-  const std::int64_t thr_sum64 = static_cast<std::int64_t>(thr * 65536.0f * static_cast<float>(w));
+  const std::int64_t thr_sum64 = static_cast<std::int64_t>(thr * 256.0f * static_cast<float>(w));
   const std::int32_t thr_sum = static_cast<std::int32_t>(std::min<std::int64_t>(thr_sum64, INT32_MAX));
 
   // A causal box of width w reports the mean of s-w+1..s: its peak lags the signal's by this.
@@ -156,13 +162,13 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
   std::uint32_t count = 0;
   std::int32_t* line = line_.get();
   for (int b = 0; b < nb; ++b) {
-    const Tap* row = &taps_[static_cast<std::size_t>(b) * ns];
+    const std::uint32_t* row = &taps_[static_cast<std::size_t>(b) * ns];
     std::int32_t window[32] = {};
     std::int32_t sum = 0;
     int run = 0, run_start = -1, k = 0;
     int found_peak = -1;
     for (int s = first_sample_; s < ns; ++s) {
-      const std::int32_t v = value_q16(image, row, s);
+      const std::int32_t v = value_q16(image, row, s, stride);
       sum += v - window[k];
       window[k] = v;
       if (++k == w) k = 0;
