@@ -127,9 +127,10 @@ void read_calibration(ConfigReader& r, Config* c, const std::string& dir) {
   const Eigen::Matrix4d ip = c->image_to_probe.matrix();
   if (ip.row(3) != Eigen::RowVector4d(0, 0, 0, 1))
     r.error("calibration.image_to_probe", "last row must be 0 0 0 1");
-  if (std::fabs(ip.topLeftCorner<3, 2>().determinant()) == 0 &&
-      ip.topLeftCorner<3, 2>().colwise().norm().minCoeff() <= 0)
-    r.error("calibration.image_to_probe", "maps image x or y to nothing (zero column)");
+  // Image x and y must map to two independent directions, or the image collapses to a line.
+  const Eigen::Vector3d ix = ip.block<3, 1>(0, 0), iy = ip.block<3, 1>(0, 1);
+  if (!(ix.cross(iy).norm() > 1e-12 * std::max(1e-300, ix.norm() * iy.norm())) || ix.norm() == 0 || iy.norm() == 0)
+    r.error("calibration.image_to_probe", "image x and y map to parallel or zero directions");
 
   if (r.get_array("calibration.probe_to_flange", v, 16)) {
     const Eigen::Matrix4d m = matrix_from(v);
