@@ -154,7 +154,7 @@ int main(int argc, char** argv) {
   }
   try {
     write_run_outputs(*pipeline, out_dir, wall, config_path);
-    if (sources.simulation) write_sim_truth(*sources.simulation, out_dir);
+    if (sources.simulation) write_sim_truth(*sources.simulation, out_dir, pipeline->frame_totals().in);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "echosightd: %s\n", e.what());
     return 1;

@@ -28,13 +28,20 @@ void write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
 
 namespace echosight {
 
-void write_sim_truth(const Simulation& sim, const std::string& dir) {
+void write_sim_truth(const Simulation& sim, const std::string& dir, std::uint64_t frames_played) {
   write_truth_ply(dir + "/truth_surface.ply", sim.scene().sample_surface(1e-3),
                   "truth_surface: the simulated scene's surfaces sampled every 1 mm, label per part");
   // The rendering beams' density would over-sample; the pipeline's default beam count is what
   // a reconstruction can reach.
-  write_truth_ply(dir + "/truth_visible.ply", visible_surface(sim, 256, 1e-3),
-                  "truth_visible: noise-free first hits of every beam of every frame, 1 mm grid");
+  // Only the frames that were played: a run stopped early saw less.
+  VisibleSurfaceOptions o;
+  o.fps = sim.config().fps;
+  o.frames = frames_played;
+  o.depth_scale = sim.config().render.scanner_speed_of_sound_mps / sim.config().render.speed_of_sound_mps;
+  write_truth_ply(dir + "/truth_visible.ply",
+                  frames_played ? visible_surface(sim.scene(), sim.trajectory(), sim.rig(), 256, o)
+                                : std::vector<TruthPoint>{},
+                  "truth_visible: noise-free first hits of every beam of every played frame, 1 mm grid");
 }
 
 }  // namespace echosight
