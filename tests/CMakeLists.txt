@@ -18,6 +18,7 @@ set(ECHOSIGHT_TEST_DEFS
 
 file(GLOB ECHOSIGHT_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 add_executable(echosight_tests ${ECHOSIGHT_UNIT_TESTS})
+target_include_directories(echosight_tests PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(echosight_tests PRIVATE echosight_core GTest::gtest GTest::gtest_main)
 target_compile_definitions(echosight_tests PRIVATE ${ECHOSIGHT_TEST_DEFS})
 add_dependencies(echosight_tests echosightd)

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "tests/unit/example_config.h"
+
 using namespace echosight;
 
 namespace {
@@ -104,8 +106,8 @@ TEST(Config, RejectsANonRigidProbeToFlange) {
 
 // The shipped example configs stay valid, and the written-out defaults equal the built-in ones.
 TEST(Config, ShippedExamplesAreValid) {
-  for (const char* f : {"/systemd/examples/sim-default.toml", "/systemd/examples/plus-nwire.toml"}) {
-    const ConfigResult r = load_config(std::string(ECHOSIGHT_SOURCE_DIR) + f);
+  for (const char* f : {"sim-default.toml", "plus-nwire.toml"}) {
+    const ConfigResult r = load_config(example_with_data_dir(f));
     EXPECT_TRUE(r.errors.empty()) << f << "\n" << joined(r.errors);
   }
   const Config def = load_config("").config;

@@ -16,6 +16,7 @@
 #include "config/plus_config_xml.h"
 #include "daemon/pipeline.h"
 #include "daemon/source_factory.h"
+#include "tests/unit/example_config.h"
 
 using namespace echosight;
 
@@ -88,8 +89,9 @@ Fit run(Config cfg, const std::vector<Wire>& wires) {
   return f;
 }
 
+// The shipped example, with its data paths pointed at wherever this build found the data.
 Config nwire_config() {
-  ConfigResult r = load_config(ECHOSIGHT_SOURCE_DIR "/systemd/examples/plus-nwire.toml");
+  ConfigResult r = load_config(example_with_data_dir("plus-nwire.toml"));
   for (const auto& e : r.errors) ADD_FAILURE() << e;
   return r.config;
 }
