@@ -97,6 +97,17 @@ TEST(DaemonCli, SigintDrainsWritesOutputsAndExitsZero) {
   EXPECT_NE(js.find("\"stopped_early\": true"), std::string::npos) << js.substr(0, 400);
 }
 
+TEST(DaemonCli, Sigusr1PrintsTheStageTableWhileRunning) {
+  const fs::path dir = fs::temp_directory_path() / "es_cli_usr1";
+  const Result r = sh("(" + kDaemon + " --no-realtime -q --out " + dir.string() +
+                      " & pid=$!; sleep 2; kill -USR1 $pid; sleep 1; kill -INT $pid; wait $pid; echo rc=$?)");
+  EXPECT_NE(r.output.find("rc=0"), std::string::npos) << r.output;
+  // Printed once on SIGUSR1 (and once more at exit unless -q): the header and every stage.
+  EXPECT_NE(r.output.find("stage "), std::string::npos) << r.output;
+  for (const char* s : {"grabber", "pose_reader", "synchronizer", "echo_filter", "back_projector", "voxel_hash"})
+    EXPECT_NE(r.output.find(s), std::string::npos) << s;
+}
+
 TEST(DaemonCli, UnreadableSourceIsAClearErrorNotACrash) {
   const fs::path cfg = fs::temp_directory_path() / "es_cli_nofile.toml";
   std::ofstream(cfg) << "[frames]\nsource = \"mha\"\npath = \"/nonexistent/scan.mha\"\n[poses]\nsource = \"mha\"\n";

@@ -179,3 +179,19 @@ TEST(EchoFilter, LinearProbeBeamsAreColumns) {
   ASSERT_EQ(n, 64u);
   for (std::uint32_t i = 0; i < n; ++i) EXPECT_NEAR(out[i].range_px, 101.5 - 10.0, 1.0);
 }
+
+TEST(EchoFilter, TimeGainCompensationLiftsDeepWeakEchoesOverTheThreshold) {
+  const FanGeometry fan = default_sim_fan();
+  EchoFilterParams p = params();
+  p.noise_k = 0;
+  p.threshold_abs = 60;
+  const auto img = draw(fan, 0.0, 40.0, false);  // echoes at 40 grey: below the threshold
+  std::vector<Echo> out(kMaxBeams);
+  EchoFilter plain(fan, p);
+  EXPECT_EQ(plain.process(img.data(), out.data(), nullptr), 0u);
+  p.tgc_db_per_cm = 2.5;  // echoes lie 4-6.6 cm past radius_start: +10..16 dB, x3.2..6.5
+  EchoFilter tgc(fan, p);
+  const std::uint32_t n = tgc.process(img.data(), out.data(), nullptr);
+  EXPECT_GT(n, 200u);
+  for (std::uint32_t i = 0; i < n; ++i) EXPECT_NEAR(out[i].range_px, Scene().range_px(out[i].angle_rad), 1.0);
+}
