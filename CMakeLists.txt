@@ -44,9 +44,12 @@ target_include_directories(echosight_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 add_executable(echosightd pipeline/daemon/echosightd_main.cpp)
 target_link_libraries(echosightd PRIVATE echosight_core CLI11::CLI11)
+# The UR RTDE robot simulator (docs/ur-rtde.md).
+add_executable(echosight-ur-sim pipeline/sources/rtde/ur_sim_main.cpp)
+target_link_libraries(echosight-ur-sim PRIVATE echosight_core CLI11::CLI11)
 
 include(GNUInstallDirs)
-install(TARGETS echosightd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS echosightd echosight-ur-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(ECHOSIGHT_BUILD_TESTS)
   enable_testing()

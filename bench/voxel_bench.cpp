@@ -12,9 +12,9 @@
 // Every binner gets the same points in the same order; each iteration bins the whole stream.
 // Allocation that the daemon does once at start-up (our fixed table, the map's reserve) is
 // outside the timing; everything a binner does per point is inside.
-#include <algorithm>
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <climits>
 #include <cmath>
 #include <cstdio>

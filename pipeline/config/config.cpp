@@ -8,6 +8,7 @@
 #include "config/plus_config_xml.h"
 #include "config/sim_section.h"
 #include "geometry/calibration.h"
+#include "sources/rtde/rtde_pose_source.h"
 
 namespace echosight {
 
@@ -172,6 +173,17 @@ double Config::range_mm_per_px() const {
   return image_to_probe.linear().col(1).norm() * 1e3;
 }
 
+std::string set_rtde_pose_source(Config* c, const std::string& url) {
+  std::string host, err;
+  int port = 0;
+  if (!parse_rtde_address(url, &host, &port, &err)) return err;
+  c->poses.source = "rtde";
+  c->poses.path = url;
+  c->poses.rtde_host = host;
+  c->poses.rtde_port = port;
+  return "";
+}
+
 ConfigResult load_config(const std::string& path) {
   ConfigResult out;
   Config& c = out.config;
@@ -205,16 +217,27 @@ ConfigResult load_config(const std::string& path) {
   if (c.frames.source != "sim" && c.frames.path.empty())
     r.error("frames.path", "frames.source = \"" + c.frames.source + "\" needs a path");
 
-  r.get("poses.source", &c.poses.source, {"sim", "csv", "mha"});
+  r.get("poses.source", &c.poses.source, {"sim", "csv", "mha", "rtde"});
   r.get("poses.path", &c.poses.path);
   r.get("poses.mha_tool", &c.poses.mha_tool);
   r.get("poses.mha_reference", &c.poses.mha_reference);
-  c.poses.path = resolve(dir, c.poses.path);
+  r.get("poses.rtde_frequency_hz", &c.poses.rtde_frequency_hz, 0, 1000);
+  r.get("poses.rtde_stall_timeout_s", &c.poses.rtde_stall_timeout_s, 0.01, 60);
+  r.get("poses.rtde_connect_timeout_s", &c.poses.rtde_connect_timeout_s, 0.01, 60);
+  if (c.poses.source == "rtde") {
+    if (const std::string e = set_rtde_pose_source(&c, c.poses.path); !e.empty()) r.error("poses.path", e);
+  } else {
+    c.poses.path = resolve(dir, c.poses.path);
+  }
   if (c.poses.source == "mha" && c.poses.path.empty()) c.poses.path = c.frames.path;
   if (c.poses.source == "csv" && c.poses.path.empty())
     r.error("poses.path", "poses.source = \"csv\" needs a path");
-  if ((c.frames.source == "sim") != (c.poses.source == "sim"))
-    r.error("poses.source", "the simulator provides frames and poses together: set both sources to \"sim\" or neither");
+  // Simulated frames may meet live robot poses (the RTDE robot simulator plays the same scan);
+  // simulated poses need simulated frames.
+  if ((c.frames.source == "sim") != (c.poses.source == "sim") &&
+      !(c.frames.source == "sim" && c.poses.source == "rtde"))
+    r.error("poses.source", "the simulator provides frames and poses together: set both sources to \"sim\" or neither "
+                            "(or frames \"sim\" with poses \"rtde\" from the robot simulator)");
 
   read_fan(r, &c.fan);
   read_calibration(r, &c, dir);

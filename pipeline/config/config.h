@@ -33,16 +33,22 @@ struct Config {
   } frames;
 
   struct Poses {
-    std::string source = "sim";  // sim | csv | mha
-    std::string path;            // pose CSV or .mha (mha: defaults to frames.path)
+    std::string source = "sim";  // sim | csv | mha | rtde
+    std::string path;            // pose CSV, .mha (mha: defaults to frames.path), rtde://HOST[:PORT]
     std::string mha_tool = "ProbeToTracker";
     std::string mha_reference = "ReferenceToTracker";  // "" = tool transform as is
+    // rtde (docs/ur-rtde.md): parsed from path.
+    std::string rtde_host;
+    int rtde_port = 30004;
+    double rtde_frequency_hz = 0;  // 0: 125 Hz on CB3, 500 Hz on e-Series
+    double rtde_stall_timeout_s = 1.0;
+    double rtde_connect_timeout_s = 2.0;
   } poses;
 
   FanGeometry fan;
-  double mm_per_px[2] = {0.22, 0.22};      // pixel spacing x, y (derives ImageToProbe)
-  Eigen::Affine3d image_to_probe;          // pixels -> probe, metres
-  Eigen::Isometry3d probe_to_flange;       // hand-eye
+  double mm_per_px[2] = {0.22, 0.22};  // pixel spacing x, y (derives ImageToProbe)
+  Eigen::Affine3d image_to_probe;      // pixels -> probe, metres
+  Eigen::Isometry3d probe_to_flange;   // hand-eye
   std::string image_to_probe_origin = "derived from fan and mm_per_px";
 
   SyncParams sync;
@@ -78,5 +84,9 @@ struct ConfigResult {
 // Reads and validates a TOML file (or only the defaults when path is empty). Relative paths in
 // the file are taken relative to the file's folder.
 ConfigResult load_config(const std::string& path);
+
+// `--pose-source rtde://HOST[:PORT]`: poses from a UR controller, overriding the config.
+// Returns an error message, empty on success.
+std::string set_rtde_pose_source(Config* config, const std::string& url);
 
 }  // namespace echosight

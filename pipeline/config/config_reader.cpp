@@ -9,13 +9,20 @@ namespace {
 
 std::string type_name(const toml::node& n) {
   switch (n.type()) {
-    case toml::node_type::table: return "a table";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a number";
-    case toml::node_type::boolean: return "a boolean";
-    default: return "a date/time";
+    case toml::node_type::table:
+      return "a table";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a number";
+    case toml::node_type::boolean:
+      return "a boolean";
+    default:
+      return "a date/time";
   }
 }
 
@@ -34,11 +41,15 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
   return d[b.size()];
 }
 
-void collect_leaves(const toml::table& t, const std::string& prefix, std::vector<std::string>* out) {
+void collect_leaves(const toml::table& t, const std::string& prefix,
+                    std::vector<std::string>* out) {
   for (const auto& [k, v] : t) {
-    const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
-    if (const toml::table* sub = v.as_table()) collect_leaves(*sub, key, out);
-    else out->push_back(key);
+    const std::string key =
+        prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    if (const toml::table* sub = v.as_table())
+      collect_leaves(*sub, key, out);
+    else
+      out->push_back(key);
   }
 }
 
@@ -69,8 +80,10 @@ void ConfigReader::get(const std::string& key, double* out, double lo, double hi
   const toml::node* n = find(key);
   if (!n) return;
   std::optional<double> v;
-  if (n->is_floating_point()) v = n->as_floating_point()->get();
-  else if (n->is_integer()) v = static_cast<double>(n->as_integer()->get());
+  if (n->is_floating_point())
+    v = n->as_floating_point()->get();
+  else if (n->is_integer())
+    v = static_cast<double>(n->as_integer()->get());
   if (!v) return error(key, "expected a number, got " + type_name(*n));
   if (!std::isfinite(*v) || *v < lo || *v > hi) {
     std::ostringstream s;
@@ -135,8 +148,10 @@ bool ConfigReader::get_array(const std::string& key, double* out, int n) {
   double tmp[16];
   for (int i = 0; i < n; ++i) {
     const toml::node& e = *a->get(static_cast<std::size_t>(i));
-    if (e.is_floating_point()) tmp[i] = e.as_floating_point()->get();
-    else if (e.is_integer()) tmp[i] = static_cast<double>(e.as_integer()->get());
+    if (e.is_floating_point())
+      tmp[i] = e.as_floating_point()->get();
+    else if (e.is_integer())
+      tmp[i] = static_cast<double>(e.as_integer()->get());
     else {
       error(key, "element " + std::to_string(i) + " is " + type_name(e) + ", expected a number");
       return false;
@@ -163,8 +178,10 @@ bool ConfigReader::get_vector(const std::string& key, std::vector<double>* out, 
   for (std::size_t i = 0; i < a->size(); ++i) {
     const toml::node& e = *a->get(i);
     double x;
-    if (e.is_floating_point()) x = e.as_floating_point()->get();
-    else if (e.is_integer()) x = static_cast<double>(e.as_integer()->get());
+    if (e.is_floating_point())
+      x = e.as_floating_point()->get();
+    else if (e.is_integer())
+      x = static_cast<double>(e.as_integer()->get());
     else {
       error(key, "element " + std::to_string(i) + " is " + type_name(e) + ", expected a number");
       return false;
@@ -197,7 +214,8 @@ std::vector<std::string> ConfigReader::finish() {
         best = cand;
       }
     }
-    errors_.push_back(where(k) + ": unknown key" + (best.empty() ? "" : " (did you mean " + best + "?)"));
+    errors_.push_back(where(k) + ": unknown key" +
+                      (best.empty() ? "" : " (did you mean " + best + "?)"));
   }
   return errors_;
 }

@@ -4,9 +4,10 @@
 // Every getter records its key as known, whether present or not; finish() then reports every
 // key in the file that no getter asked for as unknown (with the closest known key as a hint),
 // so a typo never silently falls back to a default.
-#include <string>
 #include <toml++/toml.h>
+
 #include <set>
+#include <string>
 #include <vector>
 
 namespace echosight {

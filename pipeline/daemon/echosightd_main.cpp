@@ -46,7 +46,7 @@ int main(int argc, char** argv) {
       "cloud. With no --config it runs the built-in simulated tank scan at the scanner's real rate.\n"
       "Subcommand: `echosightd fan-detect FILE` estimates the fan geometry of a recording.\n"
       "Docs: docs/config.md (every config key), docs/file-formats.md (inputs and outputs)."};
-  std::string config_path, out_dir = "echosight-out", check_path;
+  std::string config_path, out_dir = "echosight-out", check_path, pose_source;
   double duration = -1;
   bool fast = false, quiet = false, no_realtime = false;
   long long seed = -1;
@@ -59,6 +59,8 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--fast", fast, "replay as fast as the pipeline allows (no pacing, no SCHED_FIFO)");
   app.add_option("--seed", seed, "simulator seed (overrides sim.seed)")->check(CLI::NonNegativeNumber);
+  app.add_option("--pose-source", pose_source,
+                 "rtde://HOST[:PORT]: poses from a Universal Robots controller (overrides poses.*; docs/ur-rtde.md)");
   app.add_flag("--no-realtime", no_realtime, "do not ask for SCHED_FIFO or mlockall");
   app.add_flag("-q,--quiet", quiet, "no progress line");
   CLI11_PARSE(app, argc, argv);
@@ -76,6 +78,12 @@ int main(int argc, char** argv) {
     return 2;
   }
   Config& cfg = cr.config;
+  if (!pose_source.empty()) {
+    if (const std::string e = set_rtde_pose_source(&cfg, pose_source); !e.empty()) {
+      std::fprintf(stderr, "echosightd: --pose-source %s\n", e.c_str());
+      return 2;
+    }
+  }
   if (duration >= 0) cfg.run.duration_s = duration;
   if (fast) cfg.run.realtime_playback = false;
   if (seed >= 0) cfg.sim.seed = static_cast<std::uint64_t>(seed);
@@ -146,6 +154,8 @@ int main(int argc, char** argv) {
       next_progress = now + (tty ? 1 : 5) * kNsPerSecond;
     }
   }
+  // A live pose source never ends by itself: once the frames are done, stop it.
+  if (pipeline->pose_source().is_live()) pipeline->request_stop();
   pipeline->join();
   const double wall = seconds_from_ns(monotonic_ns() - t_start);
   if (cfg.run.progress) {

@@ -14,7 +14,8 @@ Pipeline::Pipeline(const Config& config, std::unique_ptr<FrameSource> frames,
   if (frames_->width() != fan.image_width || frames_->height() != fan.image_height)
     throw std::runtime_error("frames are " + std::to_string(frames_->width()) + "x" +
                              std::to_string(frames_->height()) + " but fan.image_size_px is " +
-                             std::to_string(fan.image_width) + "x" + std::to_string(fan.image_height));
+                             std::to_string(fan.image_width) + "x" +
+                             std::to_string(fan.image_height));
 
   // One time base: shift every replayed timeline so its first sample lands just after start.
   std::optional<TimeNs> first;
@@ -39,17 +40,17 @@ Pipeline::Pipeline(const Config& config, std::unique_ptr<FrameSource> frames,
   echoes_ring_ = std::make_unique<SpscRing<EchoBatchMsg>>(config_.rings.echoes);
   points_ring_ = std::make_unique<SpscRing<PointBatchMsg>>(config_.rings.points);
 
-  grabber_ = std::make_unique<GrabberStage>(frames_.get(), nullptr, frames_ring_.get(), pace, &stop_,
-                                            scratch_.get());
+  grabber_ = std::make_unique<GrabberStage>(frames_.get(), nullptr, frames_ring_.get(), pace,
+                                            &stop_, scratch_.get());
   pose_reader_ = std::make_unique<PoseReaderStage>(poses_.get(), poses_ring_.get(), pace, &stop_);
-  synchronizer_ = std::make_unique<SynchronizerStage>(config_.sync, frames_ring_.get(), poses_ring_.get(),
-                                                      synced_ring_.get(), frames_->is_live(),
-                                                      poses_->is_live());
-  pool_ = std::make_unique<FramePool>(slots, fan.image_width, fan.image_height, &grabber_->doorbell(),
-                                      nullptr);
+  synchronizer_ = std::make_unique<SynchronizerStage>(config_.sync, frames_ring_.get(),
+                                                      poses_ring_.get(), synced_ring_.get(),
+                                                      frames_->is_live(), poses_->is_live());
+  pool_ = std::make_unique<FramePool>(slots, fan.image_width, fan.image_height,
+                                      &grabber_->doorbell(), nullptr);
   grabber_->set_pool(pool_.get());
-  echo_stage_ = std::make_unique<EchoFilterStage>(echo_filter_.get(), pool_.get(), synced_ring_.get(),
-                                                  echoes_ring_.get());
+  echo_stage_ = std::make_unique<EchoFilterStage>(echo_filter_.get(), pool_.get(),
+                                                  synced_ring_.get(), echoes_ring_.get());
   pool_->free_ring().attach(&grabber_->doorbell(), &echo_stage_->doorbell());
   back_stage_ = std::make_unique<BackProjectorStage>(back_projector_.get(), echoes_ring_.get(),
                                                      points_ring_.get());
@@ -68,8 +69,8 @@ Pipeline::~Pipeline() {
 }
 
 std::vector<const Stage*> Pipeline::stages() const {
-  return {grabber_.get(), pose_reader_.get(), synchronizer_.get(), echo_stage_.get(), back_stage_.get(),
-          hash_stage_.get()};
+  return {grabber_.get(),    pose_reader_.get(), synchronizer_.get(),
+          echo_stage_.get(), back_stage_.get(),  hash_stage_.get()};
 }
 
 void Pipeline::start() {
@@ -112,26 +113,32 @@ Pipeline::FrameTotals Pipeline::frame_totals() const {
 std::uint64_t Pipeline::frames_expected() const { return frames_->frame_count().value_or(0); }
 
 void Pipeline::print_stats(std::FILE* f) const {
-  std::fprintf(f, "%-15s %10s %10s %10s %10s %10s %10s\n", "stage", "in", "out", "dropped", "p50_us",
-               "p99_us", "max_us");
+  std::fprintf(f, "%-15s %10s %10s %10s %10s %10s %10s\n", "stage", "in", "out", "dropped",
+               "p50_us", "p99_us", "max_us");
   for (const Stage* s : stages()) {
     const StageCounters& c = s->counters();
-    std::fprintf(f, "%-15s %10" PRIu64 " %10" PRIu64 " %10" PRIu64 " %10.1f %10.1f %10.1f\n", c.name(),
-                 c.in(), c.out(), c.total_drops(), c.service.percentile_ns(0.5) / 1e3,
+    std::fprintf(f, "%-15s %10" PRIu64 " %10" PRIu64 " %10" PRIu64 " %10.1f %10.1f %10.1f\n",
+                 c.name(), c.in(), c.out(), c.total_drops(), c.service.percentile_ns(0.5) / 1e3,
                  c.service.percentile_ns(0.99) / 1e3, c.service.max_ns() / 1e3);
     for (int i = 0; i < c.reason_count(); ++i)
-      if (c.drops(i)) std::fprintf(f, "    drop %-24s %10" PRIu64 "\n", c.reason_name(i), c.drops(i));
+      if (c.drops(i))
+        std::fprintf(f, "    drop %-24s %10" PRIu64 "\n", c.reason_name(i), c.drops(i));
   }
   const LatencyHistogram& e = hash_stage_->end_to_end;
-  std::fprintf(f, "end-to-end (frame+pose ready -> in hash): p50 %.1f us, p99 %.1f us, max %.1f us, n=%" PRIu64 "\n",
-               e.percentile_ns(0.5) / 1e3, e.percentile_ns(0.99) / 1e3, e.max_ns() / 1e3, e.count());
-  std::fprintf(f, "voxels %zu (refused full %" PRIu64 "), rings high water: frames %" PRIu64 "/%zu poses %" PRIu64
-               "/%zu synced %" PRIu64 "/%zu echoes %" PRIu64 "/%zu points %" PRIu64 "/%zu\n",
-               hash_stage_->finished ? hash_->size() : 0, hash_stage_->finished ? hash_->refused_full() : 0,
-               frames_ring_->high_water(), frames_ring_->capacity(), poses_ring_->high_water(),
-               poses_ring_->capacity(), synced_ring_->high_water(), synced_ring_->capacity(),
-               echoes_ring_->high_water(), echoes_ring_->capacity(), points_ring_->high_water(),
-               points_ring_->capacity());
+  std::fprintf(
+      f,
+      "end-to-end (frame+pose ready -> in hash): p50 %.1f us, p99 %.1f us, max %.1f us, n=%" PRIu64
+      "\n",
+      e.percentile_ns(0.5) / 1e3, e.percentile_ns(0.99) / 1e3, e.max_ns() / 1e3, e.count());
+  std::fprintf(f,
+               "voxels %zu (refused full %" PRIu64 "), rings high water: frames %" PRIu64
+               "/%zu poses %" PRIu64 "/%zu synced %" PRIu64 "/%zu echoes %" PRIu64
+               "/%zu points %" PRIu64 "/%zu\n",
+               hash_stage_->finished ? hash_->size() : 0,
+               hash_stage_->finished ? hash_->refused_full() : 0, frames_ring_->high_water(),
+               frames_ring_->capacity(), poses_ring_->high_water(), poses_ring_->capacity(),
+               synced_ring_->high_water(), synced_ring_->capacity(), echoes_ring_->high_water(),
+               echoes_ring_->capacity(), points_ring_->high_water(), points_ring_->capacity());
 }
 
 namespace {
@@ -164,8 +171,9 @@ std::string Pipeline::summary_json(double wall_s, const std::string& config_path
   j.value("used", t.used);
   j.value("dropped_total", t.dropped);
   j.begin_object("dropped");
-  for (const Stage* s : {static_cast<const Stage*>(grabber_.get()), static_cast<const Stage*>(synchronizer_.get()),
-                         static_cast<const Stage*>(echo_stage_.get())}) {
+  for (const Stage* s :
+       {static_cast<const Stage*>(grabber_.get()), static_cast<const Stage*>(synchronizer_.get()),
+        static_cast<const Stage*>(echo_stage_.get())}) {
     const StageCounters& c = s->counters();
     for (int i = 0; i < c.reason_count(); ++i) j.value(c.reason_name(i), c.drops(i));
   }

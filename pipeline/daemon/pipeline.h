@@ -3,7 +3,8 @@
 // on the table of pinned threads.
 //
 //   FrameSource -> grabber --frames--> synchronizer --synced--> echo_filter --echoes-->
-//   PoseSource -> pose_reader --poses--^                 |        back_projector --points--> voxel_hash
+//   PoseSource -> pose_reader --poses--^                 |        back_projector --points-->
+//   voxel_hash
 //                 pool free ring <------------------------'
 //
 // Contract: constructed on the main thread (allocates everything a run needs, throws
@@ -34,8 +35,8 @@ namespace echosight {
 class Pipeline {
  public:
   // pace: play replays at their recorded rate; realtime: SCHED_FIFO threads.
-  Pipeline(const Config& config, std::unique_ptr<FrameSource> frames, std::unique_ptr<PoseSource> poses,
-           bool pace, bool realtime);
+  Pipeline(const Config& config, std::unique_ptr<FrameSource> frames,
+           std::unique_ptr<PoseSource> poses, bool pace, bool realtime);
   ~Pipeline();
 
   void start();

@@ -15,7 +15,8 @@ void write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
   std::unique_ptr<Voxel[]> v(new Voxel[h.size() + 1]);
   const std::size_t n = h.copy_to(v.get());
   write_cloud_ply(dir + "/cloud.ply", v.get(), n,
-                  "echosight voxel map: metres, base frame; intensity = mean grey level; count = points per voxel");
+                  "echosight voxel map: metres, base frame; intensity = mean grey level; count = "
+                  "points per voxel");
   write_cloud_pcd(dir + "/cloud.pcd", v.get(), n);
   std::ofstream s(dir + "/summary.json");
   s << p.summary_json(wall_s, config_path);
@@ -29,19 +30,22 @@ void write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
 namespace echosight {
 
 void write_sim_truth(const Simulation& sim, const std::string& dir, std::uint64_t frames_played) {
-  write_truth_ply(dir + "/truth_surface.ply", sim.scene().sample_surface(1e-3),
-                  "truth_surface: the simulated scene's surfaces sampled every 1 mm, label per part");
+  write_truth_ply(
+      dir + "/truth_surface.ply", sim.scene().sample_surface(1e-3),
+      "truth_surface: the simulated scene's surfaces sampled every 1 mm, label per part");
   // The rendering beams' density would over-sample; the pipeline's default beam count is what
   // a reconstruction can reach.
   // Only the frames that were played: a run stopped early saw less.
   VisibleSurfaceOptions o;
   o.fps = sim.config().fps;
   o.frames = frames_played;
-  o.depth_scale = sim.config().render.scanner_speed_of_sound_mps / sim.config().render.speed_of_sound_mps;
-  write_truth_ply(dir + "/truth_visible.ply",
-                  frames_played ? visible_surface(sim.scene(), sim.trajectory(), sim.rig(), 256, o)
-                                : std::vector<TruthPoint>{},
-                  "truth_visible: noise-free first hits of every beam of every played frame, 1 mm grid");
+  o.depth_scale =
+      sim.config().render.scanner_speed_of_sound_mps / sim.config().render.speed_of_sound_mps;
+  write_truth_ply(
+      dir + "/truth_visible.ply",
+      frames_played ? visible_surface(sim.scene(), sim.trajectory(), sim.rig(), 256, o)
+                    : std::vector<TruthPoint>{},
+      "truth_visible: noise-free first hits of every beam of every played frame, 1 mm grid");
 }
 
 }  // namespace echosight

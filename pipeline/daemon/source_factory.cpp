@@ -7,9 +7,48 @@
 #include "sources/image_folder_source.h"
 #include "sources/mha_frame_source.h"
 #include "sources/mha_pose_source.h"
+#include "sources/rtde/rtde_pose_source.h"
 #include "sources/video_capture_source.h"
 
 namespace echosight {
+
+namespace {
+
+// Simulated frames on a live robot's timeline: the RTDE robot simulator's controller clock is
+// the scan clock (controller time t = scan time t), so frame k is stamped with the host time of
+// controller time frame_time(k) instead of the pipeline's replay shift. See docs/ur-rtde.md.
+class RobotTimelineFrameSource final : public FrameSource {
+ public:
+  RobotTimelineFrameSource(std::unique_ptr<FrameSource> inner, TimeNs controller_zero_host_ns)
+      : inner_(std::move(inner)) {
+    inner_->set_time_shift(controller_zero_host_ns);
+  }
+  const char* name() const override { return inner_->name(); }
+  int width() const override { return inner_->width(); }
+  int height() const override { return inner_->height(); }
+  bool is_live() const override { return inner_->is_live(); }
+  std::optional<TimeNs> first_timestamp_ns() const override { return std::nullopt; }
+  void set_time_shift(TimeNs) override {}  // the robot's clock sets the timeline
+  std::optional<std::uint64_t> frame_count() const override { return inner_->frame_count(); }
+  ReadResult read(std::uint8_t* dst, FrameInfo* info) noexcept override { return inner_->read(dst, info); }
+
+ private:
+  std::unique_ptr<FrameSource> inner_;
+};
+
+std::unique_ptr<RtdePoseSource> make_rtde(const Config& c) {
+  RtdeOptions o;
+  o.host = c.poses.rtde_host;
+  o.port = c.poses.rtde_port;
+  o.frequency_hz = c.poses.rtde_frequency_hz;
+  o.stall_timeout_s = c.poses.rtde_stall_timeout_s;
+  o.connect_timeout_s = c.poses.rtde_connect_timeout_s;
+  auto src = std::make_unique<RtdePoseSource>(o);
+  src->connect();  // a wrong address or a refused recipe fails here, with its reason
+  return src;
+}
+
+}  // namespace
 
 SimConfig sim_config_for(const Config& config) {
   SimConfig s = config.sim;
@@ -22,6 +61,18 @@ SimConfig sim_config_for(const Config& config) {
 Sources make_sources(const Config& c) {
   Sources s;
   const int w = c.fan.image_width, h = c.fan.image_height;
+  if (c.frames.source == "sim" && c.poses.source == "rtde") {
+    s.simulation = Simulation::create(sim_config_for(c));  // frames only: poses come from the robot
+    auto rtde = make_rtde(c);
+    // The first packages fix the controller -> host mapping; read() replays them.
+    if (!rtde->wait_for_clock(25, 2.0))
+      throw std::runtime_error("poses " + rtde->address() + ": no data packages within 2 s");
+    TimeNs zero = 0;
+    rtde->controller_to_host_ns(0.0, &zero);
+    s.frames = std::make_unique<RobotTimelineFrameSource>(std::make_unique<SimFrameSource>(s.simulation), zero);
+    s.poses = std::move(rtde);
+    return s;
+  }
   if (c.frames.source == "sim") {
     s.simulation = Simulation::create(sim_config_for(c));
     s.frames = std::make_unique<SimFrameSource>(s.simulation);
@@ -40,6 +91,8 @@ Sources make_sources(const Config& c) {
     o.tool = c.poses.mha_tool;
     o.reference = c.poses.mha_reference;
     s.poses = std::make_unique<MhaPoseSource>(c.poses.path, o);
+  } else if (c.poses.source == "rtde") {
+    s.poses = make_rtde(c);
   } else {
     throw std::runtime_error("poses.source: unknown source \"" + c.poses.source + "\"");
   }

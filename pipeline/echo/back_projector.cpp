@@ -4,7 +4,8 @@
 
 namespace echosight {
 
-BackProjector::BackProjector(const FanGeometry& fan, int beams, const Eigen::Affine3d& image_to_probe,
+BackProjector::BackProjector(const FanGeometry& fan, int beams,
+                             const Eigen::Affine3d& image_to_probe,
                              const Eigen::Isometry3d& probe_to_flange)
     : beams_(beams),
       image_to_flange_(probe_to_flange * image_to_probe),
@@ -28,7 +29,8 @@ std::uint32_t BackProjector::project(const Echo* echoes, std::uint32_t n,
   for (std::uint32_t i = 0; i < n; ++i) {
     const Echo& e = echoes[i];
     if (e.beam >= beams_) continue;  // not from this geometry: never index out of the tables
-    const Eigen::Vector3d p_image = start_image_[e.beam] + static_cast<double>(e.range_px) * dir_image_[e.beam];
+    const Eigen::Vector3d p_image =
+        start_image_[e.beam] + static_cast<double>(e.range_px) * dir_image_[e.beam];
     const Eigen::Vector3d p = m * p_image + t;
     out[k].x = static_cast<float>(p.x());
     out[k].y = static_cast<float>(p.y());

@@ -19,8 +19,8 @@ class BackProjector {
                 const Eigen::Isometry3d& probe_to_flange);
   // Fills out->points[0..n) from batch (pose from the batch); returns n.
   std::uint32_t project(const EchoBatchMsg& batch, PointBatchMsg* out) noexcept;
-  std::uint32_t project(const Echo* echoes, std::uint32_t n, const Eigen::Isometry3d& flange_to_base,
-                        PointXYZI* out) noexcept;
+  std::uint32_t project(const Echo* echoes, std::uint32_t n,
+                        const Eigen::Isometry3d& flange_to_base, PointXYZI* out) noexcept;
   const Eigen::Affine3d& image_to_flange() const { return image_to_flange_; }
 
  private:

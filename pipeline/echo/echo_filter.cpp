@@ -13,7 +13,8 @@ std::string EchoFilterParams::validate() const {
   if (samples < 8 || samples > 8192) return "echo.samples must be in [8, 8192]";
   if (smooth_window < 1 || smooth_window > 31) return "echo.smooth_window must be in [1, 31]";
   if (!(mm_per_px > 0)) return "echo range scale (mm per pixel) must be positive";
-  if (!(threshold_abs >= 0 && threshold_abs <= 255)) return "echo.threshold_abs must be in [0, 255]";
+  if (!(threshold_abs >= 0 && threshold_abs <= 255))
+    return "echo.threshold_abs must be in [0, 255]";
   if (!(noise_k >= 0)) return "echo.noise_k must be >= 0";
   if (min_run < 1 || min_run > samples) return "echo.min_run must be in [1, echo.samples]";
   if (!(blank_near_mm >= 0)) return "echo.blank_near_mm must be >= 0";
@@ -31,8 +32,12 @@ EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params)
   r0_ = fan_.radius_start_px;
   dr_ = (fan_.radius_stop_px - fan_.radius_start_px) / (ns - 1);
   if (static_cast<long long>(fan_.image_width) * fan_.image_height >= (1LL << 24) - 1)
-    throw std::invalid_argument("fan: frames above 16.7 Mpixel are not supported by the echo filter's taps");
-  taps_.reset(new std::uint32_t[static_cast<std::size_t>(nb) * ns]);
+    throw std::invalid_argument(
+        "fan: frames above 16.7 Mpixel are not supported by the echo filter's taps");
+  // Padded so the prefetch in process() may look kPrefetchAhead taps past the last beam.
+  taps_.reset(new std::uint32_t[static_cast<std::size_t>(nb) * ns + kPrefetchAhead]);
+  std::fill(taps_.get(), taps_.get() + static_cast<std::size_t>(nb) * ns + kPrefetchAhead,
+            kOutside);
   gain_q12_.reset(new std::int32_t[ns]);
   angles_.reset(new float[nb]);
   hist_.reset(new std::uint32_t[256]);
@@ -74,7 +79,8 @@ EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params)
     }
   }
   if (inside == 0)
-    throw std::invalid_argument("fan: no polar sample falls inside the fan and the frame (empty fan)");
+    throw std::invalid_argument(
+        "fan: no polar sample falls inside the fan and the frame (empty fan)");
 }
 
 EchoFilter::~EchoFilter() = default;
@@ -93,8 +99,8 @@ inline std::int32_t value_q8(const std::uint8_t* image, std::uint32_t tap, int s
 }
 }  // namespace
 
-inline std::int32_t EchoFilter::value_q16(const std::uint8_t* image, const std::uint32_t* row, int s,
-                                          int stride) const noexcept {
+inline std::int32_t EchoFilter::value_q16(const std::uint8_t* image, const std::uint32_t* row,
+                                          int s, int stride) const noexcept {
   std::int32_t v = value_q8(image, row[s], stride);
   if (has_tgc_) {
     const std::int64_t g = static_cast<std::int64_t>(v) * gain_q12_[s] >> 12;
@@ -154,7 +160,8 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
                              median + static_cast<float>(params_.noise_k) * sigma);
   // The threshold in box-sum units; a smoothed value above it is above thr grey.
   const std::int64_t thr_sum64 = static_cast<std::int64_t>(thr * 256.0f * static_cast<float>(w));
-  const std::int32_t thr_sum = static_cast<std::int32_t>(std::min<std::int64_t>(thr_sum64, INT32_MAX));
+  const std::int32_t thr_sum =
+      static_cast<std::int32_t>(std::min<std::int64_t>(thr_sum64, INT32_MAX));
 
   // A causal box of width w reports the mean of s-w+1..s: its peak lags the signal's by this.
   const float lag = 0.5f * static_cast<float>(w - 1);
@@ -168,6 +175,12 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
     int run = 0, run_start = -1, k = 0;
     int found_peak = -1;
     for (int s = first_sample_; s < ns; ++s) {
+      // The frame arrives cold from the grabber's core and a beam walks down it a row per
+      // sample: fetch the rows a few samples ahead so the loads below hit the cache. (A
+      // prefetch of an outside tap's bogus address is harmless: prefetches do not fault.)
+      const std::uint32_t ahead = row[s + kPrefetchAhead] & 0xFFFFFFu;
+      __builtin_prefetch(image + ahead);
+      __builtin_prefetch(image + ahead + stride);
       const std::int32_t v = value_q16(image, row, s, stride);
       sum += v - window[k];
       window[k] = v;
@@ -194,7 +207,8 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
     if (found_peak < 0) continue;
     float offset = 0;
     if (found_peak > first_sample_ && found_peak + 1 < ns) {
-      const float a = static_cast<float>(line[found_peak - 1]), c = static_cast<float>(line[found_peak]),
+      const float a = static_cast<float>(line[found_peak - 1]),
+                  c = static_cast<float>(line[found_peak]),
                   e = static_cast<float>(line[found_peak + 1]);
       const float den = a - 2 * c + e;
       if (den < 0) offset = std::clamp(0.5f * (a - e) / den, -0.5f, 0.5f);

@@ -39,7 +39,7 @@ struct EchoFilterParams {
 };
 
 struct EchoFrameStats {
-  float median = 0;     // noise estimate of this frame (grey, after TGC)
+  float median = 0;  // noise estimate of this frame (grey, after TGC)
   float sigma = 0;
   float threshold = 0;  // threshold actually used
   std::uint32_t echoes = 0;
@@ -60,23 +60,25 @@ class EchoFilter {
   const EchoFilterParams& params() const { return params_; }
   double range_px_of_sample(double s) const { return r0_ + s * dr_; }
 
- static constexpr std::uint32_t kOutside = ~0u;  // tap of a polar sample outside the fan
+  static constexpr std::uint32_t kOutside = ~0u;  // tap of a polar sample outside the fan
 
  private:
   static constexpr std::int32_t kMaxQ8 = 255 * 256;
-  std::int32_t value_q16(const std::uint8_t* image, const std::uint32_t* row, int s, int stride) const noexcept;
+  static constexpr int kPrefetchAhead = 12;  // taps; ~ the L3 latency over the per-sample cost
+  std::int32_t value_q16(const std::uint8_t* image, const std::uint32_t* row, int s,
+                         int stride) const noexcept;
 
   FanGeometry fan_;
   EchoFilterParams params_;
   double r0_ = 0, dr_ = 0;
-  int first_sample_ = 0;              // after near-field blanking
-  int stride_ = 0;                    // image row stride
-  std::unique_ptr<std::uint32_t[]> taps_;  // beams * samples, packed (see echo_filter.cpp)
+  int first_sample_ = 0;                      // after near-field blanking
+  int stride_ = 0;                            // image row stride
+  std::unique_ptr<std::uint32_t[]> taps_;     // beams * samples, packed (see echo_filter.cpp)
   std::unique_ptr<std::int32_t[]> gain_q12_;  // samples, linear TGC gain * 4096
   bool has_tgc_ = false;
-  std::unique_ptr<float[]> angles_;   // beams
+  std::unique_ptr<float[]> angles_;        // beams
   std::unique_ptr<std::uint32_t[]> hist_;  // 256 bins, noise estimate
-  std::unique_ptr<std::int32_t[]> line_;  // samples, one beam's box sums (grey * 256 * w)
+  std::unique_ptr<std::int32_t[]> line_;   // samples, one beam's box sums (grey * 256 * w)
 };
 
 }  // namespace echosight

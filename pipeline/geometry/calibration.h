@@ -20,7 +20,7 @@ inline Eigen::Affine3d image_to_probe_from_fan(const FanGeometry& fan, double mm
   const double sx = mm_per_px_x * 1e-3, sy = mm_per_px_y * 1e-3;
   Eigen::Matrix3d m;
   // columns: where image x, y, z go (image z = x cross y maps to probe -y, keeping it right-handed)
-  m << sx, 0.0, 0.0,  //
+  m << sx, 0.0, 0.0,   //
       0.0, 0.0, -1.0,  //
       0.0, sy, 0.0;
   double ox = fan.origin_x_px;

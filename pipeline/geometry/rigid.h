@@ -7,7 +7,8 @@ namespace echosight {
 
 inline Eigen::Isometry3d isometry_from(const double position_m[3], const double xyzw[4]) {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = Eigen::Quaterniond(xyzw[3], xyzw[0], xyzw[1], xyzw[2]).normalized().toRotationMatrix();
+  t.linear() =
+      Eigen::Quaterniond(xyzw[3], xyzw[0], xyzw[1], xyzw[2]).normalized().toRotationMatrix();
   t.translation() = Eigen::Vector3d(position_m[0], position_m[1], position_m[2]);
   return t;
 }

@@ -10,11 +10,11 @@ namespace echosight {
 
 struct FrameMsg {
   static constexpr int kRingDepth = 8;  // default (config: rings.frames); also the pool size
-  std::uint64_t seq = 0;         // grabber's running frame number (0-based, every frame read)
+  std::uint64_t seq = 0;           // grabber's running frame number (0-based, every frame read)
   std::uint64_t source_index = 0;  // frame index as the source numbers it
-  TimeNs t_capture_ns = 0;       // capture time: the driver's stamp where the source has one
-  TimeNs t_grabbed_ns = 0;       // when the grabber pushed the frame
-  std::uint32_t slot = 0;        // FramePool slot holding width*height grey bytes
+  TimeNs t_capture_ns = 0;         // capture time: the driver's stamp where the source has one
+  TimeNs t_grabbed_ns = 0;         // when the grabber pushed the frame
+  std::uint32_t slot = 0;          // FramePool slot holding width*height grey bytes
   std::uint16_t width = 0;
   std::uint16_t height = 0;
 };

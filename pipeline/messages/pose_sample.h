@@ -9,10 +9,10 @@
 namespace echosight {
 
 struct PoseSample {
-  static constexpr int kRingDepth = 1024;  // default ring depth (config: rings.poses)
-  TimeNs t_sample_ns = 0;       // when the pose was true, host CLOCK_MONOTONIC
-  TimeNs t_published_ns = 0;    // when the pose source pushed it
-  std::uint64_t seq = 0;        // source's running number
+  static constexpr int kRingDepth = 1024;     // default ring depth (config: rings.poses)
+  TimeNs t_sample_ns = 0;                     // when the pose was true, host CLOCK_MONOTONIC
+  TimeNs t_published_ns = 0;                  // when the pose source pushed it
+  std::uint64_t seq = 0;                      // source's running number
   double position_m[3] = {0, 0, 0};           // TrackedToBase translation, metres
   double orientation_xyzw[4] = {0, 0, 0, 1};  // TrackedToBase rotation, unit quaternion
 };

@@ -10,11 +10,11 @@ namespace echosight {
 
 enum class SyncDrop : std::uint8_t {
   kNone = 0,
-  kNoPoseInTime,  // no bracketing poses arrived within sync.max_wait_s
-  kPoseGap,       // the bracketing poses are further apart than sync.max_gap_s
+  kNoPoseInTime,     // no bracketing poses arrived within sync.max_wait_s
+  kPoseGap,          // the bracketing poses are further apart than sync.max_gap_s
   kBeforeFirstPose,  // frame is older than every pose we hold
-  kPosesEnded,    // the pose source ended before covering the frame
-  kOverload,      // dropped oldest-first because the backlog exceeded sync.overload_backlog
+  kPosesEnded,       // the pose source ended before covering the frame
+  kOverload,         // dropped oldest-first because the backlog exceeded sync.overload_backlog
 };
 const char* sync_drop_name(SyncDrop d);
 

@@ -42,7 +42,8 @@ void write_cloud_ply(const std::string& path, const Voxel* voxels, std::size_t n
     << "property float x\nproperty float y\nproperty float z\n"
     << "property float intensity\nproperty uint count\nend_header\n";
   const std::vector<Record> r = records(voxels, n);
-  f.write(reinterpret_cast<const char*>(r.data()), static_cast<std::streamsize>(r.size() * sizeof(Record)));
+  f.write(reinterpret_cast<const char*>(r.data()),
+          static_cast<std::streamsize>(r.size() * sizeof(Record)));
   finish(f, path);
 }
 
@@ -54,7 +55,8 @@ void write_cloud_pcd(const std::string& path, const Voxel* voxels, std::size_t n
     << "COUNT 1 1 1 1 1\nWIDTH " << n << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << n
     << "\nDATA binary\n";
   const std::vector<Record> r = records(voxels, n);
-  f.write(reinterpret_cast<const char*>(r.data()), static_cast<std::streamsize>(r.size() * sizeof(Record)));
+  f.write(reinterpret_cast<const char*>(r.data()),
+          static_cast<std::streamsize>(r.size() * sizeof(Record)));
   finish(f, path);
 }
 

@@ -16,18 +16,40 @@ class JsonWriter {
   JsonWriter& end_object() { return close('}'); }
   JsonWriter& begin_array(const char* key = nullptr) { return open(key, '['); }
   JsonWriter& end_array() { return close(']'); }
-  JsonWriter& value(const char* key, const std::string& v) { prefix(key); quote(v); return *this; }
-  JsonWriter& value(const char* key, const char* v) { return value(key, std::string(v)); }
-  JsonWriter& value(const char* key, bool v) { prefix(key); s_ << (v ? "true" : "false"); return *this; }
-  JsonWriter& value(const char* key, double v) {
+  JsonWriter& value(const char* key, const std::string& v) {
     prefix(key);
-    if (std::isfinite(v)) s_ << v;
-    else s_ << "null";
+    quote(v);
     return *this;
   }
-  JsonWriter& value(const char* key, std::uint64_t v) { prefix(key); s_ << v; return *this; }
-  JsonWriter& value(const char* key, std::int64_t v) { prefix(key); s_ << v; return *this; }
-  JsonWriter& value(const char* key, int v) { prefix(key); s_ << v; return *this; }
+  JsonWriter& value(const char* key, const char* v) { return value(key, std::string(v)); }
+  JsonWriter& value(const char* key, bool v) {
+    prefix(key);
+    s_ << (v ? "true" : "false");
+    return *this;
+  }
+  JsonWriter& value(const char* key, double v) {
+    prefix(key);
+    if (std::isfinite(v))
+      s_ << v;
+    else
+      s_ << "null";
+    return *this;
+  }
+  JsonWriter& value(const char* key, std::uint64_t v) {
+    prefix(key);
+    s_ << v;
+    return *this;
+  }
+  JsonWriter& value(const char* key, std::int64_t v) {
+    prefix(key);
+    s_ << v;
+    return *this;
+  }
+  JsonWriter& value(const char* key, int v) {
+    prefix(key);
+    s_ << v;
+    return *this;
+  }
   std::string str() const { return s_.str() + "\n"; }
 
  private:
@@ -63,10 +85,18 @@ class JsonWriter {
     s_ << '"';
     for (const char ch : v) {
       switch (ch) {
-        case '"': s_ << "\\\""; break;
-        case '\\': s_ << "\\\\"; break;
-        case '\n': s_ << "\\n"; break;
-        case '\t': s_ << "\\t"; break;
+        case '"':
+          s_ << "\\\"";
+          break;
+        case '\\':
+          s_ << "\\\\";
+          break;
+        case '\n':
+          s_ << "\\n";
+          break;
+        case '\t':
+          s_ << "\\t";
+          break;
         default:
           if (static_cast<unsigned char>(ch) < 0x20) {
             char buf[8];

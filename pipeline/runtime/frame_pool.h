@@ -21,7 +21,9 @@ class FramePool {
     for (std::uint32_t i = 0; i < slots; ++i) (void)free_.try_push(i);
   }
   std::uint8_t* slot(std::uint32_t i) noexcept { return data_.get() + bytes_per_frame_ * i; }
-  const std::uint8_t* slot(std::uint32_t i) const noexcept { return data_.get() + bytes_per_frame_ * i; }
+  const std::uint8_t* slot(std::uint32_t i) const noexcept {
+    return data_.get() + bytes_per_frame_ * i;
+  }
   SpscRing<std::uint32_t>& free_ring() noexcept { return free_; }
   std::uint32_t slots() const noexcept { return slots_; }
   std::size_t bytes_per_frame() const noexcept { return bytes_per_frame_; }

@@ -8,7 +8,9 @@ namespace alloc_probe {
 thread_local bool tls_steady_stage = false;
 }
 
-void StageRunner::start() { thread_ = std::thread([this] { run(); }); }
+void StageRunner::start() {
+  thread_ = std::thread([this] { run(); });
+}
 
 void StageRunner::join() {
   if (thread_.joinable()) thread_.join();

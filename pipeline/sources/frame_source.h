@@ -18,17 +18,17 @@ namespace echosight {
 // Why a frame that a source produced was not usable. Counted by the grabber.
 enum class FrameReject : std::uint8_t {
   kNone = 0,
-  kBadSize,     // width/height differ from the configured fan geometry's image size
-  kBadType,     // not 8-bit grey / BGR / BGRA
-  kCorrupt,     // decoder or file error for this frame (truncated data, unreadable image)
+  kBadSize,       // width/height differ from the configured fan geometry's image size
+  kBadType,       // not 8-bit grey / BGR / BGRA
+  kCorrupt,       // decoder or file error for this frame (truncated data, unreadable image)
   kBadTimestamp,  // missing, non-finite or going backwards
   kCount
 };
 const char* frame_reject_name(FrameReject r);
 
 struct FrameInfo {
-  TimeNs t_capture_ns = 0;         // shifted onto the run's time base
-  std::uint64_t source_index = 0;  // the source's own frame number
+  TimeNs t_capture_ns = 0;                  // shifted onto the run's time base
+  std::uint64_t source_index = 0;           // the source's own frame number
   FrameReject reject = FrameReject::kNone;  // set with ReadResult::kRejected
 };
 

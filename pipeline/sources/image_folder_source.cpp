@@ -15,10 +15,19 @@ FrameReject copy_as_grey(const cv::Mat& img, int width, int height, std::uint8_t
   if (img.cols != width || img.rows != height) return FrameReject::kBadSize;
   cv::Mat out(height, width, CV_8UC1, dst);
   switch (img.channels()) {
-    case 1: img.copyTo(out); break;
-    case 3: cv::cvtColor(img, *scratch, cv::COLOR_BGR2GRAY); scratch->copyTo(out); break;
-    case 4: cv::cvtColor(img, *scratch, cv::COLOR_BGRA2GRAY); scratch->copyTo(out); break;
-    default: return FrameReject::kBadType;
+    case 1:
+      img.copyTo(out);
+      break;
+    case 3:
+      cv::cvtColor(img, *scratch, cv::COLOR_BGR2GRAY);
+      scratch->copyTo(out);
+      break;
+    case 4:
+      cv::cvtColor(img, *scratch, cv::COLOR_BGRA2GRAY);
+      scratch->copyTo(out);
+      break;
+    default:
+      return FrameReject::kBadType;
   }
   return FrameReject::kNone;
 }
@@ -63,7 +72,8 @@ ImageFolderSource::ImageFolderSource(const std::string& folder, int width, int h
       height_ = img.rows;
       break;
     }
-    if (width_ <= 0) throw std::runtime_error(csv + ": no well-formed line to learn the frame size from");
+    if (width_ <= 0)
+      throw std::runtime_error(csv + ": no well-formed line to learn the frame size from");
   }
 }
 

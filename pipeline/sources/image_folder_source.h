@@ -45,6 +45,7 @@ class ImageFolderSource final : public FrameSource {
 
 // Converts an image OpenCV produced into width*height grey bytes at dst; returns kNone or why
 // it could not (shared by the folder and video sources).
-FrameReject copy_as_grey(const cv::Mat& img, int width, int height, std::uint8_t* dst, cv::Mat* scratch);
+FrameReject copy_as_grey(const cv::Mat& img, int width, int height, std::uint8_t* dst,
+                         cv::Mat* scratch);
 
 }  // namespace echosight

@@ -15,12 +15,12 @@ namespace echosight {
 
 enum class PoseReject : std::uint8_t {
   kNone = 0,
-  kMalformed,    // unparseable record (source-specific: CSV line, metafile field)
-  kInvalid,      // the tracker marked the transform invalid (PLUS *TransformStatus != OK)
-  kNonFinite,    // NaN or inf in time, position or orientation
+  kMalformed,      // unparseable record (source-specific: CSV line, metafile field)
+  kInvalid,        // the tracker marked the transform invalid (PLUS *TransformStatus != OK)
+  kNonFinite,      // NaN or inf in time, position or orientation
   kBadQuaternion,  // norm far from 1
-  kOutOfOrder,   // older than the previous accepted pose
-  kDuplicate,    // same timestamp as the previous accepted pose
+  kOutOfOrder,     // older than the previous accepted pose
+  kDuplicate,      // same timestamp as the previous accepted pose
   kCount
 };
 const char* pose_reject_name(PoseReject r);

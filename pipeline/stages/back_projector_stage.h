@@ -9,7 +9,8 @@ namespace echosight {
 
 class BackProjectorStage final : public Stage {
  public:
-  BackProjectorStage(BackProjector* projector, SpscRing<EchoBatchMsg>* in, SpscRing<PointBatchMsg>* out)
+  BackProjectorStage(BackProjector* projector, SpscRing<EchoBatchMsg>* in,
+                     SpscRing<PointBatchMsg>* out)
       : Stage("back_projector"), projector_(projector), in_(in), out_(out) {}
   Step step() noexcept override {
     EchoBatchMsg* e = in_->front();

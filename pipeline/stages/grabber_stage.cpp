@@ -4,8 +4,8 @@
 
 namespace echosight {
 
-GrabberStage::GrabberStage(FrameSource* source, FramePool* pool, SpscRing<FrameMsg>* out,
-                           bool pace, const std::atomic<bool>* stop, std::uint8_t* scratch)
+GrabberStage::GrabberStage(FrameSource* source, FramePool* pool, SpscRing<FrameMsg>* out, bool pace,
+                           const std::atomic<bool>* stop, std::uint8_t* scratch)
     : Stage("grabber"),
       source_(source),
       pool_(pool),

@@ -26,7 +26,9 @@ class PoseReaderStage final : public Stage {
   TimeNs idle_wait_ns() const noexcept override { return 2'000'000; }
   // Exposed for tests: the checks every pose passes.
   static PoseReject validate(const PoseSample& p, TimeNs last_t) noexcept;
-  std::uint64_t last_reject_where() const noexcept { return last_where_.load(std::memory_order_relaxed); }
+  std::uint64_t last_reject_where() const noexcept {
+    return last_where_.load(std::memory_order_relaxed);
+  }
 
  private:
   PoseSource* source_;

@@ -8,12 +8,18 @@ namespace echosight {
 
 const char* sync_drop_name(SyncDrop d) {
   switch (d) {
-    case SyncDrop::kNone: return "none";
-    case SyncDrop::kNoPoseInTime: return "no_pose_in_time";
-    case SyncDrop::kPoseGap: return "pose_gap";
-    case SyncDrop::kBeforeFirstPose: return "before_first_pose";
-    case SyncDrop::kPosesEnded: return "poses_ended";
-    case SyncDrop::kOverload: return "overload";
+    case SyncDrop::kNone:
+      return "none";
+    case SyncDrop::kNoPoseInTime:
+      return "no_pose_in_time";
+    case SyncDrop::kPoseGap:
+      return "pose_gap";
+    case SyncDrop::kBeforeFirstPose:
+      return "before_first_pose";
+    case SyncDrop::kPosesEnded:
+      return "poses_ended";
+    case SyncDrop::kOverload:
+      return "overload";
   }
   return "unknown";
 }
@@ -31,7 +37,8 @@ std::string SyncParams::validate() const {
 void interpolate_pose(const PoseSample& a, const PoseSample& b, TimeNs t, double position_m[3],
                       double xyzw[4]) noexcept {
   const TimeNs span = b.t_sample_ns - a.t_sample_ns;
-  const double f = span > 0 ? static_cast<double>(t - a.t_sample_ns) / static_cast<double>(span) : 0.0;
+  const double f =
+      span > 0 ? static_cast<double>(t - a.t_sample_ns) / static_cast<double>(span) : 0.0;
   for (int i = 0; i < 3; ++i)
     position_m[i] = a.position_m[i] + f * (b.position_m[i] - a.position_m[i]);
   const Eigen::Quaterniond qa(a.orientation_xyzw[3], a.orientation_xyzw[0], a.orientation_xyzw[1],
@@ -88,8 +95,10 @@ SynchronizerStage::Bracket SynchronizerStage::bracket(TimeNs t, const PoseSample
   std::size_t lo = 0, hi = count_ - 1;
   while (lo < hi) {
     const std::size_t mid = (lo + hi) / 2;
-    if (hist(mid).t_sample_ns >= t) hi = mid;
-    else lo = mid + 1;
+    if (hist(mid).t_sample_ns >= t)
+      hi = mid;
+    else
+      lo = mid + 1;
   }
   *b = &hist(lo);
   *a = lo > 0 ? &hist(lo - 1) : &hist(lo);
@@ -129,9 +138,14 @@ Stage::Step SynchronizerStage::step() noexcept {
     drop = SyncDrop::kOverload;
   } else {
     switch (bracket(t_pose, &a, &b)) {
-      case Bracket::kOk: break;
-      case Bracket::kBefore: drop = SyncDrop::kBeforeFirstPose; break;
-      case Bracket::kGap: drop = SyncDrop::kPoseGap; break;
+      case Bracket::kOk:
+        break;
+      case Bracket::kBefore:
+        drop = SyncDrop::kBeforeFirstPose;
+        break;
+      case Bracket::kGap:
+        drop = SyncDrop::kPoseGap;
+        break;
       case Bracket::kWait: {
         if (poses_->drained()) {
           drop = SyncDrop::kPosesEnded;
@@ -150,8 +164,10 @@ Stage::Step SynchronizerStage::step() noexcept {
   if (!emit(*f, t_pose, drop, a, b)) return Step::kIdle;  // echo filter's pop rings us
   frames_->pop();
   counters_.count_in();
-  if (drop == SyncDrop::kNone) counters_.count_out();
-  else counters_.count_drop(reason_[static_cast<int>(drop)]);
+  if (drop == SyncDrop::kNone)
+    counters_.count_out();
+  else
+    counters_.count_drop(reason_[static_cast<int>(drop)]);
   counters_.service.record(monotonic_ns() - t0);
   return Step::kWorked;
 }

@@ -40,8 +40,8 @@ void interpolate_pose(const PoseSample& a, const PoseSample& b, TimeNs t, double
 class SynchronizerStage final : public Stage {
  public:
   SynchronizerStage(const SyncParams& params, SpscRing<FrameMsg>* frames,
-                    SpscRing<PoseSample>* poses, SpscRing<SyncedFrameMsg>* out,
-                    bool frames_live, bool poses_live);
+                    SpscRing<PoseSample>* poses, SpscRing<SyncedFrameMsg>* out, bool frames_live,
+                    bool poses_live);
   Step step() noexcept override;
   void finish() noexcept override { out_->close(); }
   TimeNs idle_wait_ns() const noexcept override { return idle_wait_; }

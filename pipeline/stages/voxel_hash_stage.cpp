@@ -23,7 +23,8 @@ Stage::Step VoxelHashStage::step() noexcept {
   const VoxelHash::BatchCounts c = hash_->insert_batch(p->points, p->count, frame);
   if (c.refused_full) counters_.count_drop(refused_full_, c.refused_full);
   if (c.out_of_range) counters_.count_drop(out_of_range_, c.out_of_range);
-  points_.store(points_.load(std::memory_order_relaxed) + c.added + c.updated, std::memory_order_relaxed);
+  points_.store(points_.load(std::memory_order_relaxed) + c.added + c.updated,
+                std::memory_order_relaxed);
   const TimeNs t_ready = p->t_ready_ns;
   in_->pop();
   const TimeNs t1 = monotonic_ns();

@@ -26,7 +26,8 @@ inline std::uint64_t mix(std::uint64_t k) noexcept {  // murmur3 fmix64
 // of a table far larger than the caches per point.
 constexpr std::uint64_t kLocalBits = 3ULL | (3ULL << kBits) | (3ULL << (2 * kBits));
 inline std::size_t home_slot(std::uint64_t key, std::size_t mask) noexcept {
-  const std::uint64_t local = (key & 3) | ((key >> kBits) & 3) << 2 | ((key >> (2 * kBits)) & 3) << 4;
+  const std::uint64_t local =
+      (key & 3) | ((key >> kBits) & 3) << 2 | ((key >> (2 * kBits)) & 3) << 4;
   return static_cast<std::size_t>((mix(key & ~kLocalBits) << 6) | local) & mask;
 }
 
@@ -62,7 +63,8 @@ bool VoxelHash::pack_key(std::int64_t ix, std::int64_t iy, std::int64_t iz,
                          std::uint64_t* key) noexcept {
   if (ix < -kLimit || ix >= kLimit || iy < -kLimit || iy >= kLimit || iz < -kLimit || iz >= kLimit)
     return false;
-  *key = (static_cast<std::uint64_t>(ix) & kMask) | ((static_cast<std::uint64_t>(iy) & kMask) << kBits) |
+  *key = (static_cast<std::uint64_t>(ix) & kMask) |
+         ((static_cast<std::uint64_t>(iy) & kMask) << kBits) |
          ((static_cast<std::uint64_t>(iz) & kMask) << (2 * kBits));
   return true;
 }
@@ -88,7 +90,8 @@ VoxelHash::Insert VoxelHash::insert(float x, float y, float z, float intensity,
 }
 
 inline VoxelHash::Insert VoxelHash::insert_at(std::uint64_t key, std::size_t i, float x, float y,
-                                              float z, float intensity, std::uint32_t frame) noexcept {
+                                              float z, float intensity,
+                                              std::uint32_t frame) noexcept {
   for (;;) {
     Voxel& v = table_[i];
     ++probes_;
@@ -148,10 +151,18 @@ VoxelHash::BatchCounts VoxelHash::insert_batch(const PointXYZI* points, std::uin
       }
       const PointXYZI& p = points[base + j];
       switch (insert_at(keys[j], homes[j], p.x, p.y, p.z, p.intensity, frame)) {
-        case Insert::kNew: ++c.added; break;
-        case Insert::kUpdated: ++c.updated; break;
-        case Insert::kRefusedFull: ++c.refused_full; break;
-        case Insert::kOutOfRange: ++c.out_of_range; break;
+        case Insert::kNew:
+          ++c.added;
+          break;
+        case Insert::kUpdated:
+          ++c.updated;
+          break;
+        case Insert::kRefusedFull:
+          ++c.refused_full;
+          break;
+        case Insert::kOutOfRange:
+          ++c.out_of_range;
+          break;
       }
     }
   }

@@ -23,7 +23,7 @@
 namespace echosight {
 
 struct Voxel {
-  std::uint64_t key = 0;   // packed (ix, iy, iz); kEmptyKey when the slot is free
+  std::uint64_t key = 0;      // packed (ix, iy, iz); kEmptyKey when the slot is free
   float mean[3] = {0, 0, 0};  // mean position of the points binned here, metres, base frame
   float intensity_max = 0;
   float intensity_sum = 0;
@@ -63,8 +63,10 @@ class VoxelHash {
   // Copies the occupied voxels into dst (room for size() voxels); returns the count.
   std::size_t copy_to(Voxel* dst) const noexcept;
 
-  static bool pack_key(std::int64_t ix, std::int64_t iy, std::int64_t iz, std::uint64_t* key) noexcept;
-  static void unpack_key(std::uint64_t key, std::int64_t* ix, std::int64_t* iy, std::int64_t* iz) noexcept;
+  static bool pack_key(std::int64_t ix, std::int64_t iy, std::int64_t iz,
+                       std::uint64_t* key) noexcept;
+  static void unpack_key(std::uint64_t key, std::int64_t* ix, std::int64_t* iy,
+                         std::int64_t* iz) noexcept;
   const Voxel* find(float x, float y, float z) const noexcept;
 
  private:

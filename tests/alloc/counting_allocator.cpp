@@ -20,7 +20,7 @@ void __libc_free(void*);
 namespace echosight::test {
 std::atomic<std::uint64_t> g_steady_allocations{0};
 std::atomic<std::uint64_t> g_all_allocations{0};
-}
+}  // namespace echosight::test
 
 namespace {
 inline void note() noexcept {

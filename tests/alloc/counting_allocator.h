@@ -7,4 +7,4 @@
 namespace echosight::test {
 extern std::atomic<std::uint64_t> g_steady_allocations;
 extern std::atomic<std::uint64_t> g_all_allocations;
-}
+}  // namespace echosight::test

@@ -42,7 +42,8 @@ TEST(NoAllocation, TheProbeSeesAllocationsOnAStageThread) {
     r.start();
     r.join();
   }
-  EXPECT_GE(g_steady_allocations.load() - before, 80u) << "the counting allocator is not interposed";
+  EXPECT_GE(g_steady_allocations.load() - before, 80u)
+      << "the counting allocator is not interposed";
 }
 
 TEST(NoAllocation, GrabberToHashStagesAllocateNothingInSteadyState) {
@@ -60,6 +61,7 @@ TEST(NoAllocation, GrabberToHashStagesAllocateNothingInSteadyState) {
   const auto totals = p.frame_totals();
   ASSERT_GT(totals.used, 100u) << "the scan must run long enough to be in steady state";
   for (const Stage* s : p.stages())
-    EXPECT_GT(s->counters().in(), static_cast<std::uint64_t>(StageRunner::kWarmupSteps)) << s->name();
+    EXPECT_GT(s->counters().in(), static_cast<std::uint64_t>(StageRunner::kWarmupSteps))
+        << s->name();
   EXPECT_EQ(during, 0u) << "heap allocations on stage threads after warm-up";
 }

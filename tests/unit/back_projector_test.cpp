@@ -14,7 +14,8 @@ TEST(BackProjector, CentreBeamEchoLandsWhereTheChainSays) {
   Eigen::Isometry3d probe_to_flange = Eigen::Isometry3d::Identity();
   probe_to_flange.translation() = Eigen::Vector3d(0, 0, 0.1);
   Eigen::Isometry3d flange_to_base = Eigen::Isometry3d::Identity();
-  flange_to_base.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();  // looking down
+  flange_to_base.linear() =
+      Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();  // looking down
   flange_to_base.translation() = Eigen::Vector3d(0.3, 0.2, 0.25);
   // 257 beams: beam 128 is the centre line (angle 0), straight down the image.
   BackProjector bp(fan, 257, image_to_probe, probe_to_flange);

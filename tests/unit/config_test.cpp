@@ -62,7 +62,8 @@ TEST(Config, UnknownKeyIsAnErrorWithASuggestion) {
   const std::string p = write_temp("es_cfg_typo.toml", "[echo]\n\nthreshhold_abs = 50\n");
   const ConfigResult r = load_config(p);
   ASSERT_EQ(r.errors.size(), 1u) << joined(r.errors);
-  EXPECT_TRUE(any_contains(r.errors, "es_cfg_typo.toml:3: echo.threshhold_abs: unknown key")) << joined(r.errors);
+  EXPECT_TRUE(any_contains(r.errors, "es_cfg_typo.toml:3: echo.threshhold_abs: unknown key"))
+      << joined(r.errors);
   EXPECT_TRUE(any_contains(r.errors, "did you mean echo.threshold_abs")) << joined(r.errors);
 }
 
@@ -72,17 +73,22 @@ TEST(Config, UnknownThreadNameIsAnError) {
 }
 
 TEST(Config, WrongTypesAndRangesNameTheKey) {
-  const ConfigResult r = load_config(write_temp("es_cfg_bad.toml",
-                                                "[echo]\nbeams = 5000\nnoise_k = \"six\"\n"
-                                                "[voxel]\nsize_m = -1\n"
-                                                "[fan]\nangles_deg = [48, -48]\norigin_px = [1, 2, 3]\n"
-                                                "[frames]\nsource = \"camera\"\n"));
-  EXPECT_TRUE(any_contains(r.errors, "echo.beams: expected an integer in [1, 1024], got 5000")) << joined(r.errors);
-  EXPECT_TRUE(any_contains(r.errors, "echo.noise_k: expected a number, got a string")) << joined(r.errors);
+  const ConfigResult r =
+      load_config(write_temp("es_cfg_bad.toml",
+                             "[echo]\nbeams = 5000\nnoise_k = \"six\"\n"
+                             "[voxel]\nsize_m = -1\n"
+                             "[fan]\nangles_deg = [48, -48]\norigin_px = [1, 2, 3]\n"
+                             "[frames]\nsource = \"camera\"\n"));
+  EXPECT_TRUE(any_contains(r.errors, "echo.beams: expected an integer in [1, 1024], got 5000"))
+      << joined(r.errors);
+  EXPECT_TRUE(any_contains(r.errors, "echo.noise_k: expected a number, got a string"))
+      << joined(r.errors);
   EXPECT_TRUE(any_contains(r.errors, "voxel.size_m: expected a number in")) << joined(r.errors);
   EXPECT_TRUE(any_contains(r.errors, "angles_deg: max must exceed min")) << joined(r.errors);
-  EXPECT_TRUE(any_contains(r.errors, "fan.origin_px: expected an array of 2 numbers")) << joined(r.errors);
-  EXPECT_TRUE(any_contains(r.errors, "frames.source: \"camera\" is not one of")) << joined(r.errors);
+  EXPECT_TRUE(any_contains(r.errors, "fan.origin_px: expected an array of 2 numbers"))
+      << joined(r.errors);
+  EXPECT_TRUE(any_contains(r.errors, "frames.source: \"camera\" is not one of"))
+      << joined(r.errors);
 }
 
 TEST(Config, SyntaxErrorGivesLineAndColumn) {
@@ -95,13 +101,16 @@ TEST(Config, MissingFileAndInconsistentSources) {
   EXPECT_TRUE(any_contains(load_config("/nonexistent.toml").errors, "no such file"));
   const ConfigResult r = load_config(write_temp("es_cfg_src.toml", "[poses]\nsource = \"csv\"\n"));
   EXPECT_TRUE(any_contains(r.errors, "poses.path")) << joined(r.errors);
-  EXPECT_TRUE(any_contains(r.errors, "simulator provides frames and poses together")) << joined(r.errors);
+  EXPECT_TRUE(any_contains(r.errors, "simulator provides frames and poses together"))
+      << joined(r.errors);
 }
 
 TEST(Config, RejectsANonRigidProbeToFlange) {
-  const ConfigResult r = load_config(write_temp(
-      "es_cfg_rigid.toml", "[calibration]\nprobe_to_flange = [2,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n"));
-  EXPECT_TRUE(any_contains(r.errors, "calibration.probe_to_flange: not a rigid transform")) << joined(r.errors);
+  const ConfigResult r = load_config(
+      write_temp("es_cfg_rigid.toml",
+                 "[calibration]\nprobe_to_flange = [2,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n"));
+  EXPECT_TRUE(any_contains(r.errors, "calibration.probe_to_flange: not a rigid transform"))
+      << joined(r.errors);
 }
 
 // The shipped example configs stay valid, and the written-out defaults equal the built-in ones.
@@ -111,8 +120,10 @@ TEST(Config, ShippedExamplesAreValid) {
     EXPECT_TRUE(r.errors.empty()) << f << "\n" << joined(r.errors);
   }
   const Config def = load_config("").config;
-  const Config file = load_config(std::string(ECHOSIGHT_SOURCE_DIR) + "/systemd/examples/sim-default.toml").config;
-  EXPECT_TRUE(def.probe_to_flange.isApprox(file.probe_to_flange, 1e-12)) << "sim-default.toml's bracket drifted";
+  const Config file =
+      load_config(std::string(ECHOSIGHT_SOURCE_DIR) + "/systemd/examples/sim-default.toml").config;
+  EXPECT_TRUE(def.probe_to_flange.isApprox(file.probe_to_flange, 1e-12))
+      << "sim-default.toml's bracket drifted";
   EXPECT_TRUE(def.image_to_probe.isApprox(file.image_to_probe, 1e-12));
   EXPECT_EQ(def.echo.noise_k, file.echo.noise_k);
   EXPECT_EQ(def.voxel.capacity, file.voxel.capacity);

@@ -43,7 +43,8 @@ const std::string kDaemon = ECHOSIGHTD_PATH;
 TEST(DaemonCli, HelpDocumentsEveryOption) {
   const Result r = sh(kDaemon + " --help");
   EXPECT_EQ(r.code, 0);
-  for (const char* opt : {"--config", "--out", "--check-config", "--duration", "--fast", "--seed", "fan-detect"})
+  for (const char* opt :
+       {"--config", "--out", "--check-config", "--duration", "--fast", "--seed", "fan-detect"})
     EXPECT_NE(r.output.find(opt), std::string::npos) << opt << " missing from --help";
 }
 
@@ -73,14 +74,15 @@ TEST(DaemonCli, QuickSimulatedScanWritesCloudPcdAndSummary) {
   const long n = std::stol(ply.substr(n_pos + 15));
   const auto body = ply.find("end_header\n") + 11;
   EXPECT_GT(n, 1000);
-  EXPECT_EQ(ply.size() - body, static_cast<std::size_t>(n) * 20) << "x y z intensity count = 20 bytes";
+  EXPECT_EQ(ply.size() - body, static_cast<std::size_t>(n) * 20)
+      << "x y z intensity count = 20 bytes";
   EXPECT_NE(ply.find("property uint count"), std::string::npos);
   const std::string pcd = slurp(dir / "cloud.pcd");
   EXPECT_NE(pcd.find("FIELDS x y z intensity count"), std::string::npos);
   EXPECT_NE(pcd.find("POINTS " + std::to_string(n)), std::string::npos);
   const std::string js = slurp(dir / "summary.json");
-  for (const char* k : {"\"frames\"", "\"used\"", "\"dropped\"", "\"no_pose_in_time\"", "\"voxels\"",
-                        "\"end_to_end_latency\"", "\"p99_ns\"", "\"echo_filter\""})
+  for (const char* k : {"\"frames\"", "\"used\"", "\"dropped\"", "\"no_pose_in_time\"",
+                        "\"voxels\"", "\"end_to_end_latency\"", "\"p99_ns\"", "\"echo_filter\""})
     EXPECT_NE(js.find(k), std::string::npos) << k;
   EXPECT_NE(js.find("\"in_flight\": 0"), std::string::npos) << "every frame accounted for";
   EXPECT_TRUE(fs::exists(dir / "truth_visible.ply"));
@@ -90,7 +92,8 @@ TEST(DaemonCli, SigintDrainsWritesOutputsAndExitsZero) {
   const fs::path dir = fs::temp_directory_path() / "es_cli_sigint";
   fs::remove_all(dir);
   // Real-rate default scan, interrupted after 3 s.
-  const Result r = sh("timeout --preserve-status -s INT 3 " + kDaemon + " --no-realtime -q --out " + dir.string() + "; echo rc=$?");
+  const Result r = sh("timeout --preserve-status -s INT 3 " + kDaemon + " --no-realtime -q --out " +
+                      dir.string() + "; echo rc=$?");
   EXPECT_NE(r.output.find("rc=0"), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(dir / "cloud.ply"));
   const std::string js = slurp(dir / "summary.json");
@@ -99,19 +102,23 @@ TEST(DaemonCli, SigintDrainsWritesOutputsAndExitsZero) {
 
 TEST(DaemonCli, Sigusr1PrintsTheStageTableWhileRunning) {
   const fs::path dir = fs::temp_directory_path() / "es_cli_usr1";
-  const Result r = sh("(" + kDaemon + " --no-realtime -q --out " + dir.string() +
-                      " & pid=$!; sleep 2; kill -USR1 $pid; sleep 1; kill -INT $pid; wait $pid; echo rc=$?)");
+  const Result r =
+      sh("(" + kDaemon + " --no-realtime -q --out " + dir.string() +
+         " & pid=$!; sleep 2; kill -USR1 $pid; sleep 1; kill -INT $pid; wait $pid; echo rc=$?)");
   EXPECT_NE(r.output.find("rc=0"), std::string::npos) << r.output;
   // Printed once on SIGUSR1 (and once more at exit unless -q): the header and every stage.
   EXPECT_NE(r.output.find("stage "), std::string::npos) << r.output;
-  for (const char* s : {"grabber", "pose_reader", "synchronizer", "echo_filter", "back_projector", "voxel_hash"})
+  for (const char* s :
+       {"grabber", "pose_reader", "synchronizer", "echo_filter", "back_projector", "voxel_hash"})
     EXPECT_NE(r.output.find(s), std::string::npos) << s;
 }
 
 TEST(DaemonCli, UnreadableSourceIsAClearErrorNotACrash) {
   const fs::path cfg = fs::temp_directory_path() / "es_cli_nofile.toml";
-  std::ofstream(cfg) << "[frames]\nsource = \"mha\"\npath = \"/nonexistent/scan.mha\"\n[poses]\nsource = \"mha\"\n";
-  const Result r = sh(kDaemon + " --config " + cfg.string() + " --out " + (fs::temp_directory_path() / "es_x").string());
+  std::ofstream(cfg) << "[frames]\nsource = \"mha\"\npath = "
+                        "\"/nonexistent/scan.mha\"\n[poses]\nsource = \"mha\"\n";
+  const Result r = sh(kDaemon + " --config " + cfg.string() + " --out " +
+                      (fs::temp_directory_path() / "es_x").string());
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("/nonexistent/scan.mha"), std::string::npos) << r.output;
 }

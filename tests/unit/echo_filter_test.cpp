@@ -39,7 +39,8 @@ std::vector<std::uint8_t> draw(const FanGeometry& fan, double background, double
       const double R = s.range_px(a);
       double v = background * std::sqrt(speckle(rng)) / 0.8862;  // Rayleigh, mean `background`
       v += echo * std::exp(-0.5 * std::pow((r - R) / 1.2, 2));
-      if (reverb) v += 1.2 * echo * std::exp(-0.5 * std::pow((r - (2 * R - fan.radius_start_px)) / 1.2, 2));
+      if (reverb)
+        v += 1.2 * echo * std::exp(-0.5 * std::pow((r - (2 * R - fan.radius_start_px)) / 1.2, 2));
       p = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));
     }
   }
@@ -93,7 +94,8 @@ TEST(EchoFilter, IgnoresOverlaysOutsideTheFanAndBlankFrames) {
     for (int x = 0; x < fan.image_width; ++x)
       if (!fan.contains(x, y)) img[static_cast<std::size_t>(y) * fan.image_width + x] = 255;
   std::vector<Echo> out(kMaxBeams);
-  EXPECT_EQ(f.process(img.data(), out.data(), nullptr), 0u) << "white overlays outside the fan are not echoes";
+  EXPECT_EQ(f.process(img.data(), out.data(), nullptr), 0u)
+      << "white overlays outside the fan are not echoes";
   std::fill(img.begin(), img.end(), 0);
   EXPECT_EQ(f.process(img.data(), out.data(), nullptr), 0u) << "an empty fan has no echoes";
 }
@@ -169,7 +171,8 @@ TEST(EchoFilter, LinearProbeBeamsAreColumns) {
   fan.linear_x_stop_px = 180;
   std::vector<std::uint8_t> img(200 * 300, 0);
   for (int x = 0; x < 200; ++x)
-    for (int y = 100; y < 104; ++y) img[static_cast<std::size_t>(y) * 200 + x] = 200;  // a flat bottom
+    for (int y = 100; y < 104; ++y)
+      img[static_cast<std::size_t>(y) * 200 + x] = 200;  // a flat bottom
   EchoFilterParams p = params();
   p.beams = 64;
   p.samples = 281;
@@ -193,5 +196,6 @@ TEST(EchoFilter, TimeGainCompensationLiftsDeepWeakEchoesOverTheThreshold) {
   EchoFilter tgc(fan, p);
   const std::uint32_t n = tgc.process(img.data(), out.data(), nullptr);
   EXPECT_GT(n, 200u);
-  for (std::uint32_t i = 0; i < n; ++i) EXPECT_NEAR(out[i].range_px, Scene().range_px(out[i].angle_rad), 1.0);
+  for (std::uint32_t i = 0; i < n; ++i)
+    EXPECT_NEAR(out[i].range_px, Scene().range_px(out[i].angle_rad), 1.0);
 }

@@ -57,18 +57,21 @@ double coverage(const std::vector<TruthPoint>& truth, const std::vector<Voxel>& 
   std::unordered_map<std::uint64_t, std::vector<Eigen::Vector3f>> grid;
   auto key = [cell](double x, double y, double z) {
     std::uint64_t k = 0;
-    VoxelHash::pack_key(static_cast<std::int64_t>(std::floor(x / cell)), static_cast<std::int64_t>(std::floor(y / cell)),
+    VoxelHash::pack_key(static_cast<std::int64_t>(std::floor(x / cell)),
+                        static_cast<std::int64_t>(std::floor(y / cell)),
                         static_cast<std::int64_t>(std::floor(z / cell)), &k);
     return k;
   };
-  for (const Voxel& v : cloud) grid[key(v.mean[0], v.mean[1], v.mean[2])].push_back({v.mean[0], v.mean[1], v.mean[2]});
+  for (const Voxel& v : cloud)
+    grid[key(v.mean[0], v.mean[1], v.mean[2])].push_back({v.mean[0], v.mean[1], v.mean[2]});
   std::size_t covered = 0;
   for (const TruthPoint& t : truth) {
     bool hit = false;
     for (int dx = -1; dx <= 1 && !hit; ++dx)
       for (int dy = -1; dy <= 1 && !hit; ++dy)
         for (int dz = -1; dz <= 1 && !hit; ++dz) {
-          auto it = grid.find(key(t.position.x() + dx * cell, t.position.y() + dy * cell, t.position.z() + dz * cell));
+          auto it = grid.find(key(t.position.x() + dx * cell, t.position.y() + dy * cell,
+                                  t.position.z() + dz * cell));
           if (it == grid.end()) continue;
           for (const auto& p : it->second)
             if ((p.cast<double>() - t.position).norm() <= tau) {
@@ -91,7 +94,8 @@ TEST(EndToEnd, NoiseFreeScanLiesOnTheTrueSurface) {
   for (const Voxel& v : r.voxels)
     within += r.sim->scene().distance(Eigen::Vector3d(v.mean[0], v.mean[1], v.mean[2])) <= 1e-3;
   const double frac = static_cast<double>(within) / r.voxels.size();
-  std::printf("noise off: %zu voxels, %.4f within 1 mm of the true surface\n", r.voxels.size(), frac);
+  std::printf("noise off: %zu voxels, %.4f within 1 mm of the true surface\n", r.voxels.size(),
+              frac);
   EXPECT_GE(frac, 0.99);
 }
 
@@ -99,13 +103,15 @@ TEST(EndToEnd, DefaultNoiseMeetsAccuracyAndCoverage) {
   const RunResult r = run(test_sim(true));
   ASSERT_GT(r.voxels.size(), 10000u);
   double sum = 0;
-  for (const Voxel& v : r.voxels) sum += r.sim->scene().distance(Eigen::Vector3d(v.mean[0], v.mean[1], v.mean[2]));
+  for (const Voxel& v : r.voxels)
+    sum += r.sim->scene().distance(Eigen::Vector3d(v.mean[0], v.mean[1], v.mean[2]));
   const double mean_mm = 1e3 * sum / r.voxels.size();
   const std::vector<TruthPoint> visible = visible_surface(*r.sim, r.beams, 1e-3);
   ASSERT_GT(visible.size(), 1000u);
   const double cov = coverage(visible, r.voxels, 2e-3);
-  std::printf("noise on: %zu voxels, mean distance %.3f mm, coverage of the visible surface at 2 mm %.3f\n",
-              r.voxels.size(), mean_mm, cov);
+  std::printf(
+      "noise on: %zu voxels, mean distance %.3f mm, coverage of the visible surface at 2 mm %.3f\n",
+      r.voxels.size(), mean_mm, cov);
   EXPECT_LE(mean_mm, 1.0);
   EXPECT_GE(cov, 0.85);
 }

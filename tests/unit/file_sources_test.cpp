@@ -30,7 +30,8 @@ SimConfig short_scan() {
   return s;
 }
 
-std::vector<Voxel> run_pipeline(const Config& cfg, Pipeline::FrameTotals* totals, std::string* summary) {
+std::vector<Voxel> run_pipeline(const Config& cfg, Pipeline::FrameTotals* totals,
+                                std::string* summary) {
   Sources src = make_sources(cfg);
   Pipeline p(cfg, std::move(src.frames), std::move(src.poses), false, false);
   p.start();
@@ -67,9 +68,10 @@ int export_scan(const Config& cfg, const fs::path& dir) {
   std::uint64_t where;
   while (src.poses->read(&p, &why, &where) == PoseSource::ReadResult::kPose) {
     char line[256];
-    std::snprintf(line, sizeof line, "%" PRId64 ",%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", p.t_sample_ns,
-                  p.position_m[0], p.position_m[1], p.position_m[2], p.orientation_xyzw[0], p.orientation_xyzw[1],
-                  p.orientation_xyzw[2], p.orientation_xyzw[3]);
+    std::snprintf(line, sizeof line, "%" PRId64 ",%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
+                  p.t_sample_ns, p.position_m[0], p.position_m[1], p.position_m[2],
+                  p.orientation_xyzw[0], p.orientation_xyzw[1], p.orientation_xyzw[2],
+                  p.orientation_xyzw[3]);
     poses << line;
   }
   return n;
@@ -97,7 +99,9 @@ TEST(FileSources, FolderAndPoseCsvReplayGiveTheDirectRunsCloud) {
   ASSERT_EQ(replay.size(), direct.size());
   double worst = 0;
   for (std::size_t i = 0; i < direct.size(); ++i)
-    for (int a = 0; a < 3; ++a) worst = std::max(worst, static_cast<double>(std::fabs(direct[i].mean[a] - replay[i].mean[a])));
+    for (int a = 0; a < 3; ++a)
+      worst =
+          std::max(worst, static_cast<double>(std::fabs(direct[i].mean[a] - replay[i].mean[a])));
   EXPECT_LT(worst, 1e-4) << "replayed cloud differs from the direct run by more than 0.1 mm";
 }
 
@@ -110,7 +114,8 @@ TEST(FileSources, BrokenFolderEntriesAreCountedByReasonAndTheRestPlays) {
   // can reject them).
   const std::int64_t t_last = static_cast<std::int64_t>((n + 1) * 1e9 / sim.sim.fps);
   cv::imwrite((dir / "small.png").string(), cv::Mat(100, 100, CV_8UC1, cv::Scalar(7)));
-  cv::imwrite((dir / "deep.png").string(), cv::Mat(sim.fan.image_height, sim.fan.image_width, CV_16UC1, cv::Scalar(7)));
+  cv::imwrite((dir / "deep.png").string(),
+              cv::Mat(sim.fan.image_height, sim.fan.image_width, CV_16UC1, cv::Scalar(7)));
   std::ofstream(dir / "garbage.png") << "not an image";
   {
     std::ofstream f(dir / "frames.csv", std::ios::app);
@@ -153,7 +158,8 @@ TEST(FileSources, VideoFileFramesAreReadWithTimestampsAndWrongSizeIsRejected) {
   const fs::path path = fs::temp_directory_path() / "es_video.avi";
   const int w = 160, h = 120;
   {
-    cv::VideoWriter vw(path.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25.0, cv::Size(w, h), false);
+    cv::VideoWriter vw(path.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25.0,
+                       cv::Size(w, h), false);
     ASSERT_TRUE(vw.isOpened()) << "OpenCV cannot write MJPG AVI here";
     for (int k = 0; k < 20; ++k) vw.write(cv::Mat(h, w, CV_8UC1, cv::Scalar(10 * k)));
   }

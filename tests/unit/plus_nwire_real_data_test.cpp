@@ -45,8 +45,10 @@ std::vector<Wire> wires_in_reference(const PlusConfigXml& xml) {
   std::vector<Wire> w;
   for (const auto& e : xml.elements()) {
     if (e.name != "Wire") continue;
-    const Eigen::Vector3d a = parse3(*e.attribute("EndPointFront")), b = parse3(*e.attribute("EndPointBack"));
-    w.push_back({(phantom_to_reference * a.homogeneous()).head<3>(), (phantom_to_reference * b.homogeneous()).head<3>()});
+    const Eigen::Vector3d a = parse3(*e.attribute("EndPointFront")),
+                          b = parse3(*e.attribute("EndPointBack"));
+    w.push_back({(phantom_to_reference * a.homogeneous()).head<3>(),
+                 (phantom_to_reference * b.homogeneous()).head<3>()});
   }
   return w;
 }
@@ -85,7 +87,8 @@ Fit run(Config cfg, const std::vector<Wire>& wires) {
   if (d.empty()) return f;
   std::sort(d.begin(), d.end());
   f.median_mm = d[d.size() / 2];
-  f.within_3mm = static_cast<double>(std::lower_bound(d.begin(), d.end(), 3.0) - d.begin()) / d.size();
+  f.within_3mm =
+      static_cast<double>(std::lower_bound(d.begin(), d.end(), 3.0) - d.begin()) / d.size();
   return f;
 }
 
@@ -99,13 +102,15 @@ Config nwire_config() {
 }  // namespace
 
 TEST(PlusNwireRealData, WireEchoesLieOnThePhantomsWires) {
-  const PlusConfigXml xml =
-      PlusConfigXml::load(kData + "PlusDeviceSet_NwirePhantomFreehand_vtkVolumeReconstructorTest2.xml");
+  const PlusConfigXml xml = PlusConfigXml::load(
+      kData + "PlusDeviceSet_NwirePhantomFreehand_vtkVolumeReconstructorTest2.xml");
   const std::vector<Wire> wires = wires_in_reference(xml);
   ASSERT_EQ(wires.size(), 6u);
   const Fit f = run(nwire_config(), wires);
-  std::printf("N-wire: %llu frames used, %zu voxels, median distance to the wires %.2f mm, %.1f%% within 3 mm\n",
-              static_cast<unsigned long long>(f.used), f.voxels, f.median_mm, 100 * f.within_3mm);
+  std::printf(
+      "N-wire: %llu frames used, %zu voxels, median distance to the wires %.2f mm, %.1f%% within 3 "
+      "mm\n",
+      static_cast<unsigned long long>(f.used), f.voxels, f.median_mm, 100 * f.within_3mm);
   EXPECT_EQ(f.used, 97u) << "every frame of the recording has wire echoes";
   EXPECT_GT(f.voxels, 300u);
   EXPECT_LT(f.median_mm, 1.5);
@@ -113,8 +118,8 @@ TEST(PlusNwireRealData, WireEchoesLieOnThePhantomsWires) {
 }
 
 TEST(PlusNwireRealData, NegativeControlAWrongCalibrationMissesTheWires) {
-  const PlusConfigXml xml =
-      PlusConfigXml::load(kData + "PlusDeviceSet_NwirePhantomFreehand_vtkVolumeReconstructorTest2.xml");
+  const PlusConfigXml xml = PlusConfigXml::load(
+      kData + "PlusDeviceSet_NwirePhantomFreehand_vtkVolumeReconstructorTest2.xml");
   const std::vector<Wire> wires = wires_in_reference(xml);
   Config cfg = nwire_config();
   // A classic mistake: the image's x and y axes swapped in the calibration (a transposed
@@ -123,7 +128,8 @@ TEST(PlusNwireRealData, NegativeControlAWrongCalibrationMissesTheWires) {
   cfg.image_to_probe.matrix().col(0) = cfg.image_to_probe.matrix().col(1);
   cfg.image_to_probe.matrix().col(1) = c0;
   const Fit f = run(cfg, wires);
-  std::printf("N-wire, x/y swapped: median %.2f mm, %.1f%% within 3 mm\n", f.median_mm, 100 * f.within_3mm);
+  std::printf("N-wire, x/y swapped: median %.2f mm, %.1f%% within 3 mm\n", f.median_mm,
+              100 * f.within_3mm);
   EXPECT_GT(f.voxels, 300u);
   EXPECT_LT(f.within_3mm, 0.3) << "the check must be able to fail";
 }

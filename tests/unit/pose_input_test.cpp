@@ -22,9 +22,9 @@ TEST(CsvPoseSource, ParsesAWellFormedLine) {
 
 TEST(CsvPoseSource, RejectsMalformedLines) {
   PoseSample p;
-  for (const char* bad : {"", "abc", "1,2,3", "1,0,0,0,0,0,0", "1,0,0,0,0,0,0,1,9", "1,0,0,0,0,0,0,x",
-                          "1.5,0,0,0,0,0,0,1", "1;0;0;0;0;0;0;1", "99999999999999999999999,0,0,0,0,0,0,1",
-                          "1,0,0,0,0,0,0,1 trailing"}) {
+  for (const char* bad : {"", "abc", "1,2,3", "1,0,0,0,0,0,0", "1,0,0,0,0,0,0,1,9",
+                          "1,0,0,0,0,0,0,x", "1.5,0,0,0,0,0,0,1", "1;0;0;0;0;0;0;1",
+                          "99999999999999999999999,0,0,0,0,0,0,1", "1,0,0,0,0,0,0,1 trailing"}) {
     EXPECT_FALSE(CsvPoseSource::parse_line(bad, &p)) << "accepted: \"" << bad << "\"";
   }
 }

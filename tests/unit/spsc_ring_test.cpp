@@ -99,8 +99,10 @@ TEST(SpscRing, TwoThreadStressKeepsEveryValueInOrder) {
   std::thread producer([&] {
     for (std::uint64_t i = 0; i < kN;) {
       const auto tok = pbell.token();
-      if (r.try_push(i)) ++i;
-      else pbell.wait(tok, 1'000'000);
+      if (r.try_push(i))
+        ++i;
+      else
+        pbell.wait(tok, 1'000'000);
     }
     r.close();
   });

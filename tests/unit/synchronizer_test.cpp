@@ -1,11 +1,11 @@
 // SynchronizerStage driven step by step on one thread (no runner): interpolation and every
 // drop reason.
-#include "stages/synchronizer_stage.h"
-
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
+
+#include "stages/synchronizer_stage.h"
 
 using namespace echosight;
 

@@ -3,12 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <limits>
 #include <cstring>
+#include <limits>
 #include <map>
-#include <vector>
 #include <random>
 #include <tuple>
+#include <vector>
 
 #include "voxel/voxel_snapshot.h"
 
@@ -58,7 +58,8 @@ TEST(VoxelHash, NonFiniteAndFarPointsAreCountedNotInserted) {
   VoxelHash h(64, 0.001, 0.75);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   EXPECT_EQ(h.insert(nan, 0, 0, 1, 0), VoxelHash::Insert::kOutOfRange);
-  EXPECT_EQ(h.insert(std::numeric_limits<float>::infinity(), 0, 0, 1, 0), VoxelHash::Insert::kOutOfRange);
+  EXPECT_EQ(h.insert(std::numeric_limits<float>::infinity(), 0, 0, 1, 0),
+            VoxelHash::Insert::kOutOfRange);
   EXPECT_EQ(h.insert(5000.0f, 0, 0, 1, 0), VoxelHash::Insert::kOutOfRange);
   EXPECT_EQ(h.size(), 0u);
   EXPECT_EQ(h.out_of_range(), 3u);
@@ -72,7 +73,8 @@ TEST(VoxelHash, RandomPointsMatchAReferenceBinning) {
   for (int i = 0; i < 20000; ++i) {
     const float x = u(rng), y = u(rng), z = u(rng);
     h.insert(x, y, z, 1, 0);
-    ref[{std::lround(std::floor(x / 0.002f)), std::lround(std::floor(y / 0.002f)), std::lround(std::floor(z / 0.002f))}]++;
+    ref[{std::lround(std::floor(x / 0.002f)), std::lround(std::floor(y / 0.002f)),
+         std::lround(std::floor(z / 0.002f))}]++;
   }
   EXPECT_EQ(h.size(), ref.size());
   std::uint64_t total = 0;
