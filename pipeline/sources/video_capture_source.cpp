@@ -10,7 +10,9 @@ namespace echosight {
 VideoCaptureSource::VideoCaptureSource(const std::string& uri, int width, int height)
     : width_(width), height_(height) {
   live_ = uri.rfind("/dev/video", 0) == 0;
-  const bool ok = live_ ? cap_.open(uri, cv::CAP_V4L2) : cap_.open(uri);
+  // Name the backend: letting OpenCV probe every one for a file also wakes camera back ends
+  // (libdc1394 / libusb) that leak at shutdown and print errors for nothing.
+  const bool ok = live_ ? cap_.open(uri, cv::CAP_V4L2) : cap_.open(uri, cv::CAP_FFMPEG);
   if (!ok || !cap_.isOpened())
     throw std::runtime_error(uri + ": OpenCV VideoCapture cannot open it");
   if (live_ && width_ > 0 && height_ > 0) {
