@@ -65,8 +65,8 @@ Sources make_sources(const Config& c) {
     s.simulation = Simulation::create(sim_config_for(c));  // frames only: poses come from the robot
     auto rtde = make_rtde(c);
     // The first packages fix the controller -> host mapping; read() replays them.
-    if (!rtde->wait_for_clock(25, 2.0))
-      throw std::runtime_error("poses " + rtde->address() + ": no data packages within 2 s");
+    if (!rtde->wait_for_clock(64, 3.0))
+      throw std::runtime_error("poses " + rtde->address() + ": no data packages within 3 s");
     TimeNs zero = 0;
     rtde->controller_to_host_ns(0.0, &zero);
     s.frames = std::make_unique<RobotTimelineFrameSource>(std::make_unique<SimFrameSource>(s.simulation), zero);

@@ -8,14 +8,15 @@ namespace echosight {
 void ClockOffsetEstimator::reset() noexcept {
   block_count_ = block_head_ = current_n_ = 0;
   drift_ = 0;
-  have_drift_ref_ = false;
+  have_drift_ = have_drift_ref_ = false;
   samples_ = 0;
 }
 
 double ClockOffsetEstimator::offset_ns(TimeNs d) const noexcept {
   // Lower envelope: every block minimum carried to d along the drift, and the open block.
-  double best = current_n_ > 0 ? current_.offset_ns + drift_ * static_cast<double>(d - current_.device_ns)
-                               : INFINITY;
+  double best = current_n_ > 0
+                    ? current_.offset_ns + drift_ * static_cast<double>(d - current_.device_ns)
+                    : INFINITY;
   for (int i = 0; i < block_count_; ++i) {
     const Block& b = blocks_[(block_head_ + i) % kBlocks];
     best = std::min(best, b.offset_ns + drift_ * static_cast<double>(d - b.device_ns));
@@ -34,7 +35,11 @@ void ClockOffsetEstimator::close_block() noexcept {
     if (base >= p_.min_baseline_s * 1e9) {
       const double measured = (current_.offset_ns - drift_ref_.offset_ns) / base;
       const double lim = p_.max_drift_ppm * 1e-6;
-      drift_ = std::clamp(drift_ + p_.drift_gain * (measured - drift_), -lim, lim);
+      // The first measurement is taken whole (the envelope is biased until drift is known);
+      // later ones are blended so one bad block cannot bend the mapping.
+      drift_ = std::clamp(have_drift_ ? drift_ + p_.drift_gain * (measured - drift_) : measured,
+                          -lim, lim);
+      have_drift_ = true;
       drift_ref_ = current_;
     }
   }

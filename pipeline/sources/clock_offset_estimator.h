@@ -23,11 +23,11 @@ namespace echosight {
 class ClockOffsetEstimator {
  public:
   struct Params {
-    int block_samples = 64;        // samples per block (0.5 s at 125 Hz)
-    double max_drift_ppm = 500;    // |drift| is clamped to this
-    double drift_gain = 0.1;       // weight of a new drift measurement
-    double min_baseline_s = 4.0;   // block minima at least this far apart measure drift
-    double reset_jump_s = 0.5;     // offset falling by more than this = a new device clock
+    int block_samples = 64;       // samples per block (0.5 s at 125 Hz)
+    double max_drift_ppm = 500;   // |drift| is clamped to this
+    double drift_gain = 0.3;      // weight of a new drift measurement (the first is taken whole)
+    double min_baseline_s = 4.0;  // block minima at least this far apart measure drift
+    double reset_jump_s = 0.5;    // offset falling by more than this = a new device clock
   };
   static constexpr int kBlocks = 16;  // window = kBlocks * block_samples samples
 
@@ -60,7 +60,7 @@ class ClockOffsetEstimator {
   Block current_;
   int current_n_ = 0;
   double drift_ = 0;  // d(offset)/d(device)
-  bool have_drift_ref_ = false;
+  bool have_drift_ = false, have_drift_ref_ = false;
   Block drift_ref_;
   TimeNs last_device_ = 0;
   std::uint64_t samples_ = 0, resets_ = 0;

@@ -1,0 +1,126 @@
+// The whole pipeline with simulated frames and poses over RTDE from the robot simulator must
+// reconstruct the cloud of the direct simulator run: same voxels, each within 0.1 mm. The
+// robot simulator's controller clock is the scan clock; the factory puts the frames on the
+// host time the clock estimator gives controller time 0 (docs/ur-rtde.md, "Timelines").
+// Also: the config accepts frames "sim" + poses "rtde", and summary.json counts the poses.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <thread>
+
+#include "config/config.h"
+#include "daemon/pipeline.h"
+#include "daemon/source_factory.h"
+#include "sim/simulation.h"
+#include "sources/rtde/rtde_pose_source.h"
+#include "sources/rtde/rtde_robot_sim.h"
+
+using namespace echosight;
+
+namespace {
+
+SimConfig short_scan() {
+  SimConfig s = quick_sim_config();
+  s.trajectory.pass_length_scale = 0.4;
+  s.trajectory.tilt_angles_deg.clear();
+  s.noise = false;  // the robot plays the clean trajectory; the direct run must too
+  return s;
+}
+
+struct RunOut {
+  std::vector<Voxel> voxels;
+  Pipeline::FrameTotals totals;
+  std::string summary;
+};
+
+RunOut run_once(const Config& cfg, bool pace) {
+  Sources src = make_sources(cfg);
+  Pipeline p(cfg, std::move(src.frames), std::move(src.poses), pace, false);
+  p.start();
+  while (!p.finished()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  if (p.pose_source().is_live()) p.request_stop();  // as echosightd does
+  p.join();
+  RunOut r;
+  r.totals = p.frame_totals();
+  r.summary = p.summary_json(0, "");
+  r.voxels.resize(p.hash().size());
+  p.hash().copy_to(r.voxels.data());
+  return r;
+}
+
+}  // namespace
+
+TEST(RtdeConfig, SimFramesWithRtdePosesAndAddressForms) {
+  Config c = load_config("").config;
+  EXPECT_TRUE(set_rtde_pose_source(&c, "rtde://10.0.0.5:30004").empty());
+  EXPECT_EQ(c.poses.source, "rtde");
+  EXPECT_EQ(c.poses.rtde_host, "10.0.0.5");
+  EXPECT_FALSE(set_rtde_pose_source(&c, "rtde://host:0").empty());
+  const std::string path = testing::TempDir() + "/rtde_cfg.toml";
+  {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    std::fputs(
+        "[frames]\nsource = \"sim\"\n[poses]\nsource = \"rtde\"\npath = \"rtde://ur.local:31000\"\n"
+        "rtde_frequency_hz = 125\n",
+        f);
+    std::fclose(f);
+  }
+  ConfigResult r = load_config(path);
+  ASSERT_TRUE(r.errors.empty()) << r.errors[0];
+  EXPECT_EQ(r.config.poses.rtde_host, "ur.local");
+  EXPECT_EQ(r.config.poses.rtde_port, 31000);
+  {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    std::fputs("[poses]\nsource = \"rtde\"\npath = \"ur.local:70000\"\n", f);
+    std::fclose(f);
+  }
+  r = load_config(path);
+  ASSERT_FALSE(r.errors.empty());
+  EXPECT_NE(r.errors[0].find("poses.path"), std::string::npos) << r.errors[0];
+}
+
+TEST(RtdeEndToEnd, PosesOverRtdeReconstructTheDirectRunsCloud) {
+  Config direct_cfg = load_config("").config;
+  direct_cfg.sim = short_scan();
+  const RunOut direct = run_once(direct_cfg, false);
+  ASSERT_GT(direct.voxels.size(), 1000u);
+
+  RtdeRobotSimOptions o;
+  o.sim = Simulation::create(sim_config_for(direct_cfg));
+  RtdeRobotSim robot(o);
+  robot.start();
+  Config rc = direct_cfg;
+  ASSERT_TRUE(
+      set_rtde_pose_source(&rc, "rtde://127.0.0.1:" + std::to_string(robot.port())).empty());
+  // Poses arrive in real time, so the frames must be paced too.
+  const RunOut r = run_once(rc, true);
+
+  EXPECT_EQ(r.totals.used, direct.totals.used) << r.summary.substr(0, r.summary.find("\"points\""));
+  // Same voxels, by key.
+  std::map<std::uint64_t, const Voxel*> by_key;
+  for (const Voxel& v : direct.voxels) by_key[v.key] = &v;
+  std::size_t missing = 0;
+  double worst = 0;
+  for (const Voxel& v : r.voxels) {
+    auto it = by_key.find(v.key);
+    if (it == by_key.end()) {
+      ++missing;
+      continue;
+    }
+    for (int a = 0; a < 3; ++a)
+      worst = std::max(worst, static_cast<double>(std::fabs(v.mean[a] - it->second->mean[a])));
+  }
+  std::printf(
+      "[ rtde ] direct %zu voxels, rtde %zu voxels, %zu not in the direct cloud, worst mean diff "
+      "%.3g mm; "
+      "frames used %llu/%llu\n",
+      direct.voxels.size(), r.voxels.size(), missing, worst * 1e3,
+      static_cast<unsigned long long>(r.totals.used), static_cast<unsigned long long>(r.totals.in));
+  EXPECT_EQ(r.voxels.size(), direct.voxels.size());
+  EXPECT_EQ(missing, 0u);
+  EXPECT_LT(worst, 1e-4) << "RTDE cloud differs from the direct run by more than 0.1 mm";
+  EXPECT_NE(r.summary.find("\"pose_source\": \"rtde\""), std::string::npos);
+  EXPECT_NE(r.summary.find("\"malformed\": 0"), std::string::npos) << r.summary;
+}
