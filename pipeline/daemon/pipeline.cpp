@@ -189,6 +189,9 @@ std::string Pipeline::summary_json(double wall_s, const std::string& config_path
   j.begin_object("rejected");
   for (int i = 0; i < pc.reason_count(); ++i) j.value(pc.reason_name(i), pc.drops(i));
   j.end_object();
+  j.begin_object("source_counters");
+  for (const auto& [name, value] : poses_->source_counters()) j.value(name.c_str(), value);
+  j.end_object();
   j.end_object();
 
   j.value("points", hash_stage_->points_inserted());

@@ -8,6 +8,9 @@
 // (a malformed line, a transform marked invalid).
 #include <cstdint>
 #include <optional>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "messages/pose_sample.h"
 
@@ -34,6 +37,10 @@ class PoseSource {
   virtual bool is_live() const { return false; }
   virtual std::optional<TimeNs> first_timestamp_ns() const { return std::nullopt; }
   virtual void set_time_shift(TimeNs shift_ns) { shift_ns_ = shift_ns; }
+  // What only this source can count (for a network source: packets, reconnects, late or
+  // skipped samples), as (name, value) pairs; summary.json lists them under
+  // poses.source_counters. Called from the main thread, may allocate.
+  virtual std::vector<std::pair<std::string, std::uint64_t>> source_counters() const { return {}; }
 
   // kPose: *out holds a pose (t_sample_ns shifted onto the run's time base).
   // kRejected: a record was consumed but unusable; *why says why, *where (if not null) gets a

@@ -123,4 +123,8 @@ TEST(RtdeEndToEnd, PosesOverRtdeReconstructTheDirectRunsCloud) {
   EXPECT_LT(worst, 1e-4) << "RTDE cloud differs from the direct run by more than 0.1 mm";
   EXPECT_NE(r.summary.find("\"pose_source\": \"rtde\""), std::string::npos);
   EXPECT_NE(r.summary.find("\"malformed\": 0"), std::string::npos) << r.summary;
+  // The RTDE source's own counters are in the summary too.
+  EXPECT_NE(r.summary.find("\"source_counters\""), std::string::npos);
+  EXPECT_NE(r.summary.find("\"connects\": 1"), std::string::npos) << r.summary;
+  EXPECT_NE(r.summary.find("\"skipped_packages\": 0"), std::string::npos) << r.summary;
 }

@@ -521,4 +521,19 @@ bool RtdePoseSource::controller_to_host_ns(double controller_s, TimeNs* host_ns)
   return clock_.to_host(static_cast<TimeNs>(std::llround(controller_s * 1e9)), host_ns);
 }
 
+std::vector<std::pair<std::string, std::uint64_t>> RtdePoseSource::source_counters() const {
+  const Counters& c = counters_;
+  return {{"packets", c.packets.load()},
+          {"poses", c.poses.load()},
+          {"malformed", c.malformed.load()},
+          {"oversized", c.oversized.load()},
+          {"skipped_packages", c.skipped.load()},
+          {"late", c.late.load()},
+          {"connection_drops", c.drops.load()},
+          {"connects", c.connects.load()},
+          {"connect_failures", c.connect_failures.load()},
+          {"text_messages", c.text_messages.load()},
+          {"clock_resets", c.clock_resets.load()}};
+}
+
 }  // namespace echosight

@@ -77,6 +77,7 @@ class RtdePoseSource final : public PoseSource {
   ReadResult read(PoseSample* out, PoseReject* why, std::uint64_t* where) noexcept override;
 
   const Counters& counters() const { return counters_; }
+  std::vector<std::pair<std::string, std::uint64_t>> source_counters() const override;
   const rtde::ControllerVersion& controller_version() const { return version_; }
   double frequency_hz() const { return frequency_; }
   const ClockOffsetEstimator& clock() const { return clock_; }
