@@ -1,6 +1,11 @@
 #include "voxel/voxel_hash.h"
 
+#include <sys/mman.h>
+
 #include <cmath>
+#include <cstdlib>
+#include <memory>
+#include <new>
 #include <stdexcept>
 #include <string>
 
@@ -54,9 +59,18 @@ VoxelHash::VoxelHash(std::size_t capacity, double voxel_size_m, double max_load_
   max_voxels_ = static_cast<std::size_t>(max_load_factor * static_cast<double>(capacity_));
   voxel_size_ = voxel_size_m;
   inv_voxel_size_ = static_cast<float>(1.0 / voxel_size_m);
-  table_.reset(new Voxel[capacity_]);
+  // The table is far larger than the TLB reaches with 4 KB pages: back it with 2 MB pages
+  // where the kernel allows (transparent huge pages in madvise mode), allocated once here.
+  const std::size_t bytes = capacity_ * sizeof(Voxel);
+  const std::size_t huge = std::size_t{2} << 20;
+  void* mem = std::aligned_alloc(huge, (bytes + huge - 1) / huge * huge);
+  if (mem == nullptr) throw std::bad_alloc();
+  madvise(mem, (bytes + huge - 1) / huge * huge, MADV_HUGEPAGE);  // a hint: failure is harmless
+  slots_ = static_cast<Voxel*>(mem);
+  std::uninitialized_default_construct_n(slots_, capacity_);
+  table_.reset(slots_);
   order_.reset(new std::uint32_t[max_voxels_ + 1]);
-  for (std::size_t i = 0; i < capacity_; ++i) table_[i].key = kEmptyKey;
+  for (std::size_t i = 0; i < capacity_; ++i) slots_[i].key = kEmptyKey;
 }
 
 bool VoxelHash::pack_key(std::int64_t ix, std::int64_t iy, std::int64_t iz,
@@ -93,7 +107,7 @@ inline VoxelHash::Insert VoxelHash::insert_at(std::uint64_t key, std::size_t i, 
                                               float z, float intensity,
                                               std::uint32_t frame) noexcept {
   for (;;) {
-    Voxel& v = table_[i];
+    Voxel& v = slots_[i];
     ++probes_;
     if (v.key == key) {
       const float inv_n = 1.0f / static_cast<float>(++v.count);  // one division, not three
@@ -141,7 +155,7 @@ VoxelHash::BatchCounts VoxelHash::insert_batch(const PointXYZI* points, std::uin
       ok[j] = key_of(p.x, p.y, p.z, inv_voxel_size_, &keys[j]);
       if (!ok[j]) continue;
       homes[j] = home_slot(keys[j], mask_);
-      __builtin_prefetch(&table_[homes[j]], 1, 1);
+      __builtin_prefetch(&slots_[homes[j]], 1, 1);
     }
     for (std::uint32_t j = 0; j < m; ++j) {
       if (!ok[j]) {
@@ -174,7 +188,7 @@ const Voxel* VoxelHash::find(float x, float y, float z) const noexcept {
   if (!key_of(x, y, z, inv_voxel_size_, &key)) return nullptr;
   std::size_t i = home_slot(key, mask_);
   for (;;) {
-    const Voxel& v = table_[i];
+    const Voxel& v = slots_[i];
     if (v.key == key) return &v;
     if (v.key == kEmptyKey) return nullptr;
     i = (i + 1) & mask_;
@@ -182,7 +196,7 @@ const Voxel* VoxelHash::find(float x, float y, float z) const noexcept {
 }
 
 std::size_t VoxelHash::copy_to(Voxel* dst) const noexcept {
-  for (std::size_t i = 0; i < size_; ++i) dst[i] = table_[order_[i]];
+  for (std::size_t i = 0; i < size_; ++i) dst[i] = slots_[order_[i]];
   return size_;
 }
 

@@ -16,6 +16,7 @@
 // read directly after the writer has been joined.
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <memory>
 
 #include "messages/point_batch_msg.h"
@@ -59,7 +60,7 @@ class VoxelHash {
   std::uint64_t probes() const noexcept { return probes_; }
 
   // Occupied voxels in insertion order (dense list of slot indices, for snapshots and output).
-  const Voxel& occupied(std::size_t i) const noexcept { return table_[order_[i]]; }
+  const Voxel& occupied(std::size_t i) const noexcept { return slots_[order_[i]]; }
   // Copies the occupied voxels into dst (room for size() voxels); returns the count.
   std::size_t copy_to(Voxel* dst) const noexcept;
 
@@ -77,7 +78,11 @@ class VoxelHash {
   std::size_t max_voxels_;
   double voxel_size_;
   float inv_voxel_size_;
-  std::unique_ptr<Voxel[]> table_;
+  struct FreeDeleter {
+    void operator()(Voxel* p) const noexcept { std::free(p); }
+  };
+  std::unique_ptr<Voxel, FreeDeleter> table_;  // aligned_alloc'ed (huge pages), see constructor
+  Voxel* slots_ = nullptr;                     // table_.get()
   std::unique_ptr<std::uint32_t[]> order_;
   std::size_t size_ = 0;
   std::uint64_t refused_full_ = 0;
