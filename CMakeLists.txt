@@ -62,7 +62,10 @@ add_subdirectory(pipeline/dds)
 target_link_libraries(echosightd PRIVATE echosight_dds)
 add_subdirectory(pipeline/service)  # sd_notify READY / WATCHDOG (docs/operations.md)
 target_link_libraries(echosightd PRIVATE echosight_service)
-install(TARGETS echosightd echosight-ur-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The simulated scanner's video output on a pipe (docs/simulator.md, "Video output").
+add_executable(echosight-sim-video pipeline/tools/sim_video_main.cpp)
+target_link_libraries(echosight-sim-video PRIVATE echosight_core CLI11::CLI11)
+install(TARGETS echosightd echosight-ur-sim echosight-sim-video RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The CAN firmware bridge (docs/can-protocol.md): protocol, firmware core, host side, simulator.
 add_subdirectory(firmware_bridge)
 

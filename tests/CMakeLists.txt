@@ -15,6 +15,7 @@ set(ECHOSIGHT_TEST_DEFS
   ECHOSIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   ECHOSIGHTD_PATH="$<TARGET_FILE:echosightd>"
   ECHOSIGHT_BRIDGE_SIM_PATH="$<TARGET_FILE:echosight-bridge-sim>"
+  ECHOSIGHT_SIM_VIDEO_PATH="$<TARGET_FILE:echosight-sim-video>"
   ECHOSIGHT_SANITIZER_RUN=$<BOOL:${ECHOSIGHT_SANITIZER_RUN}>)
 
 file(GLOB ECHOSIGHT_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
@@ -22,7 +23,7 @@ add_executable(echosight_tests ${ECHOSIGHT_UNIT_TESTS})
 target_include_directories(echosight_tests PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(echosight_tests PRIVATE echosight_core GTest::gtest GTest::gtest_main)
 target_compile_definitions(echosight_tests PRIVATE ${ECHOSIGHT_TEST_DEFS})
-add_dependencies(echosight_tests echosightd echosight-bridge-sim)
+add_dependencies(echosight_tests echosightd echosight-bridge-sim echosight-sim-video)
 gtest_discover_tests(echosight_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
 
 # The no-allocation proof interposes malloc / operator new, which the sanitizers' own

@@ -46,6 +46,26 @@ class TriggerTable {
     *counter = tag - 1;
     return get(tag - 1, t_ns);
   }
+  // The pulse whose time is nearest to t_ns among the last `depth` put (at most kSlots), or
+  // false if there is none. For frames that carry no counter (a live capture): the pulse they
+  // belong to is the one their arrival time, less the capture latency, lies nearest to.
+  bool nearest(TimeNs t_ns, int depth, std::uint64_t* counter, TimeNs* pulse_ns) const noexcept {
+    const std::uint64_t tag = latest_tag_.load(std::memory_order_acquire);
+    if (tag == 0) return false;
+    bool found = false;
+    TimeNs best = 0;
+    for (std::uint64_t c = tag - 1, n = 0; n < static_cast<std::uint64_t>(depth) && n < kSlots;
+         ++n, --c) {
+      TimeNs t;
+      if (get(c, &t)) {
+        const TimeNs d = t > t_ns ? t - t_ns : t_ns - t;
+        if (!found || d < best) found = true, best = d, *counter = c, *pulse_ns = t;
+        if (t < t_ns) break;  // older pulses are further away still
+      }
+      if (c == 0) break;
+    }
+    return found;
+  }
   // The first pulse ever put (the anchor of the frame timeline).
   bool first(std::uint64_t* counter, TimeNs* t_ns) const noexcept {
     if (!has_first_.load(std::memory_order_acquire)) return false;

@@ -46,6 +46,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--jitter-us", jitter_us, "--log: uniform extra receive delay, us")
       ->capture_default_str();
+  long long start_ns = -1;
+  app.add_option("--start-ns", start_ns,
+                 "--fd / --interface: CLOCK_MONOTONIC ns of scan time 0 (default: now + 0.05 s); "
+                 "echosight-sim-video takes the same");
   app.add_option("--epoch", epoch, "--log: wall-clock seconds of scan time 0 (default: now)");
   app.add_option(
       "--fault", faults,
@@ -110,7 +114,7 @@ int main(int argc, char** argv) {
           return 1;
         }
       }
-      n = play_fd(&sim, sock, monotonic_ns() + 50'000'000, nullptr);
+      n = play_fd(&sim, sock, start_ns >= 0 ? start_ns : monotonic_ns() + 50'000'000, nullptr);
       ::close(sock);
     }
     std::fprintf(stderr, "echosight-bridge-sim: %llu frames, %llu poses, scan of %.1f s\n",

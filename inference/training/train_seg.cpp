@@ -133,6 +133,16 @@ TrainResult train_segmentation(const std::vector<DatasetSample>& train,
     for (std::size_t first = 0; first < usable; first += B) {
       const std::size_t n = std::min(B, usable - first);
       auto [x, y] = make_batch(train, idx, first, n);
+      if (opt.train_points > 0 && opt.train_points < x.size(2)) {
+        std::vector<torch::Tensor> xs, ys;
+        for (std::int64_t b = 0; b < x.size(0); ++b) {
+          const torch::Tensor keep = torch::randperm(x.size(2)).narrow(0, 0, opt.train_points);
+          xs.push_back(x[b].index_select(1, keep));
+          ys.push_back(y[b].index_select(0, keep));
+        }
+        x = torch::stack(xs);
+        y = torch::stack(ys);
+      }
       // On-the-fly augmentation: a turn about z and Gaussian jitter.
       if (opt.rotate) {
         const torch::Tensor a = torch::rand({static_cast<std::int64_t>(n)}) * 6.2831853;

@@ -23,6 +23,10 @@ struct TrainOptions {
   bool balanced = true;
   double jitter = 0.01;  // sigma of the per-epoch coordinate jitter (normalised units)
   bool rotate = true;    // random turn about z per sample and epoch
+  // Points per training cloud (0: all): each sample of a batch is a fresh random subset of
+  // its cloud. PointNet's cost is linear in the points, so 512 of 1024 halves an epoch;
+  // validation always uses whole clouds, the size the kernel runs at.
+  int train_points = 0;
   std::uint64_t seed = 1;
   int threads = 2;
   // Wall-clock budget in seconds (0: none): no epoch is started that, at the pace of the

@@ -36,6 +36,11 @@ int main(int argc, char** argv) {
   app.add_option("--lr-halve-every", opt.lr_halve_every)->capture_default_str();
   app.add_option("--jitter", opt.jitter, "on-the-fly coordinate jitter sigma")
       ->capture_default_str();
+  app.add_option("--train-points", opt.train_points,
+                 "points per training cloud, a fresh random subset each batch (0: all); "
+                 "validation uses whole clouds")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   app.add_option("--seed", opt.seed)->capture_default_str();
   app.add_option("--threads", opt.threads)->capture_default_str();
   double time_limit_min = 0;

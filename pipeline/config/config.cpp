@@ -276,6 +276,7 @@ ConfigResult load_config(const std::string& path) {
 
   r.get("frames.source", &c.frames.source, {"sim", "mha", "folder", "video"});
   r.get("frames.path", &c.frames.path);
+  r.get("frames.stream_reconnect_s", &c.frames.stream_reconnect_s, 0.01, 600);
   c.frames.path = resolve(dir, c.frames.path);
   if (c.frames.source != "sim" && c.frames.path.empty())
     r.error("frames.path", "frames.source = \"" + c.frames.source + "\" needs a path");
@@ -290,6 +291,7 @@ ConfigResult load_config(const std::string& path) {
   r.get("poses.can_stall_timeout_s", &c.poses.can_stall_timeout_s, 0.001, 60);
   r.get("poses.can_trigger_wait_s", &c.poses.can_trigger_wait_s, 0, 10);
   r.get("poses.can_startup_timeout_s", &c.poses.can_startup_timeout_s, 0.01, 60);
+  r.get("poses.can_capture_latency_s", &c.poses.can_capture_latency_s, 0, 2);
   r.get("poses.can_bitrate", &c.poses.can_bitrate, 0, 1'000'000);
   r.get("poses.can_data_bitrate", &c.poses.can_data_bitrate, 0, 15'000'000);
   if (c.poses.source == "rtde") {

@@ -29,7 +29,8 @@ struct Config {
 
   struct Frames {
     std::string source = "sim";  // sim | mha | folder | video
-    std::string path;            // .mha file, image folder, video file or /dev/videoN
+    std::string path;            // .mha file, image folder, video file, FIFO or /dev/videoN
+    double stream_reconnect_s = 2.0;  // video on a FIFO: wait this long for a writer
   } frames;
 
   struct Poses {
@@ -48,6 +49,7 @@ struct Config {
     double can_stall_timeout_s = 1.0;   // no frame for this long: counted as a silence
     double can_trigger_wait_s = 0.2;    // how long a frame waits for its frame-sync pulse
     double can_startup_timeout_s = 3.0; // clock samples and the first pulse must arrive by then
+    double can_capture_latency_s = 0;   // live video: frame-sync pulse to frame arrival
     int can_bitrate = 0;        // can: the interface's nominal bit rate must be this (0: unchecked)
     int can_data_bitrate = 0;   // can: its CAN FD data-phase bit rate must be this (0: unchecked)
   } poses;

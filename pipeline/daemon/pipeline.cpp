@@ -238,6 +238,9 @@ std::string Pipeline::summary_json(double wall_s, const std::string& config_path
   }
   j.end_object();
   j.value("in_flight", t.in - t.used - t.dropped);
+  j.begin_object("source_counters");
+  for (const auto& [name, value] : frames_->source_counters()) j.value(name.c_str(), value);
+  j.end_object();
   j.end_object();
 
   const StageCounters& pc = pose_reader_->counters();

@@ -4,6 +4,7 @@
 
 #include "host/can_pose_source.h"
 #include "host/candump_pose_source.h"
+#include "host/pulse_matched_frame_source.h"
 #include "host/triggered_frame_source.h"
 #include "sim/sim_sources.h"
 #include "sources/csv_pose_source.h"
@@ -33,7 +34,9 @@ class RobotTimelineFrameSource final : public FrameSource {
   std::optional<TimeNs> first_timestamp_ns() const override { return std::nullopt; }
   void set_time_shift(TimeNs) override {}  // the robot's clock sets the timeline
   std::optional<std::uint64_t> frame_count() const override { return inner_->frame_count(); }
-  ReadResult read(std::uint8_t* dst, FrameInfo* info) noexcept override { return inner_->read(dst, info); }
+  ReadResult read(std::uint8_t* dst, FrameInfo* info) noexcept override {
+    return inner_->read(dst, info);
+  }
 
  private:
   std::unique_ptr<FrameSource> inner_;
@@ -90,7 +93,8 @@ Sources make_sources(const Config& c) {
       throw std::runtime_error("poses " + rtde->address() + ": no data packages within 3 s");
     TimeNs zero = 0;
     rtde->controller_to_host_ns(0.0, &zero);
-    s.frames = std::make_unique<RobotTimelineFrameSource>(std::make_unique<SimFrameSource>(s.simulation), zero);
+    s.frames = std::make_unique<RobotTimelineFrameSource>(
+        std::make_unique<SimFrameSource>(s.simulation), zero);
     s.poses = std::move(rtde);
     return s;
   }
@@ -105,16 +109,17 @@ Sources make_sources(const Config& c) {
         throw std::runtime_error("poses can:" + src->address() +
                                  ": no time sync and frame-sync pulse from the bridge within " +
                                  std::to_string(c.poses.can_startup_timeout_s) + " s");
-      s.frames = std::make_unique<can::TriggeredFrameSource>(std::move(frames), src->triggers(), fps,
-                                                             true, c.poses.can_trigger_wait_s);
+      s.frames = std::make_unique<can::TriggeredFrameSource>(std::move(frames), src->triggers(),
+                                                             fps, true, c.poses.can_trigger_wait_s);
       s.poses = std::move(src);
     } else {
       auto src = std::make_unique<can::CandumpPoseSource>(c.poses.path);
       if (src->size() == 0)
-        throw std::runtime_error("poses candump:" + c.poses.path + ": no bridge poses in the log" +
-                                 (src->first_error().empty() ? "" : " (" + src->first_error() + ")"));
-      s.frames = std::make_unique<can::TriggeredFrameSource>(std::move(frames), src->triggers(), fps,
-                                                             false, c.poses.can_trigger_wait_s);
+        throw std::runtime_error(
+            "poses candump:" + c.poses.path + ": no bridge poses in the log" +
+            (src->first_error().empty() ? "" : " (" + src->first_error() + ")"));
+      s.frames = std::make_unique<can::TriggeredFrameSource>(
+          std::move(frames), src->triggers(), fps, false, c.poses.can_trigger_wait_s);
       s.poses = std::move(src);
     }
     return s;
@@ -125,10 +130,31 @@ Sources make_sources(const Config& c) {
     s.poses = std::make_unique<SimPoseSource>(s.simulation);
     return s;
   }
-  if (c.frames.source == "mha") s.frames = std::make_unique<MhaFrameSource>(c.frames.path);
-  else if (c.frames.source == "folder") s.frames = std::make_unique<ImageFolderSource>(c.frames.path, w, h);
-  else if (c.frames.source == "video") s.frames = std::make_unique<VideoCaptureSource>(c.frames.path, w, h);
-  else throw std::runtime_error("frames.source: unknown source \"" + c.frames.source + "\"");
+  if (c.frames.source == "video" && c.poses.source == "can") {
+    // The bridge first, so its clock is settled before the first frame is stamped; then the
+    // capture. A live capture's frames are timed by the frame-sync pulses they arrive after.
+    auto src = make_can(c);
+    if (!src->wait_for_clock(16, false, c.poses.can_startup_timeout_s))
+      throw std::runtime_error("poses can:" + src->address() +
+                               ": no time sync from the bridge within " +
+                               std::to_string(c.poses.can_startup_timeout_s) + " s");
+    s.frames =
+        std::make_unique<VideoCaptureSource>(c.frames.path, w, h, c.frames.stream_reconnect_s);
+    if (s.frames->is_live())
+      s.frames = std::make_unique<can::PulseMatchedFrameSource>(
+          std::move(s.frames), src->triggers(), c.poses.can_capture_latency_s);
+    s.poses = std::move(src);
+    return s;
+  }
+  if (c.frames.source == "mha")
+    s.frames = std::make_unique<MhaFrameSource>(c.frames.path);
+  else if (c.frames.source == "folder")
+    s.frames = std::make_unique<ImageFolderSource>(c.frames.path, w, h);
+  else if (c.frames.source == "video")
+    s.frames =
+        std::make_unique<VideoCaptureSource>(c.frames.path, w, h, c.frames.stream_reconnect_s);
+  else
+    throw std::runtime_error("frames.source: unknown source \"" + c.frames.source + "\"");
 
   if (c.poses.source == "csv") {
     s.poses = std::make_unique<CsvPoseSource>(c.poses.path);

@@ -14,6 +14,10 @@ const char* frame_reject_name(FrameReject r) {
       return "corrupt";
     case FrameReject::kBadTimestamp:
       return "bad_timestamp";
+    case FrameReject::kNoFrameSync:
+      return "no_frame_sync";
+    case FrameReject::kStaleInPipe:
+      return "stale_in_pipe";
     case FrameReject::kCount:
       break;
   }

@@ -10,6 +10,9 @@
 //   start so that every source of a run lands on one CLOCK_MONOTONIC base (live sources ignore it).
 #include <cstdint>
 #include <optional>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "runtime/clock.h"
 
@@ -22,6 +25,8 @@ enum class FrameReject : std::uint8_t {
   kBadType,       // not 8-bit grey / BGR / BGRA
   kCorrupt,       // decoder or file error for this frame (truncated data, unreadable image)
   kBadTimestamp,  // missing, non-finite or going backwards
+  kNoFrameSync,   // a live capture's frame with no frame-sync pulse of its own
+  kStaleInPipe,   // a stream frame read from a backlog: when it arrived is unknown
   kCount
 };
 const char* frame_reject_name(FrameReject r);
@@ -48,6 +53,9 @@ class FrameSource {
   virtual void set_time_shift(TimeNs shift_ns) { shift_ns_ = shift_ns; }
   // Number of frames if finite and known (for progress), else nullopt.
   virtual std::optional<std::uint64_t> frame_count() const { return std::nullopt; }
+  // Source-specific counters (capture reopens, frames matched to frame-sync pulses, ...) for
+  // summary.json frames.source_counters. Called from the main thread, may allocate.
+  virtual std::vector<std::pair<std::string, std::uint64_t>> source_counters() const { return {}; }
 
   // Writes width()*height() grey bytes (row-major, no padding) to dst on kFrame.
   // kRejected: a frame was consumed but unusable (info->reject says why). kRetry: nothing yet

@@ -1,21 +1,54 @@
 #include "sources/video_capture_source.h"
 
+#include <fcntl.h>
+#include <poll.h>
+#include <sys/ioctl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdlib>
 #include <stdexcept>
+#include <thread>
 
 #include "sources/image_folder_source.h"
 
 namespace echosight {
 
-VideoCaptureSource::VideoCaptureSource(const std::string& uri, int width, int height)
-    : width_(width), height_(height) {
-  live_ = uri.rfind("/dev/video", 0) == 0;
+VideoCaptureSource::VideoCaptureSource(const std::string& uri, int width, int height,
+                                       double reconnect_s)
+    : uri_(uri), width_(width), height_(height), reconnect_ns_(ns_from_seconds(reconnect_s)) {
+  struct stat st {};
+  if (uri.rfind("/dev/video", 0) == 0)
+    kind_ = Kind::kDevice;
+  else if (::stat(uri.c_str(), &st) == 0 && S_ISFIFO(st.st_mode))
+    kind_ = Kind::kStream;
+  if (kind_ == Kind::kStream) {
+    // A live stream's frames are stamped when read: FFmpeg's stream probe must not hold back
+    // a second of them at open (they would then arrive together). The y4m header says it all.
+    ::setenv("OPENCV_FFMPEG_CAPTURE_OPTIONS", "probesize;32|analyzeduration;0|fflags;nobuffer", 0);
+    hold_fd_ = ::open(uri.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (hold_fd_ < 0) throw std::runtime_error(uri + ": cannot open the pipe for reading");
+    const TimeNs deadline = monotonic_ns() + reconnect_ns_;
+    while (stream_writer() != Writer::kConnected) {
+      if (monotonic_ns() > deadline) {
+        ::close(hold_fd_);
+        throw std::runtime_error(uri + ": no video stream on the pipe within " +
+                                 std::to_string(reconnect_s) + " s (is its writer running?)");
+      }
+      drain_stream();
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  }
   // Name the backend: letting OpenCV probe every one for a file also wakes camera back ends
   // (libdc1394 / libusb) that leak at shutdown and print errors for nothing.
-  const bool ok = live_ ? cap_.open(uri, cv::CAP_V4L2) : cap_.open(uri, cv::CAP_FFMPEG);
-  if (!ok || !cap_.isOpened())
+  cap_open_ =
+      kind_ == Kind::kDevice ? cap_.open(uri, cv::CAP_V4L2) : cap_.open(uri, cv::CAP_FFMPEG);
+  if (!cap_open_ || !cap_.isOpened()) {
+    if (hold_fd_ >= 0) ::close(hold_fd_);
     throw std::runtime_error(uri + ": OpenCV VideoCapture cannot open it");
-  if (live_ && width_ > 0 && height_ > 0) {
+  }
+  if (kind_ == Kind::kDevice && width_ > 0 && height_ > 0) {
     cap_.set(cv::CAP_PROP_FRAME_WIDTH, width_);
     cap_.set(cv::CAP_PROP_FRAME_HEIGHT, height_);
   }
@@ -25,34 +58,124 @@ VideoCaptureSource::VideoCaptureSource(const std::string& uri, int width, int he
     width_ = w;
     height_ = h;
   }
-  if (width_ <= 0 || height_ <= 0) throw std::runtime_error(uri + ": stream reports no frame size");
+  if (width_ <= 0 || height_ <= 0) {
+    if (hold_fd_ >= 0) ::close(hold_fd_);
+    throw std::runtime_error(uri + ": stream reports no frame size");
+  }
+}
+
+VideoCaptureSource::~VideoCaptureSource() {
+  if (hold_fd_ >= 0) ::close(hold_fd_);
+}
+
+const char* VideoCaptureSource::name() const {
+  switch (kind_) {
+    case Kind::kDevice:
+      return "v4l2";
+    case Kind::kStream:
+      return "video_stream";
+    case Kind::kFile:
+      break;
+  }
+  return "video_file";
 }
 
 std::optional<TimeNs> VideoCaptureSource::first_timestamp_ns() const {
-  if (live_) return std::nullopt;
+  if (kind_ != Kind::kFile) return std::nullopt;
   return 0;
 }
 
 std::optional<std::uint64_t> VideoCaptureSource::frame_count() const {
-  if (live_) return std::nullopt;
+  if (kind_ != Kind::kFile) return std::nullopt;
   const double n = cap_.get(cv::CAP_PROP_FRAME_COUNT);
   if (!(n > 0)) return std::nullopt;
   return static_cast<std::uint64_t>(n);
 }
 
+std::vector<std::pair<std::string, std::uint64_t>> VideoCaptureSource::source_counters() const {
+  if (kind_ != Kind::kStream) return {};
+  return {{"stream_stale_frames", stale_.load(std::memory_order_relaxed)},
+          {"stream_breaks", breaks_.load(std::memory_order_relaxed)},
+          {"stream_reopens", reopens_.load(std::memory_order_relaxed)}};
+}
+
+// A FIFO read end reports POLLHUP once every writer has closed and until a new one opens;
+// POLLIN alone means a writer is there with data.
+VideoCaptureSource::Writer VideoCaptureSource::stream_writer() const noexcept {
+  pollfd p{hold_fd_, POLLIN, 0};
+  if (::poll(&p, 1, 0) <= 0) return Writer::kNone;
+  if (p.revents & POLLHUP) return Writer::kGone;
+  return (p.revents & POLLIN) ? Writer::kConnected : Writer::kNone;
+}
+
+// Bytes a dead writer left behind (the tail of a torn frame) belong to no stream.
+void VideoCaptureSource::drain_stream() noexcept {
+  if (stream_writer() != Writer::kGone) return;
+  char buf[4096];
+  while (::read(hold_fd_, buf, sizeof buf) > 0) {
+  }
+}
+
+bool VideoCaptureSource::open_stream() noexcept {
+  try {
+    cap_.release();
+    cap_open_ = cap_.open(uri_, cv::CAP_FFMPEG) && cap_.isOpened();
+  } catch (const std::exception&) {
+    cap_open_ = false;
+  }
+  return cap_open_;
+}
+
 FrameSource::ReadResult VideoCaptureSource::read(std::uint8_t* dst, FrameInfo* info) noexcept {
   try {
+    if (kind_ == Kind::kStream && broken_since_ns_ != 0) {
+      // Reconnect only to a writer that is there now: open(2) on a FIFO blocks without one.
+      const Writer w = stream_writer();
+      if (w == Writer::kConnected && open_stream()) {
+        broken_since_ns_ = 0;
+        reopens_.fetch_add(1, std::memory_order_relaxed);
+      } else {
+        drain_stream();
+        if (monotonic_ns() - broken_since_ns_ > reconnect_ns_) return ReadResult::kEnd;
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        return ReadResult::kRetry;
+      }
+    }
+    // A pipe carries no capture time: a frame is stamped when it is read, which is right only
+    // if read() had to wait for it. One that was mostly in the pipe already waited in a
+    // backlog (at open, or when the daemon fell behind): it is dropped, not mis-stamped.
+    bool stale = false;
+    if (kind_ == Kind::kStream) {
+      int pending = 0;
+      stale = ::ioctl(hold_fd_, FIONREAD, &pending) == 0 &&
+              2L * pending >= static_cast<long>(width_) * height_;
+    }
     if (!cap_.read(frame_)) {
-      if (live_ && ++consecutive_failures_ < 100) return ReadResult::kRetry;
+      if (kind_ == Kind::kStream) {
+        // The writer went away (end of its stream, or gone mid-frame): a break, not the end.
+        broken_since_ns_ = monotonic_ns();
+        breaks_.fetch_add(1, std::memory_order_relaxed);
+        cap_.release();
+        cap_open_ = false;
+        return ReadResult::kRetry;
+      }
+      if (kind_ == Kind::kDevice && ++consecutive_failures_ < 100) return ReadResult::kRetry;
       return ReadResult::kEnd;
     }
     consecutive_failures_ = 0;
     const TimeNs now = monotonic_ns();
     const double ms = cap_.get(cv::CAP_PROP_POS_MSEC);
     info->source_index = index_++;
-    if (live_) {
+    if (kind_ == Kind::kDevice) {
       const TimeNs drv = static_cast<TimeNs>(ms * 1e6);
       info->t_capture_ns = (std::isfinite(ms) && std::llabs(now - drv) < kNsPerSecond) ? drv : now;
+    } else if (kind_ == Kind::kStream) {
+      info->t_capture_ns = now;
+      if (stale) {
+        stale_.fetch_add(1, std::memory_order_relaxed);
+        info->reject = FrameReject::kStaleInPipe;
+        return ReadResult::kRejected;
+      }
     } else {
       info->t_capture_ns = static_cast<TimeNs>(ms * 1e6) + shift_ns_;
     }

@@ -1,11 +1,27 @@
 #pragma once
-// VideoCaptureSource: a V4L2 capture device (`/dev/videoN`, live) or a video file (replay)
-// through OpenCV's VideoCapture. Colour frames are converted to grey; frames of another size
-// than the configured one are rejected (bad_size), decode failures mid-stream as corrupt.
+// VideoCaptureSource: frames through OpenCV's VideoCapture from
+// - a V4L2 capture device (`/dev/videoN`): live;
+// - a named pipe (FIFO) carrying a video stream FFmpeg can demux (e.g. YUV4MPEG2, as
+//   `echosight-sim-video` and `ffmpeg -f yuv4mpegpipe` write): live, the path of a capture
+//   process or a network receiver in front of the daemon;
+// - a video file: a replay.
+// Colour frames are converted to grey; frames of another size than the configured one are
+// rejected (bad_size), decode failures mid-stream as corrupt.
 // Timestamps: a device's driver stamp (CAP_PROP_POS_MSEC, CLOCK_MONOTONIC for V4L2 buffers)
-// when it is plausible (within 1 s of now), else the time read() returned; a file's
-// presentation time (CAP_PROP_POS_MSEC) shifted onto the run's time base.
+// when it is plausible (within 1 s of now), else the time read() returned; a stream's frames
+// the time read() returned (a pipe carries no capture clock); a file's presentation time
+// (CAP_PROP_POS_MSEC) shifted onto the run's time base.
+// A stream frame that was mostly in the pipe before read() asked for it waited in a backlog
+// (at open, or when the daemon fell behind): its arrival time is not its capture time, so it
+// is rejected as stale_in_pipe (counted `stream_stale_frames`). The writer must not block on
+// a slow reader (a capture device does not): echosight-sim-video drops a frame the pipe has
+// no room for.
+// A stream that breaks (its writer went away, possibly mid-frame) is reopened when a writer is
+// back, counted (`stream_breaks`, `stream_reopens`); with no writer for `reconnect_s` the
+// source ends. The source holds its own non-blocking read end of the pipe, so it can see
+// whether a writer is there without blocking in open(2).
 // Allocation: OpenCV / FFmpeg decoders allocate internally (documented exception).
+#include <atomic>
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 #include <string>
@@ -17,22 +33,40 @@ namespace echosight {
 class VideoCaptureSource final : public FrameSource {
  public:
   // width/height: expected frame size (0 = take the stream's). Throws if it cannot be opened.
-  VideoCaptureSource(const std::string& uri, int width, int height);
-  const char* name() const override { return live_ ? "v4l2" : "video_file"; }
+  // A FIFO is opened when its first writer connects, waiting at most reconnect_s.
+  VideoCaptureSource(const std::string& uri, int width, int height, double reconnect_s = 2.0);
+  ~VideoCaptureSource() override;
+  VideoCaptureSource(const VideoCaptureSource&) = delete;
+  VideoCaptureSource& operator=(const VideoCaptureSource&) = delete;
+
+  const char* name() const override;
   int width() const override { return width_; }
   int height() const override { return height_; }
-  bool is_live() const override { return live_; }
+  bool is_live() const override { return kind_ != Kind::kFile; }
   std::optional<TimeNs> first_timestamp_ns() const override;
   std::optional<std::uint64_t> frame_count() const override;
   ReadResult read(std::uint8_t* dst, FrameInfo* info) noexcept override;
+  std::vector<std::pair<std::string, std::uint64_t>> source_counters() const override;
 
  private:
+  enum class Kind { kDevice, kStream, kFile };
+  enum class Writer { kNone, kConnected, kGone };
+  Writer stream_writer() const noexcept;  // kStream: what the held read end sees
+  bool open_stream() noexcept;
+  void drain_stream() noexcept;
+
+  std::string uri_;
+  Kind kind_ = Kind::kFile;
   cv::VideoCapture cap_;
-  bool live_ = false;
+  bool cap_open_ = false;
+  int hold_fd_ = -1;  // kStream: our own O_NONBLOCK read end
   int width_ = 0, height_ = 0;
+  TimeNs reconnect_ns_ = 0;
+  TimeNs broken_since_ns_ = 0;  // kStream: when the current break began (0: not broken)
   std::uint64_t index_ = 0;
   int consecutive_failures_ = 0;
   cv::Mat frame_, grey_;
+  std::atomic<std::uint64_t> stale_{0}, breaks_{0}, reopens_{0};
 };
 
 }  // namespace echosight

@@ -1,12 +1,14 @@
 // TriggeredFrameSource: frames take their pulse's time; a frame whose pulse is missing is
 // stamped from the latest pulse, so its stamp stays before its successor's real one even when
-// the first pulse was mapped with a badly settled clock estimate.
+// the first pulse was mapped with a badly settled clock estimate. PulseMatchedFrameSource: a
+// live capture's frames, which carry no number, take the pulse they arrived after, or none.
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <memory>
 #include <thread>
 
+#include "host/pulse_matched_frame_source.h"
 #include "host/trigger_table.h"
 #include "host/triggered_frame_source.h"
 
@@ -108,6 +110,112 @@ TEST(CanTriggeredFrames, ConcurrentReaderNeverSeesATornSlot) {
   EXPECT_EQ(torn, 0u) << "of " << hits << " hits";
   EXPECT_GT(hits, 1000u);
   EXPECT_GT(written.load(), std::uint64_t{TriggerTable::kSlots}) << "the writer must lap the ring";
+}
+
+}  // namespace
+}  // namespace echosight::can
+
+namespace echosight::can {
+namespace {
+
+TEST(CanTriggeredFrames, NearestPulseByTime) {
+  TriggerTable t;
+  std::uint64_t c = 0;
+  TimeNs ns = 0;
+  EXPECT_FALSE(t.nearest(100, 8, &c, &ns));
+  for (std::uint64_t k = 0; k < 20; ++k) t.put(k, static_cast<TimeNs>(k) * 1000);
+  ASSERT_TRUE(t.nearest(5400, 64, &c, &ns));
+  EXPECT_EQ(c, 5u);
+  ASSERT_TRUE(t.nearest(5600, 64, &c, &ns));
+  EXPECT_EQ(c, 6u);
+  ASSERT_TRUE(t.nearest(1'000'000, 64, &c, &ns));  // after the last: the last
+  EXPECT_EQ(c, 19u);
+  ASSERT_TRUE(t.nearest(-50, 64, &c, &ns));  // before the first within the depth
+  EXPECT_EQ(c, 0u);
+  ASSERT_TRUE(t.nearest(-50, 4, &c, &ns));  // only the last 4 are looked at
+  EXPECT_EQ(c, 16u);
+}
+
+// Frames that arrive at the times given, as a live capture delivers them.
+class ArrivingFrames final : public FrameSource {
+ public:
+  explicit ArrivingFrames(std::vector<TimeNs> arrivals) : arrivals_(std::move(arrivals)) {}
+  const char* name() const override { return "arriving"; }
+  int width() const override { return 1; }
+  int height() const override { return 1; }
+  bool is_live() const override { return true; }
+  ReadResult read(std::uint8_t* dst, FrameInfo* info) noexcept override {
+    if (next_ >= arrivals_.size()) return ReadResult::kEnd;
+    dst[0] = 0;
+    info->t_capture_ns = arrivals_[next_++];
+    return ReadResult::kFrame;
+  }
+
+ private:
+  std::vector<TimeNs> arrivals_;
+  std::size_t next_ = 0;
+};
+
+std::uint64_t source_counter(const FrameSource& s, const std::string& name) {
+  for (const auto& [n, v] : s.source_counters())
+    if (n == name) return v;
+  return ~0ULL;
+}
+
+TEST(CanTriggeredFrames, LiveFramesTakeThePulseTheyArriveAfter) {
+  // Pulses a second ago, so every window has closed and read() never waits.
+  const TimeNs base = monotonic_ns() - kNsPerSecond;
+  auto table = std::make_shared<TriggerTable>();
+  for (std::uint64_t k = 0; k < 12; ++k) table->put(k, base + static_cast<TimeNs>(k) * kPeriod);
+  const TimeNs lat = 5'000'000;  // the configured capture latency
+  auto at = [&](std::uint64_t k, TimeNs extra) {
+    return base + static_cast<TimeNs>(k) * kPeriod + lat + extra;
+  };
+  std::vector<TimeNs> arrivals = {
+      at(0, 1'000'000),   at(1, -2'000'000), at(2, 3'000'000),
+      at(2, kPeriod / 2),  // frame 2 again, half a period later: no pulse of its own
+      at(4, 0),            // frame 3 never came: pulse 3 is left without a frame
+      at(5, kPeriod / 3),  // held up a third of a period: too far from any pulse
+      at(6, 100'000),      // pulse 5 was left too
+      at(6, 200'000)};     // a repeat that arrives right at the taken pulse
+  PulseMatchedFrameSource src(std::make_unique<ArrivingFrames>(arrivals), table, lat * 1e-9);
+  EXPECT_TRUE(src.is_live());
+  std::uint8_t px;
+  FrameInfo info;
+  std::vector<TimeNs> stamps;
+  int refused = 0;
+  for (;;) {
+    info = FrameInfo{};
+    const FrameSource::ReadResult r = src.read(&px, &info);
+    if (r == FrameSource::ReadResult::kEnd) break;
+    if (r == FrameSource::ReadResult::kRejected) {
+      EXPECT_EQ(info.reject, FrameReject::kNoFrameSync);
+      ++refused;
+      continue;
+    }
+    ASSERT_EQ(r, FrameSource::ReadResult::kFrame);
+    stamps.push_back(info.t_capture_ns);
+  }
+  const std::vector<TimeNs> want = {base, base + kPeriod, base + 2 * kPeriod, base + 4 * kPeriod,
+                                    base + 6 * kPeriod};
+  EXPECT_EQ(stamps, want);  // each frame stamped with its own pulse's time, exactly
+  EXPECT_EQ(refused, 3);
+  EXPECT_EQ(source_counter(src, "matched"), 5u);
+  EXPECT_EQ(source_counter(src, "repeated_frame_sync"), 1u);
+  EXPECT_EQ(source_counter(src, "no_pulse_near"), 2u);
+  EXPECT_EQ(source_counter(src, "pulses_without_frame"), 2u);
+}
+
+TEST(CanTriggeredFrames, LiveFramesWithASilentBridgeAreRefused) {
+  auto table = std::make_shared<TriggerTable>();  // no pulse at all
+  const TimeNs past = monotonic_ns() - kNsPerSecond;
+  PulseMatchedFrameSource src(std::make_unique<ArrivingFrames>(std::vector<TimeNs>{past}), table,
+                              0.005);
+  std::uint8_t px;
+  FrameInfo info;
+  EXPECT_EQ(src.read(&px, &info), FrameSource::ReadResult::kRejected);
+  EXPECT_EQ(info.reject, FrameReject::kNoFrameSync);
+  EXPECT_EQ(source_counter(src, "no_pulse_near"), 1u);
 }
 
 }  // namespace

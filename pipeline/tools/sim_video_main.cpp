@@ -1,0 +1,213 @@
+// echosight-sim-video: the scanner's video output for the simulated scan. Renders the frames of
+// the scan an echosightd config describes ([sim], [fan], [calibration]: the same scan
+// echosight-bridge-sim plays on the CAN bus) and writes them as a YUV4MPEG2 stream to a named
+// pipe in real time, or to a file as fast as it can. With the bridge simulator started on the
+// same --start-ns, frame k leaves at the time the bridge sends frame-sync pulse k, plus
+// --latency-ms (the capture path's delay). Faults on a schedule model a misbehaving capture
+// path (docs/simulator.md, "Video output").
+#include <signal.h>
+#include <time.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "config/config.h"
+#include "daemon/source_factory.h"
+#include "sim/sim_sources.h"
+#include "sim/simulation.h"
+#include "tools/y4m_stream.h"
+
+using namespace echosight;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop = true; }
+
+struct VideoFault {
+  enum Kind { kStall, kDouble, kTorn } kind;
+  double t_s = 0;
+  double arg = 0;     // stall: seconds; double: frames; torn: unused
+  bool done = false;  // double, torn: applied once, at the first frame at or after t_s
+};
+
+bool parse_video_fault(const std::string& s, VideoFault* f, std::string* err) {
+  const std::size_t at = s.find('@');
+  const std::string name = s.substr(0, at);
+  if (at == std::string::npos) {
+    *err = "\"" + s + "\": expected NAME@SECONDS[:ARG]";
+    return false;
+  }
+  if (name == "stall")
+    f->kind = VideoFault::kStall, f->arg = 1.0;
+  else if (name == "double")
+    f->kind = VideoFault::kDouble, f->arg = 30;
+  else if (name == "torn")
+    f->kind = VideoFault::kTorn, f->arg = 0;
+  else {
+    *err = "\"" + s + "\": unknown fault \"" + name + "\" (stall, double, torn)";
+    return false;
+  }
+  const std::string rest = s.substr(at + 1);
+  const std::size_t colon = rest.find(':');
+  try {
+    std::size_t used = 0;
+    const std::string ts = rest.substr(0, colon);
+    f->t_s = std::stod(ts, &used);
+    if (used != ts.size() || !(f->t_s >= 0)) throw std::invalid_argument("t");
+    if (colon != std::string::npos) {
+      const std::string as = rest.substr(colon + 1);
+      f->arg = std::stod(as, &used);
+      if (used != as.size() || !(f->arg > 0)) throw std::invalid_argument("arg");
+    }
+  } catch (const std::exception&) {
+    *err = "\"" + s + "\": the time must be a number >= 0 and the argument a number > 0";
+    return false;
+  }
+  return true;
+}
+
+void sleep_until(TimeNs t) {
+  timespec ts{static_cast<time_t>(t / kNsPerSecond), static_cast<long>(t % kNsPerSecond)};
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) != 0 && !g_stop) {
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "echosight-sim-video: the simulated scanner's video output. Writes the scan's frames as a\n"
+      "YUV4MPEG2 stream (what OpenCV / FFmpeg read) to a named pipe in real time, or to a file\n"
+      "unpaced. Pair it with echosight-bridge-sim on the same --start-ns. See docs/simulator.md."};
+  std::string config_path, out;
+  double duration = 0, latency_ms = 5;
+  long long start_ns = -1;
+  std::vector<std::string> fault_args;
+  bool quiet = false;
+  app.add_option("--config", config_path,
+                 "echosightd config whose [sim] table and rig define the scan")
+      ->check(CLI::ExistingFile);
+  app.add_option("--out", out, "a FIFO (paced, as a capture device) or a file (unpaced)")
+      ->required();
+  app.add_option("--start-ns", start_ns,
+                 "CLOCK_MONOTONIC ns of scan time 0 (default: now + 0.05 s); give the bridge "
+                 "simulator the same");
+  app.add_option("--latency-ms", latency_ms,
+                 "capture latency: frame k leaves this long after pulse k")
+      ->check(CLI::Range(0.0, 1000.0))
+      ->capture_default_str();
+  app.add_option("--duration", duration, "seconds of video (0: the whole scan)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option(
+      "--fault", fault_args,
+      "NAME@SECONDS[:ARG], repeatable. stall (no frames for ARG s, default 1: they are lost), "
+      "double (the next ARG frames, default 30, each sent twice: twice the rate), torn (one "
+      "frame cut off half way, then the link drops and comes back 0.1 s later)");
+  app.add_flag("-q,--quiet", quiet, "no summary line");
+  CLI11_PARSE(app, argc, argv);
+
+  std::vector<VideoFault> faults;
+  for (const std::string& s : fault_args) {
+    VideoFault f{};
+    std::string err;
+    if (!parse_video_fault(s, &f, &err)) {
+      std::fprintf(stderr, "echosight-sim-video: --fault %s\n", err.c_str());
+      return 2;
+    }
+    faults.push_back(f);
+  }
+  ConfigResult cr = load_config(config_path);
+  if (!cr.errors.empty()) {
+    for (const auto& e : cr.errors) std::fprintf(stderr, "echosight-sim-video: %s\n", e.c_str());
+    return 2;
+  }
+  ::signal(SIGINT, on_signal);
+  ::signal(SIGTERM, on_signal);
+  try {
+    auto sim = Simulation::create(sim_config_for(cr.config));
+    SimFrameSource frames(sim);
+    const double fps = sim->config().fps;
+    Y4mStream stream(out, frames.width(), frames.height(), fps);
+    const bool paced = stream.is_pipe();
+    const TimeNs start = start_ns >= 0 ? start_ns : monotonic_ns() + 50'000'000;
+    const TimeNs latency = ns_from_seconds(latency_ms * 1e-3);
+    const TimeNs end = duration > 0 ? ns_from_seconds(duration) : INT64_MAX;
+    const TimeNs period = static_cast<TimeNs>(1e9 / fps);
+    std::vector<std::uint8_t> img(static_cast<std::size_t>(frames.width()) *
+                                  static_cast<std::size_t>(frames.height()));
+    std::uint64_t stalled = 0, doubled = 0, torn = 0, late = 0, rejected = 0;
+    TimeNs torn_until = -1;
+    double double_left = 0;
+    FrameInfo info;
+    while (!g_stop) {
+      const FrameSource::ReadResult r = frames.read(img.data(), &info);
+      if (r == FrameSource::ReadResult::kEnd) break;
+      if (r != FrameSource::ReadResult::kFrame) {
+        ++rejected;
+        continue;
+      }
+      const TimeNs t = info.t_capture_ns;
+      if (t > end) break;
+      const double ts = static_cast<double>(t) * 1e-9;
+      bool stall = false, tear = false;
+      for (VideoFault& f : faults) {
+        if (f.kind == VideoFault::kStall) {
+          stall = stall || (ts >= f.t_s && ts < f.t_s + f.arg);
+        } else if (!f.done && ts >= f.t_s) {
+          f.done = true;
+          if (f.kind == VideoFault::kDouble)
+            double_left = f.arg;
+          else
+            tear = true;
+        }
+      }
+      const TimeNs due = start + t + latency;
+      if (paced) {
+        if (monotonic_ns() > due + 2 * period) {  // the reader held us up: a capture drops
+          ++late;
+          continue;
+        }
+        sleep_until(due);
+      }
+      if (stall) {
+        ++stalled;
+        continue;
+      }
+      if (torn_until >= 0 && t < torn_until) continue;  // the link is down
+      if (tear) {
+        stream.write_torn_frame(img.data(), img.size() / 2);
+        torn_until = t + ns_from_seconds(0.1);
+        ++torn;
+        continue;
+      }
+      stream.write_frame(img.data());
+      if (double_left > 0) {
+        double_left -= 1;
+        if (paced) sleep_until(due + period / 2);
+        stream.write_frame(img.data());
+        ++doubled;
+      }
+    }
+    if (!quiet)
+      std::fprintf(
+          stderr,
+          "echosight-sim-video: %llu frames written, %llu lost with no reader, %llu "
+          "stalled, %llu doubled, %llu torn, %llu late, %llu dropped with the pipe full, %llu "
+          "rejected by the grab model, %llu connections\n",
+          static_cast<unsigned long long>(stream.written()),
+          static_cast<unsigned long long>(stream.lost_no_reader()),
+          static_cast<unsigned long long>(stalled), static_cast<unsigned long long>(doubled),
+          static_cast<unsigned long long>(torn), static_cast<unsigned long long>(late),
+          static_cast<unsigned long long>(stream.dropped_reader_behind()),
+          static_cast<unsigned long long>(rejected),
+          static_cast<unsigned long long>(stream.connects()));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "echosight-sim-video: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
