@@ -182,6 +182,7 @@ int main(int argc, char** argv) {
       hang_stage = nullptr;
     }
     notifier.tick(*pipeline, now);
+    pipeline->sample_counters();  // for the status topic
     if (!warned) {
       const auto w = pipeline->thread_warnings();
       bool all_started = true;

@@ -88,7 +88,37 @@ void Pipeline::start() {
     extra_runners_.push_back(std::make_unique<StageRunner>(stage, s));
     extra_runners_.back()->start();
   }
+  std::vector<const Stage*> all = this->stages();
+  for (const auto& e : extra_stages_) all.push_back(e.first);
+  for (const Stage* st : all) {
+    const StageCounters& c = st->counters();
+    board_stages_.push_back({st, board_.size()});
+    for (int i = 0; i < c.reason_count(); ++i)
+      board_.add(std::string(c.name()) + "." + c.reason_name(i));
+  }
+  board_frames_first_ = board_.size();
+  for (const auto& [name, v] : frames_->source_counters()) board_.add("frames." + name), ++board_frames_n_;
+  board_poses_first_ = board_.size();
+  for (const auto& [name, v] : poses_->source_counters()) board_.add("poses." + name), ++board_poses_n_;
+  sample_counters();
   for (auto it = runners_.rbegin(); it != runners_.rend(); ++it) (*it)->start();
+}
+
+void Pipeline::sample_stage_counters() noexcept {
+  for (const BoardStage& b : board_stages_) {
+    const StageCounters& c = b.stage->counters();
+    for (int i = 0; i < c.reason_count(); ++i) board_.set(b.first + i, c.drops(i));
+  }
+}
+
+void Pipeline::sample_counters() {
+  sample_stage_counters();
+  const auto fc = frames_->source_counters();
+  for (int i = 0; i < board_frames_n_ && i < static_cast<int>(fc.size()); ++i)
+    board_.set(board_frames_first_ + i, fc[static_cast<std::size_t>(i)].second);
+  const auto pc = poses_->source_counters();
+  for (int i = 0; i < board_poses_n_ && i < static_cast<int>(pc.size()); ++i)
+    board_.set(board_poses_first_ + i, pc[static_cast<std::size_t>(i)].second);
 }
 
 SpscRing<PointBatchMsg>* Pipeline::add_points_tap(std::size_t depth) {

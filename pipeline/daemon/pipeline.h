@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "config/config.h"
+#include "runtime/counter_board.h"
 #include "echo/back_projector.h"
 #include "echo/echo_filter.h"
 #include "runtime/frame_pool.h"
@@ -74,6 +75,15 @@ class Pipeline {
   // counters): json() returns the object's JSON text; called by summary_json().
   void add_summary_section(std::string key, std::function<std::string()> json);
 
+  // Every named counter (stage drops by reason as "<stage>.<reason>", source counters as
+  // "frames.<name>" / "poses.<name>"), registered at start(); sample_counters() refreshes the
+  // values (main thread, may allocate), any thread reads them (the status topic).
+  const CounterBoard& counter_board() const noexcept { return board_; }
+  void sample_counters();
+  // Only the stages' drop counters (any thread, no allocation: the status publisher calls it
+  // so that they and the frame totals of one status sample are read together).
+  void sample_stage_counters() noexcept;
+
   // Ring depths for status reports; any thread, any time, no allocation.
   static constexpr int kRingCount = 5;
   struct RingStat {
@@ -118,6 +128,13 @@ class Pipeline {
   std::vector<std::unique_ptr<SpscRing<PointBatchMsg>>> taps_;
   std::vector<std::unique_ptr<VoxelSnapshotExchange>> exchanges_;
   std::vector<std::pair<Stage*, ThreadSpec>> extra_stages_;
+  CounterBoard board_;
+  struct BoardStage {
+    const Stage* stage;
+    int first;  // board index of its first reason
+  };
+  std::vector<BoardStage> board_stages_;
+  int board_frames_first_ = 0, board_frames_n_ = 0, board_poses_first_ = 0, board_poses_n_ = 0;
   std::vector<std::unique_ptr<StageRunner>> extra_runners_;
   std::vector<std::pair<std::string, std::function<std::string()>>> summary_sections_;
 };

@@ -98,6 +98,9 @@ DdsPublisherStage::DdsPublisherStage(const DdsPublisherParams& params, Pipeline*
   status_msg_.rings._buffer = ring_status_.data();
   status_msg_.rings._length = status_msg_.rings._maximum =
       static_cast<std::uint32_t>(ring_status_.size());
+  status_msg_.counters._buffer = counter_status_.data();
+  status_msg_.counters._maximum = static_cast<std::uint32_t>(counter_status_.size());
+  status_msg_.counters._length = 0;
 }
 
 void DdsPublisherStage::count_write(dds_return_t rc) noexcept {
@@ -146,6 +149,9 @@ void DdsPublisherStage::publish_scene_points(std::size_t n, TimeNs t_ns) noexcep
 }
 
 void DdsPublisherStage::publish_status(TimeNs now) noexcept {
+  // Drops by reason first, then the totals: a frame dropped in between shows in the total
+  // only, so in - used - (sum of the reasons) >= 0 at every sample.
+  pipeline_->sample_stage_counters();
   const Pipeline::FrameTotals t = pipeline_->frame_totals();
   VoxelHashStage& h = pipeline_->hash_stage();
   set_header(&status_msg_.header, wall_.to_wall(now));
@@ -186,6 +192,12 @@ void DdsPublisherStage::publish_status(TimeNs now) noexcept {
   ring_status_[Pipeline::kRingCount] = {
       const_cast<char*>("dds_tap"), static_cast<std::uint32_t>(tap_->capacity()),
       static_cast<std::uint32_t>(tap_->size()), static_cast<std::uint32_t>(tap_->high_water())};
+  // The board is filled at Pipeline::start (after this stage was built); names never change.
+  const CounterBoard& board = pipeline_->counter_board();
+  const int nc = board.size();
+  for (int i = 0; i < nc; ++i)
+    counter_status_[static_cast<std::size_t>(i)] = {const_cast<char*>(board.name(i)), board.value(i)};
+  status_msg_.counters._length = static_cast<std::uint32_t>(nc);
   count_write(status_writer_.write(status_msg_));
   statuses_.store(statuses_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
   prev_status_ns_ = now;

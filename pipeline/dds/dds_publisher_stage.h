@@ -122,6 +122,7 @@ class DdsPublisherStage final : public Stage, public SegmentationSink {
   std::array<echosight_msg_dds__StageStatus_, kMaxStages> stage_status_{};
   std::array<std::uint64_t, kMaxStages> prev_in_{};
   std::array<echosight_msg_dds__RingStatus_, Pipeline::kRingCount + 1> ring_status_{};
+  std::array<echosight_msg_dds__Counter_, CounterBoard::kMax> counter_status_{};
 
   TimeNs scene_period_ns_, status_period_ns_;
   TimeNs next_scene_ns_ = 0, next_status_ns_ = 0, prev_status_ns_ = 0;

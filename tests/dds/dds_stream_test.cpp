@@ -51,8 +51,9 @@ TEST(DdsStream, EveryFrameBatchArrivesInOrderAt60FramesPerSecond) {
   // The daemon waits (dds.match_wait_s) for the headset before the scan starts, so the stream
   // is complete from the first frame (the topic is volatile).
   const std::string cfg = write_config(dir, domain, "match_wait_s = 20.0\n");
-  ChildProcess headset(headset_args(dir + "/hs", domain, kStreamSeconds + 15),
-                       dir + "/headset.log");
+  std::vector<std::string> hs_args = headset_args(dir + "/hs", domain, kStreamSeconds + 15);
+  hs_args.insert(hs_args.end(), {"--status-log", dir + "/status.jsonl"});
+  ChildProcess headset(hs_args, dir + "/headset.log");
   ChildProcess daemon(daemon_args(cfg, dir + "/d", kStreamSeconds), dir + "/daemon.log");
   ASSERT_EQ(daemon.wait(kStreamSeconds + 60), 0) << slurp(dir + "/daemon.log");
   sleep_s(1.0);  // the last samples in flight
@@ -74,6 +75,28 @@ TEST(DdsStream, EveryFrameBatchArrivesInOrderAt60FramesPerSecond) {
   EXPECT_EQ(json_number(lat, "malformed", "frame_points"), 0) << lat;
   // Poses are keep-last-1 (only the newest matters to the glasses): most, not all, arrive.
   EXPECT_GT(json_number(lat, "received", "probe_pose"), 0.5 * published) << lat;
+
+  // The status log: a line per status sample, each naming every drop reason and source
+  // counter; the reasons never add up to more than the frames not (yet) used.
+  std::ifstream status_log(dir + "/status.jsonl");
+  int lines = 0;
+  for (std::string line; std::getline(status_log, line); ++lines) {
+    ASSERT_NE(line.find("\"grabber.bad_size\": "), std::string::npos) << line;
+    ASSERT_NE(line.find("\"synchronizer.pose_gap\": "), std::string::npos) << line;
+    ASSERT_NE(line.find("\"echo_filter.no_echo\": "), std::string::npos) << line;
+    double reasons = 0;
+    for (const char* r :
+         {"grabber.bad_size", "grabber.bad_type", "grabber.corrupt", "grabber.bad_timestamp",
+          "grabber.no_frame_sync", "grabber.stale_in_pipe", "grabber.no_buffer",
+          "synchronizer.no_pose_in_time", "synchronizer.pose_gap", "synchronizer.before_first_pose",
+          "synchronizer.poses_ended", "synchronizer.overload", "echo_filter.no_echo"}) {
+      const double v = json_number(line, r);
+      ASSERT_GE(v, 0) << r << " missing from " << line;
+      reasons += v;
+    }
+    EXPECT_LE(reasons, json_number(line, "frames_in") - json_number(line, "frames_used")) << line;
+  }
+  EXPECT_GE(lines, kStreamSeconds - 3) << "about one status a second";
 }
 
 TEST(DdsStream, LateJoinerGetsTheCurrentScene) {

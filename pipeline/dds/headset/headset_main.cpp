@@ -43,6 +43,27 @@ Eigen::Isometry3d pose_from(const geometry_msgs_msg_dds__Pose_& p) {
   return t;
 }
 
+// One status sample as a JSON line (docs/dds.md, "Status log").
+void write_status_line(std::FILE* f, const echosight_msg_dds__PipelineStatus_& s) {
+  std::fprintf(
+      f,
+      "{\"t_receive_ns\": %lld, \"stamp_ns\": %lld, \"frames_in\": %llu, "
+      "\"frames_used\": %llu, \"frames_dropped\": %llu, \"points_inserted\": %llu, "
+      "\"voxels\": %llu, \"batches_published\": %llu, \"end_to_end_p99_us\": %.1f, "
+      "\"end_to_end_max_us\": %.1f, \"inference_budget_used\": %.4f, \"counters\": {",
+      static_cast<long long>(realtime_ns()), static_cast<long long>(from_ros_time(s.header.stamp)),
+      static_cast<unsigned long long>(s.frames_in), static_cast<unsigned long long>(s.frames_used),
+      static_cast<unsigned long long>(s.frames_dropped),
+      static_cast<unsigned long long>(s.points_inserted), static_cast<unsigned long long>(s.voxels),
+      static_cast<unsigned long long>(s.batches_published), s.end_to_end_p99_us,
+      s.end_to_end_max_us, s.inference_budget_used);
+  for (std::uint32_t i = 0; i < s.counters._length; ++i)
+    std::fprintf(f, "%s\"%s\": %llu", i ? ", " : "", s.counters._buffer[i].name,
+                 static_cast<unsigned long long>(s.counters._buffer[i].value));
+  std::fprintf(f, "}}\n");
+  std::fflush(f);
+}
+
 // "x,y,z,qx,qy,qz,qw" -> camera_to_base.
 bool parse_pose(const std::string& s, Eigen::Isometry3d* out) {
   std::stringstream ss(s);
@@ -114,6 +135,10 @@ int main(int argc, char** argv) {
                  "DDS Security: folder made by scripts/dds-security-setup");
   app.add_option("--identity", identity, "DDS Security identity in that folder")
       ->capture_default_str();
+  std::string status_log_path;
+  app.add_option("--status-log", status_log_path,
+                 "append every rt/echosight/status sample to FILE as one JSON line (JSON Lines; "
+                 "docs/dds.md)");
   CLI11_PARSE(app, argc, argv);
 
   std::optional<Eigen::Isometry3d> viewer_cli;
@@ -136,6 +161,12 @@ int main(int argc, char** argv) {
   if (ec) {
     std::fprintf(stderr, "echosight-headset: --out %s: %s\n", out_dir.c_str(),
                  ec.message().c_str());
+    return 2;
+  }
+  std::FILE* status_log = nullptr;
+  if (!status_log_path.empty() && !(status_log = std::fopen(status_log_path.c_str(), "a"))) {
+    std::fprintf(stderr, "echosight-headset: --status-log %s: cannot write\n",
+                 status_log_path.c_str());
     return 2;
   }
   signal(SIGINT, on_signal);
@@ -234,6 +265,7 @@ int main(int argc, char** argv) {
         ++statuses;
         status_frames_in = s.frames_in;
         status_batches_published = s.batches_published;
+        if (status_log) write_status_line(status_log, s);
       });
       if (next_png && monotonic_ns() >= next_png) {
         char name[32];
