@@ -98,7 +98,8 @@ void SegmentationWorker::cut_out(std::size_t n) noexcept {
 void SegmentationWorker::count_miss(TimeNs elapsed) noexcept {
   counters_.count_drop(budget_miss_);
   counters_.service.record(elapsed);
-  budget_used_.store(static_cast<double>(elapsed) / static_cast<double>(budget_ns_),
+  budget_used_.store(static_cast<double>(elapsed) /
+                         static_cast<double>(budget_ns_.load(std::memory_order_relaxed)),
                      std::memory_order_relaxed);
 }
 
@@ -111,16 +112,18 @@ bool SegmentationWorker::run_cycle(const Voxel* voxels, const VoxelHash* map, st
     counters_.count_drop(too_small_);
     return false;
   }
-  if (monotonic_ns() - t0 > budget_ns_) return count_miss(monotonic_ns() - t0), false;
+  if (monotonic_ns() - t0 > budget_ns_.load(std::memory_order_relaxed))
+    return count_miss(monotonic_ns() - t0), false;
   if (!segmenter_.segment(region_xyz_.data(), m, labels_.data())) {
     counters_.count_drop(too_small_);  // cannot happen: 0 < m <= max_region_points
     return false;
   }
   cut_out(m);
   const TimeNs elapsed = monotonic_ns() - t0;
-  if (elapsed > budget_ns_) return count_miss(elapsed), false;
+  if (elapsed > budget_ns_.load(std::memory_order_relaxed)) return count_miss(elapsed), false;
   counters_.service.record(elapsed);
-  budget_used_.store(static_cast<double>(elapsed) / static_cast<double>(budget_ns_),
+  budget_used_.store(static_cast<double>(elapsed) /
+                         static_cast<double>(budget_ns_.load(std::memory_order_relaxed)),
                      std::memory_order_relaxed);
   object_points_.store(object_.points, std::memory_order_relaxed);
   if (sink_) {

@@ -62,6 +62,14 @@ class SegmentationWorker final : public Stage {
   std::uint64_t object_points() const noexcept {
     return object_points_.load(std::memory_order_relaxed);
   }
+  // A new budget, from any thread (echosightd applies inference.budget_s on SIGHUP); the next
+  // cycle is judged by it.
+  void set_budget_s(double s) noexcept {
+    budget_ns_.store(ns_from_seconds(s), std::memory_order_relaxed);
+  }
+  double budget_s() const noexcept {
+    return seconds_from_ns(budget_ns_.load(std::memory_order_relaxed));
+  }
   // The last cycle's compute time over the budget (1.0: all of it).
   double budget_used() const noexcept { return budget_used_.load(std::memory_order_relaxed); }
   const std::atomic<double>* budget_used_source() const noexcept { return &budget_used_; }
@@ -84,7 +92,8 @@ class SegmentationWorker final : public Stage {
   const VoxelHash* final_map_;
   SegmentationSink* sink_;
   bool use_roi_ = false;
-  TimeNs period_ns_, budget_ns_;
+  TimeNs period_ns_;
+  std::atomic<TimeNs> budget_ns_;  // set_budget_s may change it while running
   TimeNs next_cycle_ns_ = 0;
   bool requested_ = false;
   std::uint64_t last_epoch_ = 0, published_cycles_ = 0;

@@ -18,8 +18,8 @@
 #include "daemon/run_outputs.h"
 #include "daemon/source_factory.h"
 #include "dds/dds_output.h"
-#include "service/service_notifier.h"
 #include "runtime/thread_spec.h"
+#include "service/service_notifier.h"
 #include "tools/fan_detect.h"
 #include "worker/segmentation_output.h"
 
@@ -32,19 +32,46 @@ void progress_line(const Pipeline& p, double elapsed_s, bool tty) {
   const std::uint64_t expected = p.frames_expected();
   const LatencyHistogram& e2e = const_cast<Pipeline&>(p).hash_stage().end_to_end;
   char pct[32] = "";
-  if (expected) std::snprintf(pct, sizeof pct, "/%" PRIu64 " (%3.0f%%)", expected, 100.0 * t.in / expected);
-  std::fprintf(stderr, "%s[%6.1f s] frames %" PRIu64 "%s used %" PRIu64 " dropped %" PRIu64
+  if (expected)
+    std::snprintf(pct, sizeof pct, "/%" PRIu64 " (%3.0f%%)", expected, 100.0 * t.in / expected);
+  std::fprintf(stderr,
+               "%s[%6.1f s] frames %" PRIu64 "%s used %" PRIu64 " dropped %" PRIu64
                " | points %" PRIu64 " | e2e p99 %.2f ms%s",
                tty ? "\r" : "", elapsed_s, t.in, pct, t.used, t.dropped,
-               const_cast<Pipeline&>(p).hash_stage().points_inserted(), e2e.percentile_ns(0.99) / 1e6,
-               tty ? "   " : "\n");
+               const_cast<Pipeline&>(p).hash_stage().points_inserted(),
+               e2e.percentile_ns(0.99) / 1e6, tty ? "   " : "\n");
   std::fflush(stderr);
+}
+
+// SIGHUP (systemctl reload): re-read the config file and apply the keys that can change while
+// running - today inference.budget_s. A file with errors is reported and ignored.
+void reload_config(const std::string& path, seg::SegmentationOutput* seg) {
+  if (path.empty()) {
+    std::fprintf(stderr, "echosightd: SIGHUP: no --config file to reload\n");
+    return;
+  }
+  const ConfigResult r = load_config(path);
+  if (!r.errors.empty()) {
+    for (const auto& e : r.errors) std::fprintf(stderr, "echosightd: SIGHUP: %s\n", e.c_str());
+    std::fprintf(stderr, "echosightd: SIGHUP: %s not applied\n", path.c_str());
+    return;
+  }
+  if (seg) {
+    const double before = seg->worker().budget_s();
+    seg->worker().set_budget_s(r.config.inference.budget_s);
+    std::fprintf(stderr, "echosightd: SIGHUP: %s: inference.budget_s %g -> %g\n", path.c_str(),
+                 before, r.config.inference.budget_s);
+  } else {
+    std::fprintf(stderr, "echosightd: SIGHUP: %s: nothing to apply (inference is off)\n",
+                 path.c_str());
+  }
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc >= 2 && std::strcmp(argv[1], "fan-detect") == 0) return fan_detect_command(argc - 1, argv + 1);
+  if (argc >= 2 && std::strcmp(argv[1], "fan-detect") == 0)
+    return fan_detect_command(argc - 1, argv + 1);
 
   // Signals go to this thread only (sigtimedwait below); stage threads inherit the mask. Blocked
   // first thing, so that a SIGINT / SIGTERM / SIGUSR1 that arrives while the sources and the
@@ -55,11 +82,14 @@ int main(int argc, char** argv) {
   sigaddset(&sigs, SIGINT);
   sigaddset(&sigs, SIGTERM);
   sigaddset(&sigs, SIGUSR1);
+  sigaddset(&sigs, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
 
   CLI::App app{
-      "echosightd: turns a robot-held ultrasound probe's fan images and probe poses into a live 3D point\n"
-      "cloud. With no --config it runs the built-in simulated tank scan at the scanner's real rate.\n"
+      "echosightd: turns a robot-held ultrasound probe's fan images and probe poses into a live 3D "
+      "point\n"
+      "cloud. With no --config it runs the built-in simulated tank scan at the scanner's real "
+      "rate.\n"
       "Subcommand: `echosightd fan-detect FILE` estimates the fan geometry of a recording.\n"
       "Docs: docs/config.md (every config key), docs/file-formats.md (inputs and outputs)."};
   std::string config_path, out_dir = "echosight-out", check_path, pose_source;
@@ -67,20 +97,26 @@ int main(int argc, char** argv) {
   bool fast = false, quiet = false, no_realtime = false;
   long long seed = -1;
   int dds_domain = -1;
-  app.add_option("--config", config_path, "TOML config: sources, rig geometry, calibration, stages, threads")
+  app.add_option("--config", config_path,
+                 "TOML config: sources, rig geometry, calibration, stages, threads")
       ->check(CLI::ExistingFile);
-  app.add_option("--out", out_dir, "folder for cloud.ply, cloud.pcd, summary.json (created if missing)")
+  app.add_option("--out", out_dir,
+                 "folder for cloud.ply, cloud.pcd, summary.json (created if missing)")
       ->capture_default_str();
-  app.add_option("--check-config", check_path, "validate a config file, print every problem, and exit (0 = valid)");
+  app.add_option("--check-config", check_path,
+                 "validate a config file, print every problem, and exit (0 = valid)");
   app.add_option("--duration", duration, "stop after SECONDS (default: at the end of the source)")
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--fast", fast, "replay as fast as the pipeline allows (no pacing, no SCHED_FIFO)");
-  app.add_option("--seed", seed, "simulator seed (overrides sim.seed)")->check(CLI::NonNegativeNumber);
-  app.add_option("--pose-source", pose_source,
-                 "rtde://HOST[:PORT]: poses from a Universal Robots controller (docs/ur-rtde.md);\n"
-                 "can:IFACE or can:fd:N: live from the CAN bridge; candump:FILE: a candump log of it\n"
-                 "(docs/can-protocol.md). Overrides poses.*");
-  app.add_option("--dds-domain", dds_domain, "publish on DDS domain N (sets dds.enabled; docs/dds.md)")
+  app.add_option("--seed", seed, "simulator seed (overrides sim.seed)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option(
+      "--pose-source", pose_source,
+      "rtde://HOST[:PORT]: poses from a Universal Robots controller (docs/ur-rtde.md);\n"
+      "can:IFACE or can:fd:N: live from the CAN bridge; candump:FILE: a candump log of it\n"
+      "(docs/can-protocol.md). Overrides poses.*");
+  app.add_option("--dds-domain", dds_domain,
+                 "publish on DDS domain N (sets dds.enabled; docs/dds.md)")
       ->check(CLI::Range(0, 232));
   app.add_flag("--no-realtime", no_realtime, "do not ask for SCHED_FIFO or mlockall");
   app.add_flag("-q,--quiet", quiet, "no progress line");
@@ -122,9 +158,8 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-
   std::unique_ptr<Pipeline> pipeline;
-  std::unique_ptr<dds::DdsOutput> dds_output;  // destroyed first, after pipeline->join()
+  std::unique_ptr<dds::DdsOutput> dds_output;           // destroyed first, after pipeline->join()
   std::unique_ptr<seg::SegmentationOutput> seg_output;  // destroyed before the DDS output
   Sources sources;
   try {
@@ -144,7 +179,8 @@ int main(int argc, char** argv) {
   }
   if (realtime && cfg.run.lock_memory) {
     if (const std::string w = lock_memory(); !w.empty())
-      std::fprintf(stderr, "echosightd: warning: %s; pages may fault under memory pressure\n", w.c_str());
+      std::fprintf(stderr, "echosightd: warning: %s; pages may fault under memory pressure\n",
+                   w.c_str());
   }
 
   // Test hook (docs/operations.md): ECHOSIGHT_TEST_HANG_STAGE=<stage>:<seconds> makes that stage
@@ -156,7 +192,8 @@ int main(int argc, char** argv) {
     const auto colon = spec.find(':');
     hang_stage = pipeline->find_stage(spec.substr(0, colon));
     hang_after_s = colon == std::string::npos ? 0 : std::atof(spec.c_str() + colon + 1);
-    if (!hang_stage) std::fprintf(stderr, "echosightd: ECHOSIGHT_TEST_HANG_STAGE: no stage '%s'\n", h);
+    if (!hang_stage)
+      std::fprintf(stderr, "echosightd: ECHOSIGHT_TEST_HANG_STAGE: no stage '%s'\n", h);
   }
   ServiceNotifier notifier(cfg.service.stall_timeout_s);
 
@@ -169,11 +206,14 @@ int main(int argc, char** argv) {
     timespec to{0, 100'000'000};
     const int sig = sigtimedwait(&sigs, nullptr, &to);
     if (sig == SIGINT || sig == SIGTERM) {
-      std::fprintf(stderr, "\nechosightd: %s: draining the pipeline and writing outputs\n", strsignal(sig));
+      std::fprintf(stderr, "\nechosightd: %s: draining the pipeline and writing outputs\n",
+                   strsignal(sig));
       notifier.stopping();
       pipeline->request_stop();
     } else if (sig == SIGUSR1) {
       pipeline->print_stats(stderr);
+    } else if (sig == SIGHUP) {
+      reload_config(config_path, seg_output.get());
     }
     const TimeNs now = monotonic_ns();
     if (hang_stage && seconds_from_ns(now - t_start) >= hang_after_s) {
@@ -186,17 +226,21 @@ int main(int argc, char** argv) {
     if (!warned) {
       const auto w = pipeline->thread_warnings();
       bool all_started = true;
-      for (const Stage* s : pipeline->stages()) all_started = all_started && s->last_step_ns.load() != 0;
+      for (const Stage* s : pipeline->stages())
+        all_started = all_started && s->last_step_ns.load() != 0;
       if (all_started) {
         warned = true;
         if (!w.empty()) {
-          std::fprintf(stderr, "echosightd: warning: thread settings not granted, running with the fallback "
-                               "(unpinned and/or SCHED_OTHER):\n");
+          std::fprintf(
+              stderr,
+              "echosightd: warning: thread settings not granted, running with the fallback "
+              "(unpinned and/or SCHED_OTHER):\n");
           for (const auto& s : w) std::fprintf(stderr, "  %s\n", s.c_str());
         }
       }
     }
-    if (cfg.run.duration_s > 0 && seconds_from_ns(now - t_start) >= cfg.run.duration_s) pipeline->request_stop();
+    if (cfg.run.duration_s > 0 && seconds_from_ns(now - t_start) >= cfg.run.duration_s)
+      pipeline->request_stop();
     if (cfg.run.progress && now >= next_progress) {
       progress_line(*pipeline, seconds_from_ns(now - t_start), tty);
       next_progress = now + (tty ? 1 : 5) * kNsPerSecond;
@@ -217,13 +261,14 @@ int main(int argc, char** argv) {
       d << dds_output->summary_json_fields() << "\n";
       if (!d) throw std::runtime_error(out_dir + "/dds.json: write failed");
     }
-    if (sources.simulation) write_sim_truth(*sources.simulation, out_dir, pipeline->frame_totals().in);
+    if (sources.simulation)
+      write_sim_truth(*sources.simulation, out_dir, pipeline->frame_totals().in);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "echosightd: %s\n", e.what());
     return 1;
   }
   if (!quiet) pipeline->print_stats(stderr);
-  std::fprintf(stderr, "echosightd: wrote %s/cloud.ply, cloud.pcd, summary.json (%zu voxels)\n", out_dir.c_str(),
-               pipeline->hash().size());
+  std::fprintf(stderr, "echosightd: wrote %s/cloud.ply, cloud.pcd, summary.json (%zu voxels)\n",
+               out_dir.c_str(), pipeline->hash().size());
   return 0;
 }

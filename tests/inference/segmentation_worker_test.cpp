@@ -3,12 +3,17 @@
 #include "worker/segmentation_worker.h"
 
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <thread>
 
 #include "positional_weights.h"
 
@@ -233,4 +238,47 @@ TEST(SegmentationWorkerDaemon, BadWeightFileRefusedWithItsName) {
   EXPECT_NE(rc, 0);
   EXPECT_NE(out.find("inference.weights"), std::string::npos) << out;
   EXPECT_NE(out.find(bad.string()), std::string::npos) << out;
+}
+
+// SIGHUP re-reads the config: a budget made too small while running turns later cycles into
+// misses; a config with an error is reported and not applied, and the daemon runs on.
+TEST(SegmentationWorkerDaemon, SighupAppliesANewBudget) {
+  const fs::path dir = fs::temp_directory_path() / "es_seg_worker_sighup";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path cfg = dir / "cfg.toml";
+  auto write_cfg = [&](const std::string& budget_line) {
+    std::ofstream(cfg) << "[sim]\npreset = \"quick\"\n[inference]\nenabled = true\n"
+                       << "weights = \"" << positional_weight_file().string()
+                       << "\"\ncycle_period_s = 0.05\n"
+                       << budget_line << "\n";
+  };
+  write_cfg("budget_s = 10");
+  const std::string cmd = std::string("exec ") + ECHOSIGHTD_PATH + " --config " + cfg.string() +
+                          " -q --no-realtime --duration 5 --out " + (dir / "out").string() + " > " +
+                          (dir / "log.txt").string() + " 2>&1";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(2000));
+  write_cfg("budget_s = 0.0001");
+  ASSERT_EQ(::kill(pid, SIGHUP), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  write_cfg("budget_s = 0.0001\nbudget_seconds = 3");  // an unknown key
+  ASSERT_EQ(::kill(pid, SIGHUP), 0);
+  int st = 0;
+  ASSERT_EQ(waitpid(pid, &st, 0), pid);
+  const std::string log = slurp(dir / "log.txt");
+  const std::string js = slurp(dir / "out" / "summary.json");
+  ASSERT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << log;
+  EXPECT_NE(log.find("SIGHUP: " + cfg.string() + ": inference.budget_s 10 -> 0.0001"),
+            std::string::npos)
+      << log;
+  EXPECT_NE(log.find("budget_seconds"), std::string::npos) << log;
+  EXPECT_NE(log.find("not applied"), std::string::npos) << log;
+  EXPECT_GE(json_uint(js, "published"), 1u) << js;      // cycles before the change
+  EXPECT_GE(json_uint(js, "budget_misses"), 1u) << js;  // and after it
 }
