@@ -73,7 +73,16 @@ bool Y4mStream::write_all(const void* p, std::size_t n) {
   return true;
 }
 
+// A FIFO's write end reports POLLERR once its last reader has gone. Checked before each frame:
+// a frame skipped for want of room would otherwise never see EPIPE, and a new reader would
+// attach to the middle of the old stream, with no header.
+bool Y4mStream::reader_gone() const {
+  pollfd p{fd_, POLLOUT, 0};
+  return ::poll(&p, 1, 0) > 0 && (p.revents & (POLLERR | POLLHUP));
+}
+
 bool Y4mStream::write_frame(const std::uint8_t* grey) {
+  if (pipe_ && fd_ >= 0 && reader_gone()) disconnect();
   if (fd_ < 0 && !connect()) {
     ++lost_;
     return false;

@@ -36,6 +36,7 @@ class Y4mStream {
 
  private:
   bool connect();
+  bool reader_gone() const;
   bool write_all(const void* p, std::size_t n);
 
   std::string path_;

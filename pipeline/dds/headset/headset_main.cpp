@@ -135,7 +135,10 @@ int main(int argc, char** argv) {
                  "DDS Security: folder made by scripts/dds-security-setup");
   app.add_option("--identity", identity, "DDS Security identity in that folder")
       ->capture_default_str();
-  std::string status_log_path;
+  std::string status_log_path, latency_log_path;
+  app.add_option("--latency-log", latency_log_path,
+                 "write each frame batch's receive time, capture stamp (wall clock ns) and point "
+                 "count to FILE (CSV: t_receive_ns,t_capture_ns,points)");
   app.add_option("--status-log", status_log_path,
                  "append every rt/echosight/status sample to FILE as one JSON line (JSON Lines; "
                  "docs/dds.md)");
@@ -168,6 +171,15 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "echosight-headset: --status-log %s: cannot write\n",
                  status_log_path.c_str());
     return 2;
+  }
+  std::FILE* latency_log = nullptr;
+  if (!latency_log_path.empty()) {
+    if (!(latency_log = std::fopen(latency_log_path.c_str(), "w"))) {
+      std::fprintf(stderr, "echosight-headset: --latency-log %s: cannot write\n",
+                   latency_log_path.c_str());
+      return 2;
+    }
+    std::fprintf(latency_log, "t_receive_ns,t_capture_ns,points\n");
   }
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
@@ -243,8 +255,11 @@ int main(int argc, char** argv) {
       for (;;) {
         const int n = frames.take_each(
             [&](const sensor_msgs_msg_dds__PointCloud2_& c, const dds_sample_info_t&) {
-              frame_latency.add(static_cast<double>(realtime_ns() - from_ros_time(c.header.stamp)) /
-                                1e6);
+              const TimeNs now_wall = realtime_ns(), stamp = from_ros_time(c.header.stamp);
+              frame_latency.add(static_cast<double>(now_wall - stamp) / 1e6);
+              if (latency_log)
+                std::fprintf(latency_log, "%lld,%lld,%u\n", static_cast<long long>(now_wall),
+                             static_cast<long long>(stamp), c.width);
               scene.on_frame(c);
             });
         if (n <= 0) break;

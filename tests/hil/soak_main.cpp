@@ -1,0 +1,326 @@
+// echosight-hil-soak (run as tests/hil/soak): the hardware-in-loop soak. Starts the rig the way
+// the scanning computer runs it - echosight-bridge-sim on a CAN bus (a socketpair relay here),
+// the simulated scanner's video on a FIFO that OpenCV reads (echosight-sim-video), echosightd
+// with inference and DDS under a NOTIFY_SOCKET watchdog, two echosight-headset subscribers on
+// loopback - injects faults on a schedule, and checks the pass criteria (docs/hil-soak.md).
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "runtime/clock.h"
+#include "tests/hil/rig_bus.h"
+#include "tests/hil/rig_process.h"
+#include "tests/hil/soak_report.h"
+
+using namespace echosight;
+using namespace echosight::hil;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop = true; }
+
+TimeNs wall_ns() {
+  timespec t{};
+  clock_gettime(CLOCK_REALTIME, &t);
+  return static_cast<TimeNs>(t.tv_sec) * kNsPerSecond + t.tv_nsec;
+}
+
+void sleep_s(double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
+
+std::string fmt_s(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3f", v);
+  return b;
+}
+
+std::string run_capture(const std::string& cmd) {
+  std::string out;
+  if (std::FILE* p = ::popen(cmd.c_str(), "r")) {
+    char buf[512];
+    while (std::fgets(buf, sizeof buf, p)) out += buf;
+    ::pclose(p);
+  }
+  return out;
+}
+
+void write_rig_config(const std::string& path, const std::string& fifo, int domain, double fps,
+                      double scan_s, bool inference, const std::string& weights, double budget_s) {
+  std::ofstream f(path);
+  f << "# Written by tests/hil/soak (docs/hil-soak.md).\n"
+    << "[run]\nprogress = false\n"
+    << "[frames]\nsource = \"video\"\npath = \"" << fifo << "\"\n"
+    << "[poses]\nsource = \"can\"\npath = \"fd:3\"\ncan_capture_latency_s = 0.005\n"
+    << "[dds]\nenabled = true\ndomain_id = " << domain << "\n"
+    << "[inference]\nenabled = " << (inference ? "true" : "false") << "\nweights = \"" << weights
+    << "\"\ncycle_period_s = 1.0\nbudget_s = " << budget_s << "\n"
+    << "[sim]\npreset = \"quick\"\nfps = " << fps << "\n"
+    << "[sim.trajectory]\nkind = \"freehand\"\nfreehand_duration_s = " << scan_s << "\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "tests/hil/soak: the hardware-in-loop soak of the whole rig with faults on a schedule.\n"
+      "Writes DIR/report.json, report.md and PNG plots; exits 0 when every criterion passes.\n"
+      "See docs/hil-soak.md."};
+  double duration = 300, fps = 30;
+  std::string out, build, source;
+  bool no_inference = false, no_faults = false;
+  app.add_option("--duration", duration, "seconds of soak (faults are placed in proportion)")
+      ->required()
+      ->check(CLI::Range(60.0, 86400.0));
+  app.add_option("--out", out, "output folder (created)")->required();
+  app.add_option("--fps", fps, "scanner frame rate")
+      ->check(CLI::Range(5.0, 120.0))
+      ->capture_default_str();
+  app.add_option("--build", build, "build folder holding the programs")->required();
+  app.add_option("--source", source, "source tree (profiles, shipped weights)")->required();
+  app.add_flag("--no-inference", no_inference, "run without the segmentation worker");
+  app.add_flag("--no-faults", no_faults, "run the rig without injecting faults");
+  CLI11_PARSE(app, argc, argv);
+  ::signal(SIGINT, on_signal);
+  ::signal(SIGTERM, on_signal);
+  ::signal(SIGPIPE, SIG_IGN);
+
+  fs::remove_all(out);
+  fs::create_directories(out);
+  out = fs::absolute(out).string();
+  const std::string fifo = out + "/video.y4m", cfg = out + "/rig.toml",
+                    cfg_small_budget = out + "/rig-small-budget.toml";
+  ::mkfifo(fifo.c_str(), 0600);
+  const int domain = 100 + static_cast<int>(::getpid() % 100);
+  const std::string weights = source + "/inference/weights/pointnet_seg_cpu.esw";
+  write_rig_config(cfg, fifo, domain, fps, duration + 30, !no_inference, weights, 0.5);
+  write_rig_config(cfg_small_budget, fifo, domain, fps, duration + 30, !no_inference, weights,
+                   0.0001);
+  const std::vector<std::string> dds_env = {"CYCLONEDDS_URI=file://" + source +
+                                            "/pipeline/dds/profiles/loopback.xml"};
+  const double D = duration;
+
+  // The schedule (scan seconds), in proportion to the duration.
+  std::vector<SoakFault> faults;
+  std::vector<std::string> can_faults, video_faults;
+  auto at = [&](double f) { return f * D; };
+  if (!no_faults) {
+    faults = {
+        {"can.bad_crc_burst", at(0.10), at(0.10) + 0.1, "poses.rejected_bad_crc", 20},
+        {"can.counter_skips", at(0.15), at(0.15) + 0.1, "poses.counter_gaps", 1},
+        {"can.bus_off", at(0.20), at(0.20) + 0.3, "poses.restarted", 1},
+        {"video.doubled_frames", at(0.25), at(0.25) + 30 / fps, "grabber.no_frame_sync", 25},
+        {"can.silence_2s", at(0.30), at(0.30) + 2, "poses.silences", 1},
+        {"video.torn_frame", at(0.35), at(0.35) + 0.1, "frames.stream_reopens", 1},
+        {"can.clock_step", at(0.40), at(0.40) + 0.1, "poses.clock_resets", 1},
+        {"headset.killed_and_restarted", at(0.45), at(0.45) + 2, "", 0},
+        {"video.stall_1s", at(0.50), at(0.50) + 1, "frames.pulses_without_frame", 0.9 * fps},
+        {"inference.budget_too_small", at(0.55), at(0.65), "segmentation.budget_miss", 1},
+        {"daemon.sigkill_and_restart", at(0.75), at(0.75) + 1, "", 0},
+    };
+    if (no_inference) faults.erase(faults.begin() + 9);
+    auto t = [&](double f) { return fmt_s(at(f)); };
+    can_faults = {"bad_crc@" + t(0.10) + ":20", "skip_counter@" + t(0.15) + ":5",
+                  "bus_off@" + t(0.20) + ":300000", "silence@" + t(0.30) + ":2000000",
+                  "clock_step@" + t(0.40) + ":-200000"};
+    video_faults = {"double@" + t(0.25) + ":30", "torn@" + t(0.35), "stall@" + t(0.50) + ":1"};
+  }
+
+  // The machine's scheduling-jitter floor, before anything else runs.
+  SoakRecord rec;
+  std::fprintf(stderr, "soak: cyclictest 10 s (scheduling-jitter floor)\n");
+  rec.cyclictest_output = run_capture("cyclictest -q -m -D 10 -i 1000 -t 1 -p 80 2>&1");
+  if (rec.cyclictest_output.find("Max:") == std::string::npos)
+    rec.cyclictest_output = run_capture("cyclictest -q -D 10 -i 1000 -t 1 2>&1");
+  std::ofstream(out + "/cyclictest.txt") << rec.cyclictest_output;
+
+  int bus[2];
+  if (::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, bus) != 0) {
+    std::perror("soak: socketpair");
+    return 2;
+  }
+  NotifyListener notify(out + "/notify.sock");
+  CanBusRelay relay(bus[1]);
+  const TimeNs start = monotonic_ns() + 2 * kNsPerSecond;
+  rec.scan_start_wall_ns = wall_ns() + (start - monotonic_ns());
+  const std::string start_s = std::to_string(start), scan_len = fmt_s(D + 25);
+  std::vector<std::string> bargs = {build + "/firmware_bridge/echosight-bridge-sim",
+                                    "--config",
+                                    cfg,
+                                    "--fd",
+                                    "3",
+                                    "--start-ns",
+                                    start_s,
+                                    "--duration",
+                                    scan_len};
+  for (const auto& f : can_faults) bargs.insert(bargs.end(), {"--fault", f});
+  RigProcess bridge(bargs, out + "/bridge.log", {}, bus[0]);
+  ::close(bus[0]);
+  std::vector<std::string> vargs = {build + "/echosight-sim-video",
+                                    "--config",
+                                    cfg,
+                                    "--out",
+                                    fifo,
+                                    "--start-ns",
+                                    start_s,
+                                    "--duration",
+                                    scan_len};
+  for (const auto& f : video_faults) vargs.insert(vargs.end(), {"--fault", f});
+  RigProcess video(vargs, out + "/video.log");
+
+  auto headset_args = [&](const std::string& dir, bool logs) {
+    std::vector<std::string> a = {build + "/echosight-headset",
+                                  "--out",
+                                  out + "/" + dir,
+                                  "--duration",
+                                  fmt_s(D + 60),
+                                  "--domain",
+                                  std::to_string(domain),
+                                  "--png-period",
+                                  "30"};
+    if (logs)
+      a.insert(a.end(), {"--status-log", out + "/status.jsonl", "--latency-log",
+                         out + "/" + dir + "/latency.csv"});
+    fs::create_directories(out + "/" + dir);
+    return a;
+  };
+  RigProcess steady(headset_args("headset-steady", true), out + "/headset-steady.log", dds_env);
+  RigProcess restarted(headset_args("headset-restarted-1", false), out + "/headset-restarted.log",
+                       dds_env);
+
+  std::vector<std::string> denv = dds_env;
+  denv.push_back("NOTIFY_SOCKET=" + out + "/notify.sock");
+  denv.push_back("WATCHDOG_USEC=2000000");
+  auto start_daemon = [&](int run) {
+    int pair[2];
+    if (::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, pair) != 0)
+      throw std::runtime_error("socketpair");
+    relay.attach_host(pair[1]);
+    RigProcess d({build + "/echosightd", "--config", cfg, "--out",
+                  out + "/daemon-run-" + std::to_string(run), "-q"},
+                 out + "/daemon-run-" + std::to_string(run) + ".log", denv, pair[0]);
+    ::close(pair[0]);
+    ++rec.daemon_starts;
+    return d;
+  };
+  // A killed run writes nothing; the final run's outputs are moved to DIR/daemon at the end.
+  int run = 1;
+  RigProcess daemon = start_daemon(run);
+  std::ofstream rss(out + "/rss.csv");
+  rss << "t_s,run,rss_kib\n";
+  std::fprintf(stderr, "soak: %.0f s at %.0f frames/s, output in %s\n", D, fps, out.c_str());
+
+  bool headset_killed = false, headset_back = false, budget_small = false, budget_back = false,
+       daemon_killed = false;
+  double next_rss = 0, next_progress = 0, daemon_spawn_s = -1, headset_kill_s = 0,
+         restart_due_s = -1;
+  TimeNs last_ping_seen = 0;
+  bool in_gap = false;
+  while (!g_stop) {
+    const double t = seconds_from_ns(monotonic_ns() - start);
+    if (t >= D) break;
+    if (daemon_spawn_s < 0) daemon_spawn_s = t;
+    // Unexpected exit: systemd would restart it after RestartSec=1s.
+    if (restart_due_s < 0 && !daemon.running()) {
+      ++rec.unexpected_exits;
+      std::fprintf(stderr, "soak: echosightd exited (rc %d) at %.1f s; restarting\n",
+                   daemon.exit_code(), t);
+      restart_due_s = t + 1.0;
+    }
+    if (restart_due_s >= 0 && t >= restart_due_s) {
+      daemon = start_daemon(++run);
+      rec.restart_spawn_s.push_back(t);
+      restart_due_s = -1;
+      daemon_spawn_s = t;
+      last_ping_seen = 0;
+    }
+    // Watchdog, as systemd judges it: no WATCHDOG=1 for WatchdogSec while the daemon runs.
+    const TimeNs ping = notify.last_watchdog_ns();
+    if (restart_due_s < 0 && ping > 0 && t - daemon_spawn_s > 5) {
+      const double gap = seconds_from_ns(monotonic_ns() - ping);
+      rec.max_watchdog_gap_s = std::max(rec.max_watchdog_gap_s, ping == last_ping_seen ? gap : 0.0);
+      if (gap > 2.0 && !in_gap) ++rec.watchdog_trips, in_gap = true;
+      if (gap <= 2.0) in_gap = false;
+    }
+    last_ping_seen = ping;
+    if (!no_faults) {
+      if (!headset_killed && t >= at(0.45)) {
+        restarted.signal(SIGKILL);
+        restarted.wait(5);
+        headset_killed = true;
+        headset_kill_s = t;
+      }
+      if (headset_killed && !headset_back && t >= headset_kill_s + 2) {
+        restarted = RigProcess(headset_args("headset-restarted-2", false),
+                               out + "/headset-restarted.log", dds_env);
+        headset_back = true;
+      }
+      if (!no_inference && !budget_small && t >= at(0.55)) {
+        fs::copy_file(cfg, out + "/rig-normal-budget.toml", fs::copy_options::overwrite_existing);
+        fs::copy_file(cfg_small_budget, cfg, fs::copy_options::overwrite_existing);
+        daemon.signal(SIGHUP);
+        budget_small = true;
+      }
+      if (budget_small && !budget_back && t >= at(0.65)) {
+        fs::copy_file(out + "/rig-normal-budget.toml", cfg, fs::copy_options::overwrite_existing);
+        daemon.signal(SIGHUP);
+        budget_back = true;
+      }
+      if (!daemon_killed && t >= at(0.75)) {
+        daemon.signal(SIGKILL);
+        daemon.wait(5);
+        relay.detach_host();
+        daemon_killed = true;
+        restart_due_s = t + 1.0;  // RestartSec=1s
+      }
+    }
+    if (t >= next_rss) {
+      const long kib = daemon.running() ? daemon.rss_kib() : -1;
+      if (kib > 0) rss << fmt_s(t) << "," << run << "," << kib << "\n" << std::flush;
+      next_rss = t + 1;
+    }
+    if (t >= next_progress) {
+      std::fprintf(stderr, "soak: %.0f / %.0f s\n", t, D);
+      next_progress = t + 30;
+    }
+    sleep_s(0.1);
+  }
+  std::fprintf(stderr, "soak: stopping the rig\n");
+  daemon.signal(SIGTERM);
+  rec.final_daemon_rc = daemon.wait(30);
+  rec.final_stop_in_time = rec.final_daemon_rc >= 0;
+  const std::string last_dir = out + "/daemon-run-" + std::to_string(run);
+  if (fs::exists(last_dir)) {
+    fs::remove_all(out + "/daemon");
+    fs::rename(last_dir, out + "/daemon");
+  }
+  sleep_s(1.0);
+  for (RigProcess* p : {&steady, &restarted}) p->signal(SIGTERM);
+  rec.rig_exit_codes.push_back({"headset-steady", steady.wait(20)});
+  rec.rig_exit_codes.push_back({"headset-restarted", restarted.wait(20)});
+  video.signal(SIGTERM);
+  bridge.signal(SIGTERM);
+  rec.rig_exit_codes.push_back({"sim-video", video.wait(10)});
+  rec.rig_exit_codes.push_back({"bridge-sim", bridge.wait(10)});
+  rec.bus_frames_forwarded = relay.forwarded();
+  rec.bus_frames_lost = relay.lost_no_host();
+  rec.out_dir = out;
+  rec.duration_s = D;
+  rec.fps = fps;
+  rec.inference = !no_inference;
+  rec.faults = faults;
+  std::string line;
+  const bool pass = write_soak_report(rec, &line);
+  std::fprintf(stderr, "soak: %s (%s/report.md)\n", line.c_str(), out.c_str());
+  return pass ? 0 : 1;
+}

@@ -1,0 +1,386 @@
+#include "tests/hil/soak_report.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+namespace echosight::hil {
+
+std::map<std::string, double> json_numbers(const std::string& t) {
+  std::map<std::string, double> out;
+  std::size_t i = 0;
+  while ((i = t.find('"', i)) != std::string::npos) {
+    const std::size_t j = t.find('"', i + 1);
+    if (j == std::string::npos) break;
+    std::size_t k = j + 1;
+    while (k < t.size() && t[k] == ' ') ++k;
+    if (k < t.size() && t[k] == ':') {
+      ++k;
+      while (k < t.size() && t[k] == ' ') ++k;
+      char* end = nullptr;
+      const double v = std::strtod(t.c_str() + k, &end);
+      if (end != t.c_str() + k) out.emplace(t.substr(i + 1, j - i - 1), v);
+    }
+    i = j + 1;
+  }
+  return out;
+}
+
+namespace {
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const double idx = p * static_cast<double>(v.size() - 1);
+  return v[static_cast<std::size_t>(std::llround(idx))];
+}
+
+struct Criterion {
+  std::string name;
+  bool pass;
+  std::string value, limit, detail;
+  bool measured = true;  // false: reported as not measured, left out of the verdict
+};
+
+const char* kFrameReasons[] = {"grabber.bad_size",         "grabber.bad_type",
+                               "grabber.corrupt",          "grabber.bad_timestamp",
+                               "grabber.no_frame_sync",    "grabber.stale_in_pipe",
+                               "grabber.no_buffer",        "synchronizer.no_pose_in_time",
+                               "synchronizer.pose_gap",    "synchronizer.before_first_pose",
+                               "synchronizer.poses_ended", "synchronizer.overload",
+                               "echo_filter.no_echo"};
+
+std::string fmt(double v, const char* f = "%.3g") {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+struct LatencyStats {
+  std::size_t n = 0;
+  double p50 = NAN, p99 = NAN, p999 = NAN, max = NAN;
+};
+LatencyStats stats_of(const std::vector<double>& v) {
+  LatencyStats s;
+  s.n = v.size();
+  if (v.empty()) return s;
+  s.p50 = percentile(v, 0.5);
+  s.p99 = percentile(v, 0.99);
+  s.p999 = percentile(v, 0.999);
+  s.max = *std::max_element(v.begin(), v.end());
+  return s;
+}
+
+}  // namespace
+
+bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
+  const double wall0 = static_cast<double>(r.scan_start_wall_ns) * 1e-9;
+  auto in_fault = [&](double t) {
+    for (const auto& f : r.faults)
+      if (t >= f.t0_s && t <= f.t1_s + 1.0) return true;
+    return false;
+  };
+
+  // Status samples of the subscriber that stayed up.
+  struct StatusLine {
+    double t;
+    std::map<std::string, double> v;
+  };
+  std::vector<StatusLine> status;
+  {
+    std::ifstream f(r.out_dir + "/status.jsonl");
+    for (std::string line; std::getline(f, line);)
+      if (!line.empty())
+        status.push_back({0, json_numbers(line)}),
+            status.back().t = status.back().v["t_receive_ns"] * 1e-9 - wall0;
+  }
+  // Accounting at every sample: the frame-drop reasons never exceed the frames not yet used,
+  // and the frames in flight stay within what the rings can hold.
+  int accounting_bad = 0;
+  double worst_in_flight = 0;
+  for (const auto& s : status) {
+    double reasons = 0;
+    for (const char* k : kFrameReasons) {
+      auto it = s.v.find(k);
+      if (it != s.v.end()) reasons += it->second;
+    }
+    const double in_flight = s.v.at("frames_in") - s.v.at("frames_used") - reasons;
+    worst_in_flight = std::max(worst_in_flight, in_flight);
+    if (in_flight < 0 || in_flight > 512) ++accounting_bad;
+  }
+  const std::string summary = slurp(r.out_dir + "/daemon/summary.json");
+  const auto sj = json_numbers(summary);
+  const double final_in_flight = sj.count("in_flight") ? sj.at("in_flight") : NAN;
+
+  std::vector<Criterion> c;
+  c.push_back({"no_crash", r.unexpected_exits == 0 && r.final_daemon_rc == 0,
+               std::to_string(r.unexpected_exits) + " unexpected exits, final rc " +
+                   std::to_string(r.final_daemon_rc),
+               "0, rc 0", "echosightd exits only when the harness kills it"});
+  c.push_back({"no_deadlock", r.final_stop_in_time, r.final_stop_in_time ? "stopped" : "hung",
+               "SIGTERM to exit within 30 s", "drain, write outputs, exit"});
+  c.push_back({"watchdog_never_trips", r.watchdog_trips == 0,
+               std::to_string(r.watchdog_trips) + " trips, longest ping gap " +
+                   fmt(r.max_watchdog_gap_s) + " s",
+               "0 (WatchdogSec 2 s)", "WATCHDOG=1 on the harness's NOTIFY_SOCKET"});
+  c.push_back({"frames_accounted_at_every_status",
+               accounting_bad == 0 && !status.empty() && final_in_flight == 0,
+               std::to_string(status.size()) + " samples, " + std::to_string(accounting_bad) +
+                   " bad, worst in flight " + fmt(worst_in_flight) + ", final in flight " +
+                   fmt(final_in_flight),
+               "0 <= in - used - drops <= 512; 0 at the end", "status log + summary.json"});
+  // Every fault shows in a counter: the largest value any status sample carried.
+  std::vector<std::pair<std::string, double>> fault_seen;
+  for (const auto& f : r.faults) {
+    if (f.evidence.empty()) continue;
+    double best = 0;
+    for (const auto& s : status) {
+      auto it = s.v.find(f.evidence);
+      if (it != s.v.end()) best = std::max(best, it->second);
+    }
+    if (sj.count(f.evidence)) best = std::max(best, sj.at(f.evidence));
+    fault_seen.emplace_back(f.name, best);
+    c.push_back({"fault_visible:" + f.name, best >= f.at_least, f.evidence + " = " + fmt(best),
+                 ">= " + fmt(f.at_least), "injected at " + fmt(f.t0_s) + " s"});
+  }
+  // RSS: slope over the longest daemon run after its first 30 s.
+  std::vector<double> rss_t, rss_mb;
+  std::vector<int> rss_run;
+  {
+    std::ifstream f(r.out_dir + "/rss.csv");
+    std::string line;
+    std::getline(f, line);
+    while (std::getline(f, line)) {
+      double t, kib;
+      int run;
+      if (std::sscanf(line.c_str(), "%lf,%d,%lf", &t, &run, &kib) == 3)
+        rss_t.push_back(t), rss_run.push_back(run), rss_mb.push_back(kib / 1024);
+    }
+  }
+  double slope_mb_h = NAN, rss_first = NAN, rss_last = NAN;
+  {
+    std::map<int, std::vector<std::size_t>> by_run;
+    for (std::size_t i = 0; i < rss_t.size(); ++i) by_run[rss_run[i]].push_back(i);
+    std::size_t best_n = 0;
+    for (const auto& [run, idx] : by_run) {
+      if (idx.size() < 2) continue;
+      const double t_begin = rss_t[idx.front()] + 30;
+      std::vector<std::size_t> use;
+      for (std::size_t i : idx)
+        if (rss_t[i] >= t_begin) use.push_back(i);
+      if (use.size() < 10 || use.size() <= best_n) continue;
+      best_n = use.size();
+      double mt = 0, my = 0;
+      for (std::size_t i : use) mt += rss_t[i], my += rss_mb[i];
+      mt /= static_cast<double>(use.size()), my /= static_cast<double>(use.size());
+      double sxy = 0, sxx = 0;
+      for (std::size_t i : use)
+        sxy += (rss_t[i] - mt) * (rss_mb[i] - my), sxx += (rss_t[i] - mt) * (rss_t[i] - mt);
+      slope_mb_h = sxx > 0 ? sxy / sxx * 3600 : NAN;
+      rss_first = rss_mb[use.front()], rss_last = rss_mb[use.back()];
+    }
+  }
+  c.push_back({"rss_flat_after_warm_up", std::isfinite(slope_mb_h) && slope_mb_h <= 1.0,
+               fmt(slope_mb_h) + " MB/h (" + fmt(rss_first) + " -> " + fmt(rss_last) + " MB)",
+               "<= 1 MB/h", "least squares over the longest run, after its first 30 s"});
+  // Reliable delivery to the subscriber that stayed up: every batch of every daemon run.
+  const auto steady = json_numbers(slurp(r.out_dir + "/headset-steady/latency.json"));
+  double published = 0, run_max = 0, prev_in = -1;
+  for (const auto& s : status) {
+    const double in = s.v.at("frames_in");
+    if (prev_in >= 0 && in < prev_in) published += run_max, run_max = 0;  // a new daemon run
+    run_max = std::max(run_max, s.v.at("batches_published"));
+    prev_in = in;
+  }
+  published += run_max;
+  const double final_published = sj.count("batches_published") ? sj.at("batches_published") : 0;
+  (void)final_published;
+  std::string lat_text = slurp(r.out_dir + "/headset-steady/latency.json");
+  const std::size_t fp = lat_text.find("\"frame_points\"");
+  const auto fpn = json_numbers(fp == std::string::npos ? "" : lat_text.substr(fp));
+  const double received = fpn.count("received") ? fpn.at("received") : 0;
+  const double out_of_order = fpn.count("out_of_order") ? fpn.at("out_of_order") : -1;
+  c.push_back(
+      {"reliable_delivery_to_a_steady_subscriber",
+       received >= published && out_of_order == 0 && received > 0,
+       fmt(received, "%.0f") + " received, >= " + fmt(published, "%.0f") +
+           " published by the last status of each run; " + fmt(out_of_order, "%.0f") +
+           " out of order",
+       "received >= published, 0 out of order",
+       "batches published after a run's last status (before its kill) may add to received"});
+  // Publishing again after the kill: the first status of the new run.
+  for (double t_restart : r.restart_spawn_s) {
+    double first = NAN;
+    prev_in = -1;
+    for (const auto& s : status) {
+      const double in = s.v.at("frames_in");
+      if (s.t > t_restart && prev_in >= 0 && in < prev_in) {
+        first = s.t;
+        break;
+      }
+      prev_in = in;
+    }
+    // A batch received after the restart is the stronger evidence of publishing.
+    c.push_back({"publishing_within_2_s_of_restart",
+                 std::isfinite(first) && first - t_restart <= 2.0,
+                 fmt(first - t_restart) + " s to the first status of the new run", "<= 2 s",
+                 "restarted at " + fmt(t_restart) + " s"});
+  }
+  c.push_back({"zero_heap_allocations_in_steady_state_stages", false, "not measured here", "0",
+               "the soak does not count allocations yet; tests/alloc proves it per stage on the "
+               "simulator path",
+               false});
+
+  // Latency: capture to receipt in the steady headset, outside and during the fault windows.
+  std::vector<double> lat_all, lat_calm, lat_fault, lat_t;
+  {
+    std::ifstream f(r.out_dir + "/headset-steady/latency.csv");
+    std::string line;
+    std::getline(f, line);
+    while (std::getline(f, line)) {
+      long long rx, cap;
+      unsigned pts;
+      if (std::sscanf(line.c_str(), "%lld,%lld,%u", &rx, &cap, &pts) != 3) continue;
+      const double ms = static_cast<double>(rx - cap) * 1e-6;
+      const double t = static_cast<double>(cap) * 1e-9 - wall0;
+      lat_all.push_back(ms), lat_t.push_back(t);
+      (in_fault(t) ? lat_fault : lat_calm).push_back(ms);
+    }
+  }
+  const LatencyStats la = stats_of(lat_all), lc = stats_of(lat_calm), lf = stats_of(lat_fault);
+
+  // Cyclictest: the scheduling-jitter floor of the machine.
+  double cyc_avg = NAN, cyc_max = NAN;
+  {
+    const std::size_t a = r.cyclictest_output.find("Avg:"), m = r.cyclictest_output.find("Max:");
+    if (a != std::string::npos) cyc_avg = std::atof(r.cyclictest_output.c_str() + a + 4);
+    if (m != std::string::npos) cyc_max = std::atof(r.cyclictest_output.c_str() + m + 4);
+  }
+
+  bool all = true;
+  for (const auto& x : c) all = all && (x.pass || !x.measured);
+
+  // report.json
+  {
+    std::ofstream j(r.out_dir + "/report.json");
+    j << "{\n  \"schema\": \"echosight.soak/1\",\n  \"duration_s\": " << r.duration_s
+      << ",\n  \"fps\": " << r.fps << ",\n  \"inference\": " << (r.inference ? "true" : "false")
+      << ",\n  \"pass\": " << (all ? "true" : "false") << ",\n  \"criteria\": [\n";
+    for (std::size_t i = 0; i < c.size(); ++i)
+      j << "    {\"name\": \"" << c[i].name << "\", \"pass\": "
+        << (!c[i].measured ? "null"
+            : c[i].pass    ? "true"
+                           : "false")
+        << ", \"value\": \"" << c[i].value << "\", \"limit\": \"" << c[i].limit
+        << "\", \"detail\": \"" << c[i].detail << "\"}" << (i + 1 < c.size() ? "," : "") << "\n";
+    j << "  ],\n  \"faults\": [\n";
+    for (std::size_t i = 0; i < r.faults.size(); ++i)
+      j << "    {\"name\": \"" << r.faults[i].name << "\", \"t0_s\": " << r.faults[i].t0_s
+        << ", \"t1_s\": " << r.faults[i].t1_s << ", \"evidence\": \"" << r.faults[i].evidence
+        << "\"}" << (i + 1 < r.faults.size() ? "," : "") << "\n";
+    auto lj = [&](const char* name, const LatencyStats& s, bool comma) {
+      j << "    \"" << name << "\": {\"batches\": " << s.n << ", \"p50_ms\": " << fmt(s.p50, "%.4f")
+        << ", \"p99_ms\": " << fmt(s.p99, "%.4f") << ", \"p999_ms\": " << fmt(s.p999, "%.4f")
+        << ", \"max_ms\": " << fmt(s.max, "%.4f") << "}" << (comma ? "," : "") << "\n";
+    };
+    j << "  ],\n  \"capture_to_headset_latency\": {\n";
+    lj("all", la, true);
+    lj("outside_faults", lc, true);
+    lj("during_faults", lf, false);
+    j << "  },\n  \"cyclictest_us\": {\"avg\": " << fmt(cyc_avg) << ", \"max\": " << fmt(cyc_max)
+      << "},\n  \"daemon_starts\": " << r.daemon_starts
+      << ",\n  \"can_bus\": {\"forwarded\": " << r.bus_frames_forwarded
+      << ", \"lost_no_host\": " << r.bus_frames_lost << "}\n}\n";
+  }
+  // report.md
+  {
+    std::ofstream m(r.out_dir + "/report.md");
+    m << "# Soak report: " << (all ? "PASS" : "FAIL") << "\n\n"
+      << r.duration_s << " s at " << r.fps << " frames/s, inference "
+      << (r.inference ? "on" : "off") << ", " << r.daemon_starts
+      << " daemon starts. Plots: latency_over_time.png, "
+      << "rss_over_time.png, drops_over_time.png.\n\n| criterion | pass | measured | limit "
+         "|\n|---|---|---|---|\n";
+    for (const auto& x : c)
+      m << "| " << x.name << " | "
+        << (!x.measured ? "not measured"
+            : x.pass    ? "yes"
+                        : "**no**")
+        << " | " << x.value << " | " << x.limit << " |\n";
+    m << "\n## Faults\n\n| fault | window (s) | evidence | largest value seen "
+         "|\n|---|---|---|---|\n";
+    for (std::size_t i = 0; i < r.faults.size(); ++i) {
+      double seen = NAN;
+      for (const auto& [n, v] : fault_seen)
+        if (n == r.faults[i].name) seen = v;
+      m << "| " << r.faults[i].name << " | " << fmt(r.faults[i].t0_s) << " - "
+        << fmt(r.faults[i].t1_s) << " | "
+        << (r.faults[i].evidence.empty() ? "-" : r.faults[i].evidence) << " | " << fmt(seen)
+        << " |\n";
+    }
+    m << "\n## Capture to headset latency (ms)\n\n| | batches | p50 | p99 | p99.9 | max "
+         "|\n|---|---|---|---|---|---|\n";
+    for (const auto& [name, s] : {std::pair<const char*, LatencyStats>{"all", la},
+                                  {"outside faults", lc},
+                                  {"during faults", lf}})
+      m << "| " << name << " | " << s.n << " | " << fmt(s.p50) << " | " << fmt(s.p99) << " | "
+        << fmt(s.p999) << " | " << fmt(s.max) << " |\n";
+    m << "\ncyclictest (the machine's scheduling-jitter floor): avg " << fmt(cyc_avg) << " us, max "
+      << fmt(cyc_max) << " us.\n";
+  }
+  // Plots.
+  std::vector<PlotWindow> windows;
+  for (const auto& f : r.faults)
+    windows.push_back({f.t0_s, std::max(f.t1_s, f.t0_s + 0.5), f.name});
+  std::string err;
+  bool plots_ok = true;
+  {
+    PlotSpec p{"Capture to headset latency per frame batch",
+               "scan time (s)",
+               "ms (log)",
+               true,
+               {},
+               windows};
+    p.series.push_back({"frame batch", lat_t, lat_all, true});
+    plots_ok = write_plot_png(r.out_dir + "/latency_over_time.png", p, &err) && plots_ok;
+  }
+  {
+    PlotSpec p{"echosightd resident memory", "scan time (s)", "MB", false, {}, windows};
+    p.series.push_back({"RSS", rss_t, rss_mb, false});
+    plots_ok = write_plot_png(r.out_dir + "/rss_over_time.png", p, &err) && plots_ok;
+  }
+  {
+    PlotSpec p{
+        "Drops and fault counters (status samples)", "scan time (s)", "count", false, {}, windows};
+    for (const char* k :
+         {"grabber.no_frame_sync", "grabber.stale_in_pipe", "synchronizer.pose_gap",
+          "synchronizer.no_pose_in_time", "frames.pulses_without_frame", "poses.rejected_bad_crc",
+          "poses.counter_gaps", "segmentation.budget_miss"}) {
+      PlotSeries s{k, {}, {}, false};
+      for (const auto& st : status) {
+        auto it = st.v.find(k);
+        if (it != st.v.end()) s.x.push_back(st.t), s.y.push_back(it->second);
+      }
+      if (!s.x.empty()) p.series.push_back(std::move(s));
+    }
+    plots_ok = write_plot_png(r.out_dir + "/drops_over_time.png", p, &err) && plots_ok;
+  }
+  if (!plots_ok) std::fprintf(stderr, "soak: %s\n", err.c_str());
+  int passed = 0, measured = 0;
+  for (const auto& x : c) passed += x.pass && x.measured, measured += x.measured;
+  *summary_line = std::string(all ? "PASS" : "FAIL") + ": " + std::to_string(passed) + "/" +
+                  std::to_string(measured) + " criteria; capture-to-headset p99 " + fmt(la.p99) +
+                  " ms; RSS slope " + fmt(slope_mb_h) + " MB/h";
+  return all;
+}
+
+}  // namespace echosight::hil
