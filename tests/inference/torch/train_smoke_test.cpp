@@ -84,6 +84,17 @@ TEST(TrainSmoke, LossDecreasesAndCheckpointsLoad) {
   ASSERT_EQ(limited.error, "");
   EXPECT_EQ(limited.epochs.size(), 1u);
   EXPECT_TRUE(limited.stopped_by_time_limit);
+  // Random 256-point subsets of the clouds: still learns, and the subsets repeat by seed.
+  o.time_limit_s = 0;
+  o.epochs = 25;
+  o.train_points = 256;
+  const TrainResult sub = train_segmentation(few, va.samples, o);
+  ASSERT_EQ(sub.error, "");
+  ASSERT_EQ(sub.epochs.size(), 25u);
+  EXPECT_LT(sub.epochs[24].train_loss + sub.epochs[23].train_loss + sub.epochs[22].train_loss,
+            0.8 * (sub.epochs[0].train_loss + sub.epochs[1].train_loss + sub.epochs[2].train_loss));
+  o.epochs = 1;
+  EXPECT_EQ(train_segmentation(few, va.samples, o).epochs[0].train_loss, sub.epochs[0].train_loss);
   fs::remove_all(dir);
 }
 
