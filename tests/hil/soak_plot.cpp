@@ -51,11 +51,16 @@ bool write_plot_png(const std::string& path, const PlotSpec& spec, std::string* 
     const double v = spec.log_y ? std::log10(y) : y;
     return H - B - static_cast<int>((v - y0) / (y1 - y0) * (H - T - B));
   };
-  for (const auto& w : spec.windows) {
+  for (std::size_t k = 0; k < spec.windows.size(); ++k) {
+    const auto& w = spec.windows[k];
     cv::rectangle(img, {px(w.x0), T}, {std::max(px(w.x1), px(w.x0) + 2), H - B},
                   cv::Scalar(215, 235, 250), cv::FILLED);
-    cv::putText(img, w.label, {px(w.x0) + 2, T + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.35,
-                cv::Scalar(40, 80, 140), 1, cv::LINE_AA);
+  }
+  // Labels on staggered rows, so that neighbouring windows stay legible.
+  for (std::size_t k = 0; k < spec.windows.size(); ++k) {
+    const auto& w = spec.windows[k];
+    cv::putText(img, w.label, {px(w.x0) + 2, T + 12 + 13 * static_cast<int>(k % 6)},
+                cv::FONT_HERSHEY_SIMPLEX, 0.38, cv::Scalar(30, 70, 130), 1, cv::LINE_AA);
   }
   cv::rectangle(img, {L, T}, {W - R, H - B}, cv::Scalar(0, 0, 0), 1);
   for (int i = 0; i <= 5; ++i) {
