@@ -65,6 +65,9 @@ void write_rig_config(const std::string& path, const std::string& fifo, int doma
     << "[dds]\nenabled = true\ndomain_id = " << domain << "\n"
     << "[inference]\nenabled = " << (inference ? "true" : "false") << "\nweights = \"" << weights
     << "\"\ncycle_period_s = 1.0\nbudget_s = " << budget_s << "\n"
+    // A bounded map (49k voxels) that fills within the warm-up: after that, memory must not
+    // grow at all, which a map still growing into new ground would hide.
+    << "[voxel]\ncapacity = 65536\n"
     << "[sim]\npreset = \"quick\"\nfps = " << fps << "\n"
     << "[sim.trajectory]\nkind = \"freehand\"\nfreehand_duration_s = " << scan_s << "\n";
 }

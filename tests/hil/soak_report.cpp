@@ -152,7 +152,8 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
     c.push_back({"fault_visible:" + f.name, best >= f.at_least, f.evidence + " = " + fmt(best),
                  ">= " + fmt(f.at_least), "injected at " + fmt(f.t0_s) + " s"});
   }
-  // RSS: slope over the longest daemon run after its first 30 s.
+  // RSS: slope over the longest daemon run after its warm-up (60 s: the bounded map is full by
+  // then, see rig.toml).
   std::vector<double> rss_t, rss_mb;
   std::vector<int> rss_run;
   {
@@ -173,7 +174,7 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
     std::size_t best_n = 0;
     for (const auto& [run, idx] : by_run) {
       if (idx.size() < 2) continue;
-      const double t_begin = rss_t[idx.front()] + 30;
+      const double t_begin = rss_t[idx.front()] + 60;
       std::vector<std::size_t> use;
       for (std::size_t i : idx)
         if (rss_t[i] >= t_begin) use.push_back(i);
@@ -191,7 +192,7 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
   }
   c.push_back({"rss_flat_after_warm_up", std::isfinite(slope_mb_h) && slope_mb_h <= 1.0,
                fmt(slope_mb_h) + " MB/h (" + fmt(rss_first) + " -> " + fmt(rss_last) + " MB)",
-               "<= 1 MB/h", "least squares over the longest run, after its first 30 s"});
+               "<= 1 MB/h", "least squares over the longest run, after its first 60 s"});
   // Reliable delivery to the subscriber that stayed up: every batch of every daemon run.
   const auto steady = json_numbers(slurp(r.out_dir + "/headset-steady/latency.json"));
   double published = 0, run_max = 0, prev_in = -1;

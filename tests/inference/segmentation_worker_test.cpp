@@ -263,6 +263,17 @@ TEST(SegmentationWorkerDaemon, SighupAppliesANewBudget) {
     execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
+  // SIGHUP's default action ends a process: wait until echosightd has blocked it (first thing
+  // in main), then give it 2 s of cycles at the first budget.
+  for (int i = 0; i < 500; ++i) {
+    std::ifstream st("/proc/" + std::to_string(pid) + "/status");
+    std::string line;
+    unsigned long long blocked = 0;
+    while (std::getline(st, line))
+      if (line.rfind("SigBlk:", 0) == 0) blocked = std::stoull(line.substr(7), nullptr, 16);
+    if (blocked & (1ULL << (SIGHUP - 1))) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   std::this_thread::sleep_for(std::chrono::milliseconds(2000));
   write_cfg("budget_s = 0.0001");
   ASSERT_EQ(::kill(pid, SIGHUP), 0);

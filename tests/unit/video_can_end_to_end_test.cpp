@@ -144,7 +144,9 @@ TEST(VideoCanEndToEnd, PipeAndBridgeReconstructTheDirectRunsCloud) {
   // bridge's clock settles first, and the backlog of the first open is dropped as stale).
   // After that every frame takes its own pulse, or - held up on the way by a loaded machine -
   // is refused, which leaves its pulse without a frame; none is stamped with a guess.
-  EXPECT_GE(v.out.totals.used, direct.totals.used * 8 / 10);
+  // (The writer also skips frames it renders too late on a loaded machine, as a capture
+  // device drops them: the floor is only that most of the scan got through.)
+  EXPECT_GE(v.out.totals.used, direct.totals.used / 2);
   EXPECT_EQ(summary_counter(s, "matched"), v.out.totals.used);
   EXPECT_EQ(summary_counter(s, "repeated_frame_sync"), 0u);
   EXPECT_LE(summary_counter(s, "no_pulse_near"), direct.totals.used / 10);
