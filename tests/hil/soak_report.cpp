@@ -218,31 +218,8 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
            " out of order",
        "received >= published, 0 out of order",
        "batches published after a run's last status (before its kill) may add to received"});
-  // Publishing again after the kill: the first status of the new run.
-  for (double t_restart : r.restart_spawn_s) {
-    double first = NAN;
-    prev_in = -1;
-    for (const auto& s : status) {
-      const double in = s.v.at("frames_in");
-      if (s.t > t_restart && prev_in >= 0 && in < prev_in) {
-        first = s.t;
-        break;
-      }
-      prev_in = in;
-    }
-    // A batch received after the restart is the stronger evidence of publishing.
-    c.push_back({"publishing_within_2_s_of_restart",
-                 std::isfinite(first) && first - t_restart <= 2.0,
-                 fmt(first - t_restart) + " s to the first status of the new run", "<= 2 s",
-                 "restarted at " + fmt(t_restart) + " s"});
-  }
-  c.push_back({"zero_heap_allocations_in_steady_state_stages", false, "not measured here", "0",
-               "the soak does not count allocations yet; tests/alloc proves it per stage on the "
-               "simulator path",
-               false});
-
   // Latency: capture to receipt in the steady headset, outside and during the fault windows.
-  std::vector<double> lat_all, lat_calm, lat_fault, lat_t;
+  std::vector<double> lat_all, lat_calm, lat_fault, lat_t, lat_rx_t;
   {
     std::ifstream f(r.out_dir + "/headset-steady/latency.csv");
     std::string line;
@@ -254,9 +231,40 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
       const double ms = static_cast<double>(rx - cap) * 1e-6;
       const double t = static_cast<double>(cap) * 1e-9 - wall0;
       lat_all.push_back(ms), lat_t.push_back(t);
+      lat_rx_t.push_back(static_cast<double>(rx) * 1e-9 - wall0);
       (in_fault(t) ? lat_fault : lat_calm).push_back(ms);
     }
   }
+  // Publishing again after the kill: the first frame batch the steady headset received after
+  // the restart (nothing is published between the kill and the restart), and the first status
+  // sample of the new run.
+  for (double t_restart : r.restart_spawn_s) {
+    double first_status = NAN, first_batch = NAN;
+    prev_in = -1;
+    for (const auto& s : status) {
+      const double in = s.v.at("frames_in");
+      if (s.t > t_restart && prev_in >= 0 && in < prev_in) {
+        first_status = s.t;
+        break;
+      }
+      prev_in = in;
+    }
+    for (double t : lat_rx_t)
+      if (t > t_restart) {
+        first_batch = t;
+        break;
+      }
+    c.push_back({"publishing_within_2_s_of_restart",
+                 std::isfinite(first_batch) && first_batch - t_restart <= 2.0,
+                 fmt(first_batch - t_restart) + " s to the first frame batch at the headset (" +
+                     fmt(first_status - t_restart) + " s to the first status)",
+                 "<= 2 s", "restarted at " + fmt(t_restart) + " s"});
+  }
+  c.push_back({"zero_heap_allocations_in_steady_state_stages", false, "not measured here", "0",
+               "the soak does not count allocations yet; tests/alloc proves it per stage on the "
+               "simulator path",
+               false});
+
   const LatencyStats la = stats_of(lat_all), lc = stats_of(lat_calm), lf = stats_of(lat_fault);
 
   // Cyclictest: the scheduling-jitter floor of the machine.
