@@ -5,3 +5,11 @@ target_include_directories(echosight-hil-soak PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(echosight-hil-soak PRIVATE echosight_core CLI11::CLI11)
 add_dependencies(echosight-hil-soak echosightd echosight-headset echosight-bridge-sim
                  echosight-sim-video)
+# The allocation counter the soak preloads into echosightd (alloc_count_preload.cpp). Not in
+# sanitizer builds: their runtimes own malloc.
+if(NOT ECHOSIGHT_SANITIZE)
+  add_library(echosight_alloc_count SHARED alloc_count_preload.cpp)
+  set_target_properties(echosight_alloc_count PROPERTIES UNITY_BUILD OFF)
+  target_link_libraries(echosight_alloc_count PRIVATE ${CMAKE_DL_LIBS} Threads::Threads)
+  add_dependencies(echosight-hil-soak echosight_alloc_count)
+endif()

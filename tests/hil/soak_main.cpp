@@ -64,7 +64,8 @@ void write_rig_config(const std::string& path, const std::string& fifo, int doma
     << "[poses]\nsource = \"can\"\npath = \"fd:3\"\ncan_capture_latency_s = 0.005\n"
     << "[dds]\nenabled = true\ndomain_id = " << domain << "\n"
     << "[inference]\nenabled = " << (inference ? "true" : "false") << "\nweights = \"" << weights
-    << "\"\ncycle_period_s = 1.0\nbudget_s = " << budget_s << "\n"
+    << "\"\ncycle_period_s = 1.0\nbudget_s = " << budget_s
+    << "\n"
     // A bounded map (49k voxels) that fills within the warm-up: after that, memory must not
     // grow at all, which a map still growing into new ground would hide.
     << "[voxel]\ncapacity = 65536\n"
@@ -204,14 +205,25 @@ int main(int argc, char** argv) {
   std::vector<std::string> denv = dds_env;
   denv.push_back("NOTIFY_SOCKET=" + out + "/notify.sock");
   denv.push_back("WATCHDOG_USEC=2000000");
+  // The allocation counter (tests/hil/alloc_count_preload.cpp), where the build has it.
+  const std::string alloc_lib = build + "/tests/hil/libechosight_alloc_count.so";
+  rec.alloc_counted = fs::exists(alloc_lib);
+  if (rec.alloc_counted) {
+    denv.push_back("LD_PRELOAD=" + alloc_lib);
+    denv.push_back("ECHOSIGHT_ALLOC_WARMUP_S=20");
+  }
   auto start_daemon = [&](int run) {
+    std::vector<std::string> env = denv;
+    if (rec.alloc_counted)
+      env.push_back("ECHOSIGHT_ALLOC_REPORT=" + out + "/daemon-run-" + std::to_string(run) +
+                    ".alloc");
     int pair[2];
     if (::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, pair) != 0)
       throw std::runtime_error("socketpair");
     relay.attach_host(pair[1]);
     RigProcess d({build + "/echosightd", "--config", cfg, "--out",
                   out + "/daemon-run-" + std::to_string(run), "-q"},
-                 out + "/daemon-run-" + std::to_string(run) + ".log", denv, pair[0]);
+                 out + "/daemon-run-" + std::to_string(run) + ".log", env, pair[0]);
     ::close(pair[0]);
     ++rec.daemon_starts;
     return d;
@@ -303,6 +315,7 @@ int main(int argc, char** argv) {
   rec.final_daemon_rc = daemon.wait(30);
   rec.final_stop_in_time = rec.final_daemon_rc >= 0;
   const std::string last_dir = out + "/daemon-run-" + std::to_string(run);
+  rec.final_alloc_report = last_dir + ".alloc";
   if (fs::exists(last_dir)) {
     fs::remove_all(out + "/daemon");
     fs::rename(last_dir, out + "/daemon");

@@ -260,10 +260,38 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
                      fmt(first_status - t_restart) + " s to the first status)",
                  "<= 2 s", "restarted at " + fmt(t_restart) + " s"});
   }
-  c.push_back({"zero_heap_allocations_in_steady_state_stages", false, "not measured here", "0",
-               "the soak does not count allocations yet; tests/alloc proves it per stage on the "
-               "simulator path",
-               false});
+  // Heap allocations after the warm-up, per thread of the final run (alloc_count_preload.cpp).
+  // The steady-state stages must allocate nothing; the grabber's OpenCV / FFmpeg decoder does
+  // (documented), and the other threads (DDS, inference, main) are reported for information.
+  std::vector<std::pair<std::string, std::uint64_t>> allocs;
+  bool alloc_read = false;
+  if (r.alloc_counted) {
+    std::ifstream f(r.final_alloc_report);
+    alloc_read = f.good();
+    for (std::string line; std::getline(f, line);) {
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream in(line);
+      std::string name;
+      unsigned long long n = 0, bytes = 0;
+      if (in >> name >> n >> bytes) allocs.emplace_back(name, n);
+    }
+  }
+  std::uint64_t stage_allocs = 0;
+  std::string alloc_detail;
+  for (const auto& [name, n] : allocs) {
+    for (const char* st : {"es-pose", "es-sync", "es-echo", "es-backproj", "es-hash"})
+      if (name == st) stage_allocs += n;
+    alloc_detail += (alloc_detail.empty() ? "" : ", ") + name + " " + std::to_string(n);
+  }
+  if (alloc_read)
+    c.push_back({"zero_heap_allocations_in_steady_state_stages", stage_allocs == 0,
+                 std::to_string(stage_allocs) + " in es-pose/sync/echo/backproj/hash",
+                 "0 after 20 s", "every thread of the final run: " + alloc_detail});
+  else
+    c.push_back({"zero_heap_allocations_in_steady_state_stages", false, "not measured", "0",
+                 r.alloc_counted ? "the final run wrote no allocation report"
+                                 : "no allocation counter in this build (sanitizer build?)",
+                 false});
 
   const LatencyStats la = stats_of(lat_all), lc = stats_of(lat_calm), lf = stats_of(lat_fault);
 
