@@ -5,7 +5,9 @@
 // (operator new goes through malloc in libstdc++). Each thread, once the warm-up
 // (ECHOSIGHT_ALLOC_WARMUP_S, default 20 s after load) is over, takes a slot and counts there;
 // the slot keeps the thread's name (pthread_setname_np: the stage threads are es-*). At exit the
-// slots are written to ECHOSIGHT_ALLOC_REPORT as "name count bytes" lines. A process killed
+// slots are written to ECHOSIGHT_ALLOC_REPORT as "name count bytes" lines, after a
+// "# counted_s S" line (how long the count ran: 0 when the process ended within the warm-up,
+// so that an empty report is not mistaken for zero allocations). A process killed
 // with SIGKILL writes nothing.
 #include <dlfcn.h>
 #include <pthread.h>
@@ -101,7 +103,9 @@ __attribute__((destructor)) void on_unload() {
   if (!path) return;
   in_hook = true;
   if (std::FILE* f = std::fopen(path, "w")) {
+    const double counted_s = static_cast<double>(now_ns() - t_load_ns) * 1e-9 - warmup_s;
     std::fprintf(f, "# thread allocations bytes (after %.0f s of warm-up)\n", warmup_s);
+    std::fprintf(f, "# counted_s %.1f\n", counted_s > 0 ? counted_s : 0.0);
     const int n = std::min(used_slots.load(), kSlots);
     for (int i = 0; i < n; ++i)
       std::fprintf(f, "%s %llu %llu\n", slots[i].name[0] ? slots[i].name : "?",

@@ -265,10 +265,12 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
   // (documented), and the other threads (DDS, inference, main) are reported for information.
   std::vector<std::pair<std::string, std::uint64_t>> allocs;
   bool alloc_read = false;
+  double counted_s = 0;
   if (r.alloc_counted) {
     std::ifstream f(r.final_alloc_report);
     alloc_read = f.good();
     for (std::string line; std::getline(f, line);) {
+      if (line.rfind("# counted_s ", 0) == 0) counted_s = std::atof(line.c_str() + 12);
       if (line.empty() || line[0] == '#') continue;
       std::istringstream in(line);
       std::string name;
@@ -283,10 +285,13 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
       if (name == st) stage_allocs += n;
     alloc_detail += (alloc_detail.empty() ? "" : ", ") + name + " " + std::to_string(n);
   }
+  // At least 10 s counted: an empty count of a run that ended in its warm-up proves nothing.
   if (alloc_read)
-    c.push_back({"zero_heap_allocations_in_steady_state_stages", stage_allocs == 0,
-                 std::to_string(stage_allocs) + " in es-pose/sync/echo/backproj/hash",
-                 "0 after 20 s", "every thread of the final run: " + alloc_detail});
+    c.push_back({"zero_heap_allocations_in_steady_state_stages",
+                 stage_allocs == 0 && counted_s >= 10,
+                 std::to_string(stage_allocs) + " in es-pose/sync/echo/backproj/hash over " +
+                     fmt(counted_s) + " s",
+                 "0 after 20 s, over >= 10 s", "every thread of the final run: " + alloc_detail});
   else
     c.push_back({"zero_heap_allocations_in_steady_state_stages", false, "not measured", "0",
                  r.alloc_counted ? "the final run wrote no allocation report"
