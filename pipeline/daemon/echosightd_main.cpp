@@ -59,8 +59,12 @@ void reload_config(const std::string& path, seg::SegmentationOutput* seg) {
   if (seg) {
     const double before = seg->worker().budget_s();
     seg->worker().set_budget_s(r.config.inference.budget_s);
-    std::fprintf(stderr, "echosightd: SIGHUP: %s: inference.budget_s %g -> %g\n", path.c_str(),
-                 before, r.config.inference.budget_s);
+    const StageCounters& c = seg->worker().counters();
+    std::fprintf(stderr,
+                 "echosightd: SIGHUP: %s: inference.budget_s %g -> %g (after %llu cycles, %llu "
+                 "published)\n",
+                 path.c_str(), before, r.config.inference.budget_s,
+                 static_cast<unsigned long long>(c.in()), static_cast<unsigned long long>(c.out()));
   } else {
     std::fprintf(stderr, "echosightd: SIGHUP: %s: nothing to apply (inference is off)\n",
                  path.c_str());

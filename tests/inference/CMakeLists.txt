@@ -12,7 +12,8 @@ target_compile_definitions(echosight_inference_tests PRIVATE
                            ECHOSIGHT_EVAL_TOOL="$<TARGET_FILE:echosight-eval-seg>"
                            ECHOSIGHTD_PATH="$<TARGET_FILE:echosightd>"
                            ECHOSIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-                           ECHOSIGHT_DDS_PROFILE="${ECHOSIGHT_DDS_LOOPBACK_PROFILE}")
+                           ECHOSIGHT_DDS_PROFILE="${ECHOSIGHT_DDS_LOOPBACK_PROFILE}"
+                           ECHOSIGHT_SANITIZER_RUN=$<BOOL:${ECHOSIGHT_SANITIZER_RUN}>)
 add_dependencies(echosight_inference_tests echosight-seg-dataset echosight-eval-seg echosightd)
 gtest_discover_tests(echosight_inference_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 if(_es_torch)

@@ -255,8 +255,8 @@ TEST(SegmentationWorkerDaemon, SighupAppliesANewBudget) {
   };
   write_cfg("budget_s = 10");
   const std::string cmd = std::string("exec ") + ECHOSIGHTD_PATH + " --config " + cfg.string() +
-                          " -q --no-realtime --duration 5 --out " + (dir / "out").string() + " > " +
-                          (dir / "log.txt").string() + " 2>&1";
+                          " -q --no-realtime --duration 12 --out " + (dir / "out").string() +
+                          " > " + (dir / "log.txt").string() + " 2>&1";
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
@@ -274,7 +274,8 @@ TEST(SegmentationWorkerDaemon, SighupAppliesANewBudget) {
     if (blocked & (1ULL << (SIGHUP - 1))) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(2000));
+  // Cycles at the first budget before it changes (a sanitizer build starts and runs slowly).
+  std::this_thread::sleep_for(std::chrono::milliseconds(ECHOSIGHT_SANITIZER_RUN ? 6000 : 2000));
   write_cfg("budget_s = 0.0001");
   ASSERT_EQ(::kill(pid, SIGHUP), 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
@@ -285,7 +286,7 @@ TEST(SegmentationWorkerDaemon, SighupAppliesANewBudget) {
   const std::string log = slurp(dir / "log.txt");
   const std::string js = slurp(dir / "out" / "summary.json");
   ASSERT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << log;
-  EXPECT_NE(log.find("SIGHUP: " + cfg.string() + ": inference.budget_s 10 -> 0.0001"),
+  EXPECT_NE(log.find("SIGHUP: " + cfg.string() + ": inference.budget_s 10 -> 0.0001 (after "),
             std::string::npos)
       << log;
   EXPECT_NE(log.find("budget_seconds"), std::string::npos) << log;
