@@ -74,6 +74,20 @@ std::vector<const Stage*> Pipeline::stages() const {
 }
 
 void Pipeline::start() {
+  // The counter board first: the extra stages (the DDS publisher reads it) start below.
+  std::vector<const Stage*> all = this->stages();
+  for (const auto& e : extra_stages_) all.push_back(e.first);
+  for (const Stage* st : all) {
+    const StageCounters& c = st->counters();
+    board_stages_.push_back({st, board_.size()});
+    for (int i = 0; i < c.reason_count(); ++i)
+      board_.add(std::string(c.name()) + "." + c.reason_name(i));
+  }
+  board_frames_first_ = board_.size();
+  for (const auto& [name, v] : frames_->source_counters()) board_.add("frames." + name), ++board_frames_n_;
+  board_poses_first_ = board_.size();
+  for (const auto& [name, v] : poses_->source_counters()) board_.add("poses." + name), ++board_poses_n_;
+  sample_counters();
   Stage* stages[] = {grabber_.get(),    pose_reader_.get(), synchronizer_.get(),
                      echo_stage_.get(), back_stage_.get(),  hash_stage_.get()};
   for (std::size_t i = 0; i < std::size(stages); ++i) {
@@ -88,19 +102,6 @@ void Pipeline::start() {
     extra_runners_.push_back(std::make_unique<StageRunner>(stage, s));
     extra_runners_.back()->start();
   }
-  std::vector<const Stage*> all = this->stages();
-  for (const auto& e : extra_stages_) all.push_back(e.first);
-  for (const Stage* st : all) {
-    const StageCounters& c = st->counters();
-    board_stages_.push_back({st, board_.size()});
-    for (int i = 0; i < c.reason_count(); ++i)
-      board_.add(std::string(c.name()) + "." + c.reason_name(i));
-  }
-  board_frames_first_ = board_.size();
-  for (const auto& [name, v] : frames_->source_counters()) board_.add("frames." + name), ++board_frames_n_;
-  board_poses_first_ = board_.size();
-  for (const auto& [name, v] : poses_->source_counters()) board_.add("poses." + name), ++board_poses_n_;
-  sample_counters();
   for (auto it = runners_.rbegin(); it != runners_.rend(); ++it) (*it)->start();
 }
 
