@@ -139,3 +139,15 @@ TEST(Config, BrokenInferenceKeysNameTheKey) {
   EXPECT_TRUE(any_contains(r.errors, "inference.roi_min_m")) << joined(r.errors);
   EXPECT_TRUE(any_contains(r.errors, "inference.min_region_points")) << joined(r.errors);
 }
+
+// The live-capture keys: out of range or of the wrong type, each named with its file line.
+TEST(Config, CaptureKeysOutOfRangeAreNamed) {
+  const ConfigResult r = load_config(
+      write_temp("es_cfg_capture.toml",
+                 "[frames]\nstream_reconnect_s = 0\n[poses]\ncan_capture_latency_s = \"soon\"\n"));
+  std::string all;
+  for (const auto& e : r.errors) all += e + "\n";
+  EXPECT_NE(all.find("frames.stream_reconnect_s"), std::string::npos) << all;
+  EXPECT_NE(all.find("poses.can_capture_latency_s"), std::string::npos) << all;
+  EXPECT_NE(all.find(":2:"), std::string::npos) << all;
+}

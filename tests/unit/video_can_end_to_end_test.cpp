@@ -188,3 +188,20 @@ TEST(VideoCanEndToEnd, CaptureFaultsAreCountedAndTheCloudStaysClean) {
   const test::CloudDiff d = test::compare_clouds(direct, v.out);
   EXPECT_LE(static_cast<double>(d.missing), 1e-3 * static_cast<double>(direct.voxels.size()));
 }
+
+TEST(VideoCanEndToEnd, SimVideoRefusesABadFaultWithItsName) {
+  const std::string log = testing::TempDir() + "/sim_video_bad_fault.log";
+  for (const char* bad : {"nonsense@1", "stall@-1", "double@2:x", "torn"}) {
+    const std::string cmd = std::string(ECHOSIGHT_SIM_VIDEO_PATH) + " --out " + testing::TempDir() +
+                            "/unused.y4m --fault '" + bad + "' > " + log + " 2>&1";
+    const int st = std::system(cmd.c_str());
+    ASSERT_TRUE(WIFEXITED(st)) << bad;
+    EXPECT_EQ(WEXITSTATUS(st), 2) << bad;
+    std::FILE* f = std::fopen(log.c_str(), "r");
+    char buf[512] = {};
+    const std::size_t n = f ? std::fread(buf, 1, sizeof buf - 1, f) : 0;
+    if (f) std::fclose(f);
+    EXPECT_NE(std::string(buf, n).find(std::string("\"") + bad + "\""), std::string::npos)
+        << bad << ": " << std::string(buf, n);
+  }
+}
