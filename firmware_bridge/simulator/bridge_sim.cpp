@@ -6,41 +6,32 @@
 
 #include "host/candump_log.h"
 #include "host/socketcan.h"
+#include "runtime/timed_spec.h"
 
 namespace echosight::can {
 
 bool parse_scheduled_fault(const std::string& s, ScheduledFault* out, std::string* error) {
-  const std::size_t at = s.find('@');
-  if (at == std::string::npos) {
-    *error = "fault \"" + s + "\": expected NAME@SECONDS[:ARG]";
+  TimedSpec spec;
+  if (!parse_timed_spec(s, &spec, error)) {
+    *error = "fault " + *error;
     return false;
   }
-  const std::string name = s.substr(0, at);
-  if (!parse_fault(name.c_str(), &out->fault)) {
-    *error = "fault \"" + s + "\": unknown fault \"" + name +
+  if (!parse_fault(spec.name.c_str(), &out->fault)) {
+    *error = "fault \"" + s + "\": unknown fault \"" + spec.name +
              "\" (bad_crc, repeat_counter, skip_counter, short_dlc, unknown_id, error_frame, "
              "bus_off, clock_step, silence)";
     return false;
   }
-  const std::string rest = s.substr(at + 1);
-  const std::size_t colon = rest.find(':');
-  try {
-    std::size_t used = 0;
-    const std::string ts = rest.substr(0, colon);
-    out->t_s = std::stod(ts, &used);
-    if (used != ts.size() || !(out->t_s >= 0)) throw std::invalid_argument("t");
-    out->arg = 1;
-    if (out->fault == Fault::kBusOff || out->fault == Fault::kSilence) out->arg = 500'000;
-    if (out->fault == Fault::kClockStep) out->arg = 100'000;
-    if (colon != std::string::npos) {
-      const std::string as = rest.substr(colon + 1);
-      out->arg = std::stoll(as, &used);
-      if (used != as.size()) throw std::invalid_argument("arg");
-    }
-  } catch (const std::exception&) {
-    *error = "fault \"" + s + "\": time and argument must be numbers";
+  out->t_s = spec.t_s;
+  out->arg = 1;
+  if (out->fault == Fault::kBusOff || out->fault == Fault::kSilence) out->arg = 500'000;
+  if (out->fault == Fault::kClockStep) out->arg = 100'000;
+  double arg = 0;
+  if (spec.arg && (!parse_spec_number(*spec.arg, &arg) || arg != std::floor(arg))) {
+    *error = "fault \"" + s + "\": the argument must be a whole number";
     return false;
   }
+  if (spec.arg) out->arg = static_cast<long long>(arg);
   return true;
 }
 

@@ -189,6 +189,7 @@ void read_dds(ConfigReader& r, Config* c, const std::string& dir) {
   r.get("dds.frame_points_history", &c->dds.frame_points_history, 1, 100000);
   r.get("dds.tap_depth", &c->dds.tap_depth, 2, 4096);
   r.get("dds.match_wait_s", &c->dds.match_wait_s, 0, 600);
+  r.get("dds.frame_trace", &c->dds.frame_trace);
   r.get("dds.security", &c->dds.security);
   r.get("dds.security_dir", &c->dds.security_dir);
   r.get("dds.security_identity", &c->dds.security_identity);
@@ -272,6 +273,7 @@ ConfigResult load_config(const std::string& path) {
   r.get("run.realtime_playback", &c.run.realtime_playback);
   r.get("run.duration_s", &c.run.duration_s, 0, 1e7);
   r.get("run.lock_memory", &c.run.lock_memory);
+  r.get("run.heap_reserve_mib", &c.run.heap_reserve_mib, 0, 4096);
   r.get("run.progress", &c.run.progress);
 
   r.get("frames.source", &c.frames.source, {"sim", "mha", "folder", "video"});

@@ -24,19 +24,20 @@ struct Config {
     bool realtime_playback = true;  // replays play at their recorded rate (false: --fast)
     double duration_s = 0;          // stop after this long; 0 = at the end of the source
     bool lock_memory = true;        // mlockall when permitted
+    double heap_reserve_mib = 16;   // with lock_memory: free heap kept ahead for transient peaks
     bool progress = true;           // progress line on stderr
   } run;
 
   struct Frames {
-    std::string source = "sim";  // sim | mha | folder | video
-    std::string path;            // .mha file, image folder, video file, FIFO or /dev/videoN
+    std::string source = "sim";       // sim | mha | folder | video
+    std::string path;                 // .mha file, image folder, video file, FIFO or /dev/videoN
     double stream_reconnect_s = 2.0;  // video on a FIFO: wait this long for a writer
   } frames;
 
   struct Poses {
     std::string source = "sim";  // sim | csv | mha | rtde | can | candump
-    std::string path;            // pose CSV, .mha (mha: defaults to frames.path), rtde://HOST[:PORT],
-                                 // can: interface ("can0") or "fd:N"; candump: log file
+    std::string path;  // pose CSV, .mha (mha: defaults to frames.path), rtde://HOST[:PORT],
+                       // can: interface ("can0") or "fd:N"; candump: log file
     std::string mha_tool = "ProbeToTracker";
     std::string mha_reference = "ReferenceToTracker";  // "" = tool transform as is
     // rtde (docs/ur-rtde.md): parsed from path.
@@ -46,12 +47,12 @@ struct Config {
     double rtde_stall_timeout_s = 1.0;
     double rtde_connect_timeout_s = 2.0;
     // can / candump (docs/can-protocol.md).
-    double can_stall_timeout_s = 1.0;   // no frame for this long: counted as a silence
-    double can_trigger_wait_s = 0.2;    // how long a frame waits for its frame-sync pulse
-    double can_startup_timeout_s = 3.0; // clock samples and the first pulse must arrive by then
-    double can_capture_latency_s = 0;   // live video: frame-sync pulse to frame arrival
-    int can_bitrate = 0;        // can: the interface's nominal bit rate must be this (0: unchecked)
-    int can_data_bitrate = 0;   // can: its CAN FD data-phase bit rate must be this (0: unchecked)
+    double can_stall_timeout_s = 1.0;    // no frame for this long: counted as a silence
+    double can_trigger_wait_s = 0.2;     // how long a frame waits for its frame-sync pulse
+    double can_startup_timeout_s = 3.0;  // clock samples and the first pulse must arrive by then
+    double can_capture_latency_s = 0;    // live video: frame-sync pulse to frame arrival
+    int can_bitrate = 0;       // can: the interface's nominal bit rate must be this (0: unchecked)
+    int can_data_bitrate = 0;  // can: its CAN FD data-phase bit rate must be this (0: unchecked)
   } poses;
 
   FanGeometry fan;
@@ -87,10 +88,11 @@ struct Config {
     double scene_rate_hz = 1.0;   // full voxel-map snapshots per second (0: only the final one)
     double status_rate_hz = 1.0;  // rt/echosight/status
     int frame_points_history = 64;
-    int tap_depth = 64;           // batches between the voxel hash stage and the publisher
-    double match_wait_s = 0;      // at start-up, wait this long for a frame-points reader
-    bool security = false;        // require DDS Security (docs/dds-security.md)
-    std::string security_dir;     // identity folder made by scripts/dds-security-setup
+    int tap_depth = 64;        // batches between the voxel hash stage and the publisher
+    double match_wait_s = 0;   // at start-up, wait this long for a frame-points reader
+    bool frame_trace = false;  // also publish rt/echosight/frame_trace (stage stamps per frame)
+    bool security = false;     // require DDS Security (docs/dds-security.md)
+    std::string security_dir;  // identity folder made by scripts/dds-security-setup
     std::string security_identity = "daemon";
     // Not in the thread table (that lists the pipeline's own stages): [threads.dds_publisher].
     ThreadSpec thread{"es-dds", 1, false, 20};
@@ -100,9 +102,9 @@ struct Config {
   // default: it needs a weight file.
   struct Inference {
     bool enabled = false;
-    std::string weights;             // .esw file (inference/weights/); relative to the config
-    double cycle_period_s = 0.5;     // one segmentation cycle started per period
-    double budget_s = 0.25;          // a cycle longer than this is a miss: counted, not published
+    std::string weights;              // .esw file (inference/weights/); relative to the config
+    double cycle_period_s = 0.5;      // one segmentation cycle started per period
+    double budget_s = 0.25;           // a cycle longer than this is a miss: counted, not published
     double roi_min_m[3] = {0, 0, 0};  // region of interest, base frame; min == max: whole map
     double roi_max_m[3] = {0, 0, 0};
     long long max_region_points = 50000;  // voxels beyond this are left out (counted)

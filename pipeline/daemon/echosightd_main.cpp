@@ -154,6 +154,8 @@ int main(int argc, char** argv) {
     cfg.dds.domain_id = dds_domain;
   }
   const bool realtime = cfg.run.realtime_playback && !no_realtime;
+  // Before the sources and DDS start their threads (each would get its own malloc arena).
+  if (realtime && cfg.run.lock_memory) configure_allocator_for_realtime(cfg.run.heap_reserve_mib);
 
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);

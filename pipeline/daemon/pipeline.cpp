@@ -4,6 +4,7 @@
 #include <cinttypes>
 
 #include "output/json_writer.h"
+#include "runtime/process_memory.h"
 
 namespace echosight {
 
@@ -84,9 +85,14 @@ void Pipeline::start() {
       board_.add(std::string(c.name()) + "." + c.reason_name(i));
   }
   board_frames_first_ = board_.size();
-  for (const auto& [name, v] : frames_->source_counters()) board_.add("frames." + name), ++board_frames_n_;
+  for (const auto& [name, v] : frames_->source_counters())
+    board_.add("frames." + name), ++board_frames_n_;
   board_poses_first_ = board_.size();
-  for (const auto& [name, v] : poses_->source_counters()) board_.add("poses." + name), ++board_poses_n_;
+  for (const auto& [name, v] : poses_->source_counters())
+    board_.add("poses." + name), ++board_poses_n_;
+  board_memory_first_ = board_.add("process.rss_kib");
+  board_.add("process.heap_in_use_kib");
+  board_.add("process.heap_free_kib");
   sample_counters();
   Stage* stages[] = {grabber_.get(),    pose_reader_.get(), synchronizer_.get(),
                      echo_stage_.get(), back_stage_.get(),  hash_stage_.get()};
@@ -120,6 +126,15 @@ void Pipeline::sample_counters() {
   const auto pc = poses_->source_counters();
   for (int i = 0; i < board_poses_n_ && i < static_cast<int>(pc.size()); ++i)
     board_.set(board_poses_first_ + i, pc[static_cast<std::size_t>(i)].second);
+  // Memory once a second: walking the malloc arenas takes their locks.
+  const TimeNs now = monotonic_ns();
+  if (board_memory_first_ >= 0 && now >= next_memory_ns_) {
+    const ProcessMemory m = sample_process_memory();
+    board_.set(board_memory_first_, m.rss_kib);
+    board_.set(board_memory_first_ + 1, m.heap_in_use_kib);
+    board_.set(board_memory_first_ + 2, m.heap_free_kib);
+    next_memory_ns_ = now + kNsPerSecond;
+  }
 }
 
 SpscRing<PointBatchMsg>* Pipeline::add_points_tap(std::size_t depth) {
@@ -134,7 +149,9 @@ VoxelSnapshotExchange* Pipeline::add_snapshot_exchange() {
   return exchanges_.back().get();
 }
 
-void Pipeline::add_stage(Stage* stage, const ThreadSpec& spec) { extra_stages_.emplace_back(stage, spec); }
+void Pipeline::add_stage(Stage* stage, const ThreadSpec& spec) {
+  extra_stages_.emplace_back(stage, spec);
+}
 
 void Pipeline::add_summary_section(std::string key, std::function<std::string()> json) {
   summary_sections_.emplace_back(std::move(key), std::move(json));
@@ -154,9 +171,11 @@ const Stage* Pipeline::stalled_stage(TimeNs now, TimeNs max_age_ns) const noexce
     const TimeNs last = s->last_step_ns.load(std::memory_order_relaxed);
     return last != 0 && now - last > max_age_ns;
   };
-  for (const Stage* s : {static_cast<const Stage*>(grabber_.get()), static_cast<const Stage*>(pose_reader_.get()),
-                         static_cast<const Stage*>(synchronizer_.get()), static_cast<const Stage*>(echo_stage_.get()),
-                         static_cast<const Stage*>(back_stage_.get()), static_cast<const Stage*>(hash_stage_.get())})
+  for (const Stage* s :
+       {static_cast<const Stage*>(grabber_.get()), static_cast<const Stage*>(pose_reader_.get()),
+        static_cast<const Stage*>(synchronizer_.get()),
+        static_cast<const Stage*>(echo_stage_.get()), static_cast<const Stage*>(back_stage_.get()),
+        static_cast<const Stage*>(hash_stage_.get())})
     if (stalled(s)) return s;
   for (const auto& e : extra_stages_)
     if (stalled(e.first)) return e.first;

@@ -19,9 +19,9 @@
 #include <vector>
 
 #include "config/config.h"
-#include "runtime/counter_board.h"
 #include "echo/back_projector.h"
 #include "echo/echo_filter.h"
+#include "runtime/counter_board.h"
 #include "runtime/frame_pool.h"
 #include "runtime/stage_runner.h"
 #include "stages/back_projector_stage.h"
@@ -135,6 +135,8 @@ class Pipeline {
   };
   std::vector<BoardStage> board_stages_;
   int board_frames_first_ = 0, board_frames_n_ = 0, board_poses_first_ = 0, board_poses_n_ = 0;
+  int board_memory_first_ = -1;  // process.rss_kib, heap_in_use_kib, heap_free_kib
+  TimeNs next_memory_ns_ = 0;
   std::vector<std::unique_ptr<StageRunner>> extra_runners_;
   std::vector<std::pair<std::string, std::function<std::string()>>> summary_sections_;
 };

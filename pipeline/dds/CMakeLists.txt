@@ -21,7 +21,8 @@ find_path(ECHOSIGHT_DDS_SECURITY_PLUGIN_DIR libdds_security_auth.so
                 /usr/lib/x86_64-linux-gnu/libddsc0debian
           DOC "folder of libdds_security_{auth,crypto,ac}.so")
 
-add_library(echosight_dds STATIC dds_publisher_stage.cpp dds_output.cpp dds_security.cpp)
+add_library(echosight_dds STATIC dds_publisher_stage.cpp dds_output.cpp dds_security.cpp
+                                 headset/frame_trace_join.cpp)
 target_include_directories(echosight_dds PUBLIC ${CMAKE_SOURCE_DIR}/pipeline)
 target_link_libraries(echosight_dds PUBLIC echosight_core echosight_types)
 target_compile_definitions(echosight_dds PRIVATE

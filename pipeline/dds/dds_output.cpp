@@ -13,6 +13,7 @@ DdsOutput::DdsOutput(const Config& config, Pipeline* pipeline) : pipeline_(pipel
   p.scene_rate_hz = config.dds.scene_rate_hz;
   p.status_rate_hz = config.dds.status_rate_hz;
   p.frame_points_history = config.dds.frame_points_history;
+  p.frame_trace = config.dds.frame_trace;
   p.tap_depth = config.dds.tap_depth;
   p.security = config.dds.security;
   p.security_dir = config.dds.security_dir;

@@ -71,6 +71,11 @@ DdsPublisherStage::DdsPublisherStage(const DdsPublisherParams& params, Pipeline*
       scene_period_ns_(params.scene_rate_hz > 0 ? ns_from_seconds(1.0 / params.scene_rate_hz) : 0),
       status_period_ns_(ns_from_seconds(1.0 / std::max(params.status_rate_hz, 1e-3))) {
   tap_->attach(&doorbell(), nullptr);
+  if (params.frame_trace) {
+    trace_topic_ = Topic(participant_, &echosight_msg_dds__FrameTrace__desc, kFrameTraceTopic);
+    trace_writer_ = Writer<echosight_msg_dds__FrameTrace_>(
+        participant_, trace_topic_, frame_points_qos(params.frame_points_history));
+  }
   write_failed_ = counters_.add_reason("write_failed");
   init_cloud(&frame_msg_, kFramePointFields, frame_fields_, kFramePointStep);
   init_cloud(&scene_msg_, kScenePointFields, scene_fields_, kScenePointStep);
@@ -115,10 +120,13 @@ void DdsPublisherStage::publish_batch(const PointBatchMsg& b) noexcept {
   // PointXYZI is the frame layout: the ring slot is the sample's data, no copy.
   frame_msg_.data._buffer = reinterpret_cast<std::uint8_t*>(const_cast<PointXYZI*>(b.points));
   frame_msg_.data._length = frame_msg_.data._maximum = b.count * kFramePointStep;
+  // Stamped before the write: the reader may take the sample before dds_write returns here.
+  const TimeNs t_write = monotonic_ns();
   const dds_return_t rc = frame_writer_.write(frame_msg_);
   count_write(rc);
   if (rc == DDS_RETCODE_OK)
     batches_.store(batches_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+  if (trace_writer_) publish_trace(b, t_write);
 
   const Eigen::Isometry3d probe_to_base =
       isometry_from(b.tracked_to_base_position_m, b.tracked_to_base_xyzw) * probe_to_flange_;
@@ -128,6 +136,19 @@ void DdsPublisherStage::publish_batch(const PointBatchMsg& b) noexcept {
                              probe_to_base.translation().z()};
   pose_msg_.pose.orientation = {q.x(), q.y(), q.z(), q.w()};
   count_write(pose_writer_.write(pose_msg_));
+}
+
+void DdsPublisherStage::publish_trace(const PointBatchMsg& b, TimeNs t_write) noexcept {
+  trace_msg_.frame_seq = b.frame_seq;
+  trace_msg_.capture_ns = b.t_capture_ns;
+  trace_msg_.grabbed_ns = b.trace.grabbed_ns;
+  trace_msg_.synced_ns = b.trace.synced_ns;
+  trace_msg_.echoed_ns = b.trace.echoed_ns;
+  trace_msg_.projected_ns = b.trace.projected_ns;
+  trace_msg_.hashed_ns = b.trace.hashed_ns;
+  trace_msg_.write_ns = t_write;
+  trace_msg_.points = b.count;
+  count_write(trace_writer_.write(trace_msg_));
 }
 
 void DdsPublisherStage::publish_scene(const VoxelSnapshot& s) noexcept {
@@ -196,7 +217,8 @@ void DdsPublisherStage::publish_status(TimeNs now) noexcept {
   const CounterBoard& board = pipeline_->counter_board();
   const int nc = board.size();
   for (int i = 0; i < nc; ++i)
-    counter_status_[static_cast<std::size_t>(i)] = {const_cast<char*>(board.name(i)), board.value(i)};
+    counter_status_[static_cast<std::size_t>(i)] = {const_cast<char*>(board.name(i)),
+                                                    board.value(i)};
   status_msg_.counters._length = static_cast<std::uint32_t>(nc);
   count_write(status_writer_.write(status_msg_));
   statuses_.store(statuses_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);

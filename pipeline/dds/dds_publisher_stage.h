@@ -5,7 +5,8 @@
 // and counted as voxel_hash tap_full, acquisition never waits on DDS), and a voxel snapshot
 // exchange it asks for a copy of the map at dds.scene_rate_hz.
 // Per step, in order: one per-frame batch (PointCloud2 rt/echosight/frame_points, published
-// straight from the ring slot, plus the probe pose), else a due scene, else a due status (1 Hz).
+// straight from the ring slot, plus the probe pose and, with dds.frame_trace, its stage stamps),
+// else a due scene, else a due status (1 Hz).
 //
 // Allocation: our side allocates nothing after construction (every sample points into buffers
 // sized here from the config: the ring slot, the scene buffer for max_voxels, fixed stage/ring
@@ -31,6 +32,7 @@ struct DdsPublisherParams {
   double status_rate_hz = 1.0;
   int frame_points_history = 64;  // writer history (KEEP_LAST depth) of per-frame batches
   int tap_depth = 64;             // ring from the voxel hash stage, batches
+  bool frame_trace = false;       // rt/echosight/frame_trace after each batch
   bool security = false;          // DDS Security with the identity below (dds_security.h)
   std::string security_dir, security_identity = "daemon";
   std::size_t segmentation_points = 0;  // room of the segmentation topic's sample (0: none)
@@ -75,6 +77,7 @@ class DdsPublisherStage final : public Stage, public SegmentationSink {
 
  private:
   void publish_batch(const PointBatchMsg& b) noexcept;
+  void publish_trace(const PointBatchMsg& b, TimeNs t_write) noexcept;
   void publish_scene(const VoxelSnapshot& s) noexcept;
   void publish_scene_points(std::size_t n, TimeNs t_ns) noexcept;  // scene_points_[0, n)
   void publish_status(TimeNs now) noexcept;
@@ -90,10 +93,11 @@ class DdsPublisherStage final : public Stage, public SegmentationSink {
 
   Participant participant_;
   Topic frame_topic_, scene_topic_, pose_topic_, status_topic_, detected_topic_, completed_topic_,
-      segmentation_topic_;
+      segmentation_topic_, trace_topic_;
   Writer<sensor_msgs_msg_dds__PointCloud2_> frame_writer_, scene_writer_;
   Writer<geometry_msgs_msg_dds__PoseStamped_> pose_writer_;
   Writer<echosight_msg_dds__PipelineStatus_> status_writer_;
+  Writer<echosight_msg_dds__FrameTrace_> trace_writer_;  // only with params.frame_trace
   // detected_objects and segmentation: written by the segmentation worker (publish_segmentation);
   // completed_objects: a placeholder for the completion issue.
   Writer<echosight_msg_dds__DetectedObjects_> detected_writer_;
@@ -113,6 +117,7 @@ class DdsPublisherStage final : public Stage, public SegmentationSink {
   sensor_msgs_msg_dds__PointCloud2_ frame_msg_{};
   sensor_msgs_msg_dds__PointCloud2_ scene_msg_{};
   geometry_msgs_msg_dds__PoseStamped_ pose_msg_{};
+  echosight_msg_dds__FrameTrace_ trace_msg_{};
   echosight_msg_dds__PipelineStatus_ status_msg_{};
   std::unique_ptr<ScenePoint[]> scene_points_;
   std::size_t scene_capacity_ = 0;

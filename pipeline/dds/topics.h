@@ -18,6 +18,9 @@ inline constexpr const char* kCompletedObjectsTopic = "rt/echosight/completed_ob
 // The segmentation worker's labelled region (PointCloud2, x y z label): issue #6.
 inline constexpr const char* kSegmentationTopic = "rt/echosight/segmentation";
 
+// Per-frame stage stamps (FrameTrace_), with dds.frame_trace = true: latency by stage.
+inline constexpr const char* kFrameTraceTopic = "rt/echosight/frame_trace";
+
 inline constexpr const char* kBaseFrameId = "base";  // header.frame_id of everything we publish
 
 // Per-frame points: every batch to every reader that keeps up; depth bounds what a slow

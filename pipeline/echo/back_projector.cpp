@@ -48,7 +48,9 @@ std::uint32_t BackProjector::project(const EchoBatchMsg& batch, PointBatchMsg* o
   out->frame_seq = batch.frame_seq;
   out->t_capture_ns = batch.t_capture_ns;
   out->t_ready_ns = batch.t_ready_ns;
-  for (int i = 0; i < 3; ++i) out->tracked_to_base_position_m[i] = batch.tracked_to_base_position_m[i];
+  out->trace = batch.trace;
+  for (int i = 0; i < 3; ++i)
+    out->tracked_to_base_position_m[i] = batch.tracked_to_base_position_m[i];
   for (int i = 0; i < 4; ++i) out->tracked_to_base_xyzw[i] = batch.tracked_to_base_xyzw[i];
   return out->count;
 }

@@ -3,6 +3,7 @@
 // Producer: echo filter. Consumer: back-projector.
 #include <cstdint>
 
+#include "messages/frame_trace.h"
 #include "runtime/clock.h"
 
 namespace echosight {
@@ -21,6 +22,7 @@ struct EchoBatchMsg {
   std::uint64_t frame_seq = 0;
   TimeNs t_capture_ns = 0;
   TimeNs t_ready_ns = 0;
+  FrameTrace trace;  // stage hand-over stamps so far
   double tracked_to_base_position_m[3] = {0, 0, 0};
   double tracked_to_base_xyzw[4] = {0, 0, 0, 1};
   std::uint32_t count = 0;

@@ -18,6 +18,7 @@ struct PointBatchMsg {
   std::uint64_t frame_seq = 0;
   TimeNs t_capture_ns = 0;
   TimeNs t_ready_ns = 0;
+  FrameTrace trace;  // stage hand-over stamps so far
   // The tracked (flange) pose the points were projected with: the probe pose for the glasses.
   double tracked_to_base_position_m[3] = {0, 0, 0};
   double tracked_to_base_xyzw[4] = {0, 0, 0, 1};

@@ -21,8 +21,9 @@ const char* sync_drop_name(SyncDrop d);
 struct SyncedFrameMsg {
   static constexpr int kRingDepth = 8;  // default (config: rings.synced)
   FrameMsg frame;
-  TimeNs t_pose_ns = 0;   // frame time on the pose clock (t_capture + sync.time_offset_s)
-  TimeNs t_ready_ns = 0;  // when the frame and both bracketing poses were available
+  TimeNs t_pose_ns = 0;    // frame time on the pose clock (t_capture + sync.time_offset_s)
+  TimeNs t_ready_ns = 0;   // when the frame and both bracketing poses were available
+  TimeNs t_synced_ns = 0;  // when the synchronizer pushed this message (FrameTrace::synced_ns)
   SyncDrop drop = SyncDrop::kNone;
   double tracked_to_base_position_m[3] = {0, 0, 0};
   double tracked_to_base_xyzw[4] = {0, 0, 0, 1};

@@ -6,7 +6,8 @@
 // Names are registered once on the main thread before the stage threads start (they never
 // change after: their c_str() stays valid); values are refreshed by the main thread
 // (Pipeline::sample_counters, which may allocate: source counters come as vectors) and read
-// by any thread (relaxed atomics: each value is a monotonic counter on its own).
+// by any thread (relaxed atomics: each value stands on its own - a monotonic counter, or one of
+// the process.* memory gauges).
 #include <array>
 #include <atomic>
 #include <cstdint>

@@ -1,5 +1,6 @@
 #include "runtime/thread_spec.h"
 
+#include <malloc.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
@@ -49,6 +50,25 @@ ThreadApplyResult apply_to_current_thread(const ThreadSpec& spec) {
   }
   if (!r.warning.empty()) r.warning.resize(r.warning.size() - 2);
   return r;
+}
+
+void configure_allocator_for_realtime(double heap_reserve_mib) {
+  // Freed memory stays in the arenas for reuse, large chunks come from them too, and every
+  // thread shares one arena (the usual real-time Linux set-up alongside mlockall; glibc manual,
+  // "Malloc Tunable Parameters"). With pages locked, glibc returning memory (trimming an arena's
+  // top, unmapping a large chunk) and taking it back later only moves the resident set, each new
+  // chunk faulted in and locked afresh; unlocked, it costs page faults on the way back. With an
+  // arena per thread, memory one thread freed cannot serve another's transient peak (Cyclone's
+  // ~1.2 MB scene sample on a retransmit thread), so the arenas' sum creeps up. The threads that
+  // allocate in steady state (grabber decode, DDS, segmentation output) share its lock; the
+  // stage threads never take it (NoAllocation.*). The resident set then stops at one arena's
+  // high-water mark (docs/hil-soak.md, RSS), and the pad keeps that mark ahead of transient
+  // peaks: a peak that needs the heap to grow then finds the room already there, instead of
+  // growing it a little at some random later moment of a day-long run.
+  ::mallopt(M_TOP_PAD, static_cast<int>(heap_reserve_mib * 1024 * 1024));
+  ::mallopt(M_TRIM_THRESHOLD, -1);
+  ::mallopt(M_MMAP_MAX, 0);
+  ::mallopt(M_ARENA_MAX, 1);
 }
 
 std::string lock_memory() {

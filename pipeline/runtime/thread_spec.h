@@ -22,6 +22,11 @@ struct ThreadApplyResult {
 
 ThreadApplyResult apply_to_current_thread(const ThreadSpec& spec);
 
+// Malloc for a process that locks its memory: no trimming, no mmap'd chunks, one arena (freed
+// memory stays for reuse by any thread), and each heap growth padded by heap_reserve_mib. Call
+// before any other thread starts (arenas are made per thread on first use).
+void configure_allocator_for_realtime(double heap_reserve_mib);
+
 // mlockall(MCL_CURRENT | MCL_FUTURE): keeps the pipeline's pages resident so a page fault never
 // stalls a stage. Returns an empty string or why it was not permitted.
 std::string lock_memory();

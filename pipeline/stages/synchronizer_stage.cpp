@@ -119,6 +119,7 @@ bool SynchronizerStage::emit(const FrameMsg& f, TimeNs t_pose, SyncDrop drop, co
   } else {
     m->t_ready_ns = 0;
   }
+  m->t_synced_ns = monotonic_ns();
   out_->publish();
   return true;
 }

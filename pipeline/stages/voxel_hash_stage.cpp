@@ -18,12 +18,14 @@ void VoxelHashStage::serve() noexcept {
 namespace {
 
 // Copies the header and the used points only (a batch slot holds kMaxBeams points).
-bool copy_batch(const PointBatchMsg& p, SpscRing<PointBatchMsg>* tap) noexcept {
+bool copy_batch(const PointBatchMsg& p, TimeNs t_hashed, SpscRing<PointBatchMsg>* tap) noexcept {
   PointBatchMsg* d = tap->claim();
   if (d == nullptr) return false;
   d->frame_seq = p.frame_seq;
   d->t_capture_ns = p.t_capture_ns;
   d->t_ready_ns = p.t_ready_ns;
+  d->trace = p.trace;
+  d->trace.hashed_ns = t_hashed;
   for (int i = 0; i < 3; ++i) d->tracked_to_base_position_m[i] = p.tracked_to_base_position_m[i];
   for (int i = 0; i < 4; ++i) d->tracked_to_base_xyzw[i] = p.tracked_to_base_xyzw[i];
   d->count = p.count;
@@ -34,8 +36,9 @@ bool copy_batch(const PointBatchMsg& p, SpscRing<PointBatchMsg>* tap) noexcept {
 
 }  // namespace
 
-void VoxelHashStage::copy_to_tap(const PointBatchMsg& p, SpscRing<PointBatchMsg>* tap) noexcept {
-  if (!copy_batch(p, tap))
+void VoxelHashStage::copy_to_tap(const PointBatchMsg& p, TimeNs t_hashed,
+                                 SpscRing<PointBatchMsg>* tap) noexcept {
+  if (!copy_batch(p, t_hashed, tap))
     tap_full_.store(tap_full_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
 }
 
@@ -56,7 +59,8 @@ Stage::Step VoxelHashStage::step() noexcept {
   points_.store(points_.load(std::memory_order_relaxed) + c.added + c.updated,
                 std::memory_order_relaxed);
   const TimeNs t_ready = p->t_ready_ns;
-  for (int i = 0; i < n_taps_; ++i) copy_to_tap(*p, taps_[i]);
+  const TimeNs t_hashed = monotonic_ns();
+  for (int i = 0; i < n_taps_; ++i) copy_to_tap(*p, t_hashed, taps_[i]);
   in_->pop();
   const TimeNs t1 = monotonic_ns();
   end_to_end.record(t1 - t_ready);

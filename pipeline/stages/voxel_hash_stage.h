@@ -38,7 +38,7 @@ class VoxelHashStage final : public Stage {
 
  private:
   void serve() noexcept;
-  void copy_to_tap(const PointBatchMsg& p, SpscRing<PointBatchMsg>* tap) noexcept;
+  void copy_to_tap(const PointBatchMsg& p, TimeNs t_hashed, SpscRing<PointBatchMsg>* tap) noexcept;
   VoxelHash* hash_;
   SpscRing<PointBatchMsg>* in_;
   VoxelSnapshotExchange* exchanges_[kMaxExchanges] = {};

@@ -16,6 +16,7 @@
 
 #include "config/config.h"
 #include "daemon/source_factory.h"
+#include "runtime/timed_spec.h"
 #include "sim/sim_sources.h"
 #include "sim/simulation.h"
 #include "tools/y4m_stream.h"
@@ -35,36 +36,21 @@ struct VideoFault {
 };
 
 bool parse_video_fault(const std::string& s, VideoFault* f, std::string* err) {
-  const std::size_t at = s.find('@');
-  const std::string name = s.substr(0, at);
-  if (at == std::string::npos) {
-    *err = "\"" + s + "\": expected NAME@SECONDS[:ARG]";
-    return false;
-  }
-  if (name == "stall")
+  TimedSpec spec;
+  if (!parse_timed_spec(s, &spec, err)) return false;
+  if (spec.name == "stall")
     f->kind = VideoFault::kStall, f->arg = 1.0;
-  else if (name == "double")
+  else if (spec.name == "double")
     f->kind = VideoFault::kDouble, f->arg = 30;
-  else if (name == "torn")
+  else if (spec.name == "torn")
     f->kind = VideoFault::kTorn, f->arg = 0;
   else {
-    *err = "\"" + s + "\": unknown fault \"" + name + "\" (stall, double, torn)";
+    *err = "\"" + s + "\": unknown fault \"" + spec.name + "\" (stall, double, torn)";
     return false;
   }
-  const std::string rest = s.substr(at + 1);
-  const std::size_t colon = rest.find(':');
-  try {
-    std::size_t used = 0;
-    const std::string ts = rest.substr(0, colon);
-    f->t_s = std::stod(ts, &used);
-    if (used != ts.size() || !(f->t_s >= 0)) throw std::invalid_argument("t");
-    if (colon != std::string::npos) {
-      const std::string as = rest.substr(colon + 1);
-      f->arg = std::stod(as, &used);
-      if (used != as.size() || !(f->arg > 0)) throw std::invalid_argument("arg");
-    }
-  } catch (const std::exception&) {
-    *err = "\"" + s + "\": the time must be a number >= 0 and the argument a number > 0";
+  f->t_s = spec.t_s;
+  if (spec.arg && (!parse_spec_number(*spec.arg, &f->arg) || !(f->arg > 0))) {
+    *err = "\"" + s + "\": the argument must be a number > 0";
     return false;
   }
   return true;

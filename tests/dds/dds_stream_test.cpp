@@ -73,6 +73,8 @@ TEST(DdsStream, EveryFrameBatchArrivesInOrderAt60FramesPerSecond) {
   EXPECT_EQ(received, published) << "every published batch arrives\n" << lat;
   EXPECT_EQ(json_number(lat, "out_of_order", "frame_points"), 0) << lat;
   EXPECT_EQ(json_number(lat, "malformed", "frame_points"), 0) << lat;
+  EXPECT_EQ(json_number(lat, "joined", "frame_trace"), 0) << "the trace topic is off by default\n"
+                                                          << lat;
   // Poses are keep-last-1 (only the newest matters to the glasses): most, not all, arrive.
   EXPECT_GT(json_number(lat, "received", "probe_pose"), 0.5 * published) << lat;
 
@@ -165,4 +167,85 @@ TEST(DdsStream, NoSubscriberAtAllWorks) {
   EXPECT_EQ(json_number(dds, "batches_published"), json_number(summary, "used", "frames")) << dds;
   EXPECT_EQ(json_number(dds, "write_errors"), 0) << dds;
   EXPECT_GE(json_number(dds, "status_published"), 2) << dds;
+}
+
+// dds.frame_trace: every batch the headset receives pairs with its stage stamps, which run in
+// pipeline order from capture to receipt; the legs add up to the capture-to-headset latency.
+TEST(DdsStream, FrameTraceSplitsEveryBatchByStage) {
+  const int domain = 17;
+  const std::string dir = fresh_dir("trace");
+  const std::string cfg = write_config(dir, domain, "match_wait_s = 20.0\nframe_trace = true\n");
+  std::vector<std::string> hs_args = headset_args(dir + "/hs", domain, 40);
+  hs_args.insert(hs_args.end(), {"--trace-log", dir + "/trace.csv"});
+  ChildProcess headset(hs_args, dir + "/headset.log");
+  ChildProcess daemon(daemon_args(cfg, dir + "/d", 6), dir + "/daemon.log");
+  ASSERT_EQ(daemon.wait(60), 0) << slurp(dir + "/daemon.log");
+  sleep_s(1.0);
+  headset.signal(SIGTERM);
+  ASSERT_EQ(headset.wait(20), 0) << slurp(dir + "/headset.log");
+
+  const std::string lat = slurp(dir + "/hs/latency.json");
+  const double received = json_number(lat, "received", "frame_points");
+  ASSERT_GT(received, 200) << lat;
+  EXPECT_EQ(json_number(lat, "joined", "frame_trace"), received) << lat;
+  EXPECT_EQ(json_number(lat, "batches_without_trace", "frame_trace"), 0) << lat;
+  EXPECT_EQ(json_number(lat, "traces_without_batch", "frame_trace"), 0) << lat;
+  std::ifstream csv(dir + "/trace.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line,
+            "frame_seq,capture_ns,grabbed_ns,synced_ns,echoed_ns,projected_ns,hashed_ns,"
+            "write_ns,received_ns,points");
+  int rows = 0;
+  unsigned long long prev_seq = 0;
+  while (std::getline(csv, line)) {
+    unsigned long long seq;
+    long long t[8];
+    unsigned points;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%llu,%lld,%lld,%lld,%lld,%lld,%lld,%lld,%lld,%u", &seq,
+                          &t[0], &t[1], &t[2], &t[3], &t[4], &t[5], &t[6], &t[7], &points),
+              10)
+        << line;
+    for (int i = 0; i < 7; ++i) EXPECT_LE(t[i], t[i + 1]) << "stamp " << i << " in " << line;
+    EXPECT_LT(t[7] - t[0], 1'000'000'000) << "under a second from capture to receipt: " << line;
+    EXPECT_GT(points, 0u) << line;
+    if (rows++) {
+      EXPECT_GT(seq, prev_seq) << line;
+    }
+    prev_seq = seq;
+  }
+  EXPECT_EQ(rows, received);
+}
+
+// A subscriber that cannot keep up (it spends 50 ms on every batch of a 60 frames/s stream)
+// falls behind on its own: the daemon skips nothing and a steady subscriber still gets all.
+TEST(DdsStream, SlowSubscriberSlowsNeitherTheDaemonNorASteadySubscriber) {
+  const int domain = 18;
+  const std::string dir = fresh_dir("slow");
+  const std::string cfg = write_config(dir, domain, "match_wait_s = 20.0\n");
+  std::vector<std::string> slow_args = headset_args(dir + "/slow", domain, 40);
+  slow_args.insert(slow_args.end(), {"--slow-ms", "50"});
+  ChildProcess slow(slow_args, dir + "/slow.log");
+  ChildProcess steady(headset_args(dir + "/steady", domain, 40), dir + "/steady.log");
+  sleep_s(1.0);  // both matched before the daemon's match wait ends (it waits for one)
+  ChildProcess daemon(daemon_args(cfg, dir + "/d", 8), dir + "/daemon.log");
+  ASSERT_EQ(daemon.wait(60), 0) << slurp(dir + "/daemon.log");
+  sleep_s(1.0);
+  steady.signal(SIGTERM);
+  slow.signal(SIGTERM);
+  ASSERT_EQ(steady.wait(20), 0) << slurp(dir + "/steady.log");
+  ASSERT_EQ(slow.wait(20), 0) << "a slow subscriber still stops on SIGTERM\n"
+                              << slurp(dir + "/slow.log");
+
+  const std::string dds = slurp(dir + "/d/dds.json");
+  const double published = json_number(dds, "batches_published");
+  EXPECT_EQ(json_number(dds, "batches_skipped"), 0) << dds;
+  EXPECT_EQ(json_number(dds, "write_errors"), 0) << dds;
+  const std::string s = slurp(dir + "/steady/latency.json");
+  EXPECT_GE(json_number(s, "received", "frame_points"), published - 1) << s << dds;
+  EXPECT_EQ(json_number(s, "out_of_order", "frame_points"), 0) << s;
+  const std::string l = slurp(dir + "/slow/latency.json");
+  const double slow_got = json_number(l, "received", "frame_points");
+  EXPECT_GT(slow_got, 0) << l;
+  EXPECT_LT(slow_got, 0.6 * published) << "the slow subscriber really fell behind\n" << l << dds;
 }

@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -62,7 +63,7 @@ void write_rig_config(const std::string& path, const std::string& fifo, int doma
     << "[run]\nprogress = false\n"
     << "[frames]\nsource = \"video\"\npath = \"" << fifo << "\"\n"
     << "[poses]\nsource = \"can\"\npath = \"fd:3\"\ncan_capture_latency_s = 0.005\n"
-    << "[dds]\nenabled = true\ndomain_id = " << domain << "\n"
+    << "[dds]\nenabled = true\nframe_trace = true\ndomain_id = " << domain << "\n"
     << "[inference]\nenabled = " << (inference ? "true" : "false") << "\nweights = \"" << weights
     << "\"\ncycle_period_s = 1.0\nbudget_s = " << budget_s
     << "\n"
@@ -103,41 +104,69 @@ int main(int argc, char** argv) {
   fs::create_directories(out);
   out = fs::absolute(out).string();
   const std::string fifo = out + "/video.y4m", cfg = out + "/rig.toml",
-                    cfg_small_budget = out + "/rig-small-budget.toml";
+                    cfg_small_budget = out + "/rig-small-budget.toml",
+                    cfg_normal_budget = out + "/rig-normal-budget.toml";
   ::mkfifo(fifo.c_str(), 0600);
   const int domain = 100 + static_cast<int>(::getpid() % 100);
   const std::string weights = source + "/inference/weights/pointnet_seg_cpu.esw";
   write_rig_config(cfg, fifo, domain, fps, duration + 30, !no_inference, weights, 0.5);
   write_rig_config(cfg_small_budget, fifo, domain, fps, duration + 30, !no_inference, weights,
                    0.0001);
+  fs::copy_file(cfg, cfg_normal_budget, fs::copy_options::overwrite_existing);
   const std::vector<std::string> dds_env = {"CYCLONEDDS_URI=file://" + source +
                                             "/pipeline/dds/profiles/loopback.xml"};
   const double D = duration;
 
-  // The schedule (scan seconds), in proportion to the duration.
+  // The schedule (scan seconds), in proportion to the duration: every fault twice. The first
+  // round (0.06 - 0.39 D) is part of the warm-up - a fault path's first run may allocate for
+  // good (a decoder context, a DDS proxy) - and RSS is judged from 0.40 D, across the second
+  // round (0.42 - 0.75 D), which must add nothing. The daemon is killed at 0.80 D.
   std::vector<SoakFault> faults;
   std::vector<std::string> can_faults, video_faults;
+  struct TimedAction {
+    double t_s;
+    std::function<void()> act;
+    bool done = false;
+  };
+  std::vector<TimedAction> actions;  // harness-made faults, filled once the rig exists
   auto at = [&](double f) { return f * D; };
+  constexpr int kRounds = 2;
+  constexpr double kRoundStart[kRounds] = {0.05, 0.41}, kDaemonKill = 0.80;
+  const double slow_ms = 3000.0 / fps;  // three frame periods per batch: a third of the rate
+  std::vector<SlowSubscriber> slow_windows;
+  std::vector<double> headset_kills;
+  std::vector<std::pair<double, double>> budget_windows;
   if (!no_faults) {
-    faults = {
-        {"can.bad_crc_burst", at(0.10), at(0.10) + 0.1, "poses.rejected_bad_crc", 20},
-        {"can.counter_skips", at(0.15), at(0.15) + 0.1, "poses.counter_gaps", 1},
-        {"can.bus_off", at(0.20), at(0.20) + 0.3, "poses.restarted", 1},
-        {"video.doubled_frames", at(0.25), at(0.25) + 30 / fps, "grabber.no_frame_sync", 25},
-        {"can.silence_2s", at(0.30), at(0.30) + 2, "poses.silences", 1},
-        {"video.torn_frame", at(0.35), at(0.35) + 0.1, "frames.stream_reopens", 1},
-        {"can.clock_step", at(0.40), at(0.40) + 0.1, "poses.clock_resets", 1},
-        {"headset.killed_and_restarted", at(0.45), at(0.45) + 2, "", 0},
-        {"video.stall_1s", at(0.50), at(0.50) + 1, "frames.pulses_without_frame", 0.9 * fps},
-        {"inference.budget_too_small", at(0.55), at(0.65), "segmentation.budget_miss", 1},
-        {"daemon.sigkill_and_restart", at(0.75), at(0.75) + 1, "", 0},
-    };
-    if (no_inference) faults.erase(faults.begin() + 9);
-    auto t = [&](double f) { return fmt_s(at(f)); };
-    can_faults = {"bad_crc@" + t(0.10) + ":20", "skip_counter@" + t(0.15) + ":5",
-                  "bus_off@" + t(0.20) + ":300000", "silence@" + t(0.30) + ":2000000",
-                  "clock_step@" + t(0.40) + ":-200000"};
-    video_faults = {"double@" + t(0.25) + ":30", "torn@" + t(0.35), "stall@" + t(0.50) + ":1"};
+    for (int k = 0; k < kRounds; ++k) {
+      const double o = kRoundStart[k];
+      const std::string n = "." + std::to_string(k + 1);
+      auto t = [&](double f) { return fmt_s(at(o + f)); };
+      auto add = [&](const char* name, double f, double len, const char* evidence, double amount) {
+        faults.push_back({name + n, at(o + f), at(o + f) + len, evidence, amount});
+      };
+      add("can.bad_crc_burst", 0.01, 0.1, "poses.rejected_bad_crc", 20);
+      add("can.counter_skips", 0.03, 0.1, "poses.counter_gaps", 1);
+      add("can.bus_off", 0.05, 0.3, "poses.restarted", 1);
+      add("video.doubled_frames", 0.07, 30 / fps, "grabber.no_frame_sync", 25);
+      add("can.silence_2s", 0.09, 2, "poses.silences", 1);
+      add("video.torn_frame", 0.12, 0.1, "frames.stream_reopens", 1);
+      add("can.clock_step", 0.14, 0.1, "poses.clock_resets", 1);
+      add("headset.killed_and_restarted", 0.16, 2, "", 0);
+      add("video.stall_1s", 0.19, 1, "frames.pulses_without_frame", 0.9 * fps);
+      if (!no_inference)
+        add("inference.budget_too_small", 0.22, at(0.06), "segmentation.budget_miss", 1);
+      add("headset.slow_subscriber", 0.30, at(0.04), "", 0);
+      can_faults.insert(can_faults.end(),
+                        {"bad_crc@" + t(0.01) + ":20", "skip_counter@" + t(0.03) + ":5",
+                         "bus_off@" + t(0.05) + ":300000", "silence@" + t(0.09) + ":2000000",
+                         "clock_step@" + t(0.14) + ":-200000"});
+      video_faults.insert(video_faults.end(), {"double@" + t(0.07) + ":30", "torn@" + t(0.12),
+                                               "stall@" + t(0.19) + ":1"});
+      headset_kills.push_back(at(o + 0.16));
+      if (!no_inference) budget_windows.push_back({at(o + 0.22), at(o + 0.28)});
+      slow_windows.push_back({at(o + 0.30), at(o + 0.34), "headset-slow-" + std::to_string(k + 1)});
+    }
+    faults.push_back({"daemon.sigkill_and_restart", at(kDaemonKill), at(kDaemonKill) + 1, "", 0});
   }
 
   // The machine's scheduling-jitter floor, before anything else runs.
@@ -157,6 +186,8 @@ int main(int argc, char** argv) {
   CanBusRelay relay(bus[1]);
   const TimeNs start = monotonic_ns() + 2 * kNsPerSecond;
   rec.scan_start_wall_ns = wall_ns() + (start - monotonic_ns());
+  rec.scan_start_monotonic_ns = start;
+  rec.rss_judged_from_s = no_faults ? 60 : std::max(60.0, at(0.40));
   const std::string start_s = std::to_string(start), scan_len = fmt_s(D + 25);
   std::vector<std::string> bargs = {build + "/firmware_bridge/echosight-bridge-sim",
                                     "--config",
@@ -193,8 +224,9 @@ int main(int argc, char** argv) {
                                   "--png-period",
                                   "30"};
     if (logs)
-      a.insert(a.end(), {"--status-log", out + "/status.jsonl", "--latency-log",
-                         out + "/" + dir + "/latency.csv"});
+      a.insert(a.end(),
+               {"--status-log", out + "/status.jsonl", "--latency-log",
+                out + "/" + dir + "/latency.csv", "--trace-log", out + "/" + dir + "/trace.csv"});
     fs::create_directories(out + "/" + dir);
     return a;
   };
@@ -235,10 +267,50 @@ int main(int argc, char** argv) {
   rss << "t_s,run,rss_kib\n";
   std::fprintf(stderr, "soak: %.0f s at %.0f frames/s, output in %s\n", D, fps, out.c_str());
 
-  bool headset_killed = false, headset_back = false, budget_small = false, budget_back = false,
-       daemon_killed = false;
-  double next_rss = 0, next_progress = 0, daemon_spawn_s = -1, headset_kill_s = 0,
-         restart_due_s = -1;
+  double next_rss = 0, next_progress = 0, daemon_spawn_s = -1, restart_due_s = -1;
+  int headset_generation = 1;
+  for (double tk : headset_kills) {
+    actions.push_back({tk, [&] {
+                         restarted.signal(SIGKILL);
+                         restarted.wait(5);
+                       }});
+    actions.push_back(
+        {tk + 2, [&] {
+           restarted = RigProcess(
+               headset_args("headset-restarted-" + std::to_string(++headset_generation), false),
+               out + "/headset-restarted.log", dds_env);
+         }});
+  }
+  for (const auto& [t0, t1] : budget_windows) {
+    actions.push_back({t0, [&] {
+                         fs::copy_file(cfg_small_budget, cfg, fs::copy_options::overwrite_existing);
+                         daemon.signal(SIGHUP);
+                       }});
+    actions.push_back({t1, [&] {
+                         fs::copy_file(cfg_normal_budget, cfg,
+                                       fs::copy_options::overwrite_existing);
+                         daemon.signal(SIGHUP);
+                       }});
+  }
+  std::vector<RigProcess> slow(slow_windows.size());
+  for (std::size_t i = 0; i < slow_windows.size(); ++i) {
+    actions.push_back({slow_windows[i].t0_s, [&, i] {
+                         auto a = headset_args(slow_windows[i].dir, false);
+                         a.insert(a.end(), {"--slow-ms", fmt_s(slow_ms)});
+                         slow[i] = RigProcess(a, out + "/" + slow_windows[i].dir + ".log", dds_env);
+                       }});
+    actions.push_back({slow_windows[i].t1_s, [&, i] {
+                         slow[i].signal(SIGTERM);
+                         slow[i].wait(10);
+                       }});
+  }
+  if (!no_faults)
+    actions.push_back({at(kDaemonKill), [&] {
+                         daemon.signal(SIGKILL);
+                         daemon.wait(5);
+                         relay.detach_host();
+                         restart_due_s = at(kDaemonKill) + 1.0;  // RestartSec=1s
+                       }});
   TimeNs last_ping_seen = 0;
   bool in_gap = false;
   while (!g_stop) {
@@ -268,37 +340,8 @@ int main(int argc, char** argv) {
       if (gap <= 2.0) in_gap = false;
     }
     last_ping_seen = ping;
-    if (!no_faults) {
-      if (!headset_killed && t >= at(0.45)) {
-        restarted.signal(SIGKILL);
-        restarted.wait(5);
-        headset_killed = true;
-        headset_kill_s = t;
-      }
-      if (headset_killed && !headset_back && t >= headset_kill_s + 2) {
-        restarted = RigProcess(headset_args("headset-restarted-2", false),
-                               out + "/headset-restarted.log", dds_env);
-        headset_back = true;
-      }
-      if (!no_inference && !budget_small && t >= at(0.55)) {
-        fs::copy_file(cfg, out + "/rig-normal-budget.toml", fs::copy_options::overwrite_existing);
-        fs::copy_file(cfg_small_budget, cfg, fs::copy_options::overwrite_existing);
-        daemon.signal(SIGHUP);
-        budget_small = true;
-      }
-      if (budget_small && !budget_back && t >= at(0.65)) {
-        fs::copy_file(out + "/rig-normal-budget.toml", cfg, fs::copy_options::overwrite_existing);
-        daemon.signal(SIGHUP);
-        budget_back = true;
-      }
-      if (!daemon_killed && t >= at(0.75)) {
-        daemon.signal(SIGKILL);
-        daemon.wait(5);
-        relay.detach_host();
-        daemon_killed = true;
-        restart_due_s = t + 1.0;  // RestartSec=1s
-      }
-    }
+    for (TimedAction& a : actions)
+      if (!a.done && t >= a.t_s) a.act(), a.done = true;
     if (t >= next_rss) {
       const long kib = daemon.running() ? daemon.rss_kib() : -1;
       if (kib > 0) rss << fmt_s(t) << "," << run << "," << kib << "\n" << std::flush;
@@ -335,6 +378,7 @@ int main(int argc, char** argv) {
   rec.fps = fps;
   rec.inference = !no_inference;
   rec.faults = faults;
+  rec.slow_subscribers = slow_windows;
   std::string line;
   const bool pass = write_soak_report(rec, &line);
   std::fprintf(stderr, "soak: %s (%s/report.md)\n", line.c_str(), out.c_str());

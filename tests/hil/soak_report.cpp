@@ -6,6 +6,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "tests/hil/soak_latency.h"
+
 namespace echosight::hil {
 
 std::map<std::string, double> json_numbers(const std::string& t) {
@@ -138,19 +140,25 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
                    " bad, worst in flight " + fmt(worst_in_flight) + ", final in flight " +
                    fmt(final_in_flight),
                "0 <= in - used - drops <= 512; 0 at the end", "status log + summary.json"});
-  // Every fault shows in a counter: the largest value any status sample carried.
+  // Every fault shows in a counter at its time: the counter's rise from before the window to 5 s
+  // after it (status samples come at 1 Hz; some faults are detected late, e.g. a stream reopens
+  // after frames.stream_reconnect_s). No daemon restart falls in a fault window.
   std::vector<std::pair<std::string, double>> fault_seen;
   for (const auto& f : r.faults) {
     if (f.evidence.empty()) continue;
-    double best = 0;
+    double before = 0, after = 0;
     for (const auto& s : status) {
       auto it = s.v.find(f.evidence);
-      if (it != s.v.end()) best = std::max(best, it->second);
+      if (it == s.v.end()) continue;
+      if (s.t < f.t0_s) before = std::max(before, it->second);
+      if (s.t <= f.t1_s + 5) after = std::max(after, it->second);
     }
-    if (sj.count(f.evidence)) best = std::max(best, sj.at(f.evidence));
-    fault_seen.emplace_back(f.name, best);
-    c.push_back({"fault_visible:" + f.name, best >= f.at_least, f.evidence + " = " + fmt(best),
-                 ">= " + fmt(f.at_least), "injected at " + fmt(f.t0_s) + " s"});
+    const double rise = after - before;
+    fault_seen.emplace_back(f.name, rise);
+    c.push_back(
+        {"fault_visible:" + f.name, rise >= f.at_least,
+         f.evidence + " rose by " + fmt(rise) + " (" + fmt(before) + " -> " + fmt(after) + ")",
+         ">= " + fmt(f.at_least), "injected at " + fmt(f.t0_s) + " s"});
   }
   // RSS: slope over the longest daemon run after its warm-up (60 s: the bounded map is full by
   // then, see rig.toml).
@@ -167,14 +175,18 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
         rss_t.push_back(t), rss_run.push_back(run), rss_mb.push_back(kib / 1024);
     }
   }
-  double slope_mb_h = NAN, rss_first = NAN, rss_last = NAN;
-  {
+  // Least-squares slope (MB/h) of the longest run's samples from t_from on; first/last MB.
+  struct Slope {
+    double mb_h = NAN, first = NAN, last = NAN, from_s = NAN, to_s = NAN;
+  };
+  auto rss_slope = [&](double t_from, bool relative_to_run_start) {
+    Slope out;
     std::map<int, std::vector<std::size_t>> by_run;
     for (std::size_t i = 0; i < rss_t.size(); ++i) by_run[rss_run[i]].push_back(i);
     std::size_t best_n = 0;
     for (const auto& [run, idx] : by_run) {
       if (idx.size() < 2) continue;
-      const double t_begin = rss_t[idx.front()] + 60;
+      const double t_begin = relative_to_run_start ? rss_t[idx.front()] + t_from : t_from;
       std::vector<std::size_t> use;
       for (std::size_t i : idx)
         if (rss_t[i] >= t_begin) use.push_back(i);
@@ -186,13 +198,40 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
       double sxy = 0, sxx = 0;
       for (std::size_t i : use)
         sxy += (rss_t[i] - mt) * (rss_mb[i] - my), sxx += (rss_t[i] - mt) * (rss_t[i] - mt);
-      slope_mb_h = sxx > 0 ? sxy / sxx * 3600 : NAN;
-      rss_first = rss_mb[use.front()], rss_last = rss_mb[use.back()];
+      out.mb_h = sxx > 0 ? sxy / sxx * 3600 : NAN;
+      out.first = rss_mb[use.front()], out.last = rss_mb[use.back()];
+      out.from_s = rss_t[use.front()], out.to_s = rss_t[use.back()];
     }
-  }
+    return out;
+  };
+  // Judged: after the map filled and every fault kind happened once, so the second round of
+  // faults must add nothing. For information: from 60 s into the run, first-time costs included.
+  const Slope judged = rss_slope(r.rss_judged_from_s, false), early = rss_slope(60, true);
+  const double slope_mb_h = judged.mb_h;
+  // The daemon's own view over the judged window (status counters process.*): the C heap in use
+  // and held free, to tell a leak (in use grows) from allocator growth (free grows).
+  auto status_at = [&](double t, const char* k) {
+    double v = NAN;
+    for (const auto& st : status) {
+      if (st.t > t) break;
+      auto it = st.v.find(k);
+      if (it != st.v.end()) v = it->second / 1024;
+    }
+    return v;
+  };
+  const double heap0 = status_at(judged.from_s, "process.heap_in_use_kib"),
+               heap1 = status_at(judged.to_s, "process.heap_in_use_kib"),
+               free0 = status_at(judged.from_s, "process.heap_free_kib"),
+               free1 = status_at(judged.to_s, "process.heap_free_kib");
   c.push_back({"rss_flat_after_warm_up", std::isfinite(slope_mb_h) && slope_mb_h <= 1.0,
-               fmt(slope_mb_h) + " MB/h (" + fmt(rss_first) + " -> " + fmt(rss_last) + " MB)",
-               "<= 1 MB/h", "least squares over the longest run, after its first 60 s"});
+               fmt(slope_mb_h) + " MB/h (" + fmt(judged.first) + " -> " + fmt(judged.last) +
+                   " MB, " + fmt(judged.from_s) + " - " + fmt(judged.to_s) + " s)",
+               "<= 1 MB/h",
+               "least squares over the longest run after the first round of faults; from 60 s "
+               "into the run, first-time costs included: " +
+                   fmt(early.mb_h) + " MB/h (" + fmt(early.first) + " -> " + fmt(early.last) +
+                   " MB); C heap in use " + fmt(heap0, "%.2f") + " -> " + fmt(heap1, "%.2f") +
+                   " MB, held free " + fmt(free0, "%.2f") + " -> " + fmt(free1, "%.2f") + " MB"});
   // Reliable delivery to the subscriber that stayed up: every batch of every daemon run.
   const auto steady = json_numbers(slurp(r.out_dir + "/headset-steady/latency.json"));
   double published = 0, run_max = 0, prev_in = -1;
@@ -218,6 +257,34 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
            " out of order",
        "received >= published, 0 out of order",
        "batches published after a run's last status (before its kill) may add to received"});
+  // A slow subscriber must fall behind (the fault was real) without the daemon skipping a batch
+  // for it (batches_not_published counts batches the publisher's tap could not take) or the
+  // steady subscriber missing one (the criterion above).
+  for (const auto& sl : r.slow_subscribers) {
+    const std::string t = slurp(r.out_dir + "/" + sl.dir + "/latency.json");
+    const std::size_t at = t.find("\"frame_points\"");
+    const auto n = json_numbers(at == std::string::npos ? "" : t.substr(at));
+    const double got = n.count("received") ? n.at("received") : NAN;
+    const StatusLine *a = nullptr, *b = nullptr;
+    for (const auto& st : status) {
+      if (!a && st.t >= sl.t0_s) a = &st;
+      if (st.t <= sl.t1_s) b = &st;
+    }
+    auto val = [](const StatusLine* x, const char* k) -> double {
+      if (!x) return NAN;
+      auto it = x->v.find(k);
+      return it == x->v.end() ? NAN : it->second;
+    };
+    const double pub = val(b, "batches_published") - val(a, "batches_published");
+    const double skipped = val(b, "batches_not_published") - val(a, "batches_not_published");
+    c.push_back(
+        {"slow_subscriber_does_not_slow_the_daemon:" + sl.dir,
+         std::isfinite(got) && std::isfinite(pub) && got < 0.8 * pub && skipped == 0,
+         "slow headset took " + fmt(got, "%.0f") + " of " + fmt(pub, "%.0f") +
+             " batches published in its window; the daemon skipped " + fmt(skipped, "%.0f"),
+         "took < 80 % (it fell behind); 0 skipped",
+         "echosight-headset --slow-ms from " + fmt(sl.t0_s) + " to " + fmt(sl.t1_s) + " s"});
+  }
   // Latency: capture to receipt in the steady headset, outside and during the fault windows.
   std::vector<double> lat_all, lat_calm, lat_fault, lat_t, lat_rx_t;
   {
@@ -299,6 +366,8 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
                  false});
 
   const LatencyStats la = stats_of(lat_all), lc = stats_of(lat_calm), lf = stats_of(lat_fault);
+  const LatencySplit split = read_latency_split(r.out_dir + "/headset-steady/trace.csv",
+                                                r.scan_start_monotonic_ns, in_fault);
 
   // Cyclictest: the scheduling-jitter floor of the machine.
   double cyc_avg = NAN, cyc_max = NAN;
@@ -338,7 +407,8 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
     lj("all", la, true);
     lj("outside_faults", lc, true);
     lj("during_faults", lf, false);
-    j << "  },\n  \"cyclictest_us\": {\"avg\": " << fmt(cyc_avg) << ", \"max\": " << fmt(cyc_max)
+    j << "  },\n  \"latency_by_stage\": " << latency_split_json(split)
+      << ",\n  \"cyclictest_us\": {\"avg\": " << fmt(cyc_avg) << ", \"max\": " << fmt(cyc_max)
       << "},\n  \"daemon_starts\": " << r.daemon_starts
       << ",\n  \"can_bus\": {\"forwarded\": " << r.bus_frames_forwarded
       << ", \"lost_no_host\": " << r.bus_frames_lost << "}\n}\n";
@@ -358,7 +428,7 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
             : x.pass    ? "yes"
                         : "**no**")
         << " | " << x.value << " | " << x.limit << " |\n";
-    m << "\n## Faults\n\n| fault | window (s) | evidence | largest value seen "
+    m << "\n## Faults\n\n| fault | window (s) | evidence | rise over the window "
          "|\n|---|---|---|---|\n";
     for (std::size_t i = 0; i < r.faults.size(); ++i) {
       double seen = NAN;
@@ -376,6 +446,10 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
                                   {"during faults", lf}})
       m << "| " << name << " | " << s.n << " | " << fmt(s.p50) << " | " << fmt(s.p99) << " | "
         << fmt(s.p999) << " | " << fmt(s.max) << " |\n";
+    m << "\n## Capture to headset latency by stage (ms)\n\nEach leg ends when the next stage "
+         "handed the frame on (its wait in that stage's input ring included); transport is "
+         "dds_write returning to the steady headset's take (docs/hil-soak.md).\n\n"
+      << latency_split_markdown(split);
     m << "\ncyclictest (the machine's scheduling-jitter floor): avg " << fmt(cyc_avg) << " us, max "
       << fmt(cyc_max) << " us.\n";
   }
@@ -398,6 +472,17 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
   {
     PlotSpec p{"echosightd resident memory", "scan time (s)", "MB", false, {}, windows};
     p.series.push_back({"RSS", rss_t, rss_mb, false});
+    // The heap is a few MB of a ~640 MB RSS (mlockall'd rings, pools, map): shown offset to the
+    // RSS at the first sample so both changes read on one axis.
+    PlotSeries heap{"C heap in use (offset to RSS)", {}, {}, false};
+    double offset = NAN;
+    for (const auto& st : status) {
+      auto it = st.v.find("process.heap_in_use_kib");
+      if (it == st.v.end() || rss_mb.empty()) continue;
+      if (!std::isfinite(offset)) offset = rss_mb.back() - it->second / 1024;
+      heap.x.push_back(st.t), heap.y.push_back(it->second / 1024 + offset);
+    }
+    if (!heap.x.empty()) p.series.push_back(std::move(heap));
     plots_ok = write_plot_png(r.out_dir + "/rss_over_time.png", p, &err) && plots_ok;
   }
   {

@@ -18,12 +18,23 @@ struct SoakFault {
   double at_least = 1;   // ... by at least this much
 };
 
+// A slow subscriber's life: the headset started with --slow-ms for [t0_s, t1_s], its folder.
+struct SlowSubscriber {
+  double t0_s = 0, t1_s = 0;
+  std::string dir;
+};
+
 struct SoakRecord {
   std::string out_dir;
   double duration_s = 0, fps = 0;
   bool inference = true;
-  long long scan_start_wall_ns = 0;  // CLOCK_REALTIME of scan time 0 (the logs are wall clock)
+  long long scan_start_wall_ns = 0;       // CLOCK_REALTIME of scan time 0 (the logs are wall clock)
+  long long scan_start_monotonic_ns = 0;  // the same instant, CLOCK_MONOTONIC (the trace log)
+  // RSS is judged from here (scan s): after the map has filled and every fault kind has
+  // happened once (first-time costs), so the repeated faults after it must add nothing.
+  double rss_judged_from_s = 60;
   std::vector<SoakFault> faults;
+  std::vector<SlowSubscriber> slow_subscribers;
   int daemon_starts = 0, unexpected_exits = 0, watchdog_trips = 0;
   double max_watchdog_gap_s = 0;
   std::vector<double> restart_spawn_s;  // harness restarts after a kill, scan seconds

@@ -180,6 +180,10 @@ TEST(CanFaults, ParsesScheduledFaultsAndRejectsBadOnes) {
   EXPECT_FALSE(parse_scheduled_fault("melt@2", &f, &err));
   EXPECT_NE(err.find("unknown fault"), std::string::npos);
   EXPECT_FALSE(parse_scheduled_fault("silence@x", &f, &err));
+  EXPECT_FALSE(parse_scheduled_fault("silence@-1", &f, &err));
+  EXPECT_FALSE(parse_scheduled_fault("@2", &f, &err));
+  EXPECT_FALSE(parse_scheduled_fault("bad_crc@2:1.5", &f, &err)) << "a count is whole";
+  EXPECT_NE(err.find("bad_crc@2:1.5"), std::string::npos) << err;
 }
 
 TEST(CanFaults, LiveSourceCountsSilenceAndEndsWhenThePeerCloses) {

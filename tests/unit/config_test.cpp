@@ -151,3 +151,18 @@ TEST(Config, CaptureKeysOutOfRangeAreNamed) {
   EXPECT_NE(all.find("poses.can_capture_latency_s"), std::string::npos) << all;
   EXPECT_NE(all.find(":2:"), std::string::npos) << all;
 }
+
+TEST(Config, TraceAndHeapReserveKeys) {
+  const ConfigResult ok = load_config(
+      write_temp("es_cfg_trace.toml", "[run]\nheap_reserve_mib = 64\n[dds]\nframe_trace = true\n"));
+  ASSERT_TRUE(ok.errors.empty()) << ok.errors.front();
+  EXPECT_TRUE(ok.config.dds.frame_trace);
+  EXPECT_DOUBLE_EQ(ok.config.run.heap_reserve_mib, 64);
+  EXPECT_FALSE(Config().dds.frame_trace) << "the trace topic is off by default";
+  const ConfigResult bad = load_config(write_temp(
+      "es_cfg_trace_bad.toml", "[run]\nheap_reserve_mib = -1\n[dds]\nframe_trace = 3\n"));
+  std::string all;
+  for (const auto& e : bad.errors) all += e + "\n";
+  EXPECT_NE(all.find("run.heap_reserve_mib"), std::string::npos) << all;
+  EXPECT_NE(all.find("dds.frame_trace"), std::string::npos) << all;
+}

@@ -7,13 +7,16 @@
 
 #include <CLI/CLI.hpp>
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
+#include <thread>
 
 #include "dds/dds_security.h"
+#include "dds/headset/frame_trace_join.h"
 #include "dds/headset/headset_render.h"
 #include "dds/headset/headset_scene.h"
 #include "dds/headset/latency_stats.h"
@@ -49,13 +52,15 @@ void write_status_line(std::FILE* f, const echosight_msg_dds__PipelineStatus_& s
       f,
       "{\"t_receive_ns\": %lld, \"stamp_ns\": %lld, \"frames_in\": %llu, "
       "\"frames_used\": %llu, \"frames_dropped\": %llu, \"points_inserted\": %llu, "
-      "\"voxels\": %llu, \"batches_published\": %llu, \"end_to_end_p99_us\": %.1f, "
+      "\"voxels\": %llu, \"batches_published\": %llu, \"batches_not_published\": %llu, "
+      "\"end_to_end_p99_us\": %.1f, "
       "\"end_to_end_max_us\": %.1f, \"inference_budget_used\": %.4f, \"counters\": {",
       static_cast<long long>(realtime_ns()), static_cast<long long>(from_ros_time(s.header.stamp)),
       static_cast<unsigned long long>(s.frames_in), static_cast<unsigned long long>(s.frames_used),
       static_cast<unsigned long long>(s.frames_dropped),
       static_cast<unsigned long long>(s.points_inserted), static_cast<unsigned long long>(s.voxels),
-      static_cast<unsigned long long>(s.batches_published), s.end_to_end_p99_us,
+      static_cast<unsigned long long>(s.batches_published),
+      static_cast<unsigned long long>(s.batches_not_published), s.end_to_end_p99_us,
       s.end_to_end_max_us, s.inference_budget_used);
   for (std::uint32_t i = 0; i < s.counters._length; ++i)
     std::fprintf(f, "%s\"%s\": %llu", i ? ", " : "", s.counters._buffer[i].name,
@@ -135,13 +140,24 @@ int main(int argc, char** argv) {
                  "DDS Security: folder made by scripts/dds-security-setup");
   app.add_option("--identity", identity, "DDS Security identity in that folder")
       ->capture_default_str();
-  std::string status_log_path, latency_log_path;
+  std::string status_log_path, latency_log_path, trace_log_path;
+  double slow_ms = 0;
   app.add_option("--latency-log", latency_log_path,
                  "write each frame batch's receive time, capture stamp (wall clock ns) and point "
                  "count to FILE (CSV: t_receive_ns,t_capture_ns,points)");
   app.add_option("--status-log", status_log_path,
                  "append every rt/echosight/status sample to FILE as one JSON line (JSON Lines; "
                  "docs/dds.md)");
+  app.add_option("--trace-log", trace_log_path,
+                 "write each frame's stage stamps (rt/echosight/frame_trace, needs the daemon's "
+                 "dds.frame_trace = true) joined with this headset's receipt of its batch to FILE "
+                 "(CSV, CLOCK_MONOTONIC ns: frame_seq,capture_ns,grabbed_ns,synced_ns,echoed_ns,"
+                 "projected_ns,hashed_ns,write_ns,received_ns,points; docs/dds.md)");
+  app.add_option("--slow-ms", slow_ms,
+                 "act as a slow subscriber: spend this many milliseconds on every frame batch "
+                 "taken (the soak's slow-subscriber fault)")
+      ->check(CLI::Range(0.0, 10000.0))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   std::optional<Eigen::Isometry3d> viewer_cli;
@@ -181,8 +197,40 @@ int main(int argc, char** argv) {
     }
     std::fprintf(latency_log, "t_receive_ns,t_capture_ns,points\n");
   }
+  std::FILE* trace_log = nullptr;
+  if (!trace_log_path.empty()) {
+    if (!(trace_log = std::fopen(trace_log_path.c_str(), "w"))) {
+      std::fprintf(stderr, "echosight-headset: --trace-log %s: cannot write\n",
+                   trace_log_path.c_str());
+      return 2;
+    }
+    std::fprintf(trace_log,
+                 "frame_seq,capture_ns,grabbed_ns,synced_ns,echoed_ns,projected_ns,hashed_ns,"
+                 "write_ns,received_ns,points\n");
+  }
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
+  // Batch stamps are wall time; the trace is CLOCK_MONOTONIC (frame_trace_join.h).
+  const TimeNs wall_minus_monotonic = realtime_ns() - monotonic_ns();
+  FrameTraceJoin join;
+  LatencyStats leg_latency[kLegCount];
+  auto drain_joined = [&] {
+    for (const JoinedFrame& f : join.take_joined()) {
+      TimeNs legs[kLegCount];
+      leg_durations(f, legs);
+      for (int i = 0; i < kLegCount; ++i) leg_latency[i].add(static_cast<double>(legs[i]) / 1e6);
+      if (trace_log) {
+        const TraceStamps& t = f.trace;
+        std::fprintf(trace_log, "%llu,%lld,%lld,%lld,%lld,%lld,%lld,%lld,%lld,%u\n",
+                     static_cast<unsigned long long>(t.frame_seq),
+                     static_cast<long long>(t.capture_ns), static_cast<long long>(t.grabbed_ns),
+                     static_cast<long long>(t.synced_ns), static_cast<long long>(t.echoed_ns),
+                     static_cast<long long>(t.projected_ns), static_cast<long long>(t.hashed_ns),
+                     static_cast<long long>(t.write_ns), static_cast<long long>(f.received_ns),
+                     t.points);
+      }
+    }
+  };
 
   HeadsetScene scene;
   LatencyStats frame_latency, scene_latency, pose_latency;
@@ -202,17 +250,19 @@ int main(int argc, char** argv) {
     Topic pose_t(participant, &geometry_msgs_msg_dds__PoseStamped__desc, kProbePoseTopic);
     Topic viewer_t(participant, &geometry_msgs_msg_dds__PoseStamped__desc, kViewerPoseTopic);
     Topic status_t(participant, &echosight_msg_dds__PipelineStatus__desc, kStatusTopic);
+    Topic trace_t(participant, &echosight_msg_dds__FrameTrace__desc, kFrameTraceTopic);
     // Reader history deep enough for a second of frames at 240 frames/s between takes.
     Reader<sensor_msgs_msg_dds__PointCloud2_> frames(participant, frame_t, frame_points_qos(256));
     Reader<sensor_msgs_msg_dds__PointCloud2_> scenes(participant, scene_t, scene_qos());
     Reader<geometry_msgs_msg_dds__PoseStamped_> probe(participant, pose_t, pose_qos());
     Reader<geometry_msgs_msg_dds__PoseStamped_> viewer(participant, viewer_t, pose_qos());
     Reader<echosight_msg_dds__PipelineStatus_> status(participant, status_t, status_qos());
+    Reader<echosight_msg_dds__FrameTrace_> traces(participant, trace_t, frame_points_qos(256));
     WaitSet ws(participant);
     for (const Entity* r :
          {static_cast<const Entity*>(&frames), static_cast<const Entity*>(&scenes),
           static_cast<const Entity*>(&probe), static_cast<const Entity*>(&viewer),
-          static_cast<const Entity*>(&status)})
+          static_cast<const Entity*>(&status), static_cast<const Entity*>(&traces)})
       ws.attach_data_available(*r);
 
     auto render = [&](const char* name) {
@@ -261,9 +311,20 @@ int main(int argc, char** argv) {
                 std::fprintf(latency_log, "%lld,%lld,%u\n", static_cast<long long>(now_wall),
                              static_cast<long long>(stamp), c.width);
               scene.on_frame(c);
+              join.add_batch(stamp - wall_minus_monotonic, monotonic_ns());
+              if (slow_ms > 0 && !g_stop.load())
+                std::this_thread::sleep_for(
+                    std::chrono::microseconds(static_cast<long long>(slow_ms * 1000)));
             });
-        if (n <= 0) break;
+        if (n <= 0 || g_stop.load()) break;
       }
+      while (
+          traces.take_each([&](const echosight_msg_dds__FrameTrace_& t, const dds_sample_info_t&) {
+            join.add_trace({t.frame_seq, t.capture_ns, t.grabbed_ns, t.synced_ns, t.echoed_ns,
+                            t.projected_ns, t.hashed_ns, t.write_ns, t.points});
+          }) > 0) {
+      }
+      drain_joined();
       scenes.take_each([&](const sensor_msgs_msg_dds__PointCloud2_& c, const dds_sample_info_t&) {
         scene_latency.add(static_cast<double>(realtime_ns() - from_ros_time(c.header.stamp)) / 1e6);
         scene.on_scene(c);
@@ -312,6 +373,13 @@ int main(int argc, char** argv) {
     << "},\n"
     << "  \"status\": {\"received\": " << statuses << ", \"last_frames_in\": " << status_frames_in
     << ", \"last_batches_published\": " << status_batches_published << "},\n"
+    << "  \"frame_trace\": {\"joined\": " << join.joined()
+    << ", \"batches_without_trace\": " << join.batches_without_trace()
+    << ", \"traces_without_batch\": " << join.traces_without_batch()
+    << ", \"unmatched_at_end\": " << join.pending() << ", \"legs\": {";
+  for (int i = 0; i < kLegCount; ++i)
+    j << (i ? ", " : "") << "\"" << kLegNames[i] << "\": " << leg_latency[i].json();
+  j << "}},\n"
     << "  \"views_written\": " << png_index << "\n}\n";
   if (!j) {
     std::fprintf(stderr, "echosight-headset: %s/latency.json: write failed\n", out_dir.c_str());
