@@ -86,7 +86,7 @@ void read_sim_section(ConfigReader& r, SimConfig* s) {
   r.get("sim.trajectory.sweep_yaw_deg", &t.sweep_yaw_deg, -360, 360);
   r.get("sim.trajectory.transition_speed_mps", &t.transition_speed_mps, 1e-4, 1.0);
   r.get("sim.trajectory.tilt_pass_spacing_m", &t.tilt_pass_spacing_m, 0, 1);
-  r.get("sim.trajectory.freehand_duration_s", &t.freehand_duration_s, 0.1, 3600);
+  r.get("sim.trajectory.freehand_duration_s", &t.freehand_duration_s, 0.1, 86400);
   r.get("sim.trajectory.freehand_speed_mps", &t.freehand_speed_mps, 1e-4, 1.0);
   r.get("sim.trajectory.freehand_margin_m", &t.freehand_margin_m, 0, 1);
   r.get("sim.trajectory.freehand_height_range_m", &t.freehand_height_range_m, 0, 0.5);

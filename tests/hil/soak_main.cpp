@@ -169,6 +169,15 @@ int main(int argc, char** argv) {
     faults.push_back({"daemon.sigkill_and_restart", at(kDaemonKill), at(kDaemonKill) + 1, "", 0});
   }
 
+  // A rig config the daemon refuses would only show as a restart loop: check it first.
+  const std::string check =
+      run_capture(build + "/echosightd --check-config " + cfg + " 2>&1; echo rc=$?");
+  if (check.find("rc=0") == std::string::npos) {
+    std::fprintf(stderr, "soak: echosightd refuses the rig config %s:\n%s", cfg.c_str(),
+                 check.c_str());
+    return 2;
+  }
+
   // The machine's scheduling-jitter floor, before anything else runs.
   SoakRecord rec;
   std::fprintf(stderr, "soak: cyclictest 10 s (scheduling-jitter floor)\n");
