@@ -3,17 +3,21 @@
 // the simulated scanner's video on a FIFO that OpenCV reads (echosight-sim-video), echosightd
 // with inference and DDS under a NOTIFY_SOCKET watchdog, two echosight-headset subscribers on
 // loopback - injects faults on a schedule, and checks the pass criteria (docs/hil-soak.md).
+#include <linux/can.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
@@ -56,13 +60,14 @@ std::string run_capture(const std::string& cmd) {
   return out;
 }
 
-void write_rig_config(const std::string& path, const std::string& fifo, int domain, double fps,
-                      double scan_s, bool inference, const std::string& weights, double budget_s) {
+void write_rig_config(const std::string& path, const std::string& fifo,
+                      const std::string& poses_path, int domain, double fps, double scan_s,
+                      bool inference, const std::string& weights, double budget_s) {
   std::ofstream f(path);
   f << "# Written by tests/hil/soak (docs/hil-soak.md).\n"
     << "[run]\nprogress = false\n"
     << "[frames]\nsource = \"video\"\npath = \"" << fifo << "\"\n"
-    << "[poses]\nsource = \"can\"\npath = \"fd:3\"\ncan_capture_latency_s = 0.005\n"
+    << "[poses]\nsource = \"can\"\npath = \"" << poses_path << "\"\ncan_capture_latency_s = 0.005\n"
     << "[dds]\nenabled = true\nframe_trace = true\ndomain_id = " << domain << "\n"
     << "[inference]\nenabled = " << (inference ? "true" : "false") << "\nweights = \"" << weights
     << "\"\ncycle_period_s = 1.0\nbudget_s = " << budget_s
@@ -95,7 +100,22 @@ int main(int argc, char** argv) {
   app.add_option("--source", source, "source tree (profiles, shipped weights)")->required();
   app.add_flag("--no-inference", no_inference, "run without the segmentation worker");
   app.add_flag("--no-faults", no_faults, "run the rig without injecting faults");
+  std::string can_iface;
+  app.add_option("--can", can_iface,
+                 "put the bridge on this real or virtual CAN interface (e.g. vcan0, needs "
+                 "SocketCAN) instead of the socketpair bus relay");
   CLI11_PARSE(app, argc, argv);
+  if (!can_iface.empty()) {
+    const int probe = ::socket(PF_CAN, SOCK_RAW, CAN_RAW);
+    if (probe < 0) {
+      std::fprintf(stderr,
+                   "soak: --can %s: socket(PF_CAN): %s (no SocketCAN here; without --can the "
+                   "bridge runs on the socketpair bus)\n",
+                   can_iface.c_str(), std::strerror(errno));
+      return 2;
+    }
+    ::close(probe);
+  }
   ::signal(SIGINT, on_signal);
   ::signal(SIGTERM, on_signal);
   ::signal(SIGPIPE, SIG_IGN);
@@ -109,9 +129,10 @@ int main(int argc, char** argv) {
   ::mkfifo(fifo.c_str(), 0600);
   const int domain = 100 + static_cast<int>(::getpid() % 100);
   const std::string weights = source + "/inference/weights/pointnet_seg_cpu.esw";
-  write_rig_config(cfg, fifo, domain, fps, duration + 30, !no_inference, weights, 0.5);
-  write_rig_config(cfg_small_budget, fifo, domain, fps, duration + 30, !no_inference, weights,
-                   0.0001);
+  const std::string poses_path = can_iface.empty() ? "fd:3" : can_iface;
+  write_rig_config(cfg, fifo, poses_path, domain, fps, duration + 30, !no_inference, weights, 0.5);
+  write_rig_config(cfg_small_budget, fifo, poses_path, domain, fps, duration + 30, !no_inference,
+                   weights, 0.0001);
   fs::copy_file(cfg, cfg_normal_budget, fs::copy_options::overwrite_existing);
   const std::vector<std::string> dds_env = {"CYCLONEDDS_URI=file://" + source +
                                             "/pipeline/dds/profiles/loopback.xml"};
@@ -186,13 +207,17 @@ int main(int argc, char** argv) {
     rec.cyclictest_output = run_capture("cyclictest -q -D 10 -i 1000 -t 1 2>&1");
   std::ofstream(out + "/cyclictest.txt") << rec.cyclictest_output;
 
-  int bus[2];
-  if (::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, bus) != 0) {
-    std::perror("soak: socketpair");
-    return 2;
+  // The bus: a socketpair relay that outlives daemon restarts, or a CAN interface.
+  std::unique_ptr<CanBusRelay> relay;
+  int bus[2] = {-1, -1};
+  if (can_iface.empty()) {
+    if (::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, bus) != 0) {
+      std::perror("soak: socketpair");
+      return 2;
+    }
+    relay = std::make_unique<CanBusRelay>(bus[1]);
   }
   NotifyListener notify(out + "/notify.sock");
-  CanBusRelay relay(bus[1]);
   const TimeNs start = monotonic_ns() + 2 * kNsPerSecond;
   rec.scan_start_wall_ns = wall_ns() + (start - monotonic_ns());
   rec.scan_start_monotonic_ns = start;
@@ -201,15 +226,17 @@ int main(int argc, char** argv) {
   std::vector<std::string> bargs = {build + "/firmware_bridge/echosight-bridge-sim",
                                     "--config",
                                     cfg,
-                                    "--fd",
-                                    "3",
                                     "--start-ns",
                                     start_s,
                                     "--duration",
                                     scan_len};
   for (const auto& f : can_faults) bargs.insert(bargs.end(), {"--fault", f});
+  if (relay)
+    bargs.insert(bargs.end(), {"--fd", "3"});
+  else
+    bargs.insert(bargs.end(), {"--interface", can_iface});
   RigProcess bridge(bargs, out + "/bridge.log", {}, bus[0]);
-  ::close(bus[0]);
+  if (bus[0] >= 0) ::close(bus[0]);
   std::vector<std::string> vargs = {build + "/echosight-sim-video",
                                     "--config",
                                     cfg,
@@ -258,14 +285,16 @@ int main(int argc, char** argv) {
     if (rec.alloc_counted)
       env.push_back("ECHOSIGHT_ALLOC_REPORT=" + out + "/daemon-run-" + std::to_string(run) +
                     ".alloc");
-    int pair[2];
-    if (::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, pair) != 0)
-      throw std::runtime_error("socketpair");
-    relay.attach_host(pair[1]);
+    int pair[2] = {-1, -1};
+    if (relay) {
+      if (::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, pair) != 0)
+        throw std::runtime_error("socketpair");
+      relay->attach_host(pair[1]);
+    }
     RigProcess d({build + "/echosightd", "--config", cfg, "--out",
                   out + "/daemon-run-" + std::to_string(run), "-q"},
                  out + "/daemon-run-" + std::to_string(run) + ".log", env, pair[0]);
-    ::close(pair[0]);
+    if (pair[0] >= 0) ::close(pair[0]);
     ++rec.daemon_starts;
     return d;
   };
@@ -317,7 +346,7 @@ int main(int argc, char** argv) {
     actions.push_back({at(kDaemonKill), [&] {
                          daemon.signal(SIGKILL);
                          daemon.wait(5);
-                         relay.detach_host();
+                         if (relay) relay->detach_host();
                          restart_due_s = at(kDaemonKill) + 1.0;  // RestartSec=1s
                        }});
   TimeNs last_ping_seen = 0;
@@ -380,8 +409,8 @@ int main(int argc, char** argv) {
   bridge.signal(SIGTERM);
   rec.rig_exit_codes.push_back({"sim-video", video.wait(10)});
   rec.rig_exit_codes.push_back({"bridge-sim", bridge.wait(10)});
-  rec.bus_frames_forwarded = relay.forwarded();
-  rec.bus_frames_lost = relay.lost_no_host();
+  rec.bus_frames_forwarded = relay ? relay->forwarded() : 0;
+  rec.bus_frames_lost = relay ? relay->lost_no_host() : 0;
   rec.out_dir = out;
   rec.duration_s = D;
   rec.fps = fps;
