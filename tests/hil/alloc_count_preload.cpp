@@ -7,8 +7,9 @@
 // the slot keeps the thread's name (pthread_setname_np: the stage threads are es-*). At exit the
 // slots are written to ECHOSIGHT_ALLOC_REPORT as "name count bytes" lines, after a
 // "# counted_s S" line (how long the count ran: 0 when the process ended within the warm-up,
-// so that an empty report is not mistaken for zero allocations). A process killed
-// with SIGKILL writes nothing.
+// so that an empty report is not mistaken for zero allocations), every
+// ECHOSIGHT_ALLOC_DUMP_S seconds (default 5) and at exit: a process killed with SIGKILL leaves
+// its counts up to its last dump.
 #include <dlfcn.h>
 #include <pthread.h>
 #include <time.h>
@@ -92,17 +93,12 @@ void count(std::size_t n) {
   in_hook = false;
 }
 
-__attribute__((constructor)) void on_load() {
-  resolve();
-  if (const char* w = std::getenv("ECHOSIGHT_ALLOC_WARMUP_S")) warmup_s = std::atof(w);
-  t_load_ns = now_ns();
-}
-
-__attribute__((destructor)) void on_unload() {
-  const char* path = std::getenv("ECHOSIGHT_ALLOC_REPORT");
-  if (!path) return;
-  in_hook = true;
-  if (std::FILE* f = std::fopen(path, "w")) {
+// "name count bytes" lines after a "# counted_s S" line, written whole to path.tmp and renamed
+// over path, so a reader (or a SIGKILL mid-write) never sees half a report.
+void write_report(const char* path) {
+  char tmp[4096];
+  if (std::snprintf(tmp, sizeof tmp, "%s.tmp", path) >= static_cast<int>(sizeof tmp)) return;
+  if (std::FILE* f = std::fopen(tmp, "w")) {
     const double counted_s = static_cast<double>(now_ns() - t_load_ns) * 1e-9 - warmup_s;
     std::fprintf(f, "# thread allocations bytes (after %.0f s of warm-up)\n", warmup_s);
     std::fprintf(f, "# counted_s %.1f\n", counted_s > 0 ? counted_s : 0.0);
@@ -111,8 +107,44 @@ __attribute__((destructor)) void on_unload() {
       std::fprintf(f, "%s %llu %llu\n", slots[i].name[0] ? slots[i].name : "?",
                    static_cast<unsigned long long>(slots[i].count.load()),
                    static_cast<unsigned long long>(slots[i].bytes.load()));
-    std::fclose(f);
+    if (std::fclose(f) == 0) std::rename(tmp, path);
   }
+}
+
+// Rewrites the report every ECHOSIGHT_ALLOC_DUMP_S (default 5 s), so a process that is
+// SIGKILLed (the soak kills the daemon once) still leaves its counts up to its last seconds.
+void* dump_loop(void* arg) {
+  in_hook = true;  // this thread's own allocations (stdio) are not the daemon's
+  pthread_setname_np(pthread_self(), "alloc-count");
+  const char* path = static_cast<const char*>(arg);
+  double period_s = 5;
+  if (const char* d = std::getenv("ECHOSIGHT_ALLOC_DUMP_S")) period_s = std::atof(d);
+  if (!(period_s > 0)) return nullptr;
+  const timespec ts{
+      static_cast<time_t>(period_s),
+      static_cast<long>((period_s - static_cast<double>(static_cast<time_t>(period_s))) * 1e9)};
+  for (;;) {
+    nanosleep(&ts, nullptr);
+    write_report(path);
+  }
+  return nullptr;
+}
+
+__attribute__((constructor)) void on_load() {
+  resolve();
+  if (const char* w = std::getenv("ECHOSIGHT_ALLOC_WARMUP_S")) warmup_s = std::atof(w);
+  t_load_ns = now_ns();
+  if (const char* path = std::getenv("ECHOSIGHT_ALLOC_REPORT")) {
+    pthread_t t;
+    if (pthread_create(&t, nullptr, dump_loop, const_cast<char*>(path)) == 0) pthread_detach(t);
+  }
+}
+
+__attribute__((destructor)) void on_unload() {
+  const char* path = std::getenv("ECHOSIGHT_ALLOC_REPORT");
+  if (!path) return;
+  in_hook = true;
+  write_report(path);
 }
 
 }  // namespace

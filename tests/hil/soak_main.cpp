@@ -396,7 +396,8 @@ int main(int argc, char** argv) {
   rec.final_daemon_rc = daemon.wait(30);
   rec.final_stop_in_time = rec.final_daemon_rc >= 0;
   const std::string last_dir = out + "/daemon-run-" + std::to_string(run);
-  rec.final_alloc_report = last_dir + ".alloc";
+  for (int i = 1; i <= run; ++i)
+    rec.alloc_reports.push_back(out + "/daemon-run-" + std::to_string(i) + ".alloc");
   if (fs::exists(last_dir)) {
     fs::remove_all(out + "/daemon");
     fs::rename(last_dir, out + "/daemon");

@@ -327,22 +327,24 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
                      fmt(first_status - t_restart) + " s to the first status)",
                  "<= 2 s", "restarted at " + fmt(t_restart) + " s"});
   }
-  // Heap allocations after the warm-up, per thread of the final run (alloc_count_preload.cpp).
+  // Heap allocations after the warm-up, per thread, summed over every daemon run (a run the
+  // harness SIGKILLed leaves its counter's last dump, at most 5 s old; alloc_count_preload.cpp).
   // The steady-state stages must allocate nothing; the grabber's OpenCV / FFmpeg decoder does
   // (documented), and the other threads (DDS, inference, main) are reported for information.
-  std::vector<std::pair<std::string, std::uint64_t>> allocs;
-  bool alloc_read = false;
+  std::map<std::string, std::uint64_t> allocs;
+  int reports = 0;
   double counted_s = 0;
-  if (r.alloc_counted) {
-    std::ifstream f(r.final_alloc_report);
-    alloc_read = f.good();
+  for (const std::string& path : r.alloc_reports) {
+    std::ifstream f(path);
+    if (!f.good()) continue;
+    ++reports;
     for (std::string line; std::getline(f, line);) {
-      if (line.rfind("# counted_s ", 0) == 0) counted_s = std::atof(line.c_str() + 12);
+      if (line.rfind("# counted_s ", 0) == 0) counted_s += std::atof(line.c_str() + 12);
       if (line.empty() || line[0] == '#') continue;
       std::istringstream in(line);
       std::string name;
       unsigned long long n = 0, bytes = 0;
-      if (in >> name >> n >> bytes) allocs.emplace_back(name, n);
+      if (in >> name >> n >> bytes) allocs[name] += n;
     }
   }
   std::uint64_t stage_allocs = 0;
@@ -353,15 +355,16 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
     alloc_detail += (alloc_detail.empty() ? "" : ", ") + name + " " + std::to_string(n);
   }
   // At least 10 s counted: an empty count of a run that ended in its warm-up proves nothing.
-  if (alloc_read)
+  if (r.alloc_counted && reports > 0)
     c.push_back({"zero_heap_allocations_in_steady_state_stages",
                  stage_allocs == 0 && counted_s >= 10,
                  std::to_string(stage_allocs) + " in es-pose/sync/echo/backproj/hash over " +
-                     fmt(counted_s) + " s",
-                 "0 after 20 s, over >= 10 s", "every thread of the final run: " + alloc_detail});
+                     fmt(counted_s) + " s (" + std::to_string(reports) + " of " +
+                     std::to_string(r.alloc_reports.size()) + " runs reported)",
+                 "0 after 20 s, over >= 10 s", "every thread, all runs: " + alloc_detail});
   else
     c.push_back({"zero_heap_allocations_in_steady_state_stages", false, "not measured", "0",
-                 r.alloc_counted ? "the final run wrote no allocation report"
+                 r.alloc_counted ? "no run wrote an allocation report"
                                  : "no allocation counter in this build (sanitizer build?)",
                  false});
 

@@ -43,8 +43,8 @@ struct SoakRecord {
   std::vector<std::pair<std::string, int>> rig_exit_codes;
   std::string cyclictest_output;
   std::uint64_t bus_frames_forwarded = 0, bus_frames_lost = 0;
-  bool alloc_counted = false;      // the daemon ran with the allocation counter preloaded
-  std::string final_alloc_report;  // its per-thread counts for the final run
+  bool alloc_counted = false;              // the daemon ran with the allocation counter preloaded
+  std::vector<std::string> alloc_reports;  // each daemon run's per-thread counts
 };
 
 // Returns true when every criterion passed.
