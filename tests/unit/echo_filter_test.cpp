@@ -13,7 +13,7 @@ using namespace echosight;
 
 namespace {
 
-struct Scene {
+struct EchoRangeProfile {
   double range_px(double angle) const { return 300.0 + 60.0 * std::sin(2.0 * angle); }
 };
 
@@ -26,7 +26,7 @@ std::vector<std::uint8_t> draw(const FanGeometry& fan, double background, double
   std::vector<std::uint8_t> img(static_cast<std::size_t>(fan.image_width) * fan.image_height, 0);
   std::mt19937 rng(seed);
   std::exponential_distribution<double> speckle(1.0);
-  const Scene s;
+  const EchoRangeProfile s;
   for (int y = 0; y < fan.image_height; ++y) {
     for (int x = 0; x < fan.image_width; ++x) {
       std::uint8_t& p = img[static_cast<std::size_t>(y) * fan.image_width + x];
@@ -66,7 +66,7 @@ TEST(EchoFilter, FindsFirstEchoOnEveryBeamWithinHalfAPixel) {
   int checked = 0;
   double worst = 0;
   for (std::uint32_t i = 0; i < n; ++i) {
-    const double R = Scene().range_px(out[i].angle_rad);
+    const double R = EchoRangeProfile().range_px(out[i].angle_rad);
     worst = std::max(worst, std::fabs(out[i].range_px - R));
     ++checked;
   }
@@ -83,7 +83,7 @@ TEST(EchoFilter, KeepsFirstEchoNotTheBrighterReverberation) {
   const std::uint32_t n = f.process(img.data(), out.data(), nullptr);
   ASSERT_GT(n, 0u);
   for (std::uint32_t i = 0; i < n; ++i)
-    EXPECT_NEAR(out[i].range_px, Scene().range_px(out[i].angle_rad), 1.0) << "beam " << out[i].beam;
+    EXPECT_NEAR(out[i].range_px, EchoRangeProfile().range_px(out[i].angle_rad), 1.0) << "beam " << out[i].beam;
 }
 
 TEST(EchoFilter, IgnoresOverlaysOutsideTheFanAndBlankFrames) {
@@ -116,7 +116,7 @@ TEST(EchoFilter, NoiseAdaptiveThresholdRejectsBrightSpeckle) {
   EXPECT_GT(m, 200u);
   int close = 0;
   for (std::uint32_t i = 0; i < m; ++i)
-    if (std::fabs(out[i].range_px - Scene().range_px(out[i].angle_rad)) < 2.0) ++close;
+    if (std::fabs(out[i].range_px - EchoRangeProfile().range_px(out[i].angle_rad)) < 2.0) ++close;
   EXPECT_GT(close, static_cast<int>(0.97 * m));
 }
 
@@ -137,7 +137,7 @@ TEST(EchoFilter, NearFieldBlankingHidesRingDown) {
   const std::uint32_t n = f.process(img.data(), out.data(), nullptr);
   ASSERT_GT(n, 200u);
   for (std::uint32_t i = 0; i < n; ++i)
-    EXPECT_NEAR(out[i].range_px, Scene().range_px(out[i].angle_rad), 1.0);
+    EXPECT_NEAR(out[i].range_px, EchoRangeProfile().range_px(out[i].angle_rad), 1.0);
 }
 
 TEST(EchoFilter, RejectsBadParametersWithTheirName) {
@@ -197,5 +197,5 @@ TEST(EchoFilter, TimeGainCompensationLiftsDeepWeakEchoesOverTheThreshold) {
   const std::uint32_t n = tgc.process(img.data(), out.data(), nullptr);
   EXPECT_GT(n, 200u);
   for (std::uint32_t i = 0; i < n; ++i)
-    EXPECT_NEAR(out[i].range_px, Scene().range_px(out[i].angle_rad), 1.0);
+    EXPECT_NEAR(out[i].range_px, EchoRangeProfile().range_px(out[i].angle_rad), 1.0);
 }
