@@ -225,7 +225,7 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
                free1 = status_at(judged.to_s, "process.heap_free_kib");
   c.push_back({"rss_flat_after_warm_up", std::isfinite(slope_mb_h) && slope_mb_h <= 1.0,
                fmt(slope_mb_h) + " MB/h (" + fmt(judged.first) + " -> " + fmt(judged.last) +
-                   " MB, " + fmt(judged.from_s) + " - " + fmt(judged.to_s) + " s)",
+                   " MB, " + fmt(judged.from_s, "%.0f") + " - " + fmt(judged.to_s, "%.0f") + " s)",
                "<= 1 MB/h",
                "least squares over the longest run after the first round of faults; from 60 s "
                "into the run, first-time costs included: " +
@@ -437,8 +437,8 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
       double seen = NAN;
       for (const auto& [n, v] : fault_seen)
         if (n == r.faults[i].name) seen = v;
-      m << "| " << r.faults[i].name << " | " << fmt(r.faults[i].t0_s) << " - "
-        << fmt(r.faults[i].t1_s) << " | "
+      m << "| " << r.faults[i].name << " | " << fmt(r.faults[i].t0_s, "%.1f") << " - "
+        << fmt(r.faults[i].t1_s, "%.1f") << " | "
         << (r.faults[i].evidence.empty() ? "-" : r.faults[i].evidence) << " | " << fmt(seen)
         << " |\n";
     }
@@ -451,7 +451,7 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
         << fmt(s.p999) << " | " << fmt(s.max) << " |\n";
     m << "\n## Capture to headset latency by stage (ms)\n\nEach leg ends when the next stage "
          "handed the frame on (its wait in that stage's input ring included); transport is "
-         "dds_write returning to the steady headset's take (docs/hil-soak.md).\n\n"
+         "from dds_write to the steady headset's take (docs/hil-soak.md).\n\n"
       << latency_split_markdown(split);
     m << "\ncyclictest (the machine's scheduling-jitter floor): avg " << fmt(cyc_avg) << " us, max "
       << fmt(cyc_max) << " us.\n";
