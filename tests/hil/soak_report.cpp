@@ -39,13 +39,6 @@ std::string slurp(const std::string& path) {
   return s.str();
 }
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const double idx = p * static_cast<double>(v.size() - 1);
-  return v[static_cast<std::size_t>(std::llround(idx))];
-}
-
 struct Criterion {
   std::string name;
   bool pass;
@@ -65,21 +58,6 @@ std::string fmt(double v, const char* f = "%.3g") {
   char b[64];
   std::snprintf(b, sizeof b, f, v);
   return b;
-}
-
-struct LatencyStats {
-  std::size_t n = 0;
-  double p50 = NAN, p99 = NAN, p999 = NAN, max = NAN;
-};
-LatencyStats stats_of(const std::vector<double>& v) {
-  LatencyStats s;
-  s.n = v.size();
-  if (v.empty()) return s;
-  s.p50 = percentile(v, 0.5);
-  s.p99 = percentile(v, 0.99);
-  s.p999 = percentile(v, 0.999);
-  s.max = *std::max_element(v.begin(), v.end());
-  return s;
 }
 
 }  // namespace
@@ -368,7 +346,8 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
                                  : "no allocation counter in this build (sanitizer build?)",
                  false});
 
-  const LatencyStats la = stats_of(lat_all), lc = stats_of(lat_calm), lf = stats_of(lat_fault);
+  // One percentile rule for the whole report (soak_latency.h).
+  const LegStats la = leg_stats(lat_all), lc = leg_stats(lat_calm), lf = leg_stats(lat_fault);
   const LatencySplit split = read_latency_split(r.out_dir + "/headset-steady/trace.csv",
                                                 r.scan_start_monotonic_ns, in_fault);
 
@@ -401,7 +380,7 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
       j << "    {\"name\": \"" << r.faults[i].name << "\", \"t0_s\": " << r.faults[i].t0_s
         << ", \"t1_s\": " << r.faults[i].t1_s << ", \"evidence\": \"" << r.faults[i].evidence
         << "\"}" << (i + 1 < r.faults.size() ? "," : "") << "\n";
-    auto lj = [&](const char* name, const LatencyStats& s, bool comma) {
+    auto lj = [&](const char* name, const LegStats& s, bool comma) {
       j << "    \"" << name << "\": {\"batches\": " << s.n << ", \"p50_ms\": " << fmt(s.p50, "%.4f")
         << ", \"p99_ms\": " << fmt(s.p99, "%.4f") << ", \"p999_ms\": " << fmt(s.p999, "%.4f")
         << ", \"max_ms\": " << fmt(s.max, "%.4f") << "}" << (comma ? "," : "") << "\n";
@@ -444,7 +423,7 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
     }
     m << "\n## Capture to headset latency (ms)\n\n| | batches | p50 | p99 | p99.9 | max "
          "|\n|---|---|---|---|---|---|\n";
-    for (const auto& [name, s] : {std::pair<const char*, LatencyStats>{"all", la},
+    for (const auto& [name, s] : {std::pair<const char*, LegStats>{"all", la},
                                   {"outside faults", lc},
                                   {"during faults", lf}})
       m << "| " << name << " | " << s.n << " | " << fmt(s.p50) << " | " << fmt(s.p99) << " | "
