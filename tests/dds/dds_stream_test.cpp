@@ -249,3 +249,22 @@ TEST(DdsStream, SlowSubscriberSlowsNeitherTheDaemonNorASteadySubscriber) {
   EXPECT_GT(slow_got, 0) << l;
   EXPECT_LT(slow_got, 0.6 * published) << "the slow subscriber really fell behind\n" << l << dds;
 }
+
+// The headset's new inputs refuse what they cannot use, naming it, before touching DDS.
+TEST(DdsStream, HeadsetRefusesAnUnwritableTraceLogAndANegativeSlowDown) {
+  const std::string dir = fresh_dir("headset_args");
+  struct Case {
+    std::vector<std::string> extra;
+    std::string names;
+  };
+  for (const Case& c : {Case{{"--trace-log", dir + "/no/such/dir/trace.csv"}, "--trace-log"},
+                        Case{{"--slow-ms", "-5"}, "--slow-ms"}}) {
+    std::vector<std::string> args = headset_args(dir + "/hs", 19, 5);
+    args.insert(args.end(), c.extra.begin(), c.extra.end());
+    ChildProcess hs(args, dir + "/headset.log");
+    const int rc = hs.wait(20);
+    EXPECT_NE(rc, 0) << c.names;
+    EXPECT_NE(slurp(dir + "/headset.log").find(c.names), std::string::npos)
+        << slurp(dir + "/headset.log");
+  }
+}
