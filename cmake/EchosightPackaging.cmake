@@ -25,6 +25,10 @@ set(CPACK_PACKAGE_CONTACT "echosight maintainers <echosight@localhost>")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "robot-held ultrasound probe to live 3D point cloud, DDS to AR glasses")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+# Debian policy: binaries in a package are stripped. Unstripped, the RelWithDebInfo build made a
+# 188 MB package from a 1.1 GB staging tree (stripped: 6.6 MB from 26 MB); two of those at once
+# filled a CI machine's /tmp ("Problem copying the package").
+set(CPACK_STRIP_FILES ON)
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
 # Library dependencies from the binaries (dpkg-shlibdeps), plus what the scripts and unit use.
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)

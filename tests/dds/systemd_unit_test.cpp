@@ -47,6 +47,17 @@ std::string unit_for_this_build(const std::string& dir) {
   return path;
 }
 
+// The install and the package both run this build's install scripts; one at a time, since
+// ctest -j runs them side by side on a many-core machine.
+std::string locked(const std::string& cmd) {
+  return "flock " + std::string(ECHOSIGHT_BINARY_DIR) + "/.install-test.lock " + cmd;
+}
+
+// What a failed install or package step needs next to its own output: the space left.
+std::string with_disk_space(const Result& r, const std::string& dir) {
+  return r.output + "\n" + sh("df -h " + dir).output;
+}
+
 }  // namespace
 
 TEST(SystemdUnit, VerifyAcceptsTheUnit) {
@@ -103,9 +114,9 @@ TEST(SystemdUnit, DefaultConfigAndSysctlDropInAreValid) {
 
 TEST(Install, CmakeInstallPutsEveryPieceInPlace) {
   const std::string dir = fresh_dir("install");
-  const Result r =
-      sh("DESTDIR=" + dir + " cmake --install " + ECHOSIGHT_BINARY_DIR + " --prefix /usr");
-  ASSERT_EQ(r.code, 0) << r.output;
+  const Result r = sh(
+      locked("env DESTDIR=" + dir + " cmake --install " + ECHOSIGHT_BINARY_DIR + " --prefix /usr"));
+  ASSERT_EQ(r.code, 0) << with_disk_space(r, dir);
   for (const char* p :
        {"/usr/bin/echosightd", "/usr/bin/echosight-headset",
         "/usr/lib/systemd/system/echosightd.service", "/usr/lib/sysctl.d/99-echosight-sockets.conf",
@@ -117,15 +128,17 @@ TEST(Install, CmakeInstallPutsEveryPieceInPlace) {
   EXPECT_NE(unit.find("ExecStart=/usr/bin/echosightd --config /etc/echosight/echosightd.toml"),
             std::string::npos);
   EXPECT_NE(unit.find("file:///etc/echosight/cyclonedds-network.xml"), std::string::npos);
+  if (!HasFailure()) fs::remove_all(dir);
 }
 
 TEST(Install, CpackDebHoldsDaemonHeadsetUnitAndConfig) {
   if (sh("command -v dpkg-deb && command -v cpack").code != 0)
     GTEST_SKIP() << "dpkg-deb or cpack not installed";
   const std::string dir = fresh_dir("cpack");
-  const Result r = sh("cd " + dir + " && cpack -G DEB --config " +
-                      std::string(ECHOSIGHT_BINARY_DIR) + "/CPackConfig.cmake");
-  ASSERT_EQ(r.code, 0) << r.output;
+  const Result r = sh("cd " + dir + " && " +
+                      locked("cpack -G DEB --config " + std::string(ECHOSIGHT_BINARY_DIR) +
+                             "/CPackConfig.cmake"));
+  ASSERT_EQ(r.code, 0) << with_disk_space(r, dir);
   std::string deb;
   for (const auto& e : fs::directory_iterator(dir))
     if (e.path().extension() == ".deb") deb = e.path().string();
@@ -139,4 +152,10 @@ TEST(Install, CpackDebHoldsDaemonHeadsetUnitAndConfig) {
     EXPECT_NE(list.output.find(p), std::string::npos) << p << "\n" << list.output;
   const Result info = sh("dpkg-deb -I " + deb + " conffiles");
   EXPECT_NE(info.output.find("/etc/echosight/echosightd.toml"), std::string::npos) << info.output;
+  // Debian policy: installed binaries are stripped (CPACK_STRIP_FILES).
+  const Result bin =
+      sh("dpkg-deb -x " + deb + " " + dir + "/x && readelf -S " + dir + "/x/usr/bin/echosightd");
+  ASSERT_EQ(bin.code, 0) << bin.output;
+  EXPECT_EQ(bin.output.find(".debug_info"), std::string::npos) << bin.output;
+  if (!HasFailure()) fs::remove_all(dir);
 }
