@@ -18,6 +18,7 @@
 #include "daemon/run_outputs.h"
 #include "daemon/source_factory.h"
 #include "dds/dds_output.h"
+#include "runtime/signal_routing.h"
 #include "runtime/thread_spec.h"
 #include "service/service_notifier.h"
 #include "tools/fan_detect.h"
@@ -77,9 +78,10 @@ int main(int argc, char** argv) {
   if (argc >= 2 && std::strcmp(argv[1], "fan-detect") == 0)
     return fan_detect_command(argc - 1, argv + 1);
 
-  // Signals go to this thread only (sigtimedwait below); stage threads inherit the mask. Blocked
-  // first thing, so that a SIGINT / SIGTERM / SIGUSR1 that arrives while the sources and the
-  // pipeline are still being built (seconds for a large mesh scene) waits for the run loop
+  // Signals go to this thread only (sigtimedwait below); stage threads inherit the mask, and
+  // threads that libraries started before main forward them here (runtime/signal_routing.h).
+  // Routed first thing, so that a SIGINT / SIGTERM / SIGUSR1 that arrives while the sources and
+  // the pipeline are still being built (seconds for a large mesh scene) waits for the run loop
   // instead of killing the process with no outputs written.
   sigset_t sigs;
   sigemptyset(&sigs);
@@ -87,7 +89,9 @@ int main(int argc, char** argv) {
   sigaddset(&sigs, SIGTERM);
   sigaddset(&sigs, SIGUSR1);
   sigaddset(&sigs, SIGHUP);
-  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+  if (const int e = route_signals_to_this_thread(sigs); e != 0)
+    std::fprintf(stderr, "echosightd: cannot route signals to the main thread: %s\n",
+                 std::strerror(e));
 
   CLI::App app{
       "echosightd: turns a robot-held ultrasound probe's fan images and probe poses into a live 3D "

@@ -11,22 +11,6 @@
 
 namespace echosight {
 
-namespace {
-
-// Standard normal quantile by bisection on erfc (construction only).
-double normal_quantile(double u) {
-  double lo = -9, hi = 9;
-  for (int i = 0; i < 80; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    if (0.5 * std::erfc(-mid / std::sqrt(2.0)) < u)
-      lo = mid;
-    else
-      hi = mid;
-  }
-  return 0.5 * (lo + hi);
-}
-}  // namespace
-
 FanGeometry scaled_fan(const FanGeometry& f, double s) {
   // Pixel edges scale: grabbed pixel x spans [x, x + 1) in edge coordinates, display pixels
   // [s x, s (x + 1)); centres sit at +0.5, hence the (s - 1) / 2 shift of the centre coordinates.
@@ -197,7 +181,7 @@ FanRenderer::FanRenderer(std::shared_ptr<const Simulation> sim, double display_s
     const double u = (i + 0.5) / 4096.0;
     speckle_lut_[i] = static_cast<float>(std::sqrt(-2.0 * std::log(1.0 - u)));
     mean += speckle_lut_[i] / 4096.0;
-    gauss_lut_[i] = static_cast<float>(normal_quantile(u));
+    gauss_lut_[i] = static_cast<float>(sim_random::normal_quantile(u));
   }
   for (float& s : speckle_lut_) s = static_cast<float>(s / mean);
   // Log compression: amplitude 1 -> 255, -dynamic_range dB -> 0.

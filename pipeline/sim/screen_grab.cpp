@@ -32,14 +32,6 @@ void area_spans(int n, int display_n, double s, int max_taps, std::vector<int>* 
   }
 }
 
-double normal_quantile(double u) {  // bisection on erfc (construction only)
-  double lo = -9, hi = 9;
-  for (int i = 0; i < 80; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    (0.5 * std::erfc(-mid / std::sqrt(2.0)) < u ? lo : hi) = mid;
-  }
-  return 0.5 * (lo + hi);
-}
 }  // namespace
 
 ScreenGrab::ScreenGrab(std::shared_ptr<const Simulation> sim)
@@ -60,7 +52,7 @@ ScreenGrab::ScreenGrab(std::shared_ptr<const Simulation> sim)
   }
   previous_.reset(new std::uint8_t[static_cast<std::size_t>(w_) * h_]);
   for (int i = 0; i < 4096; ++i)
-    gauss_lut_[i] = static_cast<float>(normal_quantile((i + 0.5) / 4096.0));
+    gauss_lut_[i] = static_cast<float>(sim_random::normal_quantile((i + 0.5) / 4096.0));
 }
 
 void ScreenGrab::resample(const std::uint8_t* display, std::uint8_t* dst) noexcept {

@@ -50,4 +50,14 @@ enum Stream : std::uint64_t {
   kStampJitter = 0x6a697474,
 };
 
+// Standard normal quantile by bisection on erfc: for look-up tables built at construction.
+inline double normal_quantile(double u) noexcept {
+  double lo = -9, hi = 9;
+  for (int i = 0; i < 80; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(-mid / std::sqrt(2.0)) < u ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 }  // namespace echosight::sim_random
