@@ -62,10 +62,16 @@ add_custom_target(echosight_bench DEPENDS echosight_bench_echo echosight_bench_v
 # PointNet segmentation (issue #6): needs libtorch for the anchor (inference/CMakeLists.txt).
 if(TARGET echosight_training)
   add_executable(echosight_bench_seg seg_bench.cpp)
-  target_link_libraries(echosight_bench_seg PRIVATE echosight_bench_common echosight_training)
+  target_link_libraries(echosight_bench_seg PRIVATE echosight_bench_common echosight_training
+                                            echosight_worker)
   add_dependencies(echosight_bench echosight_bench_seg)
+  # Multi-view completion (issue #7): the generator's kernel against libtorch, the cycle.
+  add_executable(echosight_bench_completion completion_bench.cpp)
+  target_link_libraries(echosight_bench_completion PRIVATE echosight_bench_common
+                                                           echosight_training)
+  add_dependencies(echosight_bench echosight_bench_completion)
 else()
-  message(STATUS "bench: libtorch not found: no echosight_bench_seg")
+  message(STATUS "bench: libtorch not found: no echosight_bench_seg, echosight_bench_completion")
 endif()
 
 # DDS publish-to-receive latency against ddsperf (issue #5; needs cyclonedds-tools for ddsperf).

@@ -2,8 +2,7 @@
 # the fixed-size Eigen kernel; with libtorch also the trainer and the kernel/libtorch parity tests.
 file(GLOB ECHOSIGHT_INFERENCE_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/dataset/*.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/kernel/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/worker/*.cpp)
+     ${CMAKE_CURRENT_SOURCE_DIR}/kernel/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp)
 list(FILTER ECHOSIGHT_INFERENCE_SOURCES EXCLUDE REGEX ".*_main\\.cpp$")
 add_library(echosight_inference STATIC ${ECHOSIGHT_INFERENCE_SOURCES})
 target_include_directories(echosight_inference PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -14,8 +13,6 @@ target_link_libraries(echosight-seg-dataset PRIVATE echosight_inference CLI11::C
 add_executable(echosight-eval-seg eval/eval_seg_main.cpp)
 target_link_libraries(echosight-eval-seg PRIVATE echosight_inference CLI11::CLI11)
 install(TARGETS echosight-seg-dataset echosight-eval-seg RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-# The daemon runs the budgeted segmentation worker when inference.enabled (worker/).
-target_link_libraries(echosightd PRIVATE echosight_inference)
 
 # Multi-view point cloud completion (issue #7, docs/completion.md): views, training pairs,
 # dataset format, metrics and baselines; the libtorch network is in training/ (below).
@@ -30,6 +27,13 @@ add_executable(echosight-eval-completion completion/eval_completion_main.cpp)
 target_link_libraries(echosight-eval-completion PRIVATE echosight_completion CLI11::CLI11)
 install(TARGETS echosight-completion-dataset echosight-eval-completion
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# The budgeted worker (worker/): segmentation, then completion of the object it cut out. The
+# daemon runs it when inference.enabled.
+file(GLOB ECHOSIGHT_WORKER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/worker/*.cpp)
+add_library(echosight_worker STATIC ${ECHOSIGHT_WORKER_SOURCES})
+target_link_libraries(echosight_worker PUBLIC echosight_inference echosight_completion)
+target_link_libraries(echosightd PRIVATE echosight_worker)
 
 # libtorch (Debian libtorch-dev) builds the trainer and the parity tests. AUTO: when found.
 set(ECHOSIGHT_TORCH AUTO CACHE STRING "Build the libtorch trainer and parity tests: AUTO, ON, OFF")

@@ -1,32 +1,62 @@
 #include "completion/back_projection.h"
 
+#include <algorithm>
 #include <cmath>
-
-#include "completion/point_grid.h"
 
 namespace echosight::completion {
 
-std::vector<std::uint8_t> eroded_mask(const MultiView& views, int v, int passes) {
+namespace {
+
+void foreground_mask(const MultiView& views, int v, std::uint8_t* mask) noexcept {
   const int h = views.height, w = views.width;
-  std::vector<std::uint8_t> mask(static_cast<std::size_t>(h) * w), next;
   for (int r = 0; r < h; ++r)
     for (int c = 0; c < w; ++c)
       mask[static_cast<std::size_t>(r) * w + c] = views.foreground(v, r, c) ? 1 : 0;
+}
+
+// One 3 x 3 erosion pass from `in` to `out`; pixels beyond the border count as background.
+void erode_once(const std::uint8_t* in, std::uint8_t* out, int h, int w) noexcept {
+  for (int r = 0; r < h; ++r)
+    for (int c = 0; c < w; ++c) {
+      const std::size_t i = static_cast<std::size_t>(r) * w + c;
+      bool keep = in[i] != 0;
+      for (int dr = -1; dr <= 1 && keep; ++dr)
+        for (int dc = -1; dc <= 1 && keep; ++dc) {
+          const int rr = r + dr, cc = c + dc;
+          keep =
+              rr >= 0 && cc >= 0 && rr < h && cc < w && in[static_cast<std::size_t>(rr) * w + cc];
+        }
+      out[i] = keep ? 1 : 0;
+    }
+}
+
+// Mean distance of each point to its k nearest (the query left out), into mean_dist; the
+// limit mean + sigma sd of those; knn has room for k.
+double outlier_limit(const PointGrid& grid, const Eigen::Vector3f* pts, std::size_t n, int k,
+                     float sigma, double* mean_dist, std::vector<float>* knn) noexcept {
+  double sum = 0, sum2 = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    grid.k_nearest(pts[i], static_cast<std::size_t>(k), knn, static_cast<std::uint32_t>(i));
+    double m = 0;
+    for (float x : *knn) m += std::sqrt(static_cast<double>(x));
+    m /= static_cast<double>(knn->size());
+    mean_dist[i] = m;
+    sum += m;
+    sum2 += m * m;
+  }
+  const double nn = static_cast<double>(n);
+  const double mu = sum / nn, sd = std::sqrt(std::max(0.0, sum2 / nn - mu * mu));
+  return mu + static_cast<double>(sigma) * sd;
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> eroded_mask(const MultiView& views, int v, int passes) {
+  const std::size_t n = static_cast<std::size_t>(views.height) * views.width;
+  std::vector<std::uint8_t> mask(n), next(n);
+  foreground_mask(views, v, mask.data());
   for (int pass = 0; pass < passes; ++pass) {
-    next = mask;
-    for (int r = 0; r < h; ++r)
-      for (int c = 0; c < w; ++c) {
-        if (!mask[static_cast<std::size_t>(r) * w + c]) continue;
-        bool keep = true;
-        // Pixels beyond the image border count as background.
-        for (int dr = -1; dr <= 1 && keep; ++dr)
-          for (int dc = -1; dc <= 1 && keep; ++dc) {
-            const int rr = r + dr, cc = c + dc;
-            keep = rr >= 0 && cc >= 0 && rr < h && cc < w &&
-                   mask[static_cast<std::size_t>(rr) * w + cc];
-          }
-        next[static_cast<std::size_t>(r) * w + c] = keep ? 1 : 0;
-      }
+    erode_once(mask.data(), next.data(), views.height, views.width);
     mask.swap(next);
   }
   return mask;
@@ -38,20 +68,10 @@ std::vector<Eigen::Vector3f> remove_statistical_outliers(const std::vector<Eigen
   if (k <= 0 || pts.size() <= static_cast<std::size_t>(k)) return pts;
   const PointGrid grid(pts);
   std::vector<double> mean_dist(pts.size());
-  std::vector<float> d;
-  double sum = 0, sum2 = 0;
-  for (std::size_t i = 0; i < pts.size(); ++i) {
-    grid.k_nearest(pts[i], static_cast<std::size_t>(k), &d, static_cast<std::uint32_t>(i));
-    double m = 0;
-    for (float x : d) m += std::sqrt(static_cast<double>(x));
-    m /= static_cast<double>(d.size());
-    mean_dist[i] = m;
-    sum += m;
-    sum2 += m * m;
-  }
-  const double n = static_cast<double>(pts.size());
-  const double mu = sum / n, sd = std::sqrt(std::max(0.0, sum2 / n - mu * mu));
-  const double limit = mu + static_cast<double>(sigma) * sd;
+  std::vector<float> knn;
+  knn.reserve(static_cast<std::size_t>(k));
+  const double limit =
+      outlier_limit(grid, pts.data(), pts.size(), k, sigma, mean_dist.data(), &knn);
   std::vector<Eigen::Vector3f> kept;
   kept.reserve(pts.size());
   for (std::size_t i = 0; i < pts.size(); ++i)
@@ -62,24 +82,66 @@ std::vector<Eigen::Vector3f> remove_statistical_outliers(const std::vector<Eigen
 
 std::vector<Eigen::Vector3f> back_project(const MultiView& views, const BackProjectOptions& options,
                                           BackProjectStats* stats) {
+  BackProjector bp(views.views, views.height, views.width, options);
+  const std::size_t n = bp.run(views, stats);
+  return std::vector<Eigen::Vector3f>(bp.points(), bp.points() + n);
+}
+
+BackProjector::BackProjector(int views, int height, int width, const BackProjectOptions& options)
+    : options_(options),
+      mask_(static_cast<std::size_t>(height) * width),
+      next_(mask_.size()),
+      pts_(mask_.size() * static_cast<std::size_t>(views)),
+      kept_(pts_.size()),
+      mean_dist_(pts_.size()),
+      grid_(pts_.size()) {
+  knn_.reserve(static_cast<std::size_t>(std::max(options.sor_k, 1)));
+}
+
+void BackProjector::erode(const MultiView& views, int v) noexcept {
+  foreground_mask(views, v, mask_.data());
+  for (int pass = 0; pass < options_.erosion; ++pass) {
+    erode_once(mask_.data(), next_.data(), views.height, views.width);
+    mask_.swap(next_);
+  }
+}
+
+std::size_t BackProjector::filter_outliers(std::size_t n, std::size_t* removed) noexcept {
+  *removed = 0;
+  const int k = options_.sor_k;
+  if (k <= 0 || n <= static_cast<std::size_t>(k)) {
+    std::copy(pts_.begin(), pts_.begin() + static_cast<std::ptrdiff_t>(n), kept_.begin());
+    return n;
+  }
+  grid_.assign(pts_.data(), n);
+  const double limit =
+      outlier_limit(grid_, pts_.data(), n, k, options_.sor_sigma, mean_dist_.data(), &knn_);
+  std::size_t m = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (mean_dist_[i] <= limit) kept_[m++] = pts_[i];
+  *removed = n - m;
+  return m;
+}
+
+std::size_t BackProjector::run(const MultiView& views, BackProjectStats* stats) noexcept {
   BackProjectStats s;
-  std::vector<Eigen::Vector3f> pts;
+  std::size_t n = 0;
   for (int v = 0; v < views.views; ++v) {
-    const std::vector<std::uint8_t> mask = eroded_mask(views, v, options.erosion);
+    erode(views, v);
     for (int r = 0; r < views.height; ++r)
       for (int c = 0; c < views.width; ++c) {
         if (!views.foreground(v, r, c)) continue;
         ++s.foreground;
-        if (!mask[static_cast<std::size_t>(r) * views.width + c]) {
+        if (!mask_[static_cast<std::size_t>(r) * views.width + c]) {
           ++s.eroded;
           continue;
         }
-        pts.push_back(decode_xyz(views.at(v, r, c)));
+        pts_[n++] = decode_xyz(views.at(v, r, c));
       }
   }
-  pts = remove_statistical_outliers(pts, options.sor_k, options.sor_sigma, &s.outliers);
+  n = filter_outliers(n, &s.outliers);
   if (stats) *stats = s;
-  return pts;
+  return n;
 }
 
 }  // namespace echosight::completion

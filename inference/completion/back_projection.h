@@ -7,11 +7,14 @@
 // merged and then a statistical outlier removal drops points whose mean distance to their
 // `sor_k` nearest neighbours exceeds the cloud's mean of that by `sor_sigma` standard
 // deviations (sor_k = 0: off).
-// Contract: allocates; for the evaluation tool and the worker's start-up sized buffers later.
+// Contract: the free functions allocate (evaluation and dataset side); a BackProjector is sized
+// once for a view shape and then runs without allocating (the completion worker). Both give
+// the same points in the same order.
 #include <Eigen/Core>
 #include <vector>
 
 #include "completion/multi_view.h"
+#include "completion/point_grid.h"
 
 namespace echosight::completion {
 
@@ -38,5 +41,26 @@ std::vector<Eigen::Vector3f> remove_statistical_outliers(const std::vector<Eigen
 std::vector<Eigen::Vector3f> back_project(const MultiView& views,
                                           const BackProjectOptions& options = {},
                                           BackProjectStats* stats = nullptr);
+
+class BackProjector {
+ public:
+  // Every buffer for views x height x width views (all their pixels as points, at most).
+  BackProjector(int views, int height, int width, const BackProjectOptions& options);
+  // The points of `views` (that shape) into points(); returns their count. No allocation.
+  std::size_t run(const MultiView& views, BackProjectStats* stats = nullptr) noexcept;
+  const Eigen::Vector3f* points() const noexcept { return kept_.data(); }
+  const BackProjectOptions& options() const noexcept { return options_; }
+
+ private:
+  void erode(const MultiView& views, int v) noexcept;
+  std::size_t filter_outliers(std::size_t n, std::size_t* removed) noexcept;
+
+  BackProjectOptions options_;
+  std::vector<std::uint8_t> mask_, next_;
+  std::vector<Eigen::Vector3f> pts_, kept_;
+  std::vector<double> mean_dist_;
+  std::vector<float> knn_;
+  PointGrid grid_;
+};
 
 }  // namespace echosight::completion

@@ -1,9 +1,11 @@
 #include "completion/completion_eval.h"
 
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <set>
 
 #include "completion/back_projection.h"
@@ -57,7 +59,10 @@ CompletionEvaluation evaluate_completion(
     const std::vector<Eigen::Vector3f> truth = truth_points(s), in = input_points(s);
     e.truth_points += static_cast<double>(truth.size());
     for (std::size_t m = 0; m < methods.size(); ++m) {
+      const auto t0 = std::chrono::steady_clock::now();
       const std::vector<Eigen::Vector3f> out = methods[m].second(s, in);
+      const double seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const CompletionScore sc = score_completion(out, truth);
       MethodScore& ms = e.methods[m].second;
       accumulate(ms.mean, sc);
@@ -65,6 +70,7 @@ CompletionEvaluation evaluate_completion(
       ++counts[m][s.input_points()];
       ++ms.samples;
       ms.mean_points += static_cast<double>(out.size());
+      ms.mean_seconds += seconds;
     }
     if (progress) progress(k + 1, test.size());
   }
@@ -76,6 +82,7 @@ CompletionEvaluation evaluate_completion(
     if (!ms.samples) continue;
     ms.mean = divided(ms.mean, static_cast<double>(ms.samples));
     ms.mean_points /= static_cast<double>(ms.samples);
+    ms.mean_seconds /= static_cast<double>(ms.samples);
     for (auto& [n, sc] : ms.by_input_points) sc = divided(sc, static_cast<double>(counts[m][n]));
   }
   return e;
@@ -97,7 +104,8 @@ std::string write_completion_metrics(const std::string& path, const CompletionEv
   for (const auto& [name, ms] : e.methods) {
     js << "  \"" << name << "\": {";
     score_json(js, ms.mean);
-    js << ", \"points\": " << ms.mean_points << ", \"by_input_points\": {";
+    js << ", \"points\": " << ms.mean_points << ", \"seconds\": " << ms.mean_seconds
+       << ", \"by_input_points\": {";
     bool first = true;
     for (const auto& [n, sc] : ms.by_input_points) {
       js << (first ? "" : ", ") << "\"" << n << "\": {";
@@ -118,25 +126,44 @@ std::string write_completion_metrics(const std::string& path, const CompletionEv
 }
 
 std::string write_views_png(const std::string& path, const std::vector<CompletionSample>& samples,
-                            std::size_t count, int splat) {
+                            std::size_t count, int splat, ObjectCompleter* completer) {
   count = std::min(count, samples.size());
   if (count == 0) return "";
-  const int h = samples[0].truth.height, w = samples[0].truth.width, gap = 4;
-  const int groups = 2, views = ViewRig::kViews;
-  cv::Mat img(static_cast<int>(count) * (h + gap), groups * views * (w + gap) + gap, CV_8UC3,
-              cv::Scalar(40, 40, 40));
+  const int h = samples[0].truth.height, w = samples[0].truth.width, gap = 4, title = 18;
+  const int views = ViewRig::kViews;
+  std::vector<const char*> names = {"input projections"};
+  if (completer) names.insert(names.end(), {"inpainted", "re-projected completion"});
+  names.push_back("ground truth");
+  const int groups = static_cast<int>(names.size());
+  cv::Mat img(title + static_cast<int>(count) * (h + gap), groups * (views * (w + gap) + gap),
+              CV_8UC3, cv::Scalar(40, 40, 40));
+  for (int g = 0; g < groups; ++g)
+    cv::putText(img, names[static_cast<std::size_t>(g)],
+                cv::Point(g * (views * (w + gap) + gap) + gap, title - 5), cv::FONT_HERSHEY_SIMPLEX,
+                0.45, cv::Scalar(230, 230, 230), 1, cv::LINE_AA);
   for (std::size_t k = 0; k < count; ++k) {
     const CompletionSample& s = samples[k];
     const ViewRig rig(s.truth.height, s.truth.width);
-    const MultiView in = project_points(rig, input_points(s), splat);
-    const MultiView* group[groups] = {&in, &s.truth};
+    const std::vector<Eigen::Vector3f> in_pts = input_points(s);
+    const MultiView in = project_points(rig, in_pts, splat);
+    std::vector<const MultiView*> group = {&in};
+    MultiView reprojected;
+    if (completer) {
+      const std::size_t n = completer->complete_normalised(in_pts.data(), in_pts.size());
+      reprojected = project_points(
+          rig, std::vector<Eigen::Vector3f>(completer->points(), completer->points() + n), splat);
+      group.push_back(&completer->output_views());
+      group.push_back(&reprojected);
+    }
+    group.push_back(&s.truth);
     for (int g = 0; g < groups; ++g)
       for (int v = 0; v < views; ++v)
         for (int r = 0; r < h; ++r)
           for (int c = 0; c < w; ++c) {
-            const Eigen::Vector3f e = group[g]->at(v, r, c);
-            cv::Vec3b& px = img.at<cv::Vec3b>(static_cast<int>(k) * (h + gap) + r,
-                                              (g * views + v) * (w + gap) + gap + c);
+            const Eigen::Vector3f e = group[static_cast<std::size_t>(g)]->at(v, r, c);
+            cv::Vec3b& px =
+                img.at<cv::Vec3b>(title + static_cast<int>(k) * (h + gap) + r,
+                                  g * (views * (w + gap) + gap) + v * (w + gap) + gap + c);
             for (int a = 0; a < 3; ++a)  // RGB = xyz, OpenCV stores BGR
               px[2 - a] =
                   static_cast<unsigned char>(std::lround(std::clamp(e[a], 0.0f, 1.0f) * 255));

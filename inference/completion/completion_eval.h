@@ -2,7 +2,7 @@
 // Scores completion methods on a completion test split (completion_dataset_file.h). Ground truth
 // per sample: its truth views back-projected without erosion or outlier removal (the surface the
 // four cameras see - all a view-based network can output). Methods: "input" (the sparse input
-// itself), "mirror_symmetry" (mirror_symmetry.h) and, once the kernel exists, "network". Scores
+// itself), "mirror_symmetry" (mirror_symmetry.h) and "network" (object_completer.h). Scores
 // (completion_metrics.h) in the normalised object frame, averaged over samples, overall and per
 // input size.
 #include <functional>
@@ -12,6 +12,7 @@
 
 #include "completion/completion_dataset_file.h"
 #include "completion/completion_metrics.h"
+#include "completion/object_completer.h"
 
 namespace echosight::completion {
 
@@ -19,7 +20,8 @@ struct MethodScore {
   CompletionScore mean;
   std::map<std::size_t, CompletionScore> by_input_points;
   std::size_t samples = 0;
-  double mean_points = 0;  // size of the completed cloud
+  double mean_points = 0;   // size of the completed cloud
+  double mean_seconds = 0;  // wall time of one completion (this machine, this run)
 };
 
 // A completion method: input points (normalised frame) -> completed cloud.
@@ -45,9 +47,10 @@ CompletionEvaluation evaluate_completion(
 std::string write_completion_metrics(const std::string& path, const CompletionEvaluation& e,
                                      const CompletionHeader& header, const std::string& weights);
 
-// A Fig. 6-like picture: per sample a row of the input cloud's views | the truth views (XYZ as
-// RGB, background black); the network's views join when the kernel exists.
+// A Fig. 6-like picture: per sample a row of the input cloud's views | (with a completer) the
+// inpainted views | the completed cloud projected back | the truth views (XYZ as RGB,
+// background black).
 std::string write_views_png(const std::string& path, const std::vector<CompletionSample>& samples,
-                            std::size_t count, int splat);
+                            std::size_t count, int splat, ObjectCompleter* completer = nullptr);
 
 }  // namespace echosight::completion

@@ -9,6 +9,7 @@
 #include "completion/completion_dataset.h"
 #include "completion/completion_eval.h"
 #include "completion/mirror_symmetry.h"
+#include "completion/mvpcc_kernel.h"
 #include "weights_file.h"
 
 int main(int argc, char** argv) {
@@ -37,20 +38,29 @@ int main(int argc, char** argv) {
   app.add_option("--size", size, "view size of the generated dataset (without --data)")
       ->capture_default_str();
   app.add_option("--pictures", pictures, "samples drawn in views.png")->capture_default_str();
+  std::size_t limit = 0;
+  app.add_option("--limit", limit,
+                 "score only the first N samples of the test split (0: all; samples are stored "
+                 "object by object, so the first N cover the first N / 2 objects)")
+      ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress bar");
   CLI11_PARSE(app, argc, argv);
   auto fail = [](const std::string& e) {
     std::cerr << "echosight-eval-completion: " << e << "\n";
     return 1;
   };
+  std::unique_ptr<ObjectCompleter> completer;
   if (!baselines_only) {
     if (weights.empty()) return fail("--weights FILE is required (or --baselines-only)");
     const echosight::seg::WeightLoad w = echosight::seg::read_weight_file(weights);
     if (!w.error.empty()) return fail(w.error);
-    // The trained network runs through the Eigen completion kernel, which is not written yet
-    // (docs/completion.md, "Left"): refuse rather than report baselines as if complete.
-    return fail(weights + ": architecture '" + w.file.architecture +
-                "': no completion kernel in this build yet; use --baselines-only");
+    std::string error;
+    std::unique_ptr<MvpccKernel> kernel = MvpccKernel::load(w.file, &error);
+    if (!kernel) return fail(weights + ": " + error);
+    if (kernel->spec().size != size && data.empty())
+      size = kernel->spec().size;  // generate the test split at the network's view size
+    // The worker's defaults (docs/config.md [inference.completion]).
+    completer = std::make_unique<ObjectCompleter>(std::move(kernel), 2500);
   }
   auto bar = [quiet](const char* what) {
     return [quiet, what](std::size_t done, std::size_t total) {
@@ -75,8 +85,12 @@ int main(int argc, char** argv) {
     const CompletionDatasetSummary s = generate_completion_dataset(o, bar("objects"));
     if (!s.error.empty()) return fail(s.error);
   }
-  const CompletionRead te = read_completion_dataset(data + "/test.escmp");
+  CompletionRead te = read_completion_dataset(data + "/test.escmp");
   if (!te.error.empty()) return fail(te.error);
+  if (limit > 0 && te.samples.size() > limit) te.samples.resize(limit);
+  if (completer && static_cast<int>(te.header.height) != completer->spec().size)
+    return fail(data + "/test.escmp: views are " + std::to_string(te.header.height) +
+                " pixels, the network's " + std::to_string(completer->spec().size));
   std::vector<std::pair<std::string, CompletionMethod>> methods;
   methods.emplace_back(
       "input", [](const CompletionSample&, const std::vector<Eigen::Vector3f>& in) { return in; });
@@ -84,10 +98,17 @@ int main(int argc, char** argv) {
                        [](const CompletionSample&, const std::vector<Eigen::Vector3f>& in) {
                          return mirror_complete(in);
                        });
+  if (completer)
+    methods.emplace_back(
+        "network", [&completer](const CompletionSample&, const std::vector<Eigen::Vector3f>& in) {
+          const std::size_t n = completer->complete_normalised(in.data(), in.size());
+          return std::vector<Eigen::Vector3f>(completer->points(), completer->points() + n);
+        });
   const CompletionEvaluation e = evaluate_completion(te.samples, methods, bar("samples"));
   std::string error =
       write_completion_metrics(out + "/metrics.json", e, te.header, baselines_only ? "" : weights);
-  if (error.empty()) error = write_views_png(out + "/views.png", te.samples, pictures, 0);
+  if (error.empty())
+    error = write_views_png(out + "/views.png", te.samples, pictures, 0, completer.get());
   if (!error.empty()) return fail(error);
   std::ofstream cmd(out + "/COMMAND.txt");
   for (int i = 0; i < argc; ++i) cmd << (i ? " " : "") << argv[i];

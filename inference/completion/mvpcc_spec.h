@@ -37,6 +37,9 @@ struct MvpccSpec {
     return w < base * 8 ? w : base * 8;
   }
   std::string architecture() const;  // "mvpcc_v1 size=128 base=16 depth=4 views=4"
+  // The spec of an architecture() string (every key once, any order), checked with check();
+  // false and *error naming the key that is missing, unknown, repeated or bad.
+  static bool parse(const std::string& architecture, MvpccSpec* out, std::string* error);
   // Empty when sane (size divisible by 2^depth, widths > 0), else what is wrong.
   std::string check() const;
 };

@@ -6,37 +6,68 @@
 
 namespace echosight::completion {
 
-PointGrid::PointGrid(const std::vector<Eigen::Vector3f>& points) {
-  if (points.empty()) return;
+namespace {
+constexpr int kMaxCellsPerAxis = 128;
+// Cells a grid of n points may need: about n / 2 for a full box, up to (2 x 129)^2 for a flat
+// one (one axis a single cell); beyond it assign() coarsens the cells.
+std::size_t cell_room(std::size_t n) {
+  const std::size_t flat = 2 * (kMaxCellsPerAxis + 1) * (kMaxCellsPerAxis + 1);
+  return std::min<std::size_t>(4 * n + flat,
+                               std::size_t(kMaxCellsPerAxis) * kMaxCellsPerAxis * kMaxCellsPerAxis);
+}
+}  // namespace
+
+PointGrid::PointGrid(const std::vector<Eigen::Vector3f>& points) : PointGrid(points.size()) {
+  assign(points.data(), points.size());
+}
+
+PointGrid::PointGrid(std::size_t capacity) {
+  points_.reserve(capacity);
+  original_.reserve(capacity);
+  cell_idx_.reserve(capacity);
+  start_.reserve(cell_room(capacity) + 1);
+  fill_.reserve(cell_room(capacity));
+}
+
+void PointGrid::assign(const Eigen::Vector3f* points, std::size_t n) noexcept {
+  points_.clear();
+  original_.clear();
+  if (n == 0) return;
+  // Beyond the capacity the vectors would grow; a caller with a fixed capacity never asks.
   Eigen::Vector3f lo = points[0], hi = points[0];
-  for (const auto& p : points) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
+  for (std::size_t i = 0; i < n; ++i) {
+    lo = lo.cwiseMin(points[i]);
+    hi = hi.cwiseMax(points[i]);
   }
   const Eigen::Vector3f ext = (hi - lo).cwiseMax(1e-6f);
   // Cell edge for about 2 points per cell of the box, at most 128 cells per axis.
   const double volume = static_cast<double>(ext.x()) * ext.y() * ext.z();
-  float cell = static_cast<float>(std::cbrt(volume * 2.0 / static_cast<double>(points.size())));
-  cell = std::max({cell, ext.maxCoeff() / 128.0f, 1e-6f});
+  float cell = static_cast<float>(std::cbrt(volume * 2.0 / static_cast<double>(n)));
+  cell = std::max({cell, ext.maxCoeff() / float(kMaxCellsPerAxis), 1e-6f});
+  std::size_t cells = 0;
+  for (;; cell *= 1.25f) {
+    for (int a = 0; a < 3; ++a)
+      dims_[a] = std::clamp(static_cast<int>(ext[a] / cell) + 1, 1, kMaxCellsPerAxis);
+    cells = static_cast<std::size_t>(dims_[0]) * dims_[1] * dims_[2];
+    if (cells + 1 <= start_.capacity()) break;
+  }
   lo_ = lo;
   cell_ = cell;
-  for (int a = 0; a < 3; ++a) dims_[a] = std::clamp(static_cast<int>(ext[a] / cell) + 1, 1, 128);
-  const std::size_t cells = static_cast<std::size_t>(dims_[0]) * dims_[1] * dims_[2];
-  std::vector<std::uint32_t> cell_idx(points.size());
+  cell_idx_.resize(n);
   start_.assign(cells + 1, 0);
-  for (std::size_t i = 0; i < points.size(); ++i) {
+  for (std::size_t i = 0; i < n; ++i) {
     const auto& p = points[i];
-    cell_idx[i] = static_cast<std::uint32_t>(
+    cell_idx_[i] = static_cast<std::uint32_t>(
         (static_cast<std::size_t>(cell_of(p.z(), 2)) * dims_[1] + cell_of(p.y(), 1)) * dims_[0] +
         cell_of(p.x(), 0));
-    ++start_[cell_idx[i] + 1];
+    ++start_[cell_idx_[i] + 1];
   }
   for (std::size_t c = 0; c < cells; ++c) start_[c + 1] += start_[c];
-  std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
-  points_.resize(points.size());
-  original_.resize(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const std::uint32_t at = fill[cell_idx[i]]++;
+  fill_.assign(start_.begin(), start_.end() - 1);
+  points_.resize(n);
+  original_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t at = fill_[cell_idx_[i]]++;
     points_[at] = points[i];
     original_[at] = static_cast<std::uint32_t>(i);
   }

@@ -3,8 +3,9 @@
 // cell): the exact nearest point and the k nearest, searching cell shells outwards until no
 // unvisited cell can hold a nearer point (a point in shell r + 1 is at least r cells away). Used
 // by the Chamfer / F-score metrics, statistical outlier removal and the mirror baseline.
-// Contract: built once (allocates); queries are const, allocation-free for nearest(), and
-// thread-safe.
+// Contract: built once (allocates), or sized once for a capacity and refilled with assign()
+// without allocating (the completion worker's outlier filter); queries are const, thread-safe,
+// allocation-free for nearest() and for k_nearest() into a vector with room for k.
 #include <Eigen/Core>
 #include <cstdint>
 #include <vector>
@@ -14,6 +15,11 @@ namespace echosight::completion {
 class PointGrid {
  public:
   explicit PointGrid(const std::vector<Eigen::Vector3f>& points);
+  // Room for `capacity` points; empty until assign().
+  explicit PointGrid(std::size_t capacity);
+  // The grid of points[0, n), replacing the previous set; no allocation when n <= the capacity
+  // given at construction (a denser grid than fits is coarsened instead: queries stay exact).
+  void assign(const Eigen::Vector3f* points, std::size_t n) noexcept;
   bool empty() const noexcept { return points_.empty(); }
   // Squared distance to the nearest point (infinity when empty); index in *index if given.
   float nearest(const Eigen::Vector3f& q, std::uint32_t* index = nullptr) const noexcept;
@@ -24,9 +30,10 @@ class PointGrid {
 
  private:
   int cell_of(float x, int axis) const noexcept;
-  std::vector<Eigen::Vector3f> points_;  // sorted by cell
-  std::vector<std::uint32_t> original_;  // original index of each sorted point
-  std::vector<std::uint32_t> start_;     // cell -> first sorted point, cells + 1 entries
+  std::vector<Eigen::Vector3f> points_;         // sorted by cell
+  std::vector<std::uint32_t> original_;         // original index of each sorted point
+  std::vector<std::uint32_t> start_;            // cell -> first sorted point, cells + 1 entries
+  std::vector<std::uint32_t> cell_idx_, fill_;  // assign()'s scratch
   Eigen::Vector3f lo_{0, 0, 0};
   float cell_ = 1;
   int dims_[3] = {1, 1, 1};

@@ -19,33 +19,43 @@ namespace {
 
 bool encodable(const Eigen::Vector3f& p) { return p.cwiseAbs().maxCoeff() <= 1.0f; }
 
+// A z-buffer over views the caller owns (or, for the allocating tools, its own).
 class ZBuffer {
  public:
-  ZBuffer(const ViewRig& rig)
-      : views_(rig.height(), rig.width()),
-        depth_(views_.pixel_count(), std::numeric_limits<float>::infinity()) {}
+  explicit ZBuffer(const ViewRig& rig)
+      : own_views_(rig.height(), rig.width()),
+        own_depth_(own_views_.pixel_count()),
+        views_(&own_views_),
+        depth_(own_depth_.data()) {
+    clear();
+  }
+  ZBuffer(MultiView* views, float* depth) noexcept : views_(views), depth_(depth) { clear(); }
   // True when p became the pixel's point.
-  bool offer(int v, int row, int col, float depth, const Eigen::Vector3f& p) {
-    const std::size_t i = views_.index(v, row, col);
+  bool offer(int v, int row, int col, float depth, const Eigen::Vector3f& p) noexcept {
+    const std::size_t i = views_->index(v, row, col);
     if (!(depth < depth_[i])) return false;
     depth_[i] = depth;
-    views_.at(v, row, col) = encode_xyz(p);
+    views_->at(v, row, col) = encode_xyz(p);
     return true;
   }
-  MultiView take() { return std::move(views_); }
+  MultiView take() { return std::move(own_views_); }
 
  private:
-  MultiView views_;
-  std::vector<float> depth_;
+  void clear() noexcept {
+    std::fill(views_->data.begin(), views_->data.end(), 0.0f);
+    std::fill(depth_, depth_ + views_->pixel_count(), std::numeric_limits<float>::infinity());
+  }
+  MultiView own_views_;
+  std::vector<float> own_depth_;
+  MultiView* views_;
+  float* depth_;
 };
 
-}  // namespace
-
-MultiView project_points(const ViewRig& rig, const std::vector<Eigen::Vector3f>& points, int splat,
-                         ProjectionStats* stats) {
-  ZBuffer zb(rig);
+void splat_points(const ViewRig& rig, const Eigen::Vector3f* points, std::size_t n, int splat,
+                  ZBuffer* zb, ProjectionStats* stats) noexcept {
   ProjectionStats s;
-  for (const Eigen::Vector3f& p : points) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f& p = points[i];
     if (!encodable(p)) {
       ++s.dropped;
       continue;
@@ -57,12 +67,27 @@ MultiView project_points(const ViewRig& rig, const std::vector<Eigen::Vector3f>&
         for (int dc = -splat; dc <= splat; ++dc) {
           const int r = h.row + dr, c = h.col + dc;
           if (r < 0 || c < 0 || r >= rig.height() || c >= rig.width()) continue;
-          s.written += zb.offer(v, r, c, h.depth, p) ? 1 : 0;
+          s.written += zb->offer(v, r, c, h.depth, p) ? 1 : 0;
         }
     }
   }
   if (stats) *stats = s;
+}
+
+}  // namespace
+
+MultiView project_points(const ViewRig& rig, const std::vector<Eigen::Vector3f>& points, int splat,
+                         ProjectionStats* stats) {
+  ZBuffer zb(rig);
+  splat_points(rig, points.data(), points.size(), splat, &zb, stats);
   return zb.take();
+}
+
+void project_points_into(const ViewRig& rig, const Eigen::Vector3f* points, std::size_t n,
+                         int splat, MultiView* views, float* depth,
+                         ProjectionStats* stats) noexcept {
+  ZBuffer zb(views, depth);
+  splat_points(rig, points, n, splat, &zb, stats);
 }
 
 MultiView project_mesh(const ViewRig& rig, const std::vector<Eigen::Vector3f>& vertices,

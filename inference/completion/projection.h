@@ -7,7 +7,9 @@
 // a sparse cloud. project_mesh: each pixel's ray is cut with the triangles (Moller-Trumbore), so
 // the ground-truth views hold exact surface points, one per pixel the object covers.
 // Points or hits outside the cube |x|,|y|,|z| <= 1 cannot be encoded and are dropped (counted).
-// Contract: start-up / dataset side: allocates the views and the z-buffer; no exceptions.
+// Contract: project_points / project_mesh allocate the views and the z-buffer (dataset and
+// evaluation side); project_points_into fills the caller's (the worker's start-up sized
+// buffers) without allocating. No exceptions.
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
@@ -24,6 +26,12 @@ struct ProjectionStats {
 
 MultiView project_points(const ViewRig& rig, const std::vector<Eigen::Vector3f>& points,
                          int splat = 0, ProjectionStats* stats = nullptr);
+
+// project_points into *views (sized to the rig: every value overwritten) with depth, a
+// views->pixel_count() scratch z-buffer.
+void project_points_into(const ViewRig& rig, const Eigen::Vector3f* points, std::size_t n,
+                         int splat, MultiView* views, float* depth,
+                         ProjectionStats* stats = nullptr) noexcept;
 
 MultiView project_mesh(const ViewRig& rig, const std::vector<Eigen::Vector3f>& vertices,
                        const std::vector<std::array<std::uint32_t, 3>>& faces,

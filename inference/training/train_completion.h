@@ -26,7 +26,11 @@ struct CompletionTrainOptions {
   std::uint64_t seed = 1;
   int threads = 2;
   std::size_t max_steps = 0;  // stop after this many generator steps (0: no limit)
-  std::string out_dir;        // checkpoints and log; empty: none written
+  // Wall-clock budget in seconds: no epoch is started that would end after it (judged by the
+  // slowest epoch so far; 0: none).
+  double time_limit_s = 0;
+  std::string out_dir;       // checkpoints and log; empty: none written
+  std::string init_weights;  // start the generator from this .esw (empty: seeded init)
   bool progress = true;
 };
 
@@ -37,7 +41,8 @@ struct CompletionEpochStats {
 
 struct CompletionTrainResult {
   std::vector<CompletionEpochStats> epochs;
-  std::vector<double> step_mse;  // training MSE of every generator step
+  std::vector<double> step_mse;        // training MSE of every generator step
+  bool stopped_by_time_limit = false;  // fewer than `epochs` epochs ran
   std::string best_weights;
   std::string error;
 };

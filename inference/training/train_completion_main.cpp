@@ -33,8 +33,22 @@ int main(int argc, char** argv) {
   app.add_option("--threads", o.threads, "torch threads")->capture_default_str();
   app.add_option("--max-steps", o.max_steps, "stop after this many steps (0: none)")
       ->capture_default_str();
+  app.add_option("--init", o.init_weights,
+                 "start the generator from this weight file (a checkpoint of the same "
+                 "architecture; the discriminator and optimiser start afresh)")
+      ->check(CLI::ExistingFile);
+  int base = 0;
+  app.add_option("--base", base, "first encoder width instead of the preset's (0: the preset's)")
+      ->check(CLI::NonNegativeNumber);
+  double time_limit_min = 0;
+  app.add_option("--time-limit-min", time_limit_min,
+                 "wall-clock budget: no epoch is started that would end after it (0: none)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  o.time_limit_s = 60.0 * time_limit_min;
   o.spec = preset == "paper" ? MvpccSpec::paper() : MvpccSpec::cpu();
+  if (base > 0) o.spec.base = base;
   o.loss = loss == "methods" ? LossWeights::methods() : LossWeights::results();
   const CompletionRead tr = read_completion_dataset(data + "/train.escmp");
   const CompletionRead va = read_completion_dataset(data + "/val.escmp");
@@ -51,6 +65,7 @@ int main(int argc, char** argv) {
   std::ofstream cmd(o.out_dir + "/COMMAND.txt");
   for (int i = 0; i < argc; ++i) cmd << (i ? " " : "") << argv[i];
   cmd << "\n";
-  std::cout << "best weights: " << res.best_weights << "\n";
+  std::cout << "best weights: " << res.best_weights << " (" << res.epochs.size() << " epochs"
+            << (res.stopped_by_time_limit ? ", stopped by --time-limit-min" : "") << ")\n";
   return 0;
 }

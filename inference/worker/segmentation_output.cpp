@@ -4,7 +4,26 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "completion/mvpcc_kernel.h"
+
 namespace echosight::seg {
+
+std::unique_ptr<completion::ObjectCompleter> SegmentationOutput::make_completer(
+    const Config::Inference::Completion& c) {
+  if (!c.enabled) return nullptr;
+  const WeightLoad w = read_weight_file(c.weights);
+  if (!w.error.empty())
+    throw std::runtime_error("inference.completion.weights " + c.weights + ": " + w.error);
+  std::string error;
+  std::unique_ptr<completion::MvpccKernel> kernel = completion::MvpccKernel::load(w.file, &error);
+  if (!kernel) throw std::runtime_error("inference.completion.weights " + c.weights + ": " + error);
+  completion::BackProjectOptions b;
+  b.erosion = static_cast<int>(c.erosion);
+  b.sor_k = static_cast<int>(c.sor_k);
+  b.sor_sigma = static_cast<float>(c.sor_sigma);
+  return std::make_unique<completion::ObjectCompleter>(
+      std::move(kernel), static_cast<std::size_t>(c.max_input_points), b);
+}
 
 SegmentationOutput::SegmentationOutput(const Config& config, Pipeline* pipeline,
                                        SegmentationSink* sink)
@@ -21,9 +40,11 @@ SegmentationOutput::SegmentationOutput(const Config& config, Pipeline* pipeline,
   for (int a = 0; a < 3; ++a) p.roi_min_m[a] = c.roi_min_m[a], p.roi_max_m[a] = c.roi_max_m[a];
   p.max_region_points = static_cast<std::size_t>(c.max_region_points);
   p.min_region_points = static_cast<std::size_t>(c.min_region_points);
-  worker_ =
-      std::make_unique<SegmentationWorker>(p, std::move(kernel), pipeline->add_snapshot_exchange(),
-                                           &pipeline->hash_stage(), &pipeline->hash(), sink);
+  p.completion_budget_s = c.completion.budget_s;
+  p.completion_min_points = static_cast<std::size_t>(c.completion.min_points);
+  worker_ = std::make_unique<SegmentationWorker>(
+      p, std::move(kernel), pipeline->add_snapshot_exchange(), &pipeline->hash_stage(),
+      &pipeline->hash(), sink, make_completer(c.completion));
   pipeline->add_stage(worker_.get(), c.thread);
   pipeline->add_summary_section("inference", [this] { return summary_json_fields(); });
 }
@@ -31,16 +52,24 @@ SegmentationOutput::SegmentationOutput(const Config& config, Pipeline* pipeline,
 std::string SegmentationOutput::summary_json_fields() const {
   const SegmentationWorker& w = *worker_;
   const LatencyHistogram& h = w.counters().service;
-  char buf[512];
+  char buf[512], completion[384] = "null";
+  if (w.completes())
+    std::snprintf(completion, sizeof completion,
+                  "{\"completions\": %" PRIu64 ", \"skipped\": %" PRIu64
+                  ", \"budget_misses\": %" PRIu64 ", \"last_points\": %" PRIu64
+                  ", \"last_ms\": %.4f, \"budget_s\": %.6g}",
+                  w.completions(), w.completions_skipped(), w.completion_budget_misses(),
+                  w.completed_points(), w.completion_s() * 1e3, w.params().completion_budget_s);
   std::snprintf(buf, sizeof buf,
                 "{\"cycles\": %" PRIu64 ", \"published\": %" PRIu64 ", \"budget_misses\": %" PRIu64
                 ", \"regions_too_small\": %" PRIu64 ", \"regions_truncated\": %" PRIu64
                 ", \"last_object_points\": %" PRIu64
                 ", \"budget_s\": %.6g, \"cycle_p50_ms\": %.4f, \"cycle_p99_ms\": %.4f"
-                ", \"cycle_max_ms\": %.4f}",
+                ", \"cycle_max_ms\": %.4f, \"completion\": %s}",
                 w.cycles(), w.published(), w.budget_misses(), w.regions_too_small(),
                 w.regions_truncated(), w.object_points(), w.params().budget_s,
-                h.percentile_ns(0.5) / 1e6, h.percentile_ns(0.99) / 1e6, h.max_ns() / 1e6);
+                h.percentile_ns(0.5) / 1e6, h.percentile_ns(0.99) / 1e6, h.max_ns() / 1e6,
+                completion);
   return buf;
 }
 

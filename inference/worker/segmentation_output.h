@@ -1,7 +1,8 @@
 #pragma once
 // SegmentationOutput: what echosightd adds to a Pipeline when inference.enabled: the budgeted
 // segmentation worker on its own thread ([threads.segmentation]), fed by its own snapshot
-// exchange of the voxel hash stage. Construct after the Pipeline (and the DDS output, whose
+// exchange of the voxel hash stage, with the object completer when
+// inference.completion.enabled. Construct after the Pipeline (and the DDS output, whose
 // publisher is the sink) and before start(); keep it alive until the pipeline is joined.
 #include <memory>
 #include <string>
@@ -13,7 +14,7 @@ namespace echosight::seg {
 
 class SegmentationOutput {
  public:
-  // Throws std::runtime_error naming the weight file and why it was refused.
+  // Throws std::runtime_error naming the weight file (and its key) and why it was refused.
   SegmentationOutput(const Config& config, Pipeline* pipeline, SegmentationSink* sink);
   const SegmentationWorker& worker() const { return *worker_; }
   SegmentationWorker& worker() { return *worker_; }
@@ -21,6 +22,8 @@ class SegmentationOutput {
   std::string summary_json_fields() const;
 
  private:
+  std::unique_ptr<completion::ObjectCompleter> make_completer(
+      const Config::Inference::Completion& c);
   std::unique_ptr<SegmentationWorker> worker_;
   std::string weights_;
 };

@@ -16,7 +16,8 @@ int family(int label) noexcept { return label == 0 ? 0 : label <= 4 ? 1 : 2; }
 SegmentationWorker::SegmentationWorker(const SegmentationWorkerParams& params,
                                        std::unique_ptr<PointNetKernel> kernel,
                                        VoxelSnapshotExchange* exchange, const Stage* upstream,
-                                       const VoxelHash* final_map, SegmentationSink* sink)
+                                       const VoxelHash* final_map, SegmentationSink* sink,
+                                       std::unique_ptr<completion::ObjectCompleter> completer)
     : Stage("segmentation"),
       params_(params),
       segmenter_(std::move(kernel), params.max_region_points),
@@ -27,13 +28,25 @@ SegmentationWorker::SegmentationWorker(const SegmentationWorkerParams& params,
       period_ns_(ns_from_seconds(params.cycle_period_s)),
       budget_ns_(ns_from_seconds(params.budget_s)),
       region_xyz_(3 * params.max_region_points),
-      labels_(params.max_region_points) {
+      labels_(params.max_region_points),
+      completer_(std::move(completer)) {
   budget_miss_ = counters_.add_reason("budget_miss");
   too_small_ = counters_.add_reason("region_too_small");
   for (int a = 0; a < 3; ++a) use_roi_ = use_roi_ || params.roi_max_m[a] > params.roi_min_m[a];
   if (use_roi_)
     for (int a = 0; a < 3; ++a)
       if (!(params.roi_max_m[a] > params.roi_min_m[a])) use_roi_ = false;
+  if (completer_) {
+    object_xyz_.resize(3 * params.max_region_points);
+    // Warm-up: pages every buffer in and gives the first expected completion time.
+    const std::size_t n =
+        std::clamp<std::size_t>(params.completion_min_points, 1, params.max_region_points);
+    for (std::size_t i = 0; i < 3 * n; ++i)
+      object_xyz_[i] = 0.01f * static_cast<float>((i * 7919) % 101);
+    const TimeNs t0 = monotonic_ns();
+    (void)completer_->complete(object_xyz_.data(), n);
+    completion_ns_.store(monotonic_ns() - t0, std::memory_order_relaxed);
+  }
 }
 
 bool SegmentationWorker::in_roi(const float* p) const noexcept {
@@ -74,6 +87,7 @@ void SegmentationWorker::cut_out(std::size_t n) noexcept {
     for (int a = 0; a < 3; ++a) {
       const float v = region_xyz_[3 * i + static_cast<std::size_t>(a)];
       lo[a] = std::min(lo[a], v), hi[a] = std::max(hi[a], v), sum[a] += v;
+      if (completer_) object_xyz_[3 * k + static_cast<std::size_t>(a)] = v;
     }
     ++k;
   }
@@ -126,9 +140,10 @@ bool SegmentationWorker::run_cycle(const Voxel* voxels, const VoxelHash* map, st
                          static_cast<double>(budget_ns_.load(std::memory_order_relaxed)),
                      std::memory_order_relaxed);
   object_points_.store(object_.points, std::memory_order_relaxed);
+  ++published_cycles_;
   if (sink_) {
     SegmentationMsg msg;
-    msg.cycle = ++published_cycles_;
+    msg.cycle = published_cycles_;
     msg.snapshot_epoch = epoch;
     msg.t_snapshot_ns = t_ns;
     msg.count = m;
@@ -139,7 +154,41 @@ bool SegmentationWorker::run_cycle(const Voxel* voxels, const VoxelHash* map, st
     sink_->publish_segmentation(msg);
   }
   counters_.count_out();
+  if (completer_ && object_.points >= params_.completion_min_points)
+    complete(published_cycles_, epoch, t_ns, map != nullptr);
   return true;
+}
+
+void SegmentationWorker::complete(std::uint64_t cycle, std::uint64_t epoch, TimeNs t_ns,
+                                  bool last) noexcept {
+  const TimeNs budget = ns_from_seconds(params_.completion_budget_s);
+  const TimeNs expected = completion_ns_.load(std::memory_order_relaxed);
+  const TimeNs t0 = monotonic_ns();
+  // The last cycle has no next one to make room for.
+  if (expected > budget || (!last && t0 + expected > next_cycle_ns_)) {
+    bump(completion_skipped_);
+    return;
+  }
+  const std::size_t n = completer_->complete(object_xyz_.data(), object_.points);
+  const TimeNs elapsed = monotonic_ns() - t0;
+  completion_ns_.store(elapsed, std::memory_order_relaxed);
+  if (elapsed > budget) {
+    bump(completion_misses_);
+    return;
+  }
+  bump(completions_);
+  completed_points_.store(n, std::memory_order_relaxed);
+  if (!sink_) return;
+  CompletedObjectMsg msg;
+  msg.cycle = cycle;
+  msg.snapshot_epoch = epoch;
+  msg.t_snapshot_ns = t_ns;
+  msg.id = object_.id;
+  msg.label = object_.label;
+  msg.input_points = object_.points;
+  msg.count = n;
+  msg.xyz = completer_->points()->data();
+  sink_->publish_completion(msg);
 }
 
 Stage::Step SegmentationWorker::step() noexcept {

@@ -16,13 +16,21 @@
 //   pass while a cycle runs are not made up. A region with fewer than min_region_points points
 //   is skipped (region_too_small); points beyond max_region_points are left out (counted).
 // - Acquisition never waits: the only link to the pipeline is the snapshot exchange.
+// - Completion (issue #7; optional, a completer given): after a published cycle whose object
+//   has at least completion_min_points points, the object's points go through the multi-view
+//   completion network (ObjectCompleter) and the completed cloud goes to the sink. It runs
+//   only when its expected time (the last completion's, first measured at construction) fits
+//   both completion_budget_s and the time left before the next cycle is due (else counted
+//   completion_skipped); one that took longer than completion_budget_s is counted
+//   (completion_budget_miss) and not published. Segmentation keeps its own budget and period.
 // - Finishes when the upstream stage has finished; finish() then runs one last cycle on the
 //   final map (read directly: the hash stage no longer writes it), so a short run still
-//   publishes its result.
+//   publishes its result (and its completion, budget permitting, whatever the period).
 #include <atomic>
 #include <memory>
 #include <vector>
 
+#include "completion/object_completer.h"
 #include "messages/segmentation_msg.h"
 #include "region_segmenter.h"
 #include "runtime/stage.h"
@@ -37,6 +45,8 @@ struct SegmentationWorkerParams {
   double roi_max_m[3] = {0, 0, 0};  // min == max on any axis: no ROI (the whole map)
   std::size_t max_region_points = 50000;
   std::size_t min_region_points = 64;
+  double completion_budget_s = 0.5;
+  std::size_t completion_min_points = 64;
 };
 
 class SegmentationWorker final : public Stage {
@@ -45,7 +55,8 @@ class SegmentationWorker final : public Stage {
   // the map read in finish() once upstream has finished (may be null); sink may be null.
   SegmentationWorker(const SegmentationWorkerParams& params, std::unique_ptr<PointNetKernel> kernel,
                      VoxelSnapshotExchange* exchange, const Stage* upstream,
-                     const VoxelHash* final_map, SegmentationSink* sink);
+                     const VoxelHash* final_map, SegmentationSink* sink,
+                     std::unique_ptr<completion::ObjectCompleter> completer = nullptr);
 
   Step step() noexcept override;
   void finish() noexcept override;
@@ -75,6 +86,17 @@ class SegmentationWorker final : public Stage {
   const std::atomic<double>* budget_used_source() const noexcept { return &budget_used_; }
   const SegmentationWorkerParams& params() const noexcept { return params_; }
 
+  // Completion counters (any thread); all 0 without a completer.
+  bool completes() const noexcept { return completer_ != nullptr; }
+  std::uint64_t completions() const noexcept { return load(completions_); }
+  std::uint64_t completions_skipped() const noexcept { return load(completion_skipped_); }
+  std::uint64_t completion_budget_misses() const noexcept { return load(completion_misses_); }
+  std::uint64_t completed_points() const noexcept { return load(completed_points_); }
+  // The last completion's time (also the warm-up's at construction), seconds.
+  double completion_s() const noexcept {
+    return seconds_from_ns(completion_ns_.load(std::memory_order_relaxed));
+  }
+
  private:
   // One cycle on n voxels: voxels[0, n) of a snapshot, or else map's occupied(0, n) (the final
   // map in finish()). Returns true if published.
@@ -84,6 +106,13 @@ class SegmentationWorker final : public Stage {
   void cut_out(std::size_t n) noexcept;
   bool in_roi(const float* p) const noexcept;
   void count_miss(TimeNs elapsed) noexcept;
+  void complete(std::uint64_t cycle, std::uint64_t epoch, TimeNs t_ns, bool last) noexcept;
+  static std::uint64_t load(const std::atomic<std::uint64_t>& a) noexcept {
+    return a.load(std::memory_order_relaxed);
+  }
+  static void bump(std::atomic<std::uint64_t>& a, std::uint64_t by = 1) noexcept {
+    a.store(a.load(std::memory_order_relaxed) + by, std::memory_order_relaxed);
+  }
 
   SegmentationWorkerParams params_;
   RegionSegmenter segmenter_;
@@ -100,7 +129,12 @@ class SegmentationWorker final : public Stage {
   int budget_miss_ = 0, too_small_ = 0;
   std::vector<float> region_xyz_;
   std::vector<std::uint8_t> labels_;
+  std::vector<float> object_xyz_;  // the cut-out object's points, for completion
   SegmentedObject object_;
+  std::unique_ptr<completion::ObjectCompleter> completer_;
+  std::atomic<std::uint64_t> completions_{0}, completion_skipped_{0}, completion_misses_{0},
+      completed_points_{0};
+  std::atomic<TimeNs> completion_ns_{0};
   std::atomic<std::uint64_t> truncated_{0}, object_points_{0};
   std::atomic<double> budget_used_{0};
 };

@@ -179,6 +179,23 @@ void read_inference(ConfigReader& r, Config* c, const std::string& dir) {
       r.error("inference.roi_min_m", "each component must be <= inference.roi_max_m's");
   if (i.min_region_points > i.max_region_points)
     r.error("inference.min_region_points", "must be <= inference.max_region_points");
+  Config::Inference::Completion& k = i.completion;
+  r.get("inference.completion.enabled", &k.enabled);
+  r.get("inference.completion.weights", &k.weights);
+  r.get("inference.completion.budget_s", &k.budget_s, 0.0001, 3600);
+  r.get("inference.completion.min_points", &k.min_points, 1, 1 << 24);
+  r.get("inference.completion.max_input_points", &k.max_input_points, 1, 1 << 20);
+  r.get("inference.completion.erosion", &k.erosion, 0, 16);
+  r.get("inference.completion.sor_k", &k.sor_k, 0, 64);
+  r.get("inference.completion.sor_sigma", &k.sor_sigma, 0, 100);
+  k.weights = resolve(dir, k.weights);
+  if (k.enabled && k.weights.empty())
+    r.error("inference.completion.weights",
+            "inference.completion.enabled = true needs a generator weight file "
+            "(inference/weights/)");
+  if (k.enabled && !i.enabled)
+    r.error("inference.completion.enabled",
+            "completion runs on the segmentation worker: needs inference.enabled = true");
 }
 
 void read_dds(ConfigReader& r, Config* c, const std::string& dir) {

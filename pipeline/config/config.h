@@ -109,6 +109,17 @@ struct Config {
     double roi_max_m[3] = {0, 0, 0};
     long long max_region_points = 50000;  // voxels beyond this are left out (counted)
     long long min_region_points = 64;     // fewer: the cycle is skipped (counted)
+    // Completion of the cut-out object (issue #7; docs/completion.md), after segmentation.
+    struct Completion {
+      bool enabled = false;
+      std::string weights;                // generator .esw; relative to the config
+      double budget_s = 0.5;              // a longer completion is a miss: counted, not published
+      long long min_points = 64;          // a smaller object is not completed
+      long long max_input_points = 2500;  // an even stride down to this (trained on 800, 2500)
+      long long erosion = 1;              // mask erosion passes of the inpainted views
+      long long sor_k = 8;                // statistical outlier removal neighbours (0: off)
+      double sor_sigma = 2.0;             // ... and its threshold in standard deviations
+    } completion;
     // Not in the thread table (that lists the pipeline's own stages): [threads.segmentation].
     ThreadSpec thread{"es-seg", 1, false, 10};
   } inference;

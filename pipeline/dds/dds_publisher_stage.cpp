@@ -87,6 +87,11 @@ DdsPublisherStage::DdsPublisherStage(const DdsPublisherParams& params, Pipeline*
   label_points_.reset(new LabelPoint[std::max<std::size_t>(params.segmentation_points, 1)]);
   seg_msg_.data._buffer = reinterpret_cast<std::uint8_t*>(label_points_.get());
   seg_msg_.data._maximum = static_cast<std::uint32_t>(params.segmentation_points * kLabelPointStep);
+  init_cloud(&completed_object_.points, kXyzPointFields, xyz_fields_, kXyzPointStep);
+  completed_msg_.header.frame_id = const_cast<char*>(kBaseFrameId);
+  completed_msg_.objects._buffer = &completed_object_;
+  completed_msg_.objects._maximum = 1;
+  completed_msg_.objects._release = false;
   detected_msg_.header.frame_id = const_cast<char*>(kBaseFrameId);
   detected_msg_.objects._buffer = &detected_object_;
   detected_msg_.objects._maximum = 1;
@@ -250,6 +255,25 @@ void DdsPublisherStage::publish_segmentation(const SegmentationMsg& m) noexcept 
   std::atomic<std::uint64_t>& c =
       rc == DDS_RETCODE_OK && rc2 == DDS_RETCODE_OK ? segmentations_ : seg_write_errors_;
   c.store(c.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+}
+
+void DdsPublisherStage::publish_completion(const CompletedObjectMsg& m) noexcept {
+  const TimeNs wall = wall_.to_wall(m.t_snapshot_ns);
+  set_header(&completed_msg_.header, wall);
+  set_header(&completed_object_.points.header, wall);
+  completed_object_.id = m.id;
+  completed_object_.label = m.label;
+  sensor_msgs_msg_dds__PointCloud2_& c = completed_object_.points;
+  const auto n = static_cast<std::uint32_t>(m.count);
+  c.width = n;
+  c.row_step = n * kXyzPointStep;
+  // The completer's buffer is the sample's data: it stays unchanged until this call returns.
+  c.data._buffer = reinterpret_cast<std::uint8_t*>(const_cast<float*>(m.xyz));
+  c.data._length = c.data._maximum = n * kXyzPointStep;
+  completed_msg_.objects._length = 1;
+  const dds_return_t rc = completed_writer_.write(completed_msg_);
+  std::atomic<std::uint64_t>& k = rc == DDS_RETCODE_OK ? completions_ : seg_write_errors_;
+  k.store(k.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
 }
 
 Stage::Step DdsPublisherStage::step() noexcept {

@@ -72,6 +72,10 @@ class DdsPublisherStage final : public Stage, public SegmentationSink {
   }
 
   void publish_segmentation(const SegmentationMsg& msg) noexcept override;
+  void publish_completion(const CompletedObjectMsg& msg) noexcept override;
+  std::uint64_t completions_published() const noexcept {
+    return completions_.load(std::memory_order_relaxed);
+  }
   // The worker's last budget fraction for the status topic (the worker sets it; may be null).
   void set_budget_source(const std::atomic<double>* used) noexcept { budget_used_ = used; }
 
@@ -98,8 +102,8 @@ class DdsPublisherStage final : public Stage, public SegmentationSink {
   Writer<geometry_msgs_msg_dds__PoseStamped_> pose_writer_;
   Writer<echosight_msg_dds__PipelineStatus_> status_writer_;
   Writer<echosight_msg_dds__FrameTrace_> trace_writer_;  // only with params.frame_trace
-  // detected_objects and segmentation: written by the segmentation worker (publish_segmentation);
-  // completed_objects: a placeholder for the completion issue.
+  // detected_objects, segmentation and completed_objects: written by the segmentation worker
+  // (publish_segmentation, publish_completion).
   Writer<echosight_msg_dds__DetectedObjects_> detected_writer_;
   Writer<echosight_msg_dds__CompletedObjects_> completed_writer_;
   Writer<sensor_msgs_msg_dds__PointCloud2_> segmentation_writer_;
@@ -109,7 +113,10 @@ class DdsPublisherStage final : public Stage, public SegmentationSink {
   std::unique_ptr<LabelPoint[]> label_points_;
   echosight_msg_dds__DetectedObject_ detected_object_{};
   echosight_msg_dds__DetectedObjects_ detected_msg_{};
-  std::atomic<std::uint64_t> segmentations_{0}, seg_write_errors_{0};
+  sensor_msgs_msg_dds__PointField_ xyz_fields_[3];
+  echosight_msg_dds__CompletedObject_ completed_object_{};
+  echosight_msg_dds__CompletedObjects_ completed_msg_{};
+  std::atomic<std::uint64_t> segmentations_{0}, seg_write_errors_{0}, completions_{0};
   const std::atomic<double>* budget_used_ = nullptr;
 
   sensor_msgs_msg_dds__PointField_ frame_fields_[4];

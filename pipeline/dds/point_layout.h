@@ -49,6 +49,12 @@ inline constexpr FieldSpec kLabelPointFields[] = {
     {"z", 8, sensor_msgs_msg_dds__PointField__FLOAT32},
     {"label", 12, sensor_msgs_msg_dds__PointField__UINT32}};
 inline constexpr std::uint32_t kLabelPointStep = 16;
+// A completed object (rt/echosight/completed_objects, CompletedObject_.points): x y z float32,
+// 12 bytes, the completer's own point buffer (Eigen::Vector3f) published without a copy.
+inline constexpr FieldSpec kXyzPointFields[] = {{"x", 0, sensor_msgs_msg_dds__PointField__FLOAT32},
+                                                {"y", 4, sensor_msgs_msg_dds__PointField__FLOAT32},
+                                                {"z", 8, sensor_msgs_msg_dds__PointField__FLOAT32}};
+inline constexpr std::uint32_t kXyzPointStep = 12;
 
 // Fills dst[] (room for n) from specs; the names point at the static strings (no allocation).
 template <std::size_t N>

@@ -29,12 +29,26 @@ struct SegmentationMsg {
   std::size_t object_count = 0;
 };
 
+// The completed object of interest (issue #7): the object a segmentation cycle cut out, after
+// the multi-view completion network filled in what the sensor never saw.
+struct CompletedObjectMsg {
+  std::uint64_t cycle = 0;           // the SegmentationMsg cycle it completes
+  std::uint64_t snapshot_epoch = 0;  // the voxel snapshot it came from
+  TimeNs t_snapshot_ns = 0;
+  std::uint32_t id = 0;          // SegmentedObject::id
+  std::uint32_t label = 0;       // SegmentedObject::label
+  std::size_t input_points = 0;  // the object's points given to the network
+  std::size_t count = 0;         // completed points
+  const float* xyz = nullptr;    // count x 3, metres, base frame
+};
+
 // Called on the worker's thread; must not block for long, allocate as little as the transport
 // permits, and never throw.
 class SegmentationSink {
  public:
   virtual ~SegmentationSink() = default;
   virtual void publish_segmentation(const SegmentationMsg& msg) noexcept = 0;
+  virtual void publish_completion(const CompletedObjectMsg& msg) noexcept = 0;
 };
 
 }  // namespace echosight

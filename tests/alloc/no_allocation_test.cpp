@@ -20,6 +20,13 @@
 #include "runtime/alloc_probe.h"
 #include "seg_classes.h"
 #include "worker/segmentation_worker.h"
+// Multi-view completion (issue #7).
+#include <chrono>
+#include <thread>
+
+#include "completion/mvpcc_kernel.h"
+#include "tests/completion/mvpcc_test_weights.h"
+#include "tests/inference/positional_weights.h"
 
 using namespace echosight;
 using echosight::test::g_steady_allocations;
@@ -155,4 +162,65 @@ TEST(NoAllocation, SegmentationWorkerStepAllocatesNothing) {
   echosight::alloc_probe::tls_steady_stage = false;
   EXPECT_EQ(g_steady_allocations.load() - before, 0u);
   EXPECT_EQ(worker.published(), 3u);
+}
+
+// The worker with the completer on (test weights, 32 x 32 views; positional PointNet weights so
+// that there is an object to complete): segmentation, cut-out and completion of the object on
+// each of three cycles, one period apart so that each completion has room (a long period: on a
+// loaded machine a segmentation cycle of this map takes a good part of a second).
+TEST(NoAllocation, SegmentationWorkerStepWithCompletionAllocatesNothing) {
+  using namespace echosight::seg;
+  std::string error;
+  VoxelHash hash(1 << 16, 0.001, 0.75);
+  for (int i = 0; hash.size() < 20000; ++i)
+    (void)hash.insert(-0.1f + 0.001f * float(i % 200), 0.001f * float(i / 200 % 200),
+                      0.001f * float(i / 40000), 10, 1);
+  VoxelSnapshotExchange exchange(hash.max_voxels());
+  struct Upstream final : Stage {
+    Upstream() : Stage("upstream") {}
+    Step step() noexcept override { return Step::kIdle; }
+  } up;
+  SegmentationWorkerParams p;
+  p.cycle_period_s = 1.0;
+  p.budget_s = 3600;
+  p.completion_budget_s = 3600;
+  auto kernel = echosight::completion::MvpccKernel::load(
+      echosight::completion::test_support::mvpcc_test_weights({32, 8, 3, 4}), &error);
+  ASSERT_TRUE(kernel) << error;
+  SegmentationWorker worker(
+      p, PointNetKernel::load(test_support::positional_weights(), &error), &exchange, &up, &hash,
+      nullptr, std::make_unique<echosight::completion::ObjectCompleter>(std::move(kernel), 2500));
+  const std::uint64_t before = g_steady_allocations.load();
+  for (std::uint64_t i = 1; i <= 3; ++i) {
+    echosight::alloc_probe::tls_steady_stage = true;
+    (void)worker.step();
+    (void)exchange.serve(hash, i);
+    (void)worker.step();
+    echosight::alloc_probe::tls_steady_stage = false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1010));
+  }
+  EXPECT_EQ(g_steady_allocations.load() - before, 0u);
+  EXPECT_EQ(worker.published(), 3u);
+  EXPECT_EQ(worker.completions(), 3u) << "skipped " << worker.completions_skipped();
+  EXPECT_GT(worker.completed_points(), 0u);
+}
+
+// The completion generator's kernel (issue #7): activations, im2col columns, tap rings and the
+// GEMMs' packed weights and packing buffers are allocated at load; run() allocates nothing, on
+// the shipped cpu preset and on a small network with odd widths (the GEMM's edge tiles).
+TEST(NoAllocation, CompletionKernelRunAllocatesNothing) {
+  using namespace echosight::completion;
+  for (const MvpccSpec& spec : {MvpccSpec::cpu(), MvpccSpec{16, 3, 2, 2}}) {
+    std::string error;
+    auto kernel = MvpccKernel::load(test_support::mvpcc_test_weights(spec), &error);
+    ASSERT_TRUE(kernel) << error;
+    std::vector<float> in(kernel->values_per_call()), out(in.size());
+    for (std::size_t i = 0; i < in.size(); ++i) in[i] = float((i * 7919) % 1000) * 1e-3f;
+    const std::uint64_t before = g_steady_allocations.load();
+    echosight::alloc_probe::tls_steady_stage = true;
+    for (int i = 0; i < 3; ++i) kernel->run(in.data(), out.data());
+    echosight::alloc_probe::tls_steady_stage = false;
+    EXPECT_EQ(g_steady_allocations.load() - before, 0u) << spec.architecture();
+    EXPECT_TRUE(std::isfinite(out[0]));
+  }
 }

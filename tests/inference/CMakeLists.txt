@@ -5,7 +5,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB ECHOSIGHT_INFERENCE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(echosight_inference_tests ${ECHOSIGHT_INFERENCE_TESTS})
-target_link_libraries(echosight_inference_tests PRIVATE echosight_inference echosight_dds
+target_link_libraries(echosight_inference_tests PRIVATE echosight_worker echosight_dds
                                                         GTest::gtest GTest::gtest_main)
 target_compile_definitions(echosight_inference_tests PRIVATE
                            ECHOSIGHT_DATASET_TOOL="$<TARGET_FILE:echosight-seg-dataset>"
@@ -15,6 +15,7 @@ target_compile_definitions(echosight_inference_tests PRIVATE
                            ECHOSIGHT_DDS_PROFILE="${ECHOSIGHT_DDS_LOOPBACK_PROFILE}"
                            ECHOSIGHT_SANITIZER_RUN=$<BOOL:${ECHOSIGHT_SANITIZER_RUN}>)
 add_dependencies(echosight_inference_tests echosight-seg-dataset echosight-eval-seg echosightd)
+target_include_directories(echosight_inference_tests PRIVATE ${CMAKE_SOURCE_DIR})
 gtest_discover_tests(echosight_inference_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 if(_es_torch)
   file(GLOB ECHOSIGHT_TORCH_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/torch/*_test.cpp)

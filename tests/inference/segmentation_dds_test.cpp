@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <thread>
@@ -12,6 +13,7 @@
 #include "dds/dds_output.h"
 #include "dds/point_layout.h"
 #include "positional_weights.h"
+#include "tests/completion/mvpcc_test_weights.h"
 #include "worker/segmentation_output.h"
 
 using namespace echosight;
@@ -82,4 +84,87 @@ TEST(SegmentationDds, LabelsAndObjectArriveOnTheirTopics) {
   EXPECT_GT(labelled, 0u);
   EXPECT_EQ(objects, 1u);
   EXPECT_TRUE(last_object_label == 1 || last_object_label == 2) << last_object_label;
+}
+
+// With inference.completion on (test weights, 32 x 32 views): the completed object arrives on
+// rt/echosight/completed_objects as an x y z cloud, with the detected object's id and label.
+TEST(SegmentationDds, CompletedObjectArrivesOnItsTopic) {
+  setenv("CYCLONEDDS_URI", "file://" ECHOSIGHT_DDS_PROFILE, 1);
+  const fs::path w = fs::temp_directory_path() / "es_seg_dds_positional_c.esw";
+  const fs::path g = fs::temp_directory_path() / "es_seg_dds_generator.esw";
+  ASSERT_EQ(seg::write_weight_file(w.string(), seg::test_support::positional_weights()), "");
+  ASSERT_EQ(seg::write_weight_file(g.string(), completion::test_support::mvpcc_test_weights(
+                                                   completion::MvpccSpec{32, 8, 3, 4})),
+            "");
+  ConfigResult cr = load_config("");
+  ASSERT_TRUE(cr.errors.empty());
+  Config cfg = cr.config;
+  cfg.sim = quick_sim_config();
+  cfg.run.realtime_playback = false;
+  cfg.dds.enabled = true;
+  cfg.dds.domain_id = 22;
+  cfg.inference.enabled = true;
+  cfg.inference.weights = w.string();
+  cfg.inference.cycle_period_s = 0.05;
+  cfg.inference.budget_s = 10;
+  cfg.inference.completion.enabled = true;
+  cfg.inference.completion.weights = g.string();
+  cfg.inference.completion.budget_s = 10;
+
+  Participant p(22);
+  Topic done_t(p, &echosight_msg_dds__CompletedObjects__desc, kCompletedObjectsTopic);
+  Topic obj_t(p, &echosight_msg_dds__DetectedObjects__desc, kDetectedObjectsTopic);
+  Reader<echosight_msg_dds__CompletedObjects_> done(p, done_t, results_qos());
+  Reader<echosight_msg_dds__DetectedObjects_> objs(p, obj_t, results_qos());
+
+  Sources s = make_sources(cfg);
+  Pipeline pipeline(cfg, std::move(s.frames), std::move(s.poses), /*pace=*/false,
+                    /*realtime=*/false);
+  DdsOutput out(cfg, &pipeline);
+  seg::SegmentationOutput so(cfg, &pipeline, &out.publisher());
+  pipeline.start();
+  std::uint32_t samples = 0, width = 0, label = 0, id = 0, detected_label = 0;
+  int x_offset = -1, z_offset = -1;
+  bool finite = true;
+  auto drain = [&] {
+    done.take_each([&](const echosight_msg_dds__CompletedObjects_& m, const dds_sample_info_t&) {
+      ++samples;
+      if (m.objects._length != 1) return;
+      const echosight_msg_dds__CompletedObject_& o = m.objects._buffer[0];
+      const sensor_msgs_msg_dds__PointCloud2_& c = o.points;
+      width = c.width;
+      label = o.label;
+      id = o.id;
+      x_offset = field_offset(c, "x", sensor_msgs_msg_dds__PointField__FLOAT32);
+      z_offset = field_offset(c, "z", sensor_msgs_msg_dds__PointField__FLOAT32);
+      for (std::uint32_t i = 0; z_offset >= 0 && i < c.width; ++i) {
+        float v;
+        std::memcpy(&v, c.data._buffer + i * c.point_step + z_offset, 4);
+        finite = finite && std::isfinite(v);
+      }
+    });
+    objs.take_each([&](const echosight_msg_dds__DetectedObjects_& o, const dds_sample_info_t&) {
+      if (o.objects._length) detected_label = o.objects._buffer[0].label;
+    });
+  };
+  while (!pipeline.finished()) {
+    drain();
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  pipeline.join();
+  for (int i = 0; i < 100 && samples == 0; ++i) {
+    drain();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  drain();
+  EXPECT_GE(so.worker().completions(), 1u);
+  EXPECT_EQ(out.publisher().completions_published(), so.worker().completions());
+  EXPECT_EQ(out.publisher().write_errors(), 0u);
+  ASSERT_GT(samples, 0u) << "no completed object received";
+  EXPECT_EQ(x_offset, 0);
+  EXPECT_EQ(z_offset, 8);
+  EXPECT_EQ(width, so.worker().completed_points());
+  EXPECT_TRUE(finite);
+  EXPECT_EQ(id, 1u);
+  EXPECT_EQ(label, detected_label);
 }

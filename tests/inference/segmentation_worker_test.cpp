@@ -1,5 +1,6 @@
 // The budgeted segmentation worker: one cycle by hand (snapshot served in the test thread), the
-// budget miss, the region of interest, and the worker inside echosightd with a weight file.
+// budget miss, the region of interest, completion of the cut-out object and its budget, and the
+// worker inside echosightd with a weight file.
 #include "worker/segmentation_worker.h"
 
 #include <gtest/gtest.h>
@@ -16,6 +17,7 @@
 #include <thread>
 
 #include "positional_weights.h"
+#include "tests/completion/mvpcc_test_weights.h"
 
 using namespace echosight;
 using namespace echosight::seg;
@@ -32,12 +34,28 @@ struct RecordingSink final : SegmentationSink {
   std::vector<std::vector<std::uint8_t>> labels;
   std::vector<std::size_t> objects;
   SegmentedObject last_object;
+  std::vector<CompletedObjectMsg> completions;
+  std::vector<std::vector<float>> completed_xyz;
   void publish_segmentation(const SegmentationMsg& m) noexcept override {
     labels.emplace_back(m.labels, m.labels + m.count);
     objects.push_back(m.object_count);
     if (m.object_count) last_object = m.objects[0];
   }
+  void publish_completion(const CompletedObjectMsg& m) noexcept override {
+    completions.push_back(m);
+    completed_xyz.emplace_back(m.xyz, m.xyz + 3 * m.count);
+  }
 };
+
+// A completer on test weights (a small network: 32 x 32 views).
+std::unique_ptr<completion::ObjectCompleter> completer() {
+  const completion::MvpccSpec spec{32, 8, 3, 4};
+  std::string error;
+  auto k =
+      completion::MvpccKernel::load(completion::test_support::mvpcc_test_weights(spec), &error);
+  EXPECT_TRUE(k) << error;
+  return std::make_unique<completion::ObjectCompleter>(std::move(k), 2500);
+}
 
 // A 0.2 m x 0.1 m patch of points at 2 mm (one per voxel at 1 mm), z = 0.
 void fill(VoxelHash* h) {
@@ -293,4 +311,88 @@ TEST(SegmentationWorkerDaemon, SighupAppliesANewBudget) {
   EXPECT_NE(log.find("not applied"), std::string::npos) << log;
   EXPECT_GE(json_uint(js, "published"), 1u) << js;      // cycles before the change
   EXPECT_GE(json_uint(js, "budget_misses"), 1u) << js;  // and after it
+}
+
+TEST(SegmentationWorker, CompletesTheCutOutObjectWithinItsFrame) {
+  VoxelHash h(1 << 16, 0.001, 0.75);
+  fill(&h);
+  VoxelSnapshotExchange x(h.max_voxels());
+  Upstream up;
+  RecordingSink sink;
+  SegmentationWorkerParams p;
+  p.budget_s = 60;
+  p.completion_budget_s = 60;
+  p.cycle_period_s = 60;  // the next cycle is far off: room for the completion
+  SegmentationWorker w(p, kernel(), &x, &up, &h, &sink, completer());
+  EXPECT_TRUE(w.completes());
+  EXPECT_GT(w.completion_s(), 0.0) << "the warm-up gives the first expected time";
+  one_cycle(w, x, h);
+  ASSERT_EQ(sink.completions.size(), 1u);
+  const CompletedObjectMsg& c = sink.completions[0];
+  EXPECT_EQ(c.cycle, 1u);
+  EXPECT_EQ(c.id, sink.last_object.id);
+  EXPECT_EQ(c.label, sink.last_object.label);
+  EXPECT_EQ(c.input_points, sink.last_object.points);
+  EXPECT_EQ(w.completions(), 1u);
+  EXPECT_EQ(w.completed_points(), c.count);
+  ASSERT_GT(c.count, 0u) << "test weights paint every pixel foreground or some of them";
+  // Every completed point decodes inside the object's normalised cube: centre +- scale (the
+  // scale is the object's bounding-box diagonal).
+  const float half_x = 0.5f * sink.last_object.extent[0],
+              half_y = 0.5f * sink.last_object.extent[1];
+  const float scale = std::sqrt(4 * half_x * half_x + 4 * half_y * half_y) + 1e-6f;
+  for (std::size_t i = 0; i < c.count; ++i)
+    for (int a = 0; a < 3; ++a) {
+      const float v = sink.completed_xyz[0][3 * i + static_cast<std::size_t>(a)];
+      const float lo = a == 2 ? 0.0f : -0.1f, hi = a == 0 ? 0.1f : a == 1 ? 0.05f : 0.0f;
+      EXPECT_GE(v, 0.5f * (lo + hi) - scale - 2e-3f) << i << " axis " << a;
+      EXPECT_LE(v, 0.5f * (lo + hi) + scale + 2e-3f) << i << " axis " << a;
+    }
+}
+
+TEST(SegmentationWorker, CompletionThatCannotFitIsSkippedAndSmallObjectsAreNotCompleted) {
+  VoxelHash h(1 << 16, 0.001, 0.75);
+  fill(&h);
+  VoxelSnapshotExchange x(h.max_voxels());
+  Upstream up;
+  {
+    // The expected time is over the completion budget: skipped, segmentation still published.
+    RecordingSink sink;
+    SegmentationWorkerParams p;
+    p.budget_s = 60;
+    p.completion_budget_s = 1e-9;
+    p.cycle_period_s = 60;
+    SegmentationWorker w(p, kernel(), &x, &up, &h, &sink, completer());
+    one_cycle(w, x, h);
+    EXPECT_EQ(sink.labels.size(), 1u);
+    EXPECT_TRUE(sink.completions.empty());
+    EXPECT_EQ(w.completions_skipped(), 1u);
+    EXPECT_EQ(w.completions(), 0u);
+  }
+  {
+    // The next cycle is due before a completion could end: skipped.
+    RecordingSink sink;
+    SegmentationWorkerParams p;
+    p.budget_s = 60;
+    p.completion_budget_s = 60;
+    p.cycle_period_s = 1e-6;
+    SegmentationWorker w(p, kernel(), &x, &up, &h, &sink, completer());
+    one_cycle(w, x, h);
+    EXPECT_EQ(sink.labels.size(), 1u);
+    EXPECT_TRUE(sink.completions.empty());
+    EXPECT_EQ(w.completions_skipped(), 1u);
+  }
+  {
+    // The object is smaller than completion_min_points: not attempted, not counted.
+    RecordingSink sink;
+    SegmentationWorkerParams p;
+    p.budget_s = 60;
+    p.completion_budget_s = 60;
+    p.cycle_period_s = 60;
+    p.completion_min_points = 1u << 20;
+    SegmentationWorker w(p, kernel(), &x, &up, &h, &sink, completer());
+    one_cycle(w, x, h);
+    EXPECT_TRUE(sink.completions.empty());
+    EXPECT_EQ(w.completions_skipped() + w.completions() + w.completion_budget_misses(), 0u);
+  }
 }

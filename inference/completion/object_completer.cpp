@@ -1,0 +1,82 @@
+#include "completion/object_completer.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+#include "completion/projection.h"
+
+namespace echosight::completion {
+
+namespace {
+const MvpccKernel& checked(const std::unique_ptr<MvpccKernel>& k) {
+  if (!k) throw std::invalid_argument("ObjectCompleter: no completion kernel");
+  return *k;
+}
+}  // namespace
+
+ObjectCompleter::ObjectCompleter(std::unique_ptr<MvpccKernel> kernel, std::size_t max_input,
+                                 const BackProjectOptions& back)
+    : kernel_(std::move(kernel)),
+      rig_(checked(kernel_).spec().size, kernel_->spec().size),
+      input_(std::max<std::size_t>(max_input, 1)),
+      in_views_(kernel_->spec().size, kernel_->spec().size),
+      out_views_(kernel_->spec().size, kernel_->spec().size),
+      depth_(in_views_.pixel_count()),
+      back_(in_views_.views, in_views_.height, in_views_.width, back),
+      out_(in_views_.pixel_count()) {
+  if (in_views_.views != kernel_->spec().views)
+    throw std::invalid_argument("ObjectCompleter: the network has " +
+                                std::to_string(kernel_->spec().views) + " views, the rig " +
+                                std::to_string(in_views_.views));
+}
+
+std::size_t ObjectCompleter::complete(const float* xyz, std::size_t n,
+                                      CompletionStats* stats) noexcept {
+  if (stats) *stats = CompletionStats{};
+  if (n == 0) return 0;
+  Eigen::Vector3f lo = Eigen::Map<const Eigen::Vector3f>(xyz), hi = lo;
+  for (std::size_t i = 1; i < n; ++i) {
+    const Eigen::Map<const Eigen::Vector3f> p(xyz + 3 * i);
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  // The dataset's frame (training_pairs.cpp): bounding-box centre, scale 2 x half-diagonal.
+  const Eigen::Vector3f centre = 0.5f * (lo + hi);
+  const float scale = std::max((hi - lo).norm(), 1e-9f);
+  const std::size_t stride = (n + input_.size() - 1) / input_.size();
+  std::size_t used = 0;
+  for (std::size_t i = 0; i < n; i += stride)
+    input_[used++] = (Eigen::Map<const Eigen::Vector3f>(xyz + 3 * i) - centre) / scale;
+  const std::size_t m = run(used, stats);
+  if (stats) stats->input = n;
+  for (std::size_t i = 0; i < m; ++i) out_[i] = out_[i] * scale + centre;
+  return m;
+}
+
+std::size_t ObjectCompleter::complete_normalised(const Eigen::Vector3f* pts, std::size_t n,
+                                                 CompletionStats* stats) noexcept {
+  if (stats) *stats = CompletionStats{};
+  if (n == 0) return 0;
+  const std::size_t stride = (n + input_.size() - 1) / input_.size();
+  std::size_t used = 0;
+  for (std::size_t i = 0; i < n; i += stride) input_[used++] = pts[i];
+  const std::size_t m = run(used, stats);
+  if (stats) stats->input = n;
+  return m;
+}
+
+std::size_t ObjectCompleter::run(std::size_t used, CompletionStats* stats) noexcept {
+  project_points_into(rig_, input_.data(), used, 0, &in_views_, depth_.data());
+  kernel_->run(in_views_.data.data(), out_views_.data.data());
+  BackProjectStats b;
+  const std::size_t m = back_.run(out_views_, &b);
+  std::copy(back_.points(), back_.points() + m, out_.begin());
+  if (stats) {
+    stats->used = used;
+    stats->output = m;
+    stats->back = b;
+  }
+  return m;
+}
+
+}  // namespace echosight::completion

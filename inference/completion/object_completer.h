@@ -1,0 +1,61 @@
+#pragma once
+// ObjectCompleter: one object's sparse, partial points in, a denser completed cloud out - the
+// seed paper's completion step on the scanning computer, the same steps the evaluation tool
+// scores: the normalised object frame from the input's bounding box (training_pairs.h step 6),
+// at most max_input points of it (an even stride: the network was trained on 800 and 2500),
+// the four XYZ views (project_points_into), the generator (MvpccKernel), back to points
+// (BackProjector: erosion, merge, outlier removal), back to metres.
+// Contract: constructed on any thread (allocates every buffer from the kernel's spec and
+// max_input); complete() on one thread at a time, noexcept, no heap allocation, no locks.
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+#include "completion/back_projection.h"
+#include "completion/multi_view.h"
+#include "completion/mvpcc_kernel.h"
+#include "completion/view_rig.h"
+
+namespace echosight::completion {
+
+struct CompletionStats {
+  std::size_t input = 0;   // points given
+  std::size_t used = 0;    // of them projected (after the stride)
+  std::size_t output = 0;  // completed points
+  BackProjectStats back;   // pixels and outliers of the back-projection
+};
+
+class ObjectCompleter {
+ public:
+  ObjectCompleter(std::unique_ptr<MvpccKernel> kernel, std::size_t max_input,
+                  const BackProjectOptions& back = {});
+
+  // xyz: n points (x y z interleaved, metres). Returns the completed cloud's size; its points
+  // are points()[0, size), metres. n == 0 gives 0.
+  std::size_t complete(const float* xyz, std::size_t n, CompletionStats* stats = nullptr) noexcept;
+  // The same on points already in the normalised frame (the evaluation tool's input): output
+  // in that frame.
+  std::size_t complete_normalised(const Eigen::Vector3f* pts, std::size_t n,
+                                  CompletionStats* stats = nullptr) noexcept;
+
+  const Eigen::Vector3f* points() const noexcept { return out_.data(); }
+  std::size_t max_output() const noexcept { return out_.size(); }
+  std::size_t max_input() const noexcept { return input_.size(); }
+  // The last call's views (network input and output), for pictures and tests.
+  const MultiView& input_views() const noexcept { return in_views_; }
+  const MultiView& output_views() const noexcept { return out_views_; }
+  const MvpccSpec& spec() const noexcept { return kernel_->spec(); }
+
+ private:
+  std::size_t run(std::size_t used, CompletionStats* stats) noexcept;
+
+  std::unique_ptr<MvpccKernel> kernel_;
+  ViewRig rig_;
+  std::vector<Eigen::Vector3f> input_;  // normalised, at most max_input
+  MultiView in_views_, out_views_;
+  std::vector<float> depth_;
+  BackProjector back_;
+  std::vector<Eigen::Vector3f> out_;
+};
+
+}  // namespace echosight::completion

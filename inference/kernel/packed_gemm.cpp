@@ -1,0 +1,167 @@
+#include "kernel/packed_gemm.h"
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define ECHOSIGHT_PACKED_GEMM_X86 1
+#endif
+
+namespace echosight {
+
+namespace {
+
+using Index = Eigen::Index;
+
+// Micro-tile 16 x 6: two 8-float columns of A times six broadcast B values, 12 accumulators
+// (of the 16 ymm registers), two FMAs per broadcast load. Blocks: kc of depth so a tile's six B
+// columns (6 kc floats) stay in L1 while mc rows of packed A (mc kc floats, 128 KiB) stay in L2 for
+// every tile of n.
+constexpr Index kMr = 16, kNr = 6, kKc = 256, kMc = 128;
+constexpr Index kAlignFloats = 8;  // packed A on a 32-byte boundary
+
+#ifdef ECHOSIGHT_PACKED_GEMM_X86
+// c (16 x NC, column j at c + j ldc) = or += a (kc x 16 packed, k-major) * b (column j at
+// b[j]); NC < 6 for the last columns of n (loops over j fully unrolled: the accumulators stay
+// in registers).
+template <int NC>
+__attribute__((target("avx2,fma"))) inline void micro_16xn(Index kc, const float* a,
+                                                           const float* const* b, float* c,
+                                                           Index ldc, bool accumulate) noexcept {
+  __m256 lo[NC], hi[NC];
+  const float* bj[NC];
+#pragma GCC unroll 6
+  for (int j = 0; j < NC; ++j) {
+    lo[j] = _mm256_setzero_ps();
+    hi[j] = _mm256_setzero_ps();
+    bj[j] = b[j];
+  }
+  for (Index k = 0; k < kc; ++k, a += kMr) {
+    const __m256 al = _mm256_load_ps(a), ah = _mm256_load_ps(a + 8);
+#pragma GCC unroll 6
+    for (int j = 0; j < NC; ++j) {
+      const __m256 t = _mm256_broadcast_ss(bj[j] + k);
+      lo[j] = _mm256_fmadd_ps(al, t, lo[j]);
+      hi[j] = _mm256_fmadd_ps(ah, t, hi[j]);
+    }
+  }
+#pragma GCC unroll 6
+  for (int j = 0; j < NC; ++j) {
+    float* cj = c + j * ldc;
+    if (accumulate) {
+      lo[j] = _mm256_add_ps(_mm256_loadu_ps(cj), lo[j]);
+      hi[j] = _mm256_add_ps(_mm256_loadu_ps(cj + 8), hi[j]);
+    }
+    _mm256_storeu_ps(cj, lo[j]);
+    _mm256_storeu_ps(cj + 8, hi[j]);
+  }
+}
+
+__attribute__((target("avx2,fma"))) inline void micro(Index nc, Index kc, const float* a,
+                                                      const float* const* b, float* c, Index ldc,
+                                                      bool accumulate) noexcept {
+  switch (nc) {
+    case 6:
+      return micro_16xn<6>(kc, a, b, c, ldc, accumulate);
+    case 5:
+      return micro_16xn<5>(kc, a, b, c, ldc, accumulate);
+    case 4:
+      return micro_16xn<4>(kc, a, b, c, ldc, accumulate);
+    case 3:
+      return micro_16xn<3>(kc, a, b, c, ldc, accumulate);
+    case 2:
+      return micro_16xn<2>(kc, a, b, c, ldc, accumulate);
+    default:
+      return micro_16xn<1>(kc, a, b, c, ldc, accumulate);
+  }
+}
+
+__attribute__((target("avx2,fma"))) void run_avx2(Index m, Index k, const float* packed, Index n,
+                                                  const float* b, Index ldb, float* c, Index ldc,
+                                                  bool accumulate) noexcept {
+  const Index mp = (m + kMr - 1) / kMr * kMr;
+  alignas(32) float edge[kMr * kNr];
+  for (Index k0 = 0; k0 < k; k0 += kKc) {
+    const Index kb = std::min(kKc, k - k0);
+    const bool acc = accumulate || k0 > 0;
+    for (Index m0 = 0; m0 < mp; m0 += kMc) {
+      const Index m1 = std::min(mp, m0 + kMc);
+      for (Index j0 = 0; j0 < n; j0 += kNr) {
+        const Index nb = std::min(kNr, n - j0);
+        const float* cols[kNr];
+        for (Index j = 0; j < nb; ++j) cols[j] = b + (j0 + j) * ldb + k0;
+        for (Index p = m0; p < m1; p += kMr) {
+          const float* a = packed + p * k + k0 * kMr;
+          float* ct = c + j0 * ldc + p;
+          const Index rows = std::min(kMr, m - p);
+          if (rows == kMr) {
+            micro(nb, kb, a, cols, ct, ldc, acc);
+            continue;
+          }
+          // The last rows when m is not a multiple of 16: the whole tile into `edge` (A's
+          // padding rows are zero), then its valid rows.
+          micro(nb, kb, a, cols, edge, kMr, false);
+          for (Index j = 0; j < nb; ++j)
+            for (Index i = 0; i < rows; ++i)
+              ct[j * ldc + i] = (acc ? ct[j * ldc + i] : 0.0f) + edge[j * kMr + i];
+        }
+      }
+    }
+  }
+}
+#endif
+
+}  // namespace
+
+bool PackedGemm::cpu_has_avx2_fma() noexcept {
+#ifdef ECHOSIGHT_PACKED_GEMM_X86
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+  return false;
+#endif
+}
+
+PackedGemm::PackedGemm(const float* a, Index lda, Index m, Index k, Index max_n, Isa isa)
+    : m_(m), k_(k), avx2_(isa == Isa::kBest && cpu_has_avx2_fma()) {
+  if (avx2_) {
+    // Panels of 16 rows (the last zero-padded), each k-major: panel p, depth d at
+    // p k + d 16, aligned for the micro-kernel's loads.
+    const Index mp = (m + kMr - 1) / kMr * kMr;
+    packed_.assign(std::size_t(mp * k + kAlignFloats), 0.0f);
+    float* base = packed_.data();
+    while (reinterpret_cast<std::uintptr_t>(base) % (kAlignFloats * sizeof(float)) != 0) ++base;
+    for (Index p = 0; p < mp; p += kMr)
+      for (Index d = 0; d < k; ++d)
+        for (Index i = 0; i < kMr && p + i < m; ++i) base[p * k + d * kMr + i] = a[d * lda + p + i];
+    offset_ = base - packed_.data();
+  } else {
+    packed_.resize(std::size_t(m * k));
+    for (Index d = 0; d < k; ++d)
+      std::memcpy(packed_.data() + d * m, a + d * lda, sizeof(float) * std::size_t(m));
+    eigen_ = std::make_unique<PreallocatedGemm<Eigen::ColMajor>>(m, max_n, k);
+  }
+}
+
+PackedGemm::~PackedGemm() = default;
+
+void PackedGemm::run(Index n, const float* b, Index ldb, float* c, Index ldc,
+                     bool accumulate) noexcept {
+  if (n <= 0) return;
+#ifdef ECHOSIGHT_PACKED_GEMM_X86
+  if (avx2_) {
+    run_avx2(m_, k_, packed_.data() + offset_, n, b, ldb, c, ldc, accumulate);
+    return;
+  }
+#endif
+  if (!accumulate) {  // Eigen's GEMM only accumulates
+    if (ldc == m_)
+      std::fill_n(c, m_ * n, 0.0f);
+    else
+      for (Index j = 0; j < n; ++j) std::fill_n(c + j * ldc, m_, 0.0f);
+  }
+  eigen_->run(m_, n, k_, packed_.data(), m_, b, ldb, c, ldc);
+}
+
+}  // namespace echosight
