@@ -58,12 +58,51 @@ void time_once(Timing* t, F&& f) {
   t->wall.push_back(wall_ms() - w);
 }
 
-// A trained network is not needed for timing; the generator's own initialisation is.
-MvpccGenerator make_generator(const MvpccSpec& spec) {
-  torch::manual_seed(1);
-  MvpccGenerator g(spec);
-  g->eval();
-  return g;
+// The generator (eval mode) and its weight file: the file given with --weights (the shipped
+// model), else the cpu preset's own initialisation (enough to time the kernel).
+struct Network {
+  MvpccGenerator g{nullptr};
+  seg::WeightFile file;
+  bool trained = false;
+  std::string source;  // for the details: the file, or "untrained"
+};
+Network make_network(const std::string& path) {
+  Network n;
+  MvpccSpec spec = MvpccSpec::cpu();
+  std::string error;
+  if (!path.empty()) {
+    seg::WeightLoad w = seg::read_weight_file(path);
+    if (w.error.empty() && MvpccSpec::parse(w.file.architecture, &spec, &error)) {
+      n.g = MvpccGenerator(spec);
+      error = n.g->import_weights(w.file);
+    } else if (error.empty()) {
+      error = w.error;
+    }
+    if (!error.empty()) {
+      std::fprintf(stderr, "echosight_bench_completion: %s: %s\n", path.c_str(), error.c_str());
+      std::exit(1);
+    }
+    n.file = std::move(w.file);
+    n.trained = true;
+    n.source = path;
+  } else {
+    torch::manual_seed(1);
+    n.g = MvpccGenerator(spec);
+    n.file = n.g->export_weights();
+    n.source = "untrained (seed 1)";
+  }
+  n.g->eval();
+  return n;
+}
+
+std::unique_ptr<MvpccKernel> load_kernel(const seg::WeightFile& w) {
+  std::string error;
+  auto kernel = MvpccKernel::load(w, &error);
+  if (!kernel) {
+    std::fprintf(stderr, "echosight_bench_completion: %s\n", error.c_str());
+    std::exit(1);
+  }
+  return kernel;
 }
 
 // A partial object the worker would send: one side of a 0.3 m sphere, n points, metres.
@@ -80,15 +119,10 @@ std::vector<float> partial_object(std::size_t n) {
   return xyz;
 }
 
-void bench_kernel(const BenchArgs& args, int reps) {
-  const MvpccSpec spec = MvpccSpec::cpu();
-  MvpccGenerator g = make_generator(spec);
-  std::string error;
-  auto kernel = MvpccKernel::load(g->export_weights(), &error);
-  if (!kernel) {
-    std::fprintf(stderr, "echosight_bench_completion: %s\n", error.c_str());
-    std::exit(1);
-  }
+void bench_kernel(const BenchArgs& args, Network& net, int reps) {
+  MvpccGenerator& g = net.g;
+  const MvpccSpec spec = g->spec();
+  auto kernel = load_kernel(net.file);
   // Input views of a projected partial object, as the worker feeds them.
   std::vector<Eigen::Vector3f> pts;
   const std::vector<float> xyz = partial_object(2500);
@@ -124,6 +158,7 @@ void bench_kernel(const BenchArgs& args, int reps) {
       "calling thread per call, median";
   c.targets = {{"kernel at most 0.5x libtorch's single-thread CPU time", "libtorch_1_thread", 2.0}};
   c.details = {{"architecture", json_string(spec.architecture())},
+               {"weights", json_string(net.source)},
                {"repetitions", json_number(reps)},
                {"ours_wall_ms", json_number(median(ours.wall))},
                {"libtorch_wall_ms", json_number(median(theirs.wall))},
@@ -166,31 +201,33 @@ seg::WeightFile weights_giving(MvpccGenerator& g, const std::vector<float>& xyz,
 // The cycle the worker runs per object: ObjectCompleter::complete on a 2500-point partial
 // object in metres, giving about 3300 points (the dataset's truth views average 3305,
 // docs/completion.md).
-void bench_cycle(const BenchArgs& args, int reps) {
-  const MvpccSpec spec = MvpccSpec::cpu();
-  MvpccGenerator g = make_generator(spec);
+void bench_cycle(const BenchArgs& args, Network& net, int reps) {
   const std::size_t n = 2500;
   const std::vector<float> xyz = partial_object(n);
-  std::string error;
-  ObjectCompleter completer(MvpccKernel::load(weights_giving(g, xyz, 3300), &error), n);
+  ObjectCompleter completer(load_kernel(net.trained ? net.file : weights_giving(net.g, xyz, 3300)),
+                            n);
   CompletionStats stats;
   std::size_t points = completer.complete(xyz.data(), n, &stats);  // warm-up
-  Timing t, kernel;
+  Timing t;
   for (int i = 0; i < reps; ++i)
     time_once(&t, [&] { points = completer.complete(xyz.data(), n, &stats); });
   Comparison c = make_comparison("completion_cycle_cpu", "ms", "lower", median(t.cpu));
   c.description =
       "completion of one 2500-point partial object (ObjectCompleter: normalise, project into "
       "4 views of 128 x 128, Eigen kernel, back-project with erosion and outlier removal), cpu "
-      "preset, 1 thread, an untrained network biased to give about 3300 points; CPU time of "
-      "the thread per call, median";
-  c.details = {{"input_points", json_number(double(n))},
-               {"output_foreground_share", json_number(foreground_share(completer.output_views()))},
-               {"output_points", json_number(double(points))},
-               {"foreground_pixels", json_number(double(stats.back.foreground))},
-               {"outliers_removed", json_number(double(stats.back.outliers))},
-               {"wall_ms", json_number(median(t.wall))},
-               {"repetitions", json_number(reps)}};
+      "preset, 1 thread, " +
+      std::string(net.trained ? "the --weights network"
+                              : "an untrained network biased to give about 3300 points") +
+      "; CPU time of the thread per call, median";
+  c.details = {
+      {"weights", json_string(net.trained ? net.source : "untrained, biased to 3300 points")},
+      {"input_points", json_number(double(n))},
+      {"output_foreground_share", json_number(foreground_share(completer.output_views()))},
+      {"output_points", json_number(double(points))},
+      {"foreground_pixels", json_number(double(stats.back.foreground))},
+      {"outliers_removed", json_number(double(stats.back.outliers))},
+      {"wall_ms", json_number(median(t.wall))},
+      {"repetitions", json_number(reps)}};
   write_comparison(args.out_dir, c);
   std::printf("completion cycle %.2f ms (thread CPU), %zu points out of %zu\n", median(t.cpu),
               points, n);
@@ -201,21 +238,26 @@ void bench_cycle(const BenchArgs& args, int reps) {
 int main(int argc, char** argv) {
   BenchArgs args = parse_bench_args(&argc, argv);
   int reps = 20;
-  for (int i = 1; i < argc; ++i)
+  std::string weights;
+  for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--repetitions") == 0 && i + 1 < argc) reps = std::atoi(argv[++i]);
+    if (std::strcmp(argv[i], "--weights") == 0 && i + 1 < argc) weights = argv[++i];
+  }
   if (args.help) {
     std::printf(
         "echosight_bench_completion: completion kernel vs libtorch latency (cpu preset, 1 "
         "thread each), one object's completion cycle.\n"
         "usage: echosight_bench_completion [options]\n%s  --repetitions N   timed runs per "
-        "figure (median; default 20)\n",
+        "figure (median; default 20)\n  --weights FILE    a generator weight file (e.g. the "
+        "shipped inference/weights/mvpcc_cpu.esw) instead of an untrained network\n",
         common_usage());
     return 0;
   }
   // Before any torch op: a pool started with more threads would keep them (and their spinning)
   // for the whole run.
   torch::set_num_threads(1);
-  bench_kernel(args, reps);
-  bench_cycle(args, reps);
+  Network net = make_network(weights);
+  bench_kernel(args, net, reps);
+  bench_cycle(args, net, reps);
   return 0;
 }
