@@ -2,7 +2,7 @@
 // The multi-view completion network's shape (MVPCC-Net style, seed paper Fig. 4): a shared
 // encoder per view, a fusion of all views' bottleneck features, a shared decoder producing the
 // inpainted views, and a PatchGAN discriminator on each view. No torch here: the trainer
-// (inference/training/mvpcc_torch.h), the weight file's architecture string and (later) the
+// (inference/training/mvpcc_torch.h), the weight file's architecture string and the
 // Eigen kernel share it.
 //
 // Generator, per view (views share every weight), input and output views x 3 x S x S in [0, 1]
