@@ -52,7 +52,7 @@ SegmentationOutput::SegmentationOutput(const Config& config, Pipeline* pipeline,
 std::string SegmentationOutput::summary_json_fields() const {
   const SegmentationWorker& w = *worker_;
   const LatencyHistogram& h = w.counters().service;
-  char buf[512], completion[384] = "null";
+  char buf[1024], completion[384] = "null";
   if (w.completes())
     std::snprintf(completion, sizeof completion,
                   "{\"completions\": %" PRIu64 ", \"skipped\": %" PRIu64
