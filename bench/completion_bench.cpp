@@ -214,7 +214,8 @@ void bench_cycle(const BenchArgs& args, Network& net, int reps) {
   Comparison c = make_comparison("completion_cycle_cpu", "ms", "lower", median(t.cpu));
   c.description =
       "completion of one 2500-point partial object (ObjectCompleter: normalise, project into "
-      "4 views of 128 x 128, Eigen kernel, back-project with erosion and outlier removal), cpu "
+      "4 views of 128 x 128, Eigen kernel, back-project on the pixels' rays into the views' "
+      "visual hull with the input points, erosion and outlier removal), cpu "
       "preset, 1 thread, " +
       std::string(net.trained ? "the --weights network"
                               : "an untrained network biased to give about 3300 points") +
@@ -226,6 +227,8 @@ void bench_cycle(const BenchArgs& args, Network& net, int reps) {
       {"output_points", json_number(double(points))},
       {"foreground_pixels", json_number(double(stats.back.foreground))},
       {"outliers_removed", json_number(double(stats.back.outliers))},
+      {"moved_into_hull", json_number(double(stats.back.moved))},
+      {"off_the_hull", json_number(double(stats.back.inconsistent))},
       {"wall_ms", json_number(median(t.wall))},
       {"repetitions", json_number(reps)}};
   write_comparison(args.out_dir, c);

@@ -24,6 +24,8 @@ std::vector<Eigen::Vector3f> truth_points(const CompletionSample& s) {
   BackProjectOptions o;
   o.erosion = 0;
   o.sor_k = 0;
+  o.on_ray = false;  // the truth views hold exact surface points
+  o.view_consistency = false;
   return back_project(s.truth, o);
 }
 

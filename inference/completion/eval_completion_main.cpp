@@ -43,6 +43,23 @@ int main(int argc, char** argv) {
                  "score only the first N samples of the test split (0: all; samples are stored "
                  "object by object, so the first N cover the first N / 2 objects)")
       ->capture_default_str();
+  BackProjectOptions back;  // the worker's defaults (docs/config.md [inference.completion])
+  app.add_flag("--on-ray,!--no-on-ray", back.on_ray,
+               "inpainted pixels' points on their camera rays at the predicted depth (else the "
+               "predicted XYZ itself)")
+      ->capture_default_str();
+  app.add_flag("--view-consistency,!--no-view-consistency", back.view_consistency,
+               "keep an inpainted pixel's point only where every other view has foreground")
+      ->capture_default_str();
+  app.add_flag("--keep-input,!--no-keep-input", back.keep_input,
+               "the input points join the network's completion")
+      ->capture_default_str();
+  app.add_option("--threshold", back.threshold,
+                 "foreground threshold of the inpainted views (encoded distance from 0)")
+      ->capture_default_str();
+  app.add_option("--erosion", back.erosion, "mask erosion passes")->capture_default_str();
+  app.add_option("--sor-k", back.sor_k, "outlier removal neighbours (0: off)")
+      ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress bar");
   CLI11_PARSE(app, argc, argv);
   auto fail = [](const std::string& e) {
@@ -59,8 +76,7 @@ int main(int argc, char** argv) {
     if (!kernel) return fail(weights + ": " + error);
     if (kernel->spec().size != size && data.empty())
       size = kernel->spec().size;  // generate the test split at the network's view size
-    // The worker's defaults (docs/config.md [inference.completion]).
-    completer = std::make_unique<ObjectCompleter>(std::move(kernel), 2500);
+    completer = std::make_unique<ObjectCompleter>(std::move(kernel), 2500, back);
   }
   auto bar = [quiet](const char* what) {
     return [quiet, what](std::size_t done, std::size_t total) {

@@ -45,8 +45,8 @@ struct MultiView {
   Eigen::Map<const Eigen::Vector3f> at(int v, int row, int col) const {
     return Eigen::Map<const Eigen::Vector3f>(&data[3 * index(v, row, col)]);
   }
-  bool foreground(int v, int row, int col) const {
-    return at(v, row, col).squaredNorm() > kForegroundThreshold * kForegroundThreshold;
+  bool foreground(int v, int row, int col, float threshold = kForegroundThreshold) const {
+    return at(v, row, col).squaredNorm() > threshold * threshold;
   }
   std::size_t foreground_count() const;
 };

@@ -46,13 +46,33 @@ struct MvpccSpec {
 
 // The generator loss weights: lambda1 MSE + lambda2 adversarial + lambda3 Sobel-magnitude MSE
 // (+ object MSE on the truth's foreground pixels + discriminator feature matching).
+// The pixel terms (MSE, Sobel, object) are squared errors of 8-bit pixel values, as the paper's
+// views are 8-bit images: our [0, 1] views are scaled by pixel_scale (255) first. Why: on the
+// [0, 1] scale an MSE of ~0.01 weighs ~1/500 of the adversarial term, the generator learns
+// only to fool the discriminator and collapses to one image for every input (measured: the
+// 2-epoch network of docs/completion.md scored F 0.046); on the 8-bit scale the pixel terms
+// lead, as in pix2pix (L1 weight 100 against GAN 1). pixel_scale 1 gives the [0, 1] scale.
 struct LossWeights {
   double mse = 0, adversarial = 0, sobel = 0, object = 0, feature_matching = 0;
+  double pixel_scale = 255;
+  double l1 = 0;  // mean absolute error of the 8-bit values
   // The paper's Methods: 5, 40, 500.
   static LossWeights methods() { return {5, 40, 500, 0, 0}; }
   // The paper's best configuration in Results: object 3, MSE 2, adversarial 10, feature
   // matching 10.
   static LossWeights results() { return {2, 10, 0, 3, 10}; }
+  // Ours, the shipped one (docs/completion.md): L1 alone. Why: a squared error makes the
+  // network write q * value where it gives a pixel odds q of being surface, so its foreground
+  // (|value| > threshold) and its XYZ both depend on how sure it is, and the object term's
+  // weight on the truth's few foreground pixels (about 5 %) makes it paint a blob around the
+  // object; an absolute error's minimiser is the median - background below even odds, the
+  // surface's own value above - which is what back-projection reads. No adversarial term:
+  // within the training budget of 2 CPU cores it only slowed the steps.
+  static LossWeights l1_only() {
+    LossWeights w;
+    w.l1 = 1;
+    return w;
+  }
 };
 
 }  // namespace echosight::completion

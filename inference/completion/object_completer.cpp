@@ -22,8 +22,9 @@ ObjectCompleter::ObjectCompleter(std::unique_ptr<MvpccKernel> kernel, std::size_
       in_views_(kernel_->spec().size, kernel_->spec().size),
       out_views_(kernel_->spec().size, kernel_->spec().size),
       depth_(in_views_.pixel_count()),
-      back_(in_views_.views, in_views_.height, in_views_.width, back),
-      out_(in_views_.pixel_count()) {
+      back_(in_views_.views, in_views_.height, in_views_.width, back,
+            back.keep_input ? input_.size() : 0),
+      out_(in_views_.pixel_count() + input_.size()) {
   if (in_views_.views != kernel_->spec().views)
     throw std::invalid_argument("ObjectCompleter: the network has " +
                                 std::to_string(kernel_->spec().views) + " views, the rig " +
@@ -69,7 +70,8 @@ std::size_t ObjectCompleter::run(std::size_t used, CompletionStats* stats) noexc
   project_points_into(rig_, input_.data(), used, 0, &in_views_, depth_.data());
   kernel_->run(in_views_.data.data(), out_views_.data.data());
   BackProjectStats b;
-  const std::size_t m = back_.run(out_views_, &b);
+  const std::size_t m =
+      back_.run(out_views_, &b, input_.data(), back_.options().keep_input ? used : 0);
   std::copy(back_.points(), back_.points() + m, out_.begin());
   if (stats) {
     stats->used = used;

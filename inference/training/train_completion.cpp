@@ -139,9 +139,11 @@ CompletionTrainResult train_completion(const std::vector<CompletionSample>& trai
       }
       g_opt.zero_grad();
       const torch::Tensor mse = torch::mse_loss(fake, y);
-      torch::Tensor g_loss = L.mse * mse;
-      if (L.sobel > 0) g_loss = g_loss + L.sobel * sobel_magnitude_mse(fv, yv);
-      if (L.object > 0) g_loss = g_loss + L.object * object_mse(fake, y);
+      const double px2 = L.pixel_scale * L.pixel_scale;  // squared errors of 8-bit values
+      torch::Tensor g_loss = L.mse * px2 * mse;
+      if (L.sobel > 0) g_loss = g_loss + L.sobel * px2 * sobel_magnitude_mse(fv, yv);
+      if (L.object > 0) g_loss = g_loss + L.object * px2 * object_mse(fake, y);
+      if (L.l1 > 0) g_loss = g_loss + L.l1 * L.pixel_scale * torch::l1_loss(fake, y);
       if (L.adversarial > 0 || L.feature_matching > 0) {
         std::vector<torch::Tensor> f_fake, f_real;
         const torch::Tensor logits = disc->forward(xv, fv, &f_fake);

@@ -3,9 +3,10 @@
 // on completion pairs (completion/completion_dataset_file.h). Input views: project_points of
 // the sample's sparse input (computed here, not stored); target: its truth views. Generator
 // loss: the LossWeights preset (mvpcc_spec.h) of MSE, adversarial (BCE with logits against
-// "real"), Sobel-magnitude MSE, object MSE and feature matching (L1 between the
-// discriminator's activations on truth and on output); discriminator loss: BCE of truth as real
-// and output as fake, halved. Adam (lr, betas 0.5 / 0.999) for both. Progress bar, a checkpoint
+// "real"), Sobel-magnitude MSE, object MSE, L1 (the pixel terms on pixel_scale, 8-bit, values)
+// and feature matching (L1 between the discriminator's activations on truth and on output);
+// the discriminator runs only when an adversarial or feature-matching weight is set; its
+// loss: BCE of truth as real and output as fake, halved. Adam (lr, betas 0.5 / 0.999) for both. Progress bar, a checkpoint
 // of the generator each epoch (OUT/last.esw) and at the best validation MSE (OUT/best.esw),
 // OUT/train_log.csv. Deterministic for a seed and thread count (torch::manual_seed,
 // at::set_num_threads, our own shuffle). No torch in this header.

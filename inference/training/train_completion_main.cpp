@@ -22,9 +22,10 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"cpu", "paper"}))
       ->capture_default_str();
   app.add_option("--loss", loss,
-                 "loss weights: results (object 3, MSE 2, adversarial 10, feature matching 10) or "
-                 "methods (MSE 5, adversarial 40, Sobel 500)")
-      ->check(CLI::IsMember({"results", "methods"}))
+                 "loss weights: results (the paper's best: object 3, MSE 2, adversarial 10, "
+                 "feature matching 10), methods (the paper's: MSE 5, adversarial 40, Sobel 500) "
+                 "or l1 (ours, shipped: L1 alone; docs/completion.md says why)")
+      ->check(CLI::IsMember({"results", "methods", "l1"}))
       ->capture_default_str();
   app.add_option("--epochs", o.epochs, "epochs")->capture_default_str();
   app.add_option("--batch", o.batch, "objects per batch (x 4 views)")->capture_default_str();
@@ -45,11 +46,20 @@ int main(int argc, char** argv) {
                  "wall-clock budget: no epoch is started that would end after it (0: none)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  double pixel_scale = 255;
+  app.add_option("--pixel-scale", pixel_scale,
+                 "the pixel terms (MSE, Sobel, object) are squared errors of views scaled by "
+                 "this: 255 = 8-bit pixel values, as the paper's images; 1 = the [0, 1] views")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   o.time_limit_s = 60.0 * time_limit_min;
   o.spec = preset == "paper" ? MvpccSpec::paper() : MvpccSpec::cpu();
   if (base > 0) o.spec.base = base;
-  o.loss = loss == "methods" ? LossWeights::methods() : LossWeights::results();
+  o.loss = loss == "methods" ? LossWeights::methods()
+           : loss == "l1"    ? LossWeights::l1_only()
+                             : LossWeights::results();
+  o.loss.pixel_scale = pixel_scale;
   const CompletionRead tr = read_completion_dataset(data + "/train.escmp");
   const CompletionRead va = read_completion_dataset(data + "/val.escmp");
   for (const auto* r : {&tr, &va})

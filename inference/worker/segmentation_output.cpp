@@ -21,6 +21,9 @@ std::unique_ptr<completion::ObjectCompleter> SegmentationOutput::make_completer(
   b.erosion = static_cast<int>(c.erosion);
   b.sor_k = static_cast<int>(c.sor_k);
   b.sor_sigma = static_cast<float>(c.sor_sigma);
+  b.on_ray = c.on_ray;
+  b.view_consistency = c.view_consistency;
+  b.keep_input = c.keep_input;
   return std::make_unique<completion::ObjectCompleter>(
       std::move(kernel), static_cast<std::size_t>(c.max_input_points), b);
 }

@@ -188,6 +188,9 @@ void read_inference(ConfigReader& r, Config* c, const std::string& dir) {
   r.get("inference.completion.erosion", &k.erosion, 0, 16);
   r.get("inference.completion.sor_k", &k.sor_k, 0, 64);
   r.get("inference.completion.sor_sigma", &k.sor_sigma, 0, 100);
+  r.get("inference.completion.on_ray", &k.on_ray);
+  r.get("inference.completion.view_consistency", &k.view_consistency);
+  r.get("inference.completion.keep_input", &k.keep_input);
   k.weights = resolve(dir, k.weights);
   if (k.enabled && k.weights.empty())
     r.error("inference.completion.weights",

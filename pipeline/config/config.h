@@ -119,6 +119,9 @@ struct Config {
       long long erosion = 1;              // mask erosion passes of the inpainted views
       long long sor_k = 8;                // statistical outlier removal neighbours (0: off)
       double sor_sigma = 2.0;             // ... and its threshold in standard deviations
+      bool on_ray = true;            // a pixel's point on its camera ray at the predicted depth
+      bool view_consistency = true;  // points inside the 4 silhouettes' visual hull
+      bool keep_input = true;        // the measured points join the completed cloud
     } completion;
     // Not in the thread table (that lists the pipeline's own stages): [threads.segmentation].
     ThreadSpec thread{"es-seg", 1, false, 10};

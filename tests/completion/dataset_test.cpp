@@ -64,6 +64,8 @@ TEST(TrainingPairs, InputIsNormalisedSparseAndOnTheTruthSurface) {
     BackProjectOptions raw;
     raw.erosion = 0;
     raw.sor_k = 0;
+    raw.on_ray = false;
+    raw.view_consistency = false;
     const PointGrid truth(back_project(p.truth, raw));
     std::size_t near = 0;
     for (const auto& x : p.input) near += truth.nearest(x) < 0.04f * 0.04f ? 1 : 0;

@@ -7,6 +7,7 @@
 
 #include <cmath>
 
+#include "completion/object_completer.h"
 #include "mvpcc_test_weights.h"
 
 namespace echosight::completion {
@@ -121,6 +122,38 @@ TEST(MvpccKernel, OutputIsTheOutputConvOfTheLastNormsShiftWithZeroPaddingAtTheBo
           ASSERT_NEAR(out[((std::size_t(v) * S + y) * S + x) * 3 + std::size_t(c)], expect, 1e-5f)
               << "view " << v << " row " << y << " col " << x << " channel " << c;
         }
+}
+
+}  // namespace echosight::completion
+
+namespace echosight::completion {
+
+// keep_input: the measured points come out of the completer as they went in (metres), after
+// the network's; without it, only the network's.
+TEST(ObjectCompleter, KeepInputAddsTheMeasuredPointsToTheNetworksOwn) {
+  const MvpccSpec spec{32, 8, 3, 4};
+  std::vector<float> xyz;
+  for (int i = 0; i < 40; ++i)
+    for (float v : {0.01f * static_cast<float>(i % 8), 0.02f * static_cast<float>(i / 8), 1.0f})
+      xyz.push_back(v);
+  const std::size_t n = xyz.size() / 3;
+  auto make = [&](bool keep) {
+    std::string error;
+    auto k = MvpccKernel::load(test_support::mvpcc_test_weights(spec), &error);
+    EXPECT_TRUE(k) << error;
+    BackProjectOptions b;
+    b.sor_k = 0;  // no point dropped, so the counts add up
+    b.keep_input = keep;
+    return ObjectCompleter(std::move(k), 2500, b);
+  };
+  ObjectCompleter without = make(false), with = make(true);
+  CompletionStats s0, s1;
+  const std::size_t m0 = without.complete(xyz.data(), n, &s0);
+  const std::size_t m1 = with.complete(xyz.data(), n, &s1);
+  EXPECT_EQ(m1, m0 + n);
+  for (std::size_t i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a)
+      EXPECT_NEAR(with.points()[m0 + i][a], xyz[3 * i + static_cast<std::size_t>(a)], 1e-5f);
 }
 
 }  // namespace echosight::completion

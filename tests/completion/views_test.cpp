@@ -52,6 +52,8 @@ BackProjectOptions raw() {
   BackProjectOptions b;
   b.erosion = 0;
   b.sor_k = 0;
+  b.on_ray = false;
+  b.view_consistency = false;
   return b;
 }
 
@@ -167,6 +169,83 @@ TEST(BackProjection, ErosionShrinksASquareByOnePixelPerPass) {
   EXPECT_EQ(back_project(mv, o, &st).size(), 64u);
   EXPECT_EQ(st.foreground, 100u);
   EXPECT_EQ(st.eroded, 36u);
+}
+
+TEST(BackProjection, OnRayKeepsTheDepthAndPutsThePointOnItsPixelsRay) {
+  const ViewRig rig(32, 32);
+  MultiView mv(32, 32);
+  // A pixel whose XYZ lies off its own ray (as a network's can): 0.05 across it.
+  const int v = 2, row = 11, col = 19;
+  const Camera& cam = rig.camera(v);
+  const Eigen::Vector3f ray = rig.ray(v, static_cast<float>(col), static_cast<float>(row));
+  const Eigen::Vector3f on = cam.position + 3.0f * ray;
+  const Eigen::Vector3f off = on + 0.05f * cam.right;
+  mv.at(v, row, col) = encode_xyz(off);
+  BackProjectOptions o = raw();
+  const std::vector<Eigen::Vector3f> direct = back_project(mv, o);
+  ASSERT_EQ(direct.size(), 1u);
+  EXPECT_NEAR((direct[0] - off).norm(), 0.0f, 1e-5f);
+  o.on_ray = true;
+  const std::vector<Eigen::Vector3f> snapped = back_project(mv, o);
+  ASSERT_EQ(snapped.size(), 1u);
+  EXPECT_NEAR((snapped[0] - cam.position).dot(cam.forward), (off - cam.position).dot(cam.forward),
+              1e-5f);  // the same depth
+  const Eigen::Vector3f d = snapped[0] - cam.position;
+  EXPECT_NEAR((d - d.dot(ray) * ray).norm(), 0.0f, 1e-5f);  // on the ray
+  EXPECT_GT((snapped[0] - off).norm(), 0.04f);
+}
+
+// The views of a box, one pixel of view 0 then given a point 0.4 too deep along its own ray
+// (as an unsure network writes): the consistency test keeps every true point, and the wrong one
+// is dropped (XYZ read directly) or moved back along its ray into the four silhouettes' hull.
+TEST(BackProjection, ViewConsistencyDropsOrMovesAPointOffTheOtherSilhouettes) {
+  const ViewRig rig(64, 64);
+  const Oriented box = box_surface({0.3f, 0.2f, 0.1f}, 200);
+  MultiView mv = project_points(rig, box.points);
+  int row = -1, col = -1;
+  for (int r = 28; r < 36 && row < 0; ++r)
+    for (int c = 28; c < 36 && row < 0; ++c)
+      if (mv.foreground(0, r, c)) row = r, col = c;
+  ASSERT_GE(row, 0);
+  const Camera& cam = rig.camera(0);
+  const Eigen::Vector3f ray = rig.ray(0, static_cast<float>(col), static_cast<float>(row));
+  const Eigen::Vector3f truth = decode_xyz(mv.at(0, row, col));
+  const float at = (truth - cam.position).dot(ray);
+  mv.at(0, row, col) = encode_xyz(cam.position + (at + 0.4f) * ray);
+  BackProjectOptions o = raw();
+  const std::size_t all = back_project(mv, o).size();
+  o.view_consistency = true;
+  BackProjectStats dropped;
+  EXPECT_EQ(back_project(mv, o, &dropped).size(), all - 1);
+  EXPECT_EQ(dropped.inconsistent, 1u);
+  EXPECT_EQ(dropped.moved, 0u);
+  o.on_ray = true;
+  BackProjectStats moved;
+  const std::vector<Eigen::Vector3f> pts = back_project(mv, o, &moved);
+  EXPECT_EQ(pts.size(), all);
+  EXPECT_EQ(moved.inconsistent, 0u);
+  EXPECT_GE(moved.moved, 1u);
+  // The moved point: on its ray, back towards the box from 0.4 behind its front face, at most
+  // the box's largest extent (0.75) behind it.
+  float moved_at = 1e9f;
+  for (const Eigen::Vector3f& p : pts) {
+    const Eigen::Vector3f d = p - cam.position;
+    if ((d - d.dot(ray) * ray).norm() < 1e-4f) moved_at = d.dot(ray) - at;
+  }
+  EXPECT_LT(moved_at, 0.4f - 0.01f);
+  EXPECT_GT(moved_at, 0.0f);
+}
+
+TEST(BackProjection, ExtraPointsJoinUpToTheirCapacity) {
+  MultiView mv(8, 8);
+  for (int r = 2; r < 4; ++r)
+    for (int c = 2; c < 4; ++c) mv.at(0, r, c) = encode_xyz({0.1f, 0.0f, 0.0f});
+  const std::vector<Eigen::Vector3f> extra = {{0.5f, 0.5f, 0.5f}, {-0.5f, 0.f, 0.f}, {0, 0, 0}};
+  BackProjector bp(mv.views, 8, 8, raw(), 2);
+  EXPECT_EQ(bp.run(mv), 4u);
+  ASSERT_EQ(bp.run(mv, nullptr, extra.data(), extra.size()), 6u);  // the third does not fit
+  EXPECT_EQ(bp.points()[4], extra[0]);
+  EXPECT_EQ(bp.points()[5], extra[1]);
 }
 
 TEST(BackProjection, StatisticalOutlierRemovalDropsIsolatedPoints) {

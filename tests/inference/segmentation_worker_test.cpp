@@ -344,7 +344,13 @@ TEST(SegmentationWorker, CompletesTheCutOutObjectWithinItsFrame) {
   for (std::size_t i = 0; i < c.count; ++i)
     for (int a = 0; a < 3; ++a) {
       const float v = sink.completed_xyz[0][3 * i + static_cast<std::size_t>(a)];
-      const float lo = a == 2 ? 0.0f : -0.1f, hi = a == 0 ? 0.1f : a == 1 ? 0.05f : 0.0f;
+      // fill()'s patch: x in [-0.1, 0.1], y in [-0.05, 0.05], z = 0.
+      const float lo = a == 0   ? -0.1f
+                       : a == 1 ? -0.05f
+                                : 0.0f,
+                  hi = a == 0   ? 0.1f
+                       : a == 1 ? 0.05f
+                                : 0.0f;
       EXPECT_GE(v, 0.5f * (lo + hi) - scale - 2e-3f) << i << " axis " << a;
       EXPECT_LE(v, 0.5f * (lo + hi) + scale + 2e-3f) << i << " axis " << a;
     }

@@ -171,7 +171,8 @@ TEST(Config, CompletionKeys) {
   const ConfigResult ok = load_config(write_temp(
       "es_cfg_completion.toml",
       "[inference]\nenabled = true\nweights = \"seg.esw\"\n[inference.completion]\nenabled = "
-      "true\nweights = \"gen.esw\"\nbudget_s = 0.2\nmax_input_points = 800\nsor_k = 0\n"));
+      "true\nweights = \"gen.esw\"\nbudget_s = 0.2\nmax_input_points = 800\nsor_k = 0\non_ray = "
+      "false\n"));
   ASSERT_TRUE(ok.errors.empty()) << ok.errors.front();
   const auto& c = ok.config.inference.completion;
   EXPECT_TRUE(c.enabled);
@@ -179,14 +180,18 @@ TEST(Config, CompletionKeys) {
   EXPECT_DOUBLE_EQ(c.budget_s, 0.2);
   EXPECT_EQ(c.max_input_points, 800);
   EXPECT_EQ(c.sor_k, 0);
+  EXPECT_FALSE(c.on_ray);
+  EXPECT_TRUE(c.keep_input);
+  EXPECT_TRUE(c.view_consistency);
   EXPECT_FALSE(Config().inference.completion.enabled) << "completion is off by default";
-  const ConfigResult bad = load_config(write_temp(
-      "es_cfg_completion_bad.toml",
-      "[inference.completion]\nenabled = true\nbudget_s = -1\nerosion = \"x\"\nsor_sigma = 1e9\n"));
+  const ConfigResult bad =
+      load_config(write_temp("es_cfg_completion_bad.toml",
+                             "[inference.completion]\nenabled = true\nbudget_s = -1\nerosion = "
+                             "\"x\"\nsor_sigma = 1e9\nkeep_input = 3\n"));
   std::string all;
   for (const auto& e : bad.errors) all += e + "\n";
   for (const char* key : {"inference.completion.weights", "inference.completion.enabled",
                           "inference.completion.budget_s", "inference.completion.erosion",
-                          "inference.completion.sor_sigma"})
+                          "inference.completion.sor_sigma", "inference.completion.keep_input"})
     EXPECT_NE(all.find(key), std::string::npos) << key << " not named in:\n" << all;
 }

@@ -71,29 +71,45 @@ TEST(MvpccTorch, SobelLossSeesEdgesAndObjectLossOnlyTheObject) {
   EXPECT_GT(object_mse(pred, truth).item<float>(), 0.0f);
 }
 
-TEST(CompletionTrainSmoke, ReconstructionErrorGoesDownAndSeedsRepeat) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("echosight_ctrain_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
+// 4 training pairs of 32 x 32 (6 objects, 800 points) in dir/data.
+CompletionRead tiny_training_pairs(const fs::path& dir) {
   CompletionDatasetOptions d;
   d.out_dir = (dir / "data").string();
   d.objects = 6;
   d.image_size = 32;
   d.input_sizes = {800};
   d.pair.dense_points = 6000;
-  ASSERT_EQ(generate_completion_dataset(d, {}).error, "");
-  const CompletionRead tr = read_completion_dataset(d.out_dir + "/train.escmp");
+  const std::string e = generate_completion_dataset(d, {}).error;
+  if (!e.empty()) return CompletionRead{{}, {}, e};
+  return read_completion_dataset(d.out_dir + "/train.escmp");
+}
+
+// A run of the tiny network on those pairs: one pair per step, 1 thread, no progress bar.
+CompletionTrainOptions tiny_run(const LossWeights& loss, int epochs, const fs::path& out) {
+  CompletionTrainOptions o;
+  o.spec = tiny();
+  o.loss = loss;
+  o.epochs = epochs;
+  o.batch = 1;
+  o.learning_rate = 2e-3;
+  o.threads = 1;
+  o.progress = false;
+  o.out_dir = out.string();
+  return o;
+}
+
+TEST(CompletionTrainSmoke, ReconstructionErrorGoesDownAndSeedsRepeat) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("echosight_ctrain_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const CompletionRead tr = tiny_training_pairs(dir);
   ASSERT_EQ(tr.error, "");
-  for (const LossWeights& loss : {LossWeights::results(), LossWeights::methods()}) {
-    CompletionTrainOptions o;
-    o.spec = tiny();
-    o.loss = loss;
-    o.epochs = 50;  // 4 pairs, one per step: 200 steps
-    o.batch = 1;
-    o.learning_rate = 2e-3;
-    o.threads = 1;
-    o.progress = false;
-    o.out_dir = (dir / "run").string();
+  // `methods` on the [0, 1] scale: on the 8-bit scale its Sobel term (weight 500) leads and
+  // its MSE falls only to about 0.73x in these 200 steps (docs/completion.md).
+  LossWeights methods01 = LossWeights::methods();
+  methods01.pixel_scale = 1;
+  for (const LossWeights& loss : {LossWeights::results(), methods01, LossWeights::l1_only()}) {
+    CompletionTrainOptions o = tiny_run(loss, 50, dir / "run");  // 4 pairs: 200 steps
     const CompletionTrainResult r = train_completion(tr.samples, {}, o);
     ASSERT_EQ(r.error, "");
     ASSERT_GE(r.step_mse.size(), 100u);
@@ -110,6 +126,41 @@ TEST(CompletionTrainSmoke, ReconstructionErrorGoesDownAndSeedsRepeat) {
     const CompletionTrainResult b = train_completion(tr.samples, {}, o);
     EXPECT_EQ(a.step_mse, b.step_mse);
   }
+  fs::remove_all(dir);
+}
+
+TEST(CompletionTrainSmoke, InitResumesFromACheckpointAndRefusesABadOne) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("echosight_cinit_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const CompletionRead tr = tiny_training_pairs(dir);
+  ASSERT_EQ(tr.error, "");
+  const CompletionTrainOptions o = tiny_run(LossWeights::l1_only(), 25, dir / "run");
+  const CompletionTrainResult first = train_completion(tr.samples, {}, o);
+  ASSERT_EQ(first.error, "");
+  CompletionTrainOptions resume = o;
+  resume.out_dir.clear();
+  resume.epochs = 1;
+  resume.init_weights = (dir / "run" / "last.esw").string();
+  const CompletionTrainResult again = train_completion(tr.samples, {}, resume);
+  ASSERT_EQ(again.error, "");
+  // The resumed run starts where the first ended, far below a fresh network's first steps.
+  EXPECT_LT(again.step_mse.front(), 0.5 * first.step_mse.front())
+      << again.step_mse.front() << " against " << first.step_mse.front();
+  {
+    std::FILE* f = std::fopen((dir / "bad.esw").c_str(), "wb");
+    ASSERT_TRUE(f);
+    std::fputs("not a weight file", f);
+    std::fclose(f);
+  }
+  resume.init_weights = (dir / "bad.esw").string();
+  const CompletionTrainResult bad = train_completion(tr.samples, {}, resume);
+  EXPECT_NE(bad.error.find("bad.esw"), std::string::npos) << bad.error;
+  EXPECT_TRUE(bad.epochs.empty());
+  resume.init_weights = (dir / "run" / "last.esw").string();
+  resume.spec.base = 8;  // another architecture than the checkpoint's
+  const CompletionTrainResult other = train_completion(tr.samples, {}, resume);
+  EXPECT_NE(other.error.find("architecture"), std::string::npos) << other.error;
   fs::remove_all(dir);
 }
 
