@@ -103,7 +103,8 @@ BackProjector::BackProjector(int views, int height, int width, const BackProject
 }
 
 void BackProjector::erode(const MultiView& views, int v) noexcept {
-  foreground_mask(views, v, options_.threshold, mask_.data());
+  const std::uint8_t* sil = silhouettes_.data() + static_cast<std::size_t>(v) * mask_.size();
+  std::copy(sil, sil + mask_.size(), mask_.begin());
   for (int pass = 0; pass < options_.erosion; ++pass) {
     erode_once(mask_.data(), next_.data(), views.height, views.width);
     mask_.swap(next_);
@@ -168,16 +169,16 @@ std::size_t BackProjector::run(const MultiView& views, BackProjectStats* stats,
   BackProjectStats s;
   std::size_t n = 0;
   const bool consistency = options_.view_consistency && views.views == ViewRig::kViews;
-  if (consistency)
-    for (int v = 0; v < views.views; ++v)
-      foreground_mask(views, v, options_.threshold,
-                      silhouettes_.data() + static_cast<std::size_t>(v) * mask_.size());
+  for (int v = 0; v < views.views; ++v)  // once: erosion and the consistency test read them
+    foreground_mask(views, v, options_.threshold,
+                    silhouettes_.data() + static_cast<std::size_t>(v) * mask_.size());
   for (int v = 0; v < views.views; ++v) {
     erode(views, v);
     const Camera& cam = rig_.camera(v);
+    const std::uint8_t* sil = silhouettes_.data() + static_cast<std::size_t>(v) * mask_.size();
     for (int r = 0; r < views.height; ++r)
       for (int c = 0; c < views.width; ++c) {
-        if (!views.foreground(v, r, c, options_.threshold)) continue;
+        if (!sil[static_cast<std::size_t>(r) * views.width + c]) continue;
         ++s.foreground;
         if (!mask_[static_cast<std::size_t>(r) * views.width + c]) {
           ++s.eroded;

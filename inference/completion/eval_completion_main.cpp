@@ -56,9 +56,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--threshold", back.threshold,
                  "foreground threshold of the inpainted views (encoded distance from 0)")
+      ->check(CLI::Range(0.0f, 1.8f))  // |encoded| <= sqrt 3
       ->capture_default_str();
-  app.add_option("--erosion", back.erosion, "mask erosion passes")->capture_default_str();
+  app.add_option("--erosion", back.erosion, "mask erosion passes")
+      ->check(CLI::Range(0, 16))
+      ->capture_default_str();
   app.add_option("--sor-k", back.sor_k, "outlier removal neighbours (0: off)")
+      ->check(CLI::Range(0, 64))
       ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress bar");
   CLI11_PARSE(app, argc, argv);

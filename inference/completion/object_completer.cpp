@@ -24,7 +24,7 @@ ObjectCompleter::ObjectCompleter(std::unique_ptr<MvpccKernel> kernel, std::size_
       depth_(in_views_.pixel_count()),
       back_(in_views_.views, in_views_.height, in_views_.width, back,
             back.keep_input ? input_.size() : 0),
-      out_(in_views_.pixel_count() + input_.size()) {
+      out_(in_views_.pixel_count() + (back.keep_input ? input_.size() : 0)) {
   if (in_views_.views != kernel_->spec().views)
     throw std::invalid_argument("ObjectCompleter: the network has " +
                                 std::to_string(kernel_->spec().views) + " views, the rig " +

@@ -6,10 +6,10 @@
 // "real"), Sobel-magnitude MSE, object MSE, L1 (the pixel terms on pixel_scale, 8-bit, values)
 // and feature matching (L1 between the discriminator's activations on truth and on output);
 // the discriminator runs only when an adversarial or feature-matching weight is set; its
-// loss: BCE of truth as real and output as fake, halved. Adam (lr, betas 0.5 / 0.999) for both. Progress bar, a checkpoint
-// of the generator each epoch (OUT/last.esw) and at the best validation MSE (OUT/best.esw),
-// OUT/train_log.csv. Deterministic for a seed and thread count (torch::manual_seed,
-// at::set_num_threads, our own shuffle). No torch in this header.
+// loss: BCE of truth as real and output as fake, halved. Adam (lr, betas 0.5 / 0.999) for both.
+// Progress bar, a checkpoint of the generator each epoch (OUT/last.esw) and at the best validation
+// MSE (OUT/best.esw), OUT/train_log.csv. Deterministic for a seed and thread count
+// (torch::manual_seed, at::set_num_threads, our own shuffle). No torch in this header.
 #include <string>
 #include <vector>
 

@@ -190,6 +190,12 @@ TEST(CompletionTools, HelpDatasetAndBaselineEvaluation) {
                           "\"cd_l2\"", "\"fscore_1pct\"", "\"objects\"", "\"800\"", "\"2500\""})
     EXPECT_NE(js.find(key), std::string::npos) << key << "\n" << js;
   EXPECT_TRUE(fs::exists(d / "eval" / "views.png"));
+  // Back-projection options out of range are refused before anything runs.
+  for (const char* bad : {" --threshold -0.1", " --erosion -1", " --sor-k 1000"})
+    EXPECT_NE(run(std::string(ECHOSIGHT_EVAL_COMPLETION_TOOL) + " --baselines-only --out " +
+                  (d / "e3").string() + " --data " + (d / "data").string() + bad),
+              0)
+        << bad;
   // Without --baselines-only a weight file is required, and (no kernel yet) refused.
   EXPECT_NE(run(std::string(ECHOSIGHT_EVAL_COMPLETION_TOOL) + " --out " + (d / "e2").string() +
                 " --data " + (d / "data").string()),
