@@ -6,6 +6,7 @@
 
 #include <fstream>
 
+#include "runtime/clock.h"
 #include "tests/dds/child_process.h"
 
 using namespace echosight::test;
@@ -171,8 +172,13 @@ TEST(DdsStream, NoSubscriberAtAllWorks) {
 
 // dds.frame_trace: every batch the headset receives pairs with its stage stamps, which run in
 // pipeline order from capture to receipt; the legs add up to the capture-to-headset latency.
+// The stamps of both processes are on this host's CLOCK_MONOTONIC, so each lies inside the
+// test's own span of it. (How long the legs take is the DDS bench's figure, not a test's: at
+// 60 frames/s the simulated scan renders behind real time on a slow machine, which shows up
+// here as a growing capture-to-grab leg, correctly.)
 TEST(DdsStream, FrameTraceSplitsEveryBatchByStage) {
   const int domain = 17;
+  const echosight::TimeNs test_start_ns = echosight::monotonic_ns();
   const std::string dir = fresh_dir("trace");
   const std::string cfg = write_config(dir, domain, "match_wait_s = 20.0\nframe_trace = true\n");
   std::vector<std::string> hs_args = headset_args(dir + "/hs", domain, 40);
@@ -183,6 +189,7 @@ TEST(DdsStream, FrameTraceSplitsEveryBatchByStage) {
   sleep_s(1.0);
   headset.signal(SIGTERM);
   ASSERT_EQ(headset.wait(20), 0) << slurp(dir + "/headset.log");
+  const echosight::TimeNs test_end_ns = echosight::monotonic_ns();
 
   const std::string lat = slurp(dir + "/hs/latency.json");
   const double received = json_number(lat, "received", "frame_points");
@@ -207,7 +214,8 @@ TEST(DdsStream, FrameTraceSplitsEveryBatchByStage) {
               10)
         << line;
     for (int i = 0; i < 7; ++i) EXPECT_LE(t[i], t[i + 1]) << "stamp " << i << " in " << line;
-    EXPECT_LT(t[7] - t[0], 1'000'000'000) << "under a second from capture to receipt: " << line;
+    EXPECT_GE(t[0], test_start_ns) << "captured after the test began: " << line;
+    EXPECT_LE(t[7], test_end_ns) << "received before the test ended: " << line;
     EXPECT_GT(points, 0u) << line;
     if (rows++) {
       EXPECT_GT(seq, prev_seq) << line;
