@@ -116,9 +116,12 @@ TEST(DdsStream, LateJoinerGetsTheCurrentScene) {
   EXPECT_GE(json_number(lat, "received", "scene"), 1) << lat;
   EXPECT_GT(json_number(lat, "points", "scene"), 1000) << "the scene of a scan 5 s in has voxels\n"
                                                        << lat;
-  // The first scene a joiner gets is the newest one the daemon holds (at most one scene period old
-  // plus transport), not an early one: its age on receipt stays under a second.
-  EXPECT_LT(json_number(lat, "max_ms", "scene"), 1000.0) << lat;
+  // The first scene a joiner gets is the newest one the daemon holds, not an early one: one from
+  // the scan's first second would be over 4 s old on receipt 5 s in. The newest is one scene
+  // period (0.5 s) plus transport old, plus however far the 60 frames/s simulated scan has
+  // rendered behind real time by then (about 0.7 s on the 2-core machines), so the bound sits
+  // between the two.
+  EXPECT_LT(json_number(lat, "max_ms", "scene"), 3000.0) << lat;
   EXPECT_GE(json_number(lat, "received", "status"), 1) << "status is kept for late joiners too\n"
                                                        << lat;
 }
