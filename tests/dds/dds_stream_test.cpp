@@ -119,7 +119,7 @@ TEST(DdsStream, LateJoinerGetsTheCurrentScene) {
   // The first scene a joiner gets is the newest one the daemon holds, not an early one: one from
   // the scan's first second would be over 4 s old on receipt 5 s in. The newest is one scene
   // period (0.5 s) plus transport old, plus however far the 60 frames/s simulated scan has
-  // rendered behind real time by then (about 0.7 s on the 2-core machines), so the bound sits
+  // rendered behind real time by then (0.7 to 1.1 s on the 2-core machines), so the bound sits
   // between the two.
   EXPECT_LT(json_number(lat, "max_ms", "scene"), 3000.0) << lat;
   EXPECT_GE(json_number(lat, "received", "status"), 1) << "status is kept for late joiners too\n"
