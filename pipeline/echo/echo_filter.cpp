@@ -1,8 +1,10 @@
 #include "echo/echo_filter.h"
 
 #include <algorithm>
+#include <bit>
 #include <climits>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 namespace echosight {
@@ -93,9 +95,16 @@ inline std::int32_t value_q8(const std::uint8_t* image, std::uint32_t tap, int s
   if (tap == EchoFilter::kOutside) return 0;
   const std::uint8_t* p = image + (tap & 0xFFFFFFu);
   const int fx = static_cast<int>((tap >> 24) & 15u), fy = static_cast<int>(tap >> 28);
-  const int top = p[0] * (16 - fx) + p[1] * fx;
-  const int bot = p[stride] * (16 - fx) + p[stride + 1] * fx;
-  return top * (16 - fy) + bot * fy;
+  // Each row's two pixels in one 16-bit load, and a * (16 - f) + b * f as 16 a + (b - a) f:
+  // the walk is bound by its loads and multiplies, and the result is the same integer.
+  static_assert(std::endian::native == std::endian::little, "pixel x in the low byte");
+  std::uint16_t upper, lower;
+  std::memcpy(&upper, p, 2);
+  std::memcpy(&lower, p + stride, 2);
+  const int a = upper & 0xFF, b = upper >> 8, c = lower & 0xFF, d = lower >> 8;
+  const int top = 16 * a + (b - a) * fx;
+  const int bot = 16 * c + (d - c) * fx;
+  return 16 * top + (bot - top) * fy;
 }
 }  // namespace
 
@@ -107,6 +116,57 @@ inline std::int32_t EchoFilter::value_q16(const std::uint8_t* image, const std::
     v = static_cast<std::int32_t>(g < kMaxQ8 ? g : kMaxQ8);
   }
   return v;
+}
+
+template <bool kTgc, int kW>
+int EchoFilter::first_echo_peak(const std::uint8_t* image, const std::uint32_t* row,
+                                std::int32_t thr_sum) const noexcept {
+  const int ns = params_.samples, w = kW > 0 ? kW : params_.smooth_window;
+  const int min_run = params_.min_run, stride = stride_;
+  std::int32_t* line = line_.get();
+  std::int32_t window[32] = {};  // kW > 0: window[0] is the newest sample; else a ring
+  std::int32_t sum = 0;
+  int run = 0, run_start = -1, k = 0;
+  for (int s = first_sample_; s < ns; ++s) {
+    // The frame arrives cold from the grabber's core and a beam walks down it a row per
+    // sample: fetch the rows a few samples ahead so the loads below hit the cache. (A
+    // prefetch of an outside tap's bogus address is harmless: prefetches do not fault.)
+    const std::uint32_t ahead = row[s + kPrefetchAhead] & 0xFFFFFFu;
+    __builtin_prefetch(image + ahead);
+    __builtin_prefetch(image + ahead + stride);
+    std::int32_t v = value_q8(image, row[s], stride);
+    if constexpr (kTgc) {
+      const std::int64_t g = static_cast<std::int64_t>(v) * gain_q12_[s] >> 12;
+      v = static_cast<std::int32_t>(g < kMaxQ8 ? g : kMaxQ8);
+    }
+    if constexpr (kW > 0) {
+      sum += v - window[kW - 1];
+      for (int j = kW - 1; j > 0; --j) window[j] = window[j - 1];
+      window[0] = v;
+    } else {
+      sum += v - window[k];
+      window[k] = v;
+      if (++k == w) k = 0;
+    }
+    line[s] = sum;
+    if (sum > thr_sum) {
+      if (run == 0) run_start = s;
+      ++run;
+    } else if (run != 0) {
+      if (run >= min_run) {
+        int peak = run_start;
+        for (int j = run_start; j < s; ++j)
+          if (line[j] > line[peak]) peak = j;
+        return peak;
+      }
+      run = 0;
+    }
+  }
+  if (run < min_run) return -1;
+  int peak = run_start;  // a run reaching the end of the beam
+  for (int j = run_start; j < ns; ++j)
+    if (line[j] > line[peak]) peak = j;
+  return peak;
 }
 
 std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
@@ -126,6 +186,10 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
     std::int32_t sum = 0;
     int k = 0, stride_left = w - 1;  // counters, not %: an integer division per sample shows
     for (int s = first_sample_; s < ns; ++s) {
+      // This pass touches the cold frame first (see first_echo_peak).
+      const std::uint32_t ahead = row[s + kPrefetchAhead] & 0xFFFFFFu;
+      __builtin_prefetch(image + ahead);
+      __builtin_prefetch(image + ahead + stride);
       const std::int32_t v = value_q16(image, row, s, stride);
       sum += v - window[k];
       window[k] = v;
@@ -165,45 +229,17 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
 
   // A causal box of width w reports the mean of s-w+1..s: its peak lags the signal's by this.
   const float lag = 0.5f * static_cast<float>(w - 1);
-  const int min_run = params_.min_run;
   std::uint32_t count = 0;
-  std::int32_t* line = line_.get();
+  const std::int32_t* line = line_.get();
+  // The beam walk specialised for the shipped window (3) and no extra TGC: the window then
+  // lives in registers and the TGC test leaves the per-sample loop.
+  const auto first_echo = [&](const std::uint32_t* row) noexcept {
+    if (has_tgc_) return first_echo_peak<true, 0>(image, row, thr_sum);
+    if (w == 3) return first_echo_peak<false, 3>(image, row, thr_sum);
+    return first_echo_peak<false, 0>(image, row, thr_sum);
+  };
   for (int b = 0; b < nb; ++b) {
-    const std::uint32_t* row = &taps_[static_cast<std::size_t>(b) * ns];
-    std::int32_t window[32] = {};
-    std::int32_t sum = 0;
-    int run = 0, run_start = -1, k = 0;
-    int found_peak = -1;
-    for (int s = first_sample_; s < ns; ++s) {
-      // The frame arrives cold from the grabber's core and a beam walks down it a row per
-      // sample: fetch the rows a few samples ahead so the loads below hit the cache. (A
-      // prefetch of an outside tap's bogus address is harmless: prefetches do not fault.)
-      const std::uint32_t ahead = row[s + kPrefetchAhead] & 0xFFFFFFu;
-      __builtin_prefetch(image + ahead);
-      __builtin_prefetch(image + ahead + stride);
-      const std::int32_t v = value_q16(image, row, s, stride);
-      sum += v - window[k];
-      window[k] = v;
-      if (++k == w) k = 0;
-      line[s] = sum;
-      if (sum > thr_sum) {
-        if (run == 0) run_start = s;
-        ++run;
-      } else if (run != 0) {
-        if (run >= min_run) {
-          found_peak = run_start;
-          for (int j = run_start; j < s; ++j)
-            if (line[j] > line[found_peak]) found_peak = j;
-          break;
-        }
-        run = 0;
-      }
-    }
-    if (found_peak < 0 && run >= min_run) {  // run reaching the end of the beam
-      found_peak = run_start;
-      for (int j = run_start; j < ns; ++j)
-        if (line[j] > line[found_peak]) found_peak = j;
-    }
+    const int found_peak = first_echo(&taps_[static_cast<std::size_t>(b) * ns]);
     if (found_peak < 0) continue;
     float offset = 0;
     if (found_peak > first_sample_ && found_peak + 1 < ns) {

@@ -67,6 +67,11 @@ class EchoFilter {
   static constexpr int kPrefetchAhead = 12;  // taps; ~ the L3 latency over the per-sample cost
   std::int32_t value_q16(const std::uint8_t* image, const std::uint32_t* row, int s,
                          int stride) const noexcept;
+  // One beam (its taps `row`): fills line_ up to the first echo and returns that echo's peak
+  // sample, or -1. kTgc: apply gain_q12_; kW > 0: the smoothing window (else params_').
+  template <bool kTgc, int kW>
+  int first_echo_peak(const std::uint8_t* image, const std::uint32_t* row,
+                      std::int32_t thr_sum) const noexcept;
 
   FanGeometry fan_;
   EchoFilterParams params_;

@@ -83,7 +83,8 @@ TEST(EchoFilter, KeepsFirstEchoNotTheBrighterReverberation) {
   const std::uint32_t n = f.process(img.data(), out.data(), nullptr);
   ASSERT_GT(n, 0u);
   for (std::uint32_t i = 0; i < n; ++i)
-    EXPECT_NEAR(out[i].range_px, EchoRangeProfile().range_px(out[i].angle_rad), 1.0) << "beam " << out[i].beam;
+    EXPECT_NEAR(out[i].range_px, EchoRangeProfile().range_px(out[i].angle_rad), 1.0)
+        << "beam " << out[i].beam;
 }
 
 TEST(EchoFilter, IgnoresOverlaysOutsideTheFanAndBlankFrames) {
@@ -198,4 +199,34 @@ TEST(EchoFilter, TimeGainCompensationLiftsDeepWeakEchoesOverTheThreshold) {
   EXPECT_GT(n, 200u);
   for (std::uint32_t i = 0; i < n; ++i)
     EXPECT_NEAR(out[i].range_px, EchoRangeProfile().range_px(out[i].angle_rad), 1.0);
+}
+
+// process() walks a beam through a loop specialised for the shipped window (3) without TGC and
+// a generic one otherwise: with a TGC so small that every gain rounds to exactly 1 (4096 in
+// Q12), the generic walk sees the same values, so both must give the same echoes bit for bit;
+// and the specialised walk must find the same echoes as a window of 3 over a speckled frame
+// with reverberation, where the noise estimate, runs that fail min_run and the peak's
+// neighbours all come into play.
+TEST(EchoFilter, SpecialisedBeamWalkMatchesTheGenericOne) {
+  const FanGeometry fan = default_sim_fan();
+  for (unsigned seed : {1u, 2u, 3u}) {
+    const auto img = draw(fan, 30.0, 120.0, /*reverb=*/true, seed);
+    EchoFilterParams p = params();
+    ASSERT_EQ(p.smooth_window, 3);
+    EchoFilter specialised(fan, p);
+    p.tgc_db_per_cm = 1e-9;
+    EchoFilter generic(fan, p);
+    std::vector<Echo> a(kMaxBeams), b(kMaxBeams);
+    EchoFrameStats sa, sb;
+    const std::uint32_t na = specialised.process(img.data(), a.data(), &sa);
+    const std::uint32_t nb = generic.process(img.data(), b.data(), &sb);
+    ASSERT_GT(na, 100u) << "seed " << seed;
+    ASSERT_EQ(na, nb) << "seed " << seed;
+    EXPECT_EQ(sa.threshold, sb.threshold);
+    for (std::uint32_t i = 0; i < na; ++i) {
+      EXPECT_EQ(a[i].beam, b[i].beam) << i;
+      EXPECT_EQ(a[i].range_px, b[i].range_px) << "beam " << a[i].beam;
+      EXPECT_EQ(a[i].intensity, b[i].intensity) << "beam " << a[i].beam;
+    }
+  }
 }
