@@ -98,10 +98,12 @@ inline std::int32_t value_q8(const std::uint8_t* image, std::uint32_t tap, int s
   // Each row's two pixels in one 16-bit load, and a * (16 - f) + b * f as 16 a + (b - a) f:
   // the walk is bound by its loads and multiplies, and the result is the same integer.
   static_assert(std::endian::native == std::endian::little, "pixel x in the low byte");
-  std::uint16_t upper, lower;
-  std::memcpy(&upper, p, 2);
-  std::memcpy(&lower, p + stride, 2);
-  const int a = upper & 0xFF, b = upper >> 8, c = lower & 0xFF, d = lower >> 8;
+  std::uint16_t upper16, lower16;
+  std::memcpy(&upper16, p, 2);
+  std::memcpy(&lower16, p + stride, 2);
+  const std::uint32_t upper = upper16, lower = lower16;  // 32-bit shifts, no partial registers
+  const int a = static_cast<int>(upper & 0xFFu), b = static_cast<int>(upper >> 8);
+  const int c = static_cast<int>(lower & 0xFFu), d = static_cast<int>(lower >> 8);
   const int top = 16 * a + (b - a) * fx;
   const int bot = 16 * c + (d - c) * fx;
   return 16 * top + (bot - top) * fy;
@@ -126,7 +128,7 @@ int EchoFilter::first_echo_peak(const std::uint8_t* image, const std::uint32_t* 
   std::int32_t* line = line_.get();
   std::int32_t window[32] = {};  // kW > 0: window[0] is the newest sample; else a ring
   std::int32_t sum = 0;
-  int run = 0, run_start = -1, k = 0;
+  int run_start = -1, k = 0;  // the current run above the threshold began here (-1: none)
   for (int s = first_sample_; s < ns; ++s) {
     // The frame arrives cold from the grabber's core and a beam walks down it a row per
     // sample: fetch the rows a few samples ahead so the loads below hit the cache. (A
@@ -150,19 +152,18 @@ int EchoFilter::first_echo_peak(const std::uint8_t* image, const std::uint32_t* 
     }
     line[s] = sum;
     if (sum > thr_sum) {
-      if (run == 0) run_start = s;
-      ++run;
-    } else if (run != 0) {
-      if (run >= min_run) {
+      if (run_start < 0) run_start = s;
+    } else if (run_start >= 0) {
+      if (s - run_start >= min_run) {
         int peak = run_start;
         for (int j = run_start; j < s; ++j)
           if (line[j] > line[peak]) peak = j;
         return peak;
       }
-      run = 0;
+      run_start = -1;
     }
   }
-  if (run < min_run) return -1;
+  if (run_start < 0 || ns - run_start < min_run) return -1;
   int peak = run_start;  // a run reaching the end of the beam
   for (int j = run_start; j < ns; ++j)
     if (line[j] > line[peak]) peak = j;
