@@ -70,10 +70,10 @@ CompletionTrainResult train_completion(const std::vector<CompletionSample>& trai
   const ViewRig rig(opt.spec.size, opt.spec.size);
   MvpccGenerator gen(opt.spec);
   if (!opt.init_weights.empty()) {
-    const seg::WeightLoad w = seg::read_weight_file(opt.init_weights);
-    std::string e = w.error.empty() ? gen->import_weights(w.file) : w.error;
-    if (!e.empty()) {
-      res.error = opt.init_weights + ": " + e;
+    const seg::WeightLoad w = seg::read_weight_file(opt.init_weights);  // its errors name the file
+    const std::string e = w.error.empty() ? gen->import_weights(w.file) : "";
+    if (!w.error.empty() || !e.empty()) {
+      res.error = w.error.empty() ? opt.init_weights + ": " + e : w.error;
       return res;
     }
   }

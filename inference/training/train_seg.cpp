@@ -98,6 +98,14 @@ TrainResult train_segmentation(const std::vector<DatasetSample>& train,
   const torch::Tensor weights =
       torch::tensor(std::vector<float>(r.class_weights.begin(), r.class_weights.end()));
   PointNetSeg model(opt.spec);
+  if (!opt.init_weights.empty()) {
+    const WeightLoad w = read_weight_file(opt.init_weights);  // its errors name the file
+    const std::string e = w.error.empty() ? model->import_weights(w.file) : "";
+    if (!w.error.empty() || !e.empty()) {
+      r.error = w.error.empty() ? opt.init_weights + ": " + e : w.error;
+      return r;
+    }
+  }
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(opt.learning_rate));
   DatasetRng shuffle_rng(opt.seed ^ 0x5eedULL);
   std::vector<std::size_t> idx(train.size());

@@ -34,6 +34,9 @@ struct TrainOptions {
   double time_limit_s = 0;
   std::string out_dir;   // checkpoints and log; empty: none written
   bool progress = true;  // progress bar on stderr
+  // A weight file of the same architecture to start from (empty: fresh weights from the seed):
+  // a run continued from a checkpoint, with its own learning-rate schedule from epoch 1.
+  std::string init_weights;
 };
 
 struct EpochStats {

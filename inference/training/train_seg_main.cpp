@@ -42,6 +42,9 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--seed", opt.seed)->capture_default_str();
+  app.add_option("--init", opt.init_weights,
+                 "weight file (.esw, same preset and classes) to start from instead of fresh "
+                 "weights; the learning-rate schedule starts again at --lr");
   app.add_option("--threads", opt.threads)->capture_default_str();
   double time_limit_min = 0;
   app.add_option("--time-limit-min", time_limit_min,

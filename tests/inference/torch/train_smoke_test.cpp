@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 
 #include "dataset/dataset_generator.h"
 #include "kernel/pointnet_kernel.h"
@@ -106,4 +107,59 @@ TEST(TrainSmoke, BalancedWeightsAreInverseFrequencies) {
   EXPECT_NEAR(w[1], 4.0 / (3 * 1), 1e-12);
   EXPECT_EQ(w[2], 0.0);
   EXPECT_EQ(class_weights({s}, 3, false)[1], 1.0);
+}
+
+// --init: a run started from a checkpoint starts where that one ended (its first epoch's loss
+// well below a fresh run's), a file that is not a weight file and one of another architecture
+// are refused with the file's name.
+TEST(TrainSmoke, InitResumesFromACheckpointAndRefusesABadOne) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("echosight_train_init_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  DatasetOptions d;
+  d.out_dir = (dir / "data").string();
+  d.objects = 10;
+  d.points = 1024;
+  d.seed = 1;
+  ASSERT_EQ(generate_dataset(d, nullptr).error, "");
+  const DatasetRead tr = read_dataset(d.out_dir + "/train.esseg");
+  const DatasetRead va = read_dataset(d.out_dir + "/val.esseg");
+  ASSERT_EQ(tr.error + va.error, "");
+  std::vector<DatasetSample> few(tr.samples.begin(), tr.samples.begin() + 8);
+  TrainOptions o;
+  o.spec = tiny();
+  o.epochs = 20;
+  o.batch = 4;
+  o.learning_rate = 3e-3;
+  o.jitter = 0;
+  o.rotate = false;
+  o.threads = 1;
+  o.progress = false;
+  o.out_dir = (dir / "first").string();
+  const TrainResult first = train_segmentation(few, va.samples, o);
+  ASSERT_EQ(first.error, "");
+  o.epochs = 1;
+  o.out_dir.clear();
+  const TrainResult fresh = train_segmentation(few, va.samples, o);
+  o.init_weights = (dir / "first" / "last.esw").string();
+  const TrainResult resumed = train_segmentation(few, va.samples, o);
+  ASSERT_EQ(resumed.error, "");
+  ASSERT_EQ(resumed.epochs.size(), 1u);
+  std::printf("first epoch loss: fresh %.4f, resumed %.4f (checkpoint's last epoch %.4f)\n",
+              fresh.epochs[0].train_loss, resumed.epochs[0].train_loss,
+              first.epochs.back().train_loss);
+  EXPECT_LT(resumed.epochs[0].train_loss, 0.8 * fresh.epochs[0].train_loss);
+
+  const std::string bad = (dir / "bad.esw").string();
+  std::ofstream(bad) << "not a weight file";
+  o.init_weights = bad;
+  const TrainResult refused = train_segmentation(few, va.samples, o);
+  EXPECT_NE(refused.error.find(bad), std::string::npos) << refused.error;
+  EXPECT_TRUE(refused.epochs.empty());
+  o.init_weights = (dir / "first" / "last.esw").string();
+  o.spec.mlp1 = {16, 24};  // another architecture
+  const TrainResult other = train_segmentation(few, va.samples, o);
+  EXPECT_NE(other.error.find("last.esw"), std::string::npos) << other.error;
+  EXPECT_TRUE(other.epochs.empty());
+  fs::remove_all(dir);
 }
