@@ -7,6 +7,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "echo/echo_walk_avx2.h"
+
 namespace echosight {
 
 std::string EchoFilterParams::validate() const {
@@ -25,7 +27,7 @@ std::string EchoFilterParams::validate() const {
   return {};
 }
 
-EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params)
+EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params, bool allow_simd)
     : fan_(fan), params_(params) {
   if (const std::string e = fan.validate(); !e.empty()) throw std::invalid_argument("fan: " + e);
   if (const std::string e = params.validate(); !e.empty()) throw std::invalid_argument(e);
@@ -83,6 +85,25 @@ EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params)
   if (inside == 0)
     throw std::invalid_argument(
         "fan: no polar sample falls inside the fan and the frame (empty fan)");
+
+  // The eight-beam walk (echo_walk_avx2.h) reads each row's pixels as the 4 bytes ending at
+  // the block's right pixel, so it needs every pixel offset >= 2; it has no TGC (a gain
+  // product needs 64 bits). Otherwise the scalar walk runs, with the same results.
+  bool offsets_ok = true;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(nb) * ns; ++i)
+    offsets_ok = offsets_ok && (taps_[i] == kOutside || (taps_[i] & 0xFFFFFFu) >= 2);
+  use_avx2_ = allow_simd && !has_tgc_ && offsets_ok && echo_simd::avx2_available();
+  if (use_avx2_) {
+    padded_beams_ = (nb + echo_simd::kLanes - 1) / echo_simd::kLanes * echo_simd::kLanes;
+    taps_by_sample_.reset(new std::uint32_t[static_cast<std::size_t>(padded_beams_) * ns]);
+    std::fill(taps_by_sample_.get(),
+              taps_by_sample_.get() + static_cast<std::size_t>(padded_beams_) * ns, kOutside);
+    for (int b = 0; b < nb; ++b)
+      for (int s = 0; s < ns; ++s)
+        taps_by_sample_[static_cast<std::size_t>(s) * padded_beams_ + b] =
+            taps_[static_cast<std::size_t>(b) * ns + s];
+    line8_.reset(new std::int32_t[static_cast<std::size_t>(ns) * echo_simd::kLanes]);
+  }
 }
 
 EchoFilter::~EchoFilter() = default;
@@ -239,22 +260,51 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
     if (w == 3) return first_echo_peak<false, 3>(image, row, thr_sum);
     return first_echo_peak<false, 0>(image, row, thr_sum);
   };
-  for (int b = 0; b < nb; ++b) {
-    const int found_peak = first_echo(&taps_[static_cast<std::size_t>(b) * ns]);
-    if (found_peak < 0) continue;
+  // The echo of beam b peaking at sample `peak`, whose box sums line(j) are at hand.
+  const auto emit = [&](int b, int peak, const auto& line) noexcept {
     float offset = 0;
-    if (found_peak > first_sample_ && found_peak + 1 < ns) {
-      const float a = static_cast<float>(line[found_peak - 1]),
-                  c = static_cast<float>(line[found_peak]),
-                  e = static_cast<float>(line[found_peak + 1]);
+    if (peak > first_sample_ && peak + 1 < ns) {
+      const float a = static_cast<float>(line(peak - 1)), c = static_cast<float>(line(peak)),
+                  e = static_cast<float>(line(peak + 1));
       const float den = a - 2 * c + e;
       if (den < 0) offset = std::clamp(0.5f * (a - e) / den, -0.5f, 0.5f);
     }
     Echo& o = out[count++];
     o.beam = static_cast<std::uint16_t>(b);
-    o.range_px = static_cast<float>(range_px_of_sample(found_peak + offset - lag));
+    o.range_px = static_cast<float>(range_px_of_sample(peak + offset - lag));
     o.angle_rad = angles_[b];
-    o.intensity = static_cast<float>(line[found_peak]) * to_grey;
+    o.intensity = static_cast<float>(line(peak)) * to_grey;
+  };
+  if (use_avx2_) {
+    echo_simd::BeamGroupWalk walk;
+    walk.image = image;
+    walk.taps_by_sample = taps_by_sample_.get();
+    walk.padded_beams = padded_beams_;
+    walk.taps_by_beam = taps_.get();
+    walk.beams = nb;
+    walk.first_sample = first_sample_;
+    walk.samples = ns;
+    walk.window = w;
+    walk.min_run = params_.min_run;
+    walk.stride = stride;
+    walk.prefetch_ahead = kPrefetchAhead;
+    walk.thr_sum = thr_sum;
+    walk.line = line8_.get();
+    const std::int32_t* line8 = line8_.get();
+    for (int g = 0; g < padded_beams_ / echo_simd::kLanes; ++g) {
+      int peaks[echo_simd::kLanes];
+      echo_simd::first_echo_peaks_avx2(walk, g, peaks);
+      for (int l = 0; l < echo_simd::kLanes; ++l) {
+        const int b = g * echo_simd::kLanes + l;
+        if (b >= nb || peaks[l] < 0) continue;
+        emit(b, peaks[l], [&](int j) { return line8[j * echo_simd::kLanes + l]; });
+      }
+    }
+  } else {
+    for (int b = 0; b < nb; ++b) {
+      const int peak = first_echo(&taps_[static_cast<std::size_t>(b) * ns]);
+      if (peak >= 0) emit(b, peak, [&](int j) { return line[j]; });
+    }
   }
   if (stats) {
     stats->median = median;

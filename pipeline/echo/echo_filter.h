@@ -10,6 +10,10 @@
 // The threshold is max(threshold_abs, median + noise_k * sigma) with median / sigma (from the
 // MAD) estimated per frame on a sparse subset of the polar grid, so it follows the gain knob.
 //
+// Where the CPU has AVX2 (and without extra TGC) the beams are walked eight at a time
+// (echo_walk_avx2.h), with the same integer arithmetic and so the same echoes bit for bit as
+// the scalar walk (EchoFilter.EightBeamWalkMatchesTheScalarOne).
+//
 // Contract: construction allocates the LUT and scratch (may throw std::invalid_argument naming
 // the bad parameter). process() is const-free but allocation-free, noexcept, and may be called
 // from one thread at a time.
@@ -47,7 +51,9 @@ struct EchoFrameStats {
 
 class EchoFilter {
  public:
-  EchoFilter(const FanGeometry& fan, const EchoFilterParams& params);
+  // allow_simd: the eight-beam AVX2 walk where the CPU has it (the same echoes bit for bit;
+  // false: the scalar walk, for the tests that compare the two).
+  EchoFilter(const FanGeometry& fan, const EchoFilterParams& params, bool allow_simd = true);
   ~EchoFilter();
 
   // image: fan.image_width * fan.image_height grey bytes, row-major, no padding.
@@ -57,6 +63,7 @@ class EchoFilter {
   int beams() const { return params_.beams; }
   int samples() const { return params_.samples; }
   const FanGeometry& fan() const { return fan_; }
+  bool uses_simd() const { return use_avx2_; }
   const EchoFilterParams& params() const { return params_; }
   double range_px_of_sample(double s) const { return r0_ + s * dr_; }
 
@@ -84,6 +91,10 @@ class EchoFilter {
   std::unique_ptr<float[]> angles_;        // beams
   std::unique_ptr<std::uint32_t[]> hist_;  // 256 bins, noise estimate
   std::unique_ptr<std::int32_t[]> line_;   // samples, one beam's box sums (grey * 256 * w)
+  bool use_avx2_ = false;
+  int padded_beams_ = 0;                             // beams rounded up to the lanes
+  std::unique_ptr<std::uint32_t[]> taps_by_sample_;  // [sample][padded beam] (AVX2 walk)
+  std::unique_ptr<std::int32_t[]> line8_;            // [sample][lane] box sums (AVX2 walk)
 };
 
 }  // namespace echosight

@@ -8,7 +8,7 @@
 namespace echosight {
 
 namespace {
-constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr int kBins = 16;
 constexpr int kMaxDepth = 60;
 constexpr int kStack = 64;
@@ -115,7 +115,7 @@ void Bvh::build(std::vector<std::uint32_t>& idx, std::uint32_t begin, std::uint3
       continue;
     }
     // Binned SAH over the three axes.
-    double best_cost = kInf;
+    double best_cost = kInfinity;
     int best_axis = -1, best_split = 0;
     for (int axis = 0; axis < 3; ++axis) {
       const double lo = cbox.min()[axis], ext = cbox.max()[axis] - lo;
@@ -286,7 +286,7 @@ int Bvh::crossings(const Eigen::Vector3d& o, const Eigen::Vector3d& d) const noe
   double te;
   while (sp > 0) {
     const Node& nd = nodes_[stack[--sp]];
-    if (!slab(nd.lo, nd.hi, o, inv, 0.0, kInf, &te)) continue;
+    if (!slab(nd.lo, nd.hi, o, inv, 0.0, kInfinity, &te)) continue;
     if (nd.count > 0) {
       for (std::uint32_t i = nd.first; i < nd.first + nd.count; ++i) {
         double u, v, t;
@@ -305,7 +305,7 @@ int Bvh::crossings(const Eigen::Vector3d& o, const Eigen::Vector3d& d) const noe
 
 double Bvh::closest(const Eigen::Vector3d& p, double max_dist, std::uint32_t* face,
                     Eigen::Vector3d* point) const noexcept {
-  if (nodes_.empty()) return kInf;
+  if (nodes_.empty()) return kInfinity;
   auto box_d2 = [&](const Node& nd) {
     double s = 0;
     for (int k = 0; k < 3; ++k) {
@@ -342,7 +342,7 @@ double Bvh::closest(const Eigen::Vector3d& p, double max_dist, std::uint32_t* fa
       stack[sp++] = left_near ? l : r;
     }
   }
-  return found ? std::sqrt(best2) : kInf;
+  return found ? std::sqrt(best2) : kInfinity;
 }
 
 }  // namespace echosight

@@ -213,9 +213,9 @@ TEST(EchoFilter, SpecialisedBeamWalkMatchesTheGenericOne) {
     const auto img = draw(fan, 30.0, 120.0, /*reverb=*/true, seed);
     EchoFilterParams p = params();
     ASSERT_EQ(p.smooth_window, 3);
-    EchoFilter specialised(fan, p);
+    EchoFilter specialised(fan, p, /*allow_simd=*/false);
     p.tgc_db_per_cm = 1e-9;
-    EchoFilter generic(fan, p);
+    EchoFilter generic(fan, p, /*allow_simd=*/false);
     std::vector<Echo> a(kMaxBeams), b(kMaxBeams);
     EchoFrameStats sa, sb;
     const std::uint32_t na = specialised.process(img.data(), a.data(), &sa);
@@ -229,4 +229,42 @@ TEST(EchoFilter, SpecialisedBeamWalkMatchesTheGenericOne) {
       EXPECT_EQ(a[i].intensity, b[i].intensity) << "beam " << a[i].beam;
     }
   }
+}
+
+// The eight-beam AVX2 walk (where the CPU has AVX2) against the scalar walk on the same
+// frames: the same echoes bit for bit, for several windows and run lengths, beams without an
+// echo among them (a blank frame region) and a beam count that leaves a part-filled group.
+TEST(EchoFilter, EightBeamWalkMatchesTheScalarOne) {
+  const FanGeometry fan = default_sim_fan();
+  int compared = 0;
+  for (int beams : {256, 203})
+    for (int window : {1, 3, 5})
+      for (int min_run : {1, 2, 3})
+        for (unsigned seed : {1u, 2u}) {
+          EchoFilterParams p = params();
+          p.beams = beams;
+          p.smooth_window = window;
+          p.min_run = min_run;
+          EchoFilter simd(fan, p), scalar(fan, p, /*allow_simd=*/false);
+          ASSERT_FALSE(scalar.uses_simd());
+          if (!simd.uses_simd()) GTEST_SKIP() << "this CPU has no AVX2: only the scalar walk runs";
+          auto img = draw(fan, 30.0, 120.0, /*reverb=*/true, seed);
+          // Blank a wedge of the fan: its beams find no echo, so their groups run to the end.
+          for (int y = 0; y < fan.image_height; ++y)
+            for (int x = 0; x < fan.image_width / 4; ++x)
+              img[static_cast<std::size_t>(y) * fan.image_width + x] = 0;
+          std::vector<Echo> a(kMaxBeams), b(kMaxBeams);
+          const std::uint32_t na = simd.process(img.data(), a.data(), nullptr);
+          const std::uint32_t nb = scalar.process(img.data(), b.data(), nullptr);
+          ASSERT_EQ(na, nb) << "beams " << beams << " window " << window << " run " << min_run;
+          ASSERT_GT(na, 0u) << "beams " << beams << " window " << window << " run " << min_run;
+          for (std::uint32_t i = 0; i < na; ++i) {
+            ASSERT_EQ(a[i].beam, b[i].beam) << i;
+            EXPECT_EQ(a[i].range_px, b[i].range_px) << "beam " << a[i].beam;
+            EXPECT_EQ(a[i].intensity, b[i].intensity) << "beam " << a[i].beam;
+            EXPECT_EQ(a[i].angle_rad, b[i].angle_rad) << "beam " << a[i].beam;
+          }
+          ++compared;
+        }
+  std::printf("[ echo ] %d configurations compared, AVX2 against scalar\n", compared);
 }
