@@ -1,5 +1,6 @@
 // echosight_bench_echo: the per-frame kernels on one core.
-//   echo filter alone (frames/s), back-projection alone (points/s), echo filter +
+//   echo filter alone (frames/s; anchor: the same filter with its scalar beam walk, where the
+//   default walks eight beams at a time in AVX2), back-projection alone (points/s), echo filter +
 //   back-projection together (frames/s, target: at least 3000 frames/s on one core).
 // Inputs: 820 x 616 fan frames rendered by the simulator once at start-up (or synthesized with
 // --frames-from synthetic, or when the simulator is not available), cycled through so each
@@ -30,6 +31,7 @@ namespace {
 struct Inputs {
   FrameSet set;
   std::unique_ptr<EchoFilter> filter;
+  std::unique_ptr<EchoFilter> scalar_filter;  // the anchor: the same filter, scalar beam walk
   std::unique_ptr<BackProjector> projector;
   std::vector<std::unique_ptr<EchoBatchMsg>> batches;  // each frame's echoes and pose
   std::unique_ptr<PointBatchMsg> points;
@@ -40,13 +42,13 @@ void set_pose(EchoBatchMsg* b, const Eigen::Isometry3d& pose) {
   to_arrays(pose, b->tracked_to_base_position_m, b->tracked_to_base_xyzw);
 }
 
-void bm_echo_filter(benchmark::State& state, Inputs* in) {
+void bm_echo_filter(benchmark::State& state, Inputs* in, EchoFilter* filter) {
   const std::size_t n = in->set.frames.size();
   std::size_t i = 0;
   Echo out[kMaxBeams];
   EchoFrameStats stats;
   for (auto _ : state) {
-    const std::uint32_t c = in->filter->process(in->set.frames[i].data(), out, &stats);
+    const std::uint32_t c = filter->process(in->set.frames[i].data(), out, &stats);
     benchmark::DoNotOptimize(c);
     benchmark::ClobberMemory();
     if (++i == n) i = 0;
@@ -141,6 +143,7 @@ int main(int argc, char** argv) {
                seconds_from_ns(monotonic_ns() - t0), core);
 
   in.filter = std::make_unique<EchoFilter>(cfg.fan, cfg.echo);
+  in.scalar_filter = std::make_unique<EchoFilter>(cfg.fan, cfg.echo, /*allow_simd=*/false);
   in.projector = std::make_unique<BackProjector>(cfg.fan, cfg.echo.beams, cfg.image_to_probe,
                                                  cfg.probe_to_flange);
   in.points = std::make_unique<PointBatchMsg>();
@@ -162,7 +165,8 @@ int main(int argc, char** argv) {
                  "echosight_bench_echo: warning: fewer than 10%% of the beams have an echo; "
                  "the figures would not be representative\n");
 
-  benchmark::RegisterBenchmark("echo_filter", bm_echo_filter, &in);
+  benchmark::RegisterBenchmark("echo_filter", bm_echo_filter, &in, in.filter.get());
+  benchmark::RegisterBenchmark("echo_filter_scalar", bm_echo_filter, &in, in.scalar_filter.get());
   benchmark::RegisterBenchmark("back_projection", bm_back_projection, &in);
   benchmark::RegisterBenchmark("echo_filter_plus_back_projection", bm_echo_plus_back_projection,
                                &in);
@@ -188,7 +192,12 @@ int main(int argc, char** argv) {
       Comparison c = make_comparison("echo_filter_frames", "frames/s", "higher",
                                      rep.items_per_second("echo_filter"));
       c.description = "EchoFilter::process on one 820x616 frame (daemon defaults), one core";
+      if (rep.ran("echo_filter_scalar"))
+        c.anchors.push_back({"scalar_beam_walk", rep.items_per_second("echo_filter_scalar")});
       common_details(&c);
+      c.details.emplace_back("beam_walk",
+                             json_string(in.filter->uses_simd() ? "AVX2, eight beams at a time"
+                                                                : "scalar (no AVX2 on this CPU)"));
       write_comparison(args.out_dir, c);
     }
     if (rep.ran("back_projection")) {
