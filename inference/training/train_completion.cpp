@@ -9,6 +9,7 @@
 #include "completion/completion_eval.h"
 #include "completion/projection.h"
 #include "dataset/dataset_rng.h"
+#include "training/epoch_budget.h"
 #include "training/mvpcc_torch.h"
 
 namespace echosight::completion {
@@ -70,12 +71,8 @@ CompletionTrainResult train_completion(const std::vector<CompletionSample>& trai
   const ViewRig rig(opt.spec.size, opt.spec.size);
   MvpccGenerator gen(opt.spec);
   if (!opt.init_weights.empty()) {
-    const seg::WeightLoad w = seg::read_weight_file(opt.init_weights);  // its errors name the file
-    const std::string e = w.error.empty() ? gen->import_weights(w.file) : "";
-    if (!w.error.empty() || !e.empty()) {
-      res.error = w.error.empty() ? opt.init_weights + ": " + e : w.error;
-      return res;
-    }
+    res.error = training::init_from_weight_file(opt.init_weights, *gen);
+    if (!res.error.empty()) return res;
   }
   PatchDiscriminator disc(opt.spec);
   torch::optim::Adam g_opt(gen->parameters(),
@@ -96,16 +93,10 @@ CompletionTrainResult train_completion(const std::vector<CompletionSample>& trai
              S = static_cast<std::int64_t>(opt.spec.size);
   double best_val = 1e30;
   std::size_t steps = 0;
-  const auto start = std::chrono::steady_clock::now();
-  double slowest_epoch_s = 0;
+  training::EpochBudget budget(opt.time_limit_s);
   for (int epoch = 1; epoch <= opt.epochs; ++epoch) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const double elapsed_s = std::chrono::duration<double>(t0 - start).count();
-    if (opt.time_limit_s > 0 && epoch > 1 && elapsed_s + slowest_epoch_s > opt.time_limit_s) {
+    if (!budget.may_start(epoch, opt.progress)) {
       res.stopped_by_time_limit = true;
-      if (opt.progress)
-        std::fprintf(stderr, "time limit: %.0f s used of %.0f s, epoch %d would end after it\n",
-                     elapsed_s, opt.time_limit_s, epoch);
       break;
     }
     for (std::size_t i = order.size(); i > 1; --i)
@@ -191,8 +182,7 @@ CompletionTrainResult train_completion(const std::vector<CompletionSample>& trai
       }
       st.val_mse = sum / static_cast<double>(vi.size());
     }
-    st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    slowest_epoch_s = std::max(slowest_epoch_s, st.seconds);
+    st.seconds = budget.epoch_done();
     res.epochs.push_back(st);
     if (opt.progress)
       std::fprintf(stderr, "\repoch %d/%d  G %.4f  D %.4f  MSE %.5f  val MSE %.5f  %.1f s\n", epoch,

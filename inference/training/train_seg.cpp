@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "dataset/dataset_rng.h"
+#include "training/epoch_budget.h"
 #include "training/pointnet_torch.h"
 
 namespace echosight::seg {
@@ -99,12 +100,8 @@ TrainResult train_segmentation(const std::vector<DatasetSample>& train,
       torch::tensor(std::vector<float>(r.class_weights.begin(), r.class_weights.end()));
   PointNetSeg model(opt.spec);
   if (!opt.init_weights.empty()) {
-    const WeightLoad w = read_weight_file(opt.init_weights);  // its errors name the file
-    const std::string e = w.error.empty() ? model->import_weights(w.file) : "";
-    if (!w.error.empty() || !e.empty()) {
-      r.error = w.error.empty() ? opt.init_weights + ": " + e : w.error;
-      return r;
-    }
+    r.error = training::init_from_weight_file(opt.init_weights, *model);
+    if (!r.error.empty()) return r;
   }
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(opt.learning_rate));
   DatasetRng shuffle_rng(opt.seed ^ 0x5eedULL);
@@ -116,17 +113,12 @@ TrainResult train_segmentation(const std::vector<DatasetSample>& train,
     log.open(opt.out_dir + "/train_log.csv");
     log << "epoch,lr,train_loss,train_acc,val_loss,val_acc,val_class_mean,val_miou,seconds\n";
   }
-  double best = -1, slowest_epoch_s = 0;
+  double best = -1;
   const auto B = static_cast<std::size_t>(opt.batch);
-  const auto start = std::chrono::steady_clock::now();
+  training::EpochBudget budget(opt.time_limit_s);
   for (int epoch = 1; epoch <= opt.epochs; ++epoch) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const double elapsed_s = std::chrono::duration<double>(t0 - start).count();
-    if (opt.time_limit_s > 0 && epoch > 1 && elapsed_s + slowest_epoch_s > opt.time_limit_s) {
+    if (!budget.may_start(epoch, opt.progress)) {
       r.stopped_by_time_limit = true;
-      if (opt.progress)
-        std::fprintf(stderr, "time limit: %.0f s used of %.0f s, epoch %d would end after it\n",
-                     elapsed_s, opt.time_limit_s, epoch);
       break;
     }
     const double lr = opt.learning_rate * std::pow(0.5, (epoch - 1) / opt.lr_halve_every);
@@ -185,8 +177,7 @@ TrainResult train_segmentation(const std::vector<DatasetSample>& train,
     st.val_accuracy = ev.cm.overall();
     st.val_class_mean = ev.cm.class_mean();
     st.val_miou = ev.cm.mean_iou();
-    st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    slowest_epoch_s = std::max(slowest_epoch_s, st.seconds);
+    st.seconds = budget.epoch_done();
     r.epochs.push_back(st);
     if (opt.progress)
       std::fprintf(stderr,
