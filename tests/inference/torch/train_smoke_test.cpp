@@ -23,35 +23,50 @@ PointNetSpec tiny() {
   s.head = {32, 16};
   return s;
 }
-}  // namespace
 
-TEST(TrainSmoke, LossDecreasesAndCheckpointsLoad) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("echosight_train_" + std::to_string(::getpid()));
+// A 10-object dataset generated into dir/data: its first 8 training samples (few, seen many
+// times: the network must fit them, a proof that it learns, not a figure of merit) and its
+// validation samples. Returns what went wrong, or "".
+std::string smoke_data(const fs::path& dir, std::vector<DatasetSample>* few,
+                       std::vector<DatasetSample>* val) {
   fs::remove_all(dir);
   DatasetOptions d;
   d.out_dir = (dir / "data").string();
   d.objects = 10;
   d.points = 1024;
   d.seed = 1;
-  ASSERT_EQ(generate_dataset(d, nullptr).error, "");
+  if (std::string e = generate_dataset(d, nullptr).error; !e.empty()) return e;
   const DatasetRead tr = read_dataset(d.out_dir + "/train.esseg");
-  const DatasetRead va = read_dataset(d.out_dir + "/val.esseg");
-  ASSERT_EQ(tr.error + va.error, "");
-  // Few samples seen many times: the network must fit them (a proof that it learns, not a
-  // figure of merit).
-  std::vector<DatasetSample> few(tr.samples.begin(), tr.samples.begin() + 8);
+  DatasetRead va = read_dataset(d.out_dir + "/val.esseg");
+  if (!tr.error.empty() || !va.error.empty()) return tr.error + va.error;
+  few->assign(tr.samples.begin(), tr.samples.begin() + 8);
+  *val = std::move(va.samples);
+  return "";
+}
+
+// The tiny network on one thread, no augmentation, quiet.
+TrainOptions smoke_options(int epochs) {
   TrainOptions o;
   o.spec = tiny();
-  o.epochs = 25;
+  o.epochs = epochs;
   o.batch = 4;
   o.learning_rate = 3e-3;
   o.jitter = 0;
   o.rotate = false;
   o.threads = 1;
   o.progress = false;
+  return o;
+}
+}  // namespace
+
+TEST(TrainSmoke, LossDecreasesAndCheckpointsLoad) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("echosight_train_" + std::to_string(::getpid()));
+  std::vector<DatasetSample> few, val;
+  ASSERT_EQ(smoke_data(dir, &few, &val), "");
+  TrainOptions o = smoke_options(25);
   o.out_dir = (dir / "run").string();
-  const TrainResult r = train_segmentation(few, va.samples, o);
+  const TrainResult r = train_segmentation(few, val, o);
   ASSERT_EQ(r.error, "");
   ASSERT_EQ(r.epochs.size(), 25u);
   for (const auto& e : r.epochs)
@@ -72,8 +87,8 @@ TEST(TrainSmoke, LossDecreasesAndCheckpointsLoad) {
   // Deterministic by seed.
   o.epochs = 1;
   o.out_dir.clear();
-  const TrainResult a = train_segmentation(few, va.samples, o);
-  const TrainResult b = train_segmentation(few, va.samples, o);
+  const TrainResult a = train_segmentation(few, val, o);
+  const TrainResult b = train_segmentation(few, val, o);
   EXPECT_EQ(a.epochs[0].train_loss, b.epochs[0].train_loss);
   EXPECT_EQ(a.epochs[0].val_loss, b.epochs[0].val_loss);
   EXPECT_FALSE(a.stopped_by_time_limit);
@@ -81,7 +96,7 @@ TEST(TrainSmoke, LossDecreasesAndCheckpointsLoad) {
   // starts, and the result says why.
   o.epochs = 5;
   o.time_limit_s = 1e-6;
-  const TrainResult limited = train_segmentation(few, va.samples, o);
+  const TrainResult limited = train_segmentation(few, val, o);
   ASSERT_EQ(limited.error, "");
   EXPECT_EQ(limited.epochs.size(), 1u);
   EXPECT_TRUE(limited.stopped_by_time_limit);
@@ -89,13 +104,13 @@ TEST(TrainSmoke, LossDecreasesAndCheckpointsLoad) {
   o.time_limit_s = 0;
   o.epochs = 25;
   o.train_points = 256;
-  const TrainResult sub = train_segmentation(few, va.samples, o);
+  const TrainResult sub = train_segmentation(few, val, o);
   ASSERT_EQ(sub.error, "");
   ASSERT_EQ(sub.epochs.size(), 25u);
   EXPECT_LT(sub.epochs[24].train_loss + sub.epochs[23].train_loss + sub.epochs[22].train_loss,
             0.8 * (sub.epochs[0].train_loss + sub.epochs[1].train_loss + sub.epochs[2].train_loss));
   o.epochs = 1;
-  EXPECT_EQ(train_segmentation(few, va.samples, o).epochs[0].train_loss, sub.epochs[0].train_loss);
+  EXPECT_EQ(train_segmentation(few, val, o).epochs[0].train_loss, sub.epochs[0].train_loss);
   fs::remove_all(dir);
 }
 
@@ -115,34 +130,17 @@ TEST(TrainSmoke, BalancedWeightsAreInverseFrequencies) {
 TEST(TrainSmoke, InitResumesFromACheckpointAndRefusesABadOne) {
   const fs::path dir =
       fs::temp_directory_path() / ("echosight_train_init_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  DatasetOptions d;
-  d.out_dir = (dir / "data").string();
-  d.objects = 10;
-  d.points = 1024;
-  d.seed = 1;
-  ASSERT_EQ(generate_dataset(d, nullptr).error, "");
-  const DatasetRead tr = read_dataset(d.out_dir + "/train.esseg");
-  const DatasetRead va = read_dataset(d.out_dir + "/val.esseg");
-  ASSERT_EQ(tr.error + va.error, "");
-  std::vector<DatasetSample> few(tr.samples.begin(), tr.samples.begin() + 8);
-  TrainOptions o;
-  o.spec = tiny();
-  o.epochs = 20;
-  o.batch = 4;
-  o.learning_rate = 3e-3;
-  o.jitter = 0;
-  o.rotate = false;
-  o.threads = 1;
-  o.progress = false;
+  std::vector<DatasetSample> few, val;
+  ASSERT_EQ(smoke_data(dir, &few, &val), "");
+  TrainOptions o = smoke_options(20);
   o.out_dir = (dir / "first").string();
-  const TrainResult first = train_segmentation(few, va.samples, o);
+  const TrainResult first = train_segmentation(few, val, o);
   ASSERT_EQ(first.error, "");
   o.epochs = 1;
   o.out_dir.clear();
-  const TrainResult fresh = train_segmentation(few, va.samples, o);
+  const TrainResult fresh = train_segmentation(few, val, o);
   o.init_weights = (dir / "first" / "last.esw").string();
-  const TrainResult resumed = train_segmentation(few, va.samples, o);
+  const TrainResult resumed = train_segmentation(few, val, o);
   ASSERT_EQ(resumed.error, "");
   ASSERT_EQ(resumed.epochs.size(), 1u);
   std::printf("first epoch loss: fresh %.4f, resumed %.4f (checkpoint's last epoch %.4f)\n",
@@ -153,12 +151,12 @@ TEST(TrainSmoke, InitResumesFromACheckpointAndRefusesABadOne) {
   const std::string bad = (dir / "bad.esw").string();
   std::ofstream(bad) << "not a weight file";
   o.init_weights = bad;
-  const TrainResult refused = train_segmentation(few, va.samples, o);
+  const TrainResult refused = train_segmentation(few, val, o);
   EXPECT_NE(refused.error.find(bad), std::string::npos) << refused.error;
   EXPECT_TRUE(refused.epochs.empty());
   o.init_weights = (dir / "first" / "last.esw").string();
   o.spec.mlp1 = {16, 24};  // another architecture
-  const TrainResult other = train_segmentation(few, va.samples, o);
+  const TrainResult other = train_segmentation(few, val, o);
   EXPECT_NE(other.error.find("last.esw"), std::string::npos) << other.error;
   EXPECT_TRUE(other.epochs.empty());
   fs::remove_all(dir);
