@@ -103,6 +103,17 @@ EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params, b
         taps_by_sample_[static_cast<std::size_t>(s) * padded_beams_ + b] =
             taps_[static_cast<std::size_t>(b) * ns + s];
     line8_.reset(new std::int32_t[static_cast<std::size_t>(ns) * echo_simd::kLanes]);
+    walk_.taps_by_sample = taps_by_sample_.get();
+    walk_.padded_beams = padded_beams_;
+    walk_.taps_by_beam = taps_.get();
+    walk_.beams = nb;
+    walk_.first_sample = first_sample_;
+    walk_.samples = ns;
+    walk_.window = params_.smooth_window;
+    walk_.min_run = params_.min_run;
+    walk_.stride = stride_;
+    walk_.prefetch_ahead = kPrefetchAhead;
+    walk_.line = line8_.get();
   }
 }
 
@@ -276,24 +287,12 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
     o.intensity = static_cast<float>(line(peak)) * to_grey;
   };
   if (use_avx2_) {
-    echo_simd::BeamGroupWalk walk;
-    walk.image = image;
-    walk.taps_by_sample = taps_by_sample_.get();
-    walk.padded_beams = padded_beams_;
-    walk.taps_by_beam = taps_.get();
-    walk.beams = nb;
-    walk.first_sample = first_sample_;
-    walk.samples = ns;
-    walk.window = w;
-    walk.min_run = params_.min_run;
-    walk.stride = stride;
-    walk.prefetch_ahead = kPrefetchAhead;
-    walk.thr_sum = thr_sum;
-    walk.line = line8_.get();
+    walk_.image = image;  // the rest of walk_ is fixed at construction
+    walk_.thr_sum = thr_sum;
     const std::int32_t* line8 = line8_.get();
     for (int g = 0; g < padded_beams_ / echo_simd::kLanes; ++g) {
       int peaks[echo_simd::kLanes];
-      echo_simd::first_echo_peaks_avx2(walk, g, peaks);
+      echo_simd::first_echo_peaks_avx2(walk_, g, peaks);
       for (int l = 0; l < echo_simd::kLanes; ++l) {
         const int b = g * echo_simd::kLanes + l;
         if (b >= nb || peaks[l] < 0) continue;

@@ -21,6 +21,7 @@
 #include <memory>
 #include <string>
 
+#include "echo/echo_walk_avx2.h"
 #include "geometry/fan_geometry.h"
 #include "messages/echo_batch_msg.h"
 
@@ -95,6 +96,7 @@ class EchoFilter {
   int padded_beams_ = 0;                             // beams rounded up to the lanes
   std::unique_ptr<std::uint32_t[]> taps_by_sample_;  // [sample][padded beam] (AVX2 walk)
   std::unique_ptr<std::int32_t[]> line8_;            // [sample][lane] box sums (AVX2 walk)
+  echo_simd::BeamGroupWalk walk_;  // its tables and shape; image and threshold set per frame
 };
 
 }  // namespace echosight
