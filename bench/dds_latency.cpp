@@ -203,8 +203,10 @@ Stats run_ours(const std::string& self, int domain, int idx, bool echo, const st
 }
 
 // ddsperf ping/pong at the same payload size and rate, triggered by mode ("listener" or
-// "waitset"); per-second lines give the round-trip median and 99th percentile (over that
-// second's samples); we take the median over the seconds of each and halve it (one-way).
+// "waitset"). Its per-second lines give percentiles of round trip / 2 already: ddsperf halves
+// each round trip before it records it (update_roundtrip in ddsperf.c is passed
+// (tnow - source_timestamp) / 2), so the figures are used as printed, not halved again. We take
+// the median over the seconds of the per-second 50% and 99% values, and the largest max.
 Stats run_ddsperf(int domain, const Case& c, const char* mode, const std::string& tmp) {
   const double seconds = std::max(4.0, c.samples / c.rate_hz);
   const std::string d = std::to_string(static_cast<int>(seconds) + 2);
@@ -229,9 +231,9 @@ Stats run_ddsperf(int domain, const Case& c, const char* mode, const std::string
   while (std::getline(f, line)) {
     std::smatch m;
     if (!std::regex_search(line, m, re)) continue;
-    p50.push_back(std::stod(m[1]) / 2e3);
-    p99.push_back(std::stod(m[2]) / 2e3);
-    mx.push_back(std::stod(m[3]) / 2e3);
+    p50.push_back(std::stod(m[1]) / 1e3);
+    p99.push_back(std::stod(m[2]) / 1e3);
+    mx.push_back(std::stod(m[3]) / 1e3);
     count += std::stoi(m[4]);
   }
   Stats s;
@@ -254,6 +256,9 @@ int main(int argc, char** argv) {
   std::string out_dir, result;
   int domain = 40, receive_idx = -1;
   bool echo = false;
+  std::vector<std::string> only;
+  app.add_option("--case", only, "run only these cases (frame, scene10k, scene100k); default all")
+      ->check(CLI::IsMember({"frame", "scene10k", "scene100k"}));
   app.add_option("--out", out_dir, "write DIR/dds_latency_*.json (created if missing)");
   app.add_option("--domain", domain, "DDS domain for the bench (ddsperf uses domain+1)")
       ->capture_default_str();
@@ -274,6 +279,7 @@ int main(int argc, char** argv) {
   int rc = 0;
   for (int i = 0; i < static_cast<int>(std::size(kCases)); ++i) {
     const Case& c = kCases[i];
+    if (!only.empty() && std::find(only.begin(), only.end(), c.name) == only.end()) continue;
     const Stats ours = run_ours(self, domain, i, false, tmp);
     // The round trip only for the per-frame batch, the size the target is about.
     const Stats ours_rtt = c.scene ? Stats{} : run_ours(self, domain, i, true, tmp);
