@@ -36,12 +36,19 @@ inline std::size_t home_slot(std::uint64_t key, std::size_t mask) noexcept {
   return static_cast<std::size_t>((mix(key & ~kLocalBits) << 6) | local) & mask;
 }
 
+// floor() of a float known to lie in (-2e6, 2e6), as an integer: truncation, then one down for
+// negative non-integers. The same value as std::floor, without its libm call (x86-64's baseline
+// has no SSE4.1 round instruction), which was a third of an insert's arithmetic.
+inline std::int64_t floor_to_int(float f) noexcept {
+  const auto t = static_cast<std::int64_t>(f);
+  return t - static_cast<std::int64_t>(f < static_cast<float>(t));
+}
+
 inline bool key_of(float x, float y, float z, float inv, std::uint64_t* key) noexcept {
-  const float fx = std::floor(x * inv), fy = std::floor(y * inv), fz = std::floor(z * inv);
+  const float fx = x * inv, fy = y * inv, fz = z * inv;
   // The float range check first: casting a NaN or huge float to int64 is undefined.
   if (!(std::fabs(fx) < 2e6f && std::fabs(fy) < 2e6f && std::fabs(fz) < 2e6f)) return false;
-  return VoxelHash::pack_key(static_cast<std::int64_t>(fx), static_cast<std::int64_t>(fy),
-                             static_cast<std::int64_t>(fz), key);
+  return VoxelHash::pack_key(floor_to_int(fx), floor_to_int(fy), floor_to_int(fz), key);
 }
 
 }  // namespace
@@ -141,43 +148,49 @@ inline VoxelHash::Insert VoxelHash::insert_at(std::uint64_t key, std::size_t i, 
 
 VoxelHash::BatchCounts VoxelHash::insert_batch(const PointXYZI* points, std::uint32_t n,
                                                std::uint32_t frame) noexcept {
-  // Keys and home slots of a chunk first, with a prefetch of each slot, then the inserts:
-  // the cache misses of a chunk overlap instead of queueing one behind the other.
-  constexpr std::uint32_t kChunk = 64;
+  // Software pipeline: the key and home slot of point j + kAhead are computed and its slot
+  // prefetched while point j is inserted, so a steady kAhead cache misses are in flight instead
+  // of one behind the other (a sweep meets most voxels cold: each is revisited only by the
+  // next pass).
+  constexpr std::uint32_t kAhead = 16;  // power of two
+  struct Pending {
+    std::uint64_t key;
+    std::size_t home;
+    bool ok;
+  };
+  Pending ahead[kAhead];
+  const auto prepare = [&](std::uint32_t j) noexcept {
+    Pending& q = ahead[j & (kAhead - 1)];
+    const PointXYZI& p = points[j];
+    q.ok = key_of(p.x, p.y, p.z, inv_voxel_size_, &q.key);
+    if (!q.ok) return;
+    q.home = home_slot(q.key, mask_);
+    __builtin_prefetch(&slots_[q.home], 1, 1);
+  };
   BatchCounts c;
-  std::uint64_t keys[kChunk];
-  std::size_t homes[kChunk];
-  bool ok[kChunk];
-  for (std::uint32_t base = 0; base < n; base += kChunk) {
-    const std::uint32_t m = n - base < kChunk ? n - base : kChunk;
-    for (std::uint32_t j = 0; j < m; ++j) {
-      const PointXYZI& p = points[base + j];
-      ok[j] = key_of(p.x, p.y, p.z, inv_voxel_size_, &keys[j]);
-      if (!ok[j]) continue;
-      homes[j] = home_slot(keys[j], mask_);
-      __builtin_prefetch(&slots_[homes[j]], 1, 1);
+  for (std::uint32_t j = 0; j < n && j < kAhead; ++j) prepare(j);
+  for (std::uint32_t j = 0; j < n; ++j) {
+    const Pending q = ahead[j & (kAhead - 1)];
+    if (j + kAhead < n) prepare(j + kAhead);
+    if (!q.ok) {
+      ++out_of_range_;
+      ++c.out_of_range;
+      continue;
     }
-    for (std::uint32_t j = 0; j < m; ++j) {
-      if (!ok[j]) {
-        ++out_of_range_;
+    const PointXYZI& p = points[j];
+    switch (insert_at(q.key, q.home, p.x, p.y, p.z, p.intensity, frame)) {
+      case Insert::kNew:
+        ++c.added;
+        break;
+      case Insert::kUpdated:
+        ++c.updated;
+        break;
+      case Insert::kRefusedFull:
+        ++c.refused_full;
+        break;
+      case Insert::kOutOfRange:
         ++c.out_of_range;
-        continue;
-      }
-      const PointXYZI& p = points[base + j];
-      switch (insert_at(keys[j], homes[j], p.x, p.y, p.z, p.intensity, frame)) {
-        case Insert::kNew:
-          ++c.added;
-          break;
-        case Insert::kUpdated:
-          ++c.updated;
-          break;
-        case Insert::kRefusedFull:
-          ++c.refused_full;
-          break;
-        case Insert::kOutOfRange:
-          ++c.out_of_range;
-          break;
-      }
+        break;
     }
   }
   return c;

@@ -82,6 +82,30 @@ TEST(VoxelHash, RandomPointsMatchAReferenceBinning) {
   EXPECT_EQ(total, 20000u);
 }
 
+// The key uses its own floor (no libm call); it must agree with std::floor on the same product
+// everywhere a key can be made: exact multiples, both zeros, one ulp either side of a boundary,
+// negatives, and the edge of the key range.
+TEST(VoxelHash, KeysAtVoxelBoundariesMatchStdFloor) {
+  const float inv = static_cast<float>(1.0 / 0.001);
+  std::vector<float> xs = {0.0f,  -0.0f,  0.001f, -0.001f, 0.0005f, -0.0005f, 1e-9f,   -1e-9f,
+                           0.25f, -0.25f, 3.0f,   -3.0f,   1000.0f, -1000.0f, 1048.5f, -1048.5f};
+  for (int k = -40; k <= 40; ++k) {
+    const float b = static_cast<float>(k) / inv;  // near a voxel boundary
+    xs.push_back(b);
+    xs.push_back(std::nextafter(b, 1e9f));
+    xs.push_back(std::nextafter(b, -1e9f));
+  }
+  for (const float x : xs) {
+    VoxelHash h(64, 0.001, 0.75);
+    ASSERT_EQ(h.insert(x, -x, 0.5f * x, 1, 0), VoxelHash::Insert::kNew) << "x = " << x;
+    std::int64_t ix, iy, iz;
+    VoxelHash::unpack_key(h.occupied(0).key, &ix, &iy, &iz);
+    EXPECT_EQ(ix, static_cast<std::int64_t>(std::floor(x * inv))) << "x = " << x;
+    EXPECT_EQ(iy, static_cast<std::int64_t>(std::floor(-x * inv))) << "y = " << -x;
+    EXPECT_EQ(iz, static_cast<std::int64_t>(std::floor(0.5f * x * inv))) << "z = " << 0.5f * x;
+  }
+}
+
 TEST(VoxelSnapshotExchange, CopiesOnlyWhenAskedAndKeepsTheHeldBuffer) {
   VoxelHash h(256, 0.001, 0.75);
   VoxelSnapshotExchange x(h.max_voxels());
