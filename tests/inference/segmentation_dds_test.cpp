@@ -20,21 +20,48 @@ using namespace echosight;
 using namespace echosight::dds;
 namespace fs = std::filesystem;
 
-TEST(SegmentationDds, LabelsAndObjectArriveOnTheirTopics) {
+namespace {
+
+// The quick simulated scan, unpaced, published on DDS domain `domain`, with the segmentation
+// worker on the weight file `weights`.
+Config worker_config(int domain, const fs::path& weights) {
   setenv("CYCLONEDDS_URI", "file://" ECHOSIGHT_DDS_PROFILE, 1);
-  const fs::path w = fs::temp_directory_path() / "es_seg_dds_positional.esw";
-  ASSERT_EQ(seg::write_weight_file(w.string(), seg::test_support::positional_weights()), "");
   ConfigResult cr = load_config("");
-  ASSERT_TRUE(cr.errors.empty());
+  EXPECT_TRUE(cr.errors.empty());
   Config cfg = cr.config;
   cfg.sim = quick_sim_config();
   cfg.run.realtime_playback = false;
   cfg.dds.enabled = true;
-  cfg.dds.domain_id = 21;
+  cfg.dds.domain_id = domain;
   cfg.inference.enabled = true;
-  cfg.inference.weights = w.string();
+  cfg.inference.weights = weights.string();
   cfg.inference.cycle_period_s = 0.05;
   cfg.inference.budget_s = 10;
+  return cfg;
+}
+
+// Drains the readers while the pipeline runs, joins it, then keeps draining until received()
+// (for up to about a second: the last samples are still in flight) and once more.
+template <typename Drain, typename Received>
+void drain_until_done(Pipeline& pipeline, Drain&& drain, Received&& received) {
+  while (!pipeline.finished()) {
+    drain();
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  pipeline.join();
+  for (int i = 0; i < 100 && !received(); ++i) {
+    drain();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  drain();
+}
+
+}  // namespace
+
+TEST(SegmentationDds, LabelsAndObjectArriveOnTheirTopics) {
+  const fs::path w = fs::temp_directory_path() / "es_seg_dds_positional.esw";
+  ASSERT_EQ(seg::write_weight_file(w.string(), seg::test_support::positional_weights()), "");
+  const Config cfg = worker_config(21, w);
 
   Participant p(21);
   Topic seg_t(p, &sensor_msgs_msg_dds__PointCloud2__desc, kSegmentationTopic);
@@ -66,16 +93,7 @@ TEST(SegmentationDds, LabelsAndObjectArriveOnTheirTopics) {
       if (objects) last_object_label = o.objects._buffer[0].label;
     });
   };
-  while (!pipeline.finished()) {
-    drain();
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  pipeline.join();
-  for (int i = 0; i < 100 && last_width == 0; ++i) {
-    drain();
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  drain();
+  drain_until_done(pipeline, drain, [&] { return last_width != 0; });
   EXPECT_GE(so.worker().published(), 1u);
   EXPECT_EQ(out.publisher().segmentations_published(), so.worker().published());
   EXPECT_EQ(out.publisher().write_errors(), 0u);
@@ -89,24 +107,13 @@ TEST(SegmentationDds, LabelsAndObjectArriveOnTheirTopics) {
 // With inference.completion on (test weights, 32 x 32 views): the completed object arrives on
 // rt/echosight/completed_objects as an x y z cloud, with the detected object's id and label.
 TEST(SegmentationDds, CompletedObjectArrivesOnItsTopic) {
-  setenv("CYCLONEDDS_URI", "file://" ECHOSIGHT_DDS_PROFILE, 1);
   const fs::path w = fs::temp_directory_path() / "es_seg_dds_positional_c.esw";
   const fs::path g = fs::temp_directory_path() / "es_seg_dds_generator.esw";
   ASSERT_EQ(seg::write_weight_file(w.string(), seg::test_support::positional_weights()), "");
   ASSERT_EQ(seg::write_weight_file(g.string(), completion::test_support::mvpcc_test_weights(
                                                    completion::MvpccSpec{32, 8, 3, 4})),
             "");
-  ConfigResult cr = load_config("");
-  ASSERT_TRUE(cr.errors.empty());
-  Config cfg = cr.config;
-  cfg.sim = quick_sim_config();
-  cfg.run.realtime_playback = false;
-  cfg.dds.enabled = true;
-  cfg.dds.domain_id = 22;
-  cfg.inference.enabled = true;
-  cfg.inference.weights = w.string();
-  cfg.inference.cycle_period_s = 0.05;
-  cfg.inference.budget_s = 10;
+  Config cfg = worker_config(22, w);
   cfg.inference.completion.enabled = true;
   cfg.inference.completion.weights = g.string();
   cfg.inference.completion.budget_s = 10;
@@ -147,16 +154,7 @@ TEST(SegmentationDds, CompletedObjectArrivesOnItsTopic) {
       if (o.objects._length) detected_label = o.objects._buffer[0].label;
     });
   };
-  while (!pipeline.finished()) {
-    drain();
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  pipeline.join();
-  for (int i = 0; i < 100 && samples == 0; ++i) {
-    drain();
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  drain();
+  drain_until_done(pipeline, drain, [&] { return samples != 0; });
   EXPECT_GE(so.worker().completions(), 1u);
   EXPECT_EQ(out.publisher().completions_published(), so.worker().completions());
   EXPECT_EQ(out.publisher().write_errors(), 0u);

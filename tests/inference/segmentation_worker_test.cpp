@@ -81,28 +81,39 @@ void one_cycle(SegmentationWorker& w, VoxelSnapshotExchange& x, const VoxelHash&
   ASSERT_EQ(w.step(), Stage::Step::kWorked);  // the cycle
 }
 
+// What a worker runs against in these tests: fill()'s patch in a hash, its snapshot exchange,
+// an idle upstream stage and a recording sink.
+struct Rig {
+  VoxelHash h{1 << 16, 0.001, 0.75};
+  VoxelSnapshotExchange x{h.max_voxels()};
+  Upstream up;
+  RecordingSink sink;
+  Rig() { fill(&h); }
+  std::unique_ptr<SegmentationWorker> worker(
+      const SegmentationWorkerParams& p, std::unique_ptr<completion::ObjectCompleter> c = nullptr) {
+    return std::make_unique<SegmentationWorker>(p, kernel(), &x, &up, &h, &sink, std::move(c));
+  }
+  void cycle(SegmentationWorker& w) { one_cycle(w, x, h); }
+};
+
 }  // namespace
 
 TEST(SegmentationWorker, CycleLabelsEveryRegionPointAndCutsOutTheObject) {
-  VoxelHash h(1 << 16, 0.001, 0.75);
-  fill(&h);
-  VoxelSnapshotExchange x(h.max_voxels());
-  Upstream up;
-  RecordingSink sink;
+  Rig r;
   SegmentationWorkerParams p;
   p.budget_s = 60;  // no miss even on a loaded machine
-  SegmentationWorker w(p, kernel(), &x, &up, &h, &sink);
-  one_cycle(w, x, h);
-  ASSERT_EQ(sink.labels.size(), 1u);
-  ASSERT_EQ(sink.labels[0].size(), h.size());
-  EXPECT_EQ(w.cycles(), 1u);
-  EXPECT_EQ(w.published(), 1u);
-  EXPECT_EQ(w.budget_misses(), 0u);
+  auto w = r.worker(p);
+  r.cycle(*w);
+  ASSERT_EQ(r.sink.labels.size(), 1u);
+  ASSERT_EQ(r.sink.labels[0].size(), r.h.size());
+  EXPECT_EQ(w->cycles(), 1u);
+  EXPECT_EQ(w->published(), 1u);
+  EXPECT_EQ(w->budget_misses(), 0u);
   // Positional weights: x > 0 is class 1, x < 0 class 2 (after centring; the patch is centred).
   std::size_t checked = 0, object = 0;
-  for (std::size_t i = 0; i < h.size(); ++i) {
-    const float xm = h.occupied(i).mean[0];
-    const std::uint8_t l = sink.labels[0][i];
+  for (std::size_t i = 0; i < r.h.size(); ++i) {
+    const float xm = r.h.occupied(i).mean[0];
+    const std::uint8_t l = r.sink.labels[0][i];
     object += l != 0;
     if (xm > 0.01f) {
       EXPECT_EQ(l, 1) << i;
@@ -113,76 +124,64 @@ TEST(SegmentationWorker, CycleLabelsEveryRegionPointAndCutsOutTheObject) {
       ++checked;
     }
   }
-  EXPECT_GT(checked, h.size() * 8 / 10);
-  ASSERT_EQ(sink.objects[0], 1u);
-  EXPECT_EQ(sink.last_object.points, object);
-  EXPECT_NEAR(sink.last_object.centroid[0], 0.0f, 0.01f);
-  EXPECT_NEAR(sink.last_object.extent[0], 0.2f, 0.01f);
-  EXPECT_NEAR(sink.last_object.extent[1], 0.1f, 0.01f);
+  EXPECT_GT(checked, r.h.size() * 8 / 10);
+  ASSERT_EQ(r.sink.objects[0], 1u);
+  EXPECT_EQ(r.sink.last_object.points, object);
+  EXPECT_NEAR(r.sink.last_object.centroid[0], 0.0f, 0.01f);
+  EXPECT_NEAR(r.sink.last_object.extent[0], 0.2f, 0.01f);
+  EXPECT_NEAR(r.sink.last_object.extent[1], 0.1f, 0.01f);
   // Within the same period nothing new starts; a new snapshot epoch is needed for the next.
-  EXPECT_EQ(w.step(), Stage::Step::kIdle);
+  EXPECT_EQ(w->step(), Stage::Step::kIdle);
 }
 
 TEST(SegmentationWorker, BudgetMissIsCountedAndTheCycleSkipped) {
-  VoxelHash h(1 << 16, 0.001, 0.75);
-  fill(&h);
-  VoxelSnapshotExchange x(h.max_voxels());
-  Upstream up;
-  RecordingSink sink;
+  Rig r;
   SegmentationWorkerParams p;
   p.budget_s = 1e-9;  // no cycle fits
   p.cycle_period_s = 1e-6;
-  SegmentationWorker w(p, kernel(), &x, &up, &h, &sink);
-  one_cycle(w, x, h);
-  one_cycle(w, x, h);
-  EXPECT_EQ(w.cycles(), 2u);
-  EXPECT_EQ(w.budget_misses(), 2u);
-  EXPECT_EQ(w.published(), 0u);
-  EXPECT_TRUE(sink.labels.empty()) << "a missed cycle publishes nothing";
-  EXPECT_GT(w.budget_used(), 1.0);
+  auto w = r.worker(p);
+  r.cycle(*w);
+  r.cycle(*w);
+  EXPECT_EQ(w->cycles(), 2u);
+  EXPECT_EQ(w->budget_misses(), 2u);
+  EXPECT_EQ(w->published(), 0u);
+  EXPECT_TRUE(r.sink.labels.empty()) << "a missed cycle publishes nothing";
+  EXPECT_GT(w->budget_used(), 1.0);
 }
 
 TEST(SegmentationWorker, RegionOfInterestAndTooSmallRegions) {
-  VoxelHash h(1 << 16, 0.001, 0.75);
-  fill(&h);
-  VoxelSnapshotExchange x(h.max_voxels());
-  Upstream up;
-  RecordingSink sink;
+  Rig r;
   SegmentationWorkerParams p;
   p.budget_s = 60;
   p.cycle_period_s = 1e-6;
   p.roi_min_m[0] = 0.0, p.roi_max_m[0] = 1;  // x >= 0 only
   p.roi_min_m[1] = -1, p.roi_max_m[1] = 1;
   p.roi_min_m[2] = -1, p.roi_max_m[2] = 1;
-  SegmentationWorker w(p, kernel(), &x, &up, &h, &sink);
-  one_cycle(w, x, h);
+  auto w = r.worker(p);
+  r.cycle(*w);
   std::size_t inside = 0;
-  for (std::size_t i = 0; i < h.size(); ++i) inside += h.occupied(i).mean[0] >= 0.0f;
-  ASSERT_EQ(sink.labels.size(), 1u);
-  EXPECT_EQ(sink.labels[0].size(), inside);
+  for (std::size_t i = 0; i < r.h.size(); ++i) inside += r.h.occupied(i).mean[0] >= 0.0f;
+  ASSERT_EQ(r.sink.labels.size(), 1u);
+  EXPECT_EQ(r.sink.labels[0].size(), inside);
 
   SegmentationWorkerParams q = p;
   q.roi_min_m[0] = 5, q.roi_max_m[0] = 6;  // empty region
-  SegmentationWorker w2(q, kernel(), &x, &up, &h, &sink);
-  one_cycle(w2, x, h);
-  EXPECT_EQ(w2.regions_too_small(), 1u);
-  EXPECT_EQ(w2.published(), 0u);
+  auto w2 = r.worker(q);
+  r.cycle(*w2);
+  EXPECT_EQ(w2->regions_too_small(), 1u);
+  EXPECT_EQ(w2->published(), 0u);
 }
 
 TEST(SegmentationWorker, FinishesWithUpstreamAndLabelsTheFinalMap) {
-  VoxelHash h(1 << 16, 0.001, 0.75);
-  fill(&h);
-  VoxelSnapshotExchange x(h.max_voxels());
-  Upstream up;
-  RecordingSink sink;
+  Rig r;
   SegmentationWorkerParams p;
   p.budget_s = 60;
-  SegmentationWorker w(p, kernel(), &x, &up, &h, &sink);
-  up.finished.store(true);
-  EXPECT_EQ(w.step(), Stage::Step::kFinished);
-  w.finish();
-  ASSERT_EQ(sink.labels.size(), 1u);
-  EXPECT_EQ(sink.labels[0].size(), h.size());
+  auto w = r.worker(p);
+  r.up.finished.store(true);
+  EXPECT_EQ(w->step(), Stage::Step::kFinished);
+  w->finish();
+  ASSERT_EQ(r.sink.labels.size(), 1u);
+  EXPECT_EQ(r.sink.labels[0].size(), r.h.size());
 }
 
 // --- in the daemon ---------------------------------------------------------------------------
@@ -314,36 +313,32 @@ TEST(SegmentationWorkerDaemon, SighupAppliesANewBudget) {
 }
 
 TEST(SegmentationWorker, CompletesTheCutOutObjectWithinItsFrame) {
-  VoxelHash h(1 << 16, 0.001, 0.75);
-  fill(&h);
-  VoxelSnapshotExchange x(h.max_voxels());
-  Upstream up;
-  RecordingSink sink;
+  Rig r;
   SegmentationWorkerParams p;
   p.budget_s = 60;
   p.completion_budget_s = 60;
   p.cycle_period_s = 60;  // the next cycle is far off: room for the completion
-  SegmentationWorker w(p, kernel(), &x, &up, &h, &sink, completer());
-  EXPECT_TRUE(w.completes());
-  EXPECT_GT(w.completion_s(), 0.0) << "the warm-up gives the first expected time";
-  one_cycle(w, x, h);
-  ASSERT_EQ(sink.completions.size(), 1u);
-  const CompletedObjectMsg& c = sink.completions[0];
+  auto w = r.worker(p, completer());
+  EXPECT_TRUE(w->completes());
+  EXPECT_GT(w->completion_s(), 0.0) << "the warm-up gives the first expected time";
+  r.cycle(*w);
+  ASSERT_EQ(r.sink.completions.size(), 1u);
+  const CompletedObjectMsg& c = r.sink.completions[0];
   EXPECT_EQ(c.cycle, 1u);
-  EXPECT_EQ(c.id, sink.last_object.id);
-  EXPECT_EQ(c.label, sink.last_object.label);
-  EXPECT_EQ(c.input_points, sink.last_object.points);
-  EXPECT_EQ(w.completions(), 1u);
-  EXPECT_EQ(w.completed_points(), c.count);
+  EXPECT_EQ(c.id, r.sink.last_object.id);
+  EXPECT_EQ(c.label, r.sink.last_object.label);
+  EXPECT_EQ(c.input_points, r.sink.last_object.points);
+  EXPECT_EQ(w->completions(), 1u);
+  EXPECT_EQ(w->completed_points(), c.count);
   ASSERT_GT(c.count, 0u) << "test weights paint every pixel foreground or some of them";
   // Every completed point decodes inside the object's normalised cube: centre +- scale (the
   // scale is the object's bounding-box diagonal).
-  const float half_x = 0.5f * sink.last_object.extent[0],
-              half_y = 0.5f * sink.last_object.extent[1];
+  const float half_x = 0.5f * r.sink.last_object.extent[0],
+              half_y = 0.5f * r.sink.last_object.extent[1];
   const float scale = std::sqrt(4 * half_x * half_x + 4 * half_y * half_y) + 1e-6f;
   for (std::size_t i = 0; i < c.count; ++i)
     for (int a = 0; a < 3; ++a) {
-      const float v = sink.completed_xyz[0][3 * i + static_cast<std::size_t>(a)];
+      const float v = r.sink.completed_xyz[0][3 * i + static_cast<std::size_t>(a)];
       // fill()'s patch: x in [-0.1, 0.1], y in [-0.05, 0.05], z = 0.
       const float lo = a == 0   ? -0.1f
                        : a == 1 ? -0.05f
@@ -357,48 +352,44 @@ TEST(SegmentationWorker, CompletesTheCutOutObjectWithinItsFrame) {
 }
 
 TEST(SegmentationWorker, CompletionThatCannotFitIsSkippedAndSmallObjectsAreNotCompleted) {
-  VoxelHash h(1 << 16, 0.001, 0.75);
-  fill(&h);
-  VoxelSnapshotExchange x(h.max_voxels());
-  Upstream up;
   {
     // The expected time is over the completion budget: skipped, segmentation still published.
-    RecordingSink sink;
+    Rig r;
     SegmentationWorkerParams p;
     p.budget_s = 60;
     p.completion_budget_s = 1e-9;
     p.cycle_period_s = 60;
-    SegmentationWorker w(p, kernel(), &x, &up, &h, &sink, completer());
-    one_cycle(w, x, h);
-    EXPECT_EQ(sink.labels.size(), 1u);
-    EXPECT_TRUE(sink.completions.empty());
-    EXPECT_EQ(w.completions_skipped(), 1u);
-    EXPECT_EQ(w.completions(), 0u);
+    auto w = r.worker(p, completer());
+    r.cycle(*w);
+    EXPECT_EQ(r.sink.labels.size(), 1u);
+    EXPECT_TRUE(r.sink.completions.empty());
+    EXPECT_EQ(w->completions_skipped(), 1u);
+    EXPECT_EQ(w->completions(), 0u);
   }
   {
     // The next cycle is due before a completion could end: skipped.
-    RecordingSink sink;
+    Rig r;
     SegmentationWorkerParams p;
     p.budget_s = 60;
     p.completion_budget_s = 60;
     p.cycle_period_s = 1e-6;
-    SegmentationWorker w(p, kernel(), &x, &up, &h, &sink, completer());
-    one_cycle(w, x, h);
-    EXPECT_EQ(sink.labels.size(), 1u);
-    EXPECT_TRUE(sink.completions.empty());
-    EXPECT_EQ(w.completions_skipped(), 1u);
+    auto w = r.worker(p, completer());
+    r.cycle(*w);
+    EXPECT_EQ(r.sink.labels.size(), 1u);
+    EXPECT_TRUE(r.sink.completions.empty());
+    EXPECT_EQ(w->completions_skipped(), 1u);
   }
   {
     // The object is smaller than completion_min_points: not attempted, not counted.
-    RecordingSink sink;
+    Rig r;
     SegmentationWorkerParams p;
     p.budget_s = 60;
     p.completion_budget_s = 60;
     p.cycle_period_s = 60;
     p.completion_min_points = 1u << 20;
-    SegmentationWorker w(p, kernel(), &x, &up, &h, &sink, completer());
-    one_cycle(w, x, h);
-    EXPECT_TRUE(sink.completions.empty());
-    EXPECT_EQ(w.completions_skipped() + w.completions() + w.completion_budget_misses(), 0u);
+    auto w = r.worker(p, completer());
+    r.cycle(*w);
+    EXPECT_TRUE(r.sink.completions.empty());
+    EXPECT_EQ(w->completions_skipped() + w->completions() + w->completion_budget_misses(), 0u);
   }
 }
