@@ -55,6 +55,11 @@ void bench_network(const BenchArgs& args, const std::string& preset, int reps) {
   pts = pts / pts.norm(2, 1).max();
   std::vector<float> logits(PointNetKernel::kPoints * std::size_t(spec.classes));
   const double ours = median_ms(reps, [&] { kernel->run(pts.data_ptr<float>(), logits.data()); });
+  // The same kernel on Eigen's GEMM (what it ran before the AVX2 micro-kernel, and what a CPU
+  // without AVX2 + FMA gets).
+  auto portable = PointNetKernel::load(model->export_weights(), &error, PackedGemm::Isa::kPortable);
+  const double portable_ms =
+      median_ms(reps, [&] { portable->run(pts.data_ptr<float>(), logits.data()); });
   torch::NoGradGuard ng;
   const torch::Tensor x = pts.t().unsqueeze(0).contiguous();
   double torch_ms[2];
@@ -63,14 +68,18 @@ void bench_network(const BenchArgs& args, const std::string& preset, int reps) {
     torch_ms[threads - 1] = median_ms(reps, [&] { model->forward(x); });
   }
   Comparison c = make_comparison("pointnet_kernel_latency_" + preset, "ms", "lower", ours);
-  c.anchors = {{"libtorch_1_thread", torch_ms[0]}, {"libtorch_2_threads", torch_ms[1]}};
+  c.anchors = {{"libtorch_1_thread", torch_ms[0]},
+               {"libtorch_2_threads", torch_ms[1]},
+               {"kernel_eigen_gemm", portable_ms}};
   c.description =
       "PointNet segmentation of one 1024-point cloud, " + preset +
-      " widths: Eigen kernel (1 thread) vs libtorch forward (eval, no grad, batch 1) on "
-      "the same weights";
+      " widths: our kernel (1 thread; AVX2 + FMA GEMM where the CPU has it) vs libtorch "
+      "forward (eval, no grad, batch 1) on the same weights, and vs the same kernel on "
+      "Eigen's GEMM";
   c.targets = {{"kernel at most 0.25x libtorch's single-thread latency", "libtorch_1_thread", 4.0}};
   c.details = {{"architecture", json_string(spec.architecture())},
-               {"repetitions", json_number(reps)}};
+               {"repetitions", json_number(reps)},
+               {"avx2_fma", kernel->uses_avx2() ? "true" : "false"}};
   write_comparison(args.out_dir, c);
 }
 

@@ -26,10 +26,13 @@ constexpr Index kAlignFloats = 8;  // packed A on a 32-byte boundary
 // c (16 x NC, column j at c + j ldc) = or += a (kc x 16 packed, k-major) * b (column j at
 // b[j]); NC < 6 for the last columns of n (loops over j fully unrolled: the accumulators stay
 // in registers).
+// bias (16 values or null) and relu: the epilogue, applied after the accumulation (only on
+// the last depth block).
 template <int NC>
 __attribute__((target("avx2,fma"))) inline void micro_16xn(Index kc, const float* a,
                                                            const float* const* b, float* c,
-                                                           Index ldc, bool accumulate) noexcept {
+                                                           Index ldc, bool accumulate,
+                                                           const float* bias, bool relu) noexcept {
   __m256 lo[NC], hi[NC];
   const float* bj[NC];
 #pragma GCC unroll 6
@@ -47,12 +50,23 @@ __attribute__((target("avx2,fma"))) inline void micro_16xn(Index kc, const float
       hi[j] = _mm256_fmadd_ps(ah, t, hi[j]);
     }
   }
+  const __m256 bias_lo = bias ? _mm256_loadu_ps(bias) : _mm256_setzero_ps();
+  const __m256 bias_hi = bias ? _mm256_loadu_ps(bias + 8) : _mm256_setzero_ps();
+  const __m256 zero = _mm256_setzero_ps();
 #pragma GCC unroll 6
   for (int j = 0; j < NC; ++j) {
     float* cj = c + j * ldc;
     if (accumulate) {
       lo[j] = _mm256_add_ps(_mm256_loadu_ps(cj), lo[j]);
       hi[j] = _mm256_add_ps(_mm256_loadu_ps(cj + 8), hi[j]);
+    }
+    if (bias) {
+      lo[j] = _mm256_add_ps(lo[j], bias_lo);
+      hi[j] = _mm256_add_ps(hi[j], bias_hi);
+    }
+    if (relu) {
+      lo[j] = _mm256_max_ps(lo[j], zero);
+      hi[j] = _mm256_max_ps(hi[j], zero);
     }
     _mm256_storeu_ps(cj, lo[j]);
     _mm256_storeu_ps(cj + 8, hi[j]);
@@ -61,31 +75,36 @@ __attribute__((target("avx2,fma"))) inline void micro_16xn(Index kc, const float
 
 __attribute__((target("avx2,fma"))) inline void micro(Index nc, Index kc, const float* a,
                                                       const float* const* b, float* c, Index ldc,
-                                                      bool accumulate) noexcept {
+                                                      bool accumulate, const float* bias,
+                                                      bool relu) noexcept {
   switch (nc) {
     case 6:
-      return micro_16xn<6>(kc, a, b, c, ldc, accumulate);
+      return micro_16xn<6>(kc, a, b, c, ldc, accumulate, bias, relu);
     case 5:
-      return micro_16xn<5>(kc, a, b, c, ldc, accumulate);
+      return micro_16xn<5>(kc, a, b, c, ldc, accumulate, bias, relu);
     case 4:
-      return micro_16xn<4>(kc, a, b, c, ldc, accumulate);
+      return micro_16xn<4>(kc, a, b, c, ldc, accumulate, bias, relu);
     case 3:
-      return micro_16xn<3>(kc, a, b, c, ldc, accumulate);
+      return micro_16xn<3>(kc, a, b, c, ldc, accumulate, bias, relu);
     case 2:
-      return micro_16xn<2>(kc, a, b, c, ldc, accumulate);
+      return micro_16xn<2>(kc, a, b, c, ldc, accumulate, bias, relu);
     default:
-      return micro_16xn<1>(kc, a, b, c, ldc, accumulate);
+      return micro_16xn<1>(kc, a, b, c, ldc, accumulate, bias, relu);
   }
 }
 
 __attribute__((target("avx2,fma"))) void run_avx2(Index m, Index k, const float* packed, Index n,
                                                   const float* b, Index ldb, float* c, Index ldc,
-                                                  bool accumulate) noexcept {
+                                                  bool accumulate, const float* bias,
+                                                  bool relu) noexcept {
   const Index mp = (m + kMr - 1) / kMr * kMr;
   alignas(32) float edge[kMr * kNr];
+  alignas(32) float edge_bias[kMr];
   for (Index k0 = 0; k0 < k; k0 += kKc) {
     const Index kb = std::min(kKc, k - k0);
     const bool acc = accumulate || k0 > 0;
+    const bool last = k0 + kb >= k;  // the epilogue goes with the last depth block
+    const bool ep_relu = last && relu;
     for (Index m0 = 0; m0 < mp; m0 += kMc) {
       const Index m1 = std::min(mp, m0 + kMc);
       for (Index j0 = 0; j0 < n; j0 += kNr) {
@@ -96,16 +115,20 @@ __attribute__((target("avx2,fma"))) void run_avx2(Index m, Index k, const float*
           const float* a = packed + p * k + k0 * kMr;
           float* ct = c + j0 * ldc + p;
           const Index rows = std::min(kMr, m - p);
+          const float* ep_bias = last && bias ? bias + p : nullptr;
           if (rows == kMr) {
-            micro(nb, kb, a, cols, ct, ldc, acc);
+            micro(nb, kb, a, cols, ct, ldc, acc, ep_bias, ep_relu);
             continue;
           }
           // The last rows when m is not a multiple of 16: the whole tile into `edge` (A's
-          // padding rows are zero), then its valid rows.
-          micro(nb, kb, a, cols, edge, kMr, false);
+          // padding rows are zero), then its valid rows, with the epilogue.
+          micro(nb, kb, a, cols, edge, kMr, false, nullptr, false);
+          for (Index i = 0; i < kMr; ++i) edge_bias[i] = ep_bias && i < rows ? ep_bias[i] : 0.0f;
           for (Index j = 0; j < nb; ++j)
-            for (Index i = 0; i < rows; ++i)
-              ct[j * ldc + i] = (acc ? ct[j * ldc + i] : 0.0f) + edge[j * kMr + i];
+            for (Index i = 0; i < rows; ++i) {
+              const float v = (acc ? ct[j * ldc + i] : 0.0f) + edge[j * kMr + i] + edge_bias[i];
+              ct[j * ldc + i] = ep_relu ? std::max(v, 0.0f) : v;
+            }
         }
       }
     }
@@ -146,12 +169,12 @@ PackedGemm::PackedGemm(const float* a, Index lda, Index m, Index k, Index max_n,
 
 PackedGemm::~PackedGemm() = default;
 
-void PackedGemm::run(Index n, const float* b, Index ldb, float* c, Index ldc,
-                     bool accumulate) noexcept {
+void PackedGemm::run(Index n, const float* b, Index ldb, float* c, Index ldc, bool accumulate,
+                     const float* bias, bool relu) noexcept {
   if (n <= 0) return;
 #ifdef ECHOSIGHT_PACKED_GEMM_X86
   if (avx2_) {
-    run_avx2(m_, k_, packed_.data() + offset_, n, b, ldb, c, ldc, accumulate);
+    run_avx2(m_, k_, packed_.data() + offset_, n, b, ldb, c, ldc, accumulate, bias, relu);
     return;
   }
 #endif
@@ -162,6 +185,12 @@ void PackedGemm::run(Index n, const float* b, Index ldb, float* c, Index ldc,
       for (Index j = 0; j < n; ++j) std::fill_n(c + j * ldc, m_, 0.0f);
   }
   eigen_->run(m_, n, k_, packed_.data(), m_, b, ldb, c, ldc);
+  if (!bias && !relu) return;
+  for (Index j = 0; j < n; ++j) {
+    Eigen::Map<Eigen::VectorXf> col(c + j * ldc, m_);
+    if (bias) col += Eigen::Map<const Eigen::VectorXf>(bias, m_);
+    if (relu) col = col.cwiseMax(0.0f);
+  }
 }
 
 }  // namespace echosight

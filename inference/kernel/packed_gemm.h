@@ -26,9 +26,11 @@ class PackedGemm {
              Isa isa = Isa::kBest);
   ~PackedGemm();
 
-  // C (m x n) = A B, or C += A B when accumulate; n <= max_n.
+  // C (m x n) = A B, or C += A B when accumulate; n <= max_n. With an epilogue, each column
+  // then gets + bias (m values, when bias is not null) and max(0, .) (when relu), as the tile is
+  // stored: a layer's bias and activation without two more passes over its output.
   void run(Eigen::Index n, const float* b, Eigen::Index ldb, float* c, Eigen::Index ldc,
-           bool accumulate) noexcept;
+           bool accumulate, const float* bias = nullptr, bool relu = false) noexcept;
 
   bool uses_avx2() const noexcept { return avx2_; }
   Eigen::Index rows() const noexcept { return m_; }

@@ -6,29 +6,6 @@
 
 namespace echosight::seg {
 
-// Eigen's blocked GEMM driven directly with packing buffers allocated once: the public
-// `noalias() = A * B` builds its blocking per product and takes the packing buffers from the
-// heap when they exceed EIGEN_STACK_ALLOCATION_LIMIT.
-struct PointNetKernel::Gemm {
-  using Kernel =
-      Eigen::internal::general_matrix_matrix_product<Eigen::Index, float, Eigen::ColMajor, false,
-                                                     float, Eigen::ColMajor, false, Eigen::ColMajor,
-                                                     1>;
-  using Blocking =
-      Eigen::internal::gemm_blocking_space<Eigen::ColMajor, float, float, Eigen::Dynamic,
-                                           Eigen::Dynamic, Eigen::Dynamic, 1, false>;
-  Blocking blocking;
-  Gemm(Eigen::Index rows, Eigen::Index cols, Eigen::Index depth)
-      : blocking(rows, cols, depth, 1, true) {
-    blocking.allocateAll();
-  }
-  // res (rows x cols, leading dim rows) += lhs (rows x depth) * rhs (depth x cols).
-  void run(Eigen::Index rows, Eigen::Index cols, Eigen::Index depth, const float* lhs,
-           const float* rhs, float* res) noexcept {
-    Kernel::run(rows, cols, depth, lhs, rows, rhs, depth, res, 1, rows, 1.0f, blocking, nullptr);
-  }
-};
-
 namespace {
 int max_width(const PointNetSpec& s) {
   int m = 3;
@@ -46,13 +23,13 @@ PointNetKernel::PointNetKernel(const PointNetSpec& spec) : spec_(spec) {
   fc_a_.setZero(w);
   fc_b_.setZero(w);
   head0_global_part_.setZero(spec.head.front());
-  mlp1_first_.setZero(spec.mlp1.front(), 3);
-  gemm_ = std::make_unique<Gemm>(w, kChunk, w);
+  xyz_t_.setZero(3, kPoints);
 }
 
 PointNetKernel::~PointNetKernel() = default;
 
-std::unique_ptr<PointNetKernel> PointNetKernel::load(const WeightFile& wf, std::string* error) {
+std::unique_ptr<PointNetKernel> PointNetKernel::load(const WeightFile& wf, std::string* error,
+                                                     PackedGemm::Isa isa) {
   const std::optional<PointNetSpec> spec = PointNetSpec::parse(wf.architecture, error);
   if (!spec) return nullptr;
   std::unique_ptr<PointNetKernel> k(new PointNetKernel(*spec));
@@ -81,6 +58,8 @@ std::unique_ptr<PointNetKernel> PointNetKernel::load(const WeightFile& wf, std::
         l.b[r] = s * (l.b[r] - m->data[ri]) + be->data[ri];
       }
     }
+    l.gemm =
+        std::make_unique<PackedGemm>(l.w.data(), l.w.rows(), l.w.rows(), l.w.cols(), kChunk, isa);
     const std::string& n = d.name;
     if (n.rfind("tnet.conv", 0) == 0)
       k->tnet_conv_.push_back(std::move(l));
@@ -96,19 +75,19 @@ std::unique_ptr<PointNetKernel> PointNetKernel::load(const WeightFile& wf, std::
       k->head_.push_back(std::move(l));
   }
   const int lw = spec->local_width(), gw = spec->global_width();
-  k->head0_local_ = k->head_.front().w.leftCols(lw);
-  k->head0_global_ = k->head_.front().w.rightCols(gw);
+  const Eigen::MatrixXf& h0 = k->head_.front().w;  // column-major: the right columns follow
+  k->head0_local_gemm_ =
+      std::make_unique<PackedGemm>(h0.data(), h0.rows(), h0.rows(), lw, kChunk, isa);
+  k->head0_global_gemm_ =
+      std::make_unique<PackedGemm>(h0.data() + h0.rows() * lw, h0.rows(), h0.rows(), gw, 1, isa);
   k->head0_bias_ = k->head_.front().b;
+  k->head_.front().gemm.reset();  // head.0 runs as its two parts
   return k;
 }
 
-void PointNetKernel::dense(const Eigen::MatrixXf& w, const float* bias, bool relu, const float* in,
-                           float* out, int cols) noexcept {
-  const Eigen::Index rows = w.rows();
-  Eigen::Map<Eigen::MatrixXf> o(out, rows, cols);
-  o.colwise() = Eigen::Map<const Eigen::VectorXf>(bias, rows);
-  gemm_->run(rows, cols, w.cols(), w.data(), in, out);
-  if (relu) o = o.cwiseMax(0.0f);
+void PointNetKernel::dense(PackedGemm& g, const float* bias, bool relu, const float* in, float* out,
+                           int cols) noexcept {
+  g.run(cols, in, g.depth(), out, g.rows(), /*accumulate=*/false, bias, relu);
 }
 
 void PointNetKernel::run(const float* xyz, float* logits) noexcept {
@@ -122,7 +101,7 @@ void PointNetKernel::run(const float* xyz, float* logits) noexcept {
   for (int c0 = 0; c0 < kPoints; c0 += kChunk) {
     const float* in = xyz + 3 * c0;
     for (const Layer& l : tnet_conv_) {
-      dense(l.w, l.b.data(), true, in, a, kChunk);
+      dense(*l.gemm, l.b.data(), true, in, a, kChunk);
       in = a;
       std::swap(a, b);
     }
@@ -133,30 +112,30 @@ void PointNetKernel::run(const float* xyz, float* logits) noexcept {
   float* fa = fc_a_.data();
   float* fb = fc_b_.data();
   for (const Layer& l : tnet_fc_) {
-    dense(l.w, l.b.data(), true, v, fa, 1);
+    dense(*l.gemm, l.b.data(), true, v, fa, 1);
     v = fa;
     std::swap(fa, fb);
   }
-  dense(tnet_out_.w, tnet_out_.b.data(), false, v, fa, 1);
+  dense(*tnet_out_.gemm, tnet_out_.b.data(), false, v, fa, 1);
   // Torch's reshape of the 9-vector is row-major: T(i, j) = t[3i + j]; points are row vectors
   // multiplied on the right (x' = x T), i.e. columns p' = T^T p.
   Eigen::Matrix3f t = Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>>(fa);
   t += Eigen::Matrix3f::Identity();
-  mlp1_first_.noalias() = mlp1_.front().w * t.transpose();
+  xyz_t_.noalias() = t.transpose() * Eigen::Map<const Eigen::Matrix3Xf>(xyz, 3, kPoints);
 
   // mlp1 (local features kept for the head), mlp2 and the global max-pool.
   const int gw = spec_.global_width(), lw = spec_.local_width();
   pool_.head(gw).setConstant(kLowest);
   for (int c0 = 0; c0 < kPoints; c0 += kChunk) {
-    const float* in = xyz + 3 * c0;
+    const float* in = xyz_t_.data() + 3 * c0;
     for (std::size_t i = 0; i < mlp1_.size(); ++i) {
       float* out = (i + 1 == mlp1_.size()) ? local_.data() + static_cast<Eigen::Index>(lw) * c0 : a;
-      dense(i == 0 ? mlp1_first_ : mlp1_[i].w, mlp1_[i].b.data(), true, in, out, kChunk);
+      dense(*mlp1_[i].gemm, mlp1_[i].b.data(), true, in, out, kChunk);
       in = out;
       if (out == a) std::swap(a, b);
     }
     for (const Layer& l : mlp2_) {
-      dense(l.w, l.b.data(), true, in, a, kChunk);
+      dense(*l.gemm, l.b.data(), true, in, a, kChunk);
       in = a;
       std::swap(a, b);
     }
@@ -165,18 +144,17 @@ void PointNetKernel::run(const float* xyz, float* logits) noexcept {
   }
 
   // Head: the global part of the first layer once per cloud, then per point.
-  head0_global_part_ = head0_bias_;
-  gemm_->run(head0_global_.rows(), 1, gw, head0_global_.data(), pool_.data(),
-             head0_global_part_.data());
+  head0_global_gemm_->run(1, pool_.data(), gw, head0_global_part_.data(), head0_global_part_.size(),
+                          /*accumulate=*/false, head0_bias_.data());
   for (int c0 = 0; c0 < kPoints; c0 += kChunk) {
     const float* in = local_.data() + static_cast<Eigen::Index>(lw) * c0;
-    dense(head0_local_, head0_global_part_.data(), true, in, a, kChunk);
+    dense(*head0_local_gemm_, head0_global_part_.data(), true, in, a, kChunk);
     in = a;
     std::swap(a, b);
     for (std::size_t i = 1; i < head_.size(); ++i) {
       float* out =
           (i + 1 == head_.size()) ? logits + static_cast<std::ptrdiff_t>(spec_.classes) * c0 : a;
-      dense(head_[i].w, head_[i].b.data(), head_[i].relu, in, out, kChunk);
+      dense(*head_[i].gemm, head_[i].b.data(), head_[i].relu, in, out, kChunk);
       in = out;
       if (out == a) std::swap(a, b);
     }

@@ -3,20 +3,23 @@
 // logits out, on Eigen with weights folded at load time:
 //  - batch norm folded into each layer's weight and bias (W' = diag(s) W, b' = s (b - mean) + beta,
 //    s = gamma / sqrt(var + eps));
-//  - the input T-Net's 3x3 matrix folded into the first mlp1 layer (W1 T^T: one 64x3 product per
-//    cloud instead of transforming every point);
+//  - the input T-Net's 3x3 matrix applied to the points (p' = T^T p, as libtorch's x T) before
+//    the first mlp1 layer, whose weights stay packed;
 //  - the first head layer split into its local and global columns: the global part (W_g g + b)
 //    is computed once per cloud, not once per point;
 //  - points processed in chunks of kChunk so each chunk's activations stay in cache, with the
 //    max-pools reduced as chunks go.
-// Contract: construct/load on any thread (allocates everything: folded weights, activation
-// buffers, the GEMM packing buffers); run() on one thread at a time, noexcept, no heap
-// allocation, no locks. Single-threaded (EIGEN_DONT_PARALLELIZE): the worker owns its core.
+//  - every layer's folded weights packed once for PackedGemm (kernel/packed_gemm.h): its AVX2 +
+//    FMA micro-kernel where the CPU has them (checked at run time), Eigen's GEMM otherwise.
+// Contract: construct/load on any thread (allocates everything: folded and packed weights,
+// activation buffers, the GEMM packing buffers); run() on one thread at a time, noexcept, no
+// heap allocation, no locks. Single-threaded (EIGEN_DONT_PARALLELIZE): the worker owns its core.
 #include <Eigen/Core>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "kernel/packed_gemm.h"
 #include "pointnet_spec.h"
 #include "weights_file.h"
 
@@ -28,8 +31,10 @@ class PointNetKernel {
   static constexpr int kChunk = 128;
 
   // The kernel for a weight file (its architecture string gives the spec; every tensor must be
-  // present with the spec's shape), or nullptr and *error.
-  static std::unique_ptr<PointNetKernel> load(const WeightFile& weights, std::string* error);
+  // present with the spec's shape), or nullptr and *error. isa: kPortable forces Eigen's GEMM
+  // (tests compare both paths).
+  static std::unique_ptr<PointNetKernel> load(const WeightFile& weights, std::string* error,
+                                              PackedGemm::Isa isa = PackedGemm::Isa::kBest);
   ~PointNetKernel();
 
   // xyz: kPoints x 3 (interleaved, normalised as dataset/scene.h normalise_cloud);
@@ -39,30 +44,33 @@ class PointNetKernel {
   void labels(const float* logits, std::uint8_t* out) const noexcept;
 
   const PointNetSpec& spec() const noexcept { return spec_; }
+  // The layers run on the AVX2 + FMA micro-kernel.
+  bool uses_avx2() const noexcept { return head0_local_gemm_ && head0_local_gemm_->uses_avx2(); }
 
  private:
   struct Layer {
     Eigen::MatrixXf w;  // out x in, batch norm folded
     Eigen::VectorXf b;
     bool relu = true;
+    std::unique_ptr<PackedGemm> gemm;  // w, packed
   };
-  struct Gemm;
   explicit PointNetKernel(const PointNetSpec& spec);
-  // out (rows x cols, contiguous) = relu?(w * in + b) with in (w.cols() x cols, contiguous).
-  void dense(const Eigen::MatrixXf& w, const float* bias, bool relu, const float* in, float* out,
-             int cols) noexcept;
+  // out (g.rows() x cols, contiguous) = relu?(W in + bias) with in (g.depth() x cols,
+  // contiguous), W the weights g was packed from.
+  static void dense(PackedGemm& g, const float* bias, bool relu, const float* in, float* out,
+                    int cols) noexcept;
 
   PointNetSpec spec_;
   std::vector<Layer> tnet_conv_, tnet_fc_, mlp1_, mlp2_, head_;
   Layer tnet_out_;
-  Eigen::MatrixXf head0_local_, head0_global_;  // head.0 columns for the local / global parts
+  // head.0's columns for the local and for the global part, packed.
+  std::unique_ptr<PackedGemm> head0_local_gemm_, head0_global_gemm_;
   Eigen::VectorXf head0_bias_;
   // Per-call state, sized once.
-  Eigen::MatrixXf mlp1_first_;  // mlp1.0 weight times T^T
-  Eigen::MatrixXf local_;       // local features, local_width x kPoints
+  Eigen::MatrixXf xyz_t_;  // the points times the T-Net's matrix, 3 x kPoints
+  Eigen::MatrixXf local_;  // local features, local_width x kPoints
   Eigen::VectorXf pool_, fc_a_, fc_b_, head0_global_part_;
   std::vector<float> buf_a_, buf_b_;
-  std::unique_ptr<Gemm> gemm_;
 };
 
 }  // namespace echosight::seg

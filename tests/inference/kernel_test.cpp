@@ -103,25 +103,17 @@ std::vector<double> reference(const WeightFile& w, const PointNetSpec& spec, con
       logits[std::size_t(p * spec.classes + c)] = h[std::size_t(c)][std::size_t(p)];
   return logits;
 }
-}  // namespace
 
-TEST(PointNetKernel, FoldedKernelMatchesUnfoldedReference) {
-  PointNetSpec spec = PointNetSpec::cpu(kSegClassCount);
-  spec.tnet_conv = {16, 32, 64};  // small widths keep the double reference quick
-  spec.tnet_fc = {32, 16};
-  spec.mlp2 = {32, 48, 96};
-  spec.head = {64, 32, 16};
-  const WeightFile w = random_weights(spec, 4);
-  std::string error;
-  auto k = PointNetKernel::load(w, &error);
-  ASSERT_TRUE(k) << error;
+// The kernel's logits over three random clouds agree with the unfolded double reference.
+void expect_matches_reference(PointNetKernel& kernel, const WeightFile& w,
+                              const PointNetSpec& spec) {
   std::mt19937 g(5);
   std::normal_distribution<float> nd(0, 0.5f);
   std::vector<float> logits(PointNetKernel::kPoints * std::size_t(spec.classes));
   for (int cloud = 0; cloud < 3; ++cloud) {
     std::vector<float> xyz(3 * PointNetKernel::kPoints);
     for (auto& v : xyz) v = nd(g);
-    k->run(xyz.data(), logits.data());
+    kernel.run(xyz.data(), logits.data());
     const std::vector<double> ref = reference(w, spec, xyz.data());
     double worst = 0, scale = 0;
     for (std::size_t i = 0; i < ref.size(); ++i) {
@@ -131,7 +123,28 @@ TEST(PointNetKernel, FoldedKernelMatchesUnfoldedReference) {
     EXPECT_LE(worst, 1e-4 * std::max(1.0, scale)) << "cloud " << cloud;
     EXPECT_GT(scale, 0.1) << "logits should not be trivially zero";
     std::vector<std::uint8_t> lab(PointNetKernel::kPoints);
-    k->labels(logits.data(), lab.data());
+    kernel.labels(logits.data(), lab.data());
     EXPECT_LT(lab[0], spec.classes);
+  }
+}
+}  // namespace
+
+TEST(PointNetKernel, FoldedKernelMatchesUnfoldedReference) {
+  PointNetSpec spec = PointNetSpec::cpu(kSegClassCount);
+  spec.tnet_conv = {16, 32, 64};  // small widths keep the double reference quick
+  spec.tnet_fc = {32, 16};
+  spec.mlp2 = {32, 48, 96};
+  spec.head = {64, 32, 16};
+  const WeightFile w = random_weights(spec, 4);
+  // Both GEMM paths: the AVX2 + FMA micro-kernel (where the CPU has it) and Eigen's.
+  for (const echosight::PackedGemm::Isa isa :
+       {echosight::PackedGemm::Isa::kBest, echosight::PackedGemm::Isa::kPortable}) {
+    SCOPED_TRACE(isa == echosight::PackedGemm::Isa::kBest ? "best GEMM" : "portable GEMM");
+    std::string error;
+    auto k = PointNetKernel::load(w, &error, isa);
+    ASSERT_TRUE(k) << error;
+    EXPECT_EQ(k->uses_avx2(), isa == echosight::PackedGemm::Isa::kBest &&
+                                  echosight::PackedGemm::cpu_has_avx2_fma());
+    expect_matches_reference(*k, w, spec);
   }
 }
