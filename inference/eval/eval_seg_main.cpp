@@ -1,5 +1,6 @@
-// echosight-eval-seg: evaluates a weight file with the Eigen kernel on a dataset's test split;
-// writes OUT/metrics.json, OUT/clouds.png and OUT/COMMAND.txt.
+// echosight-eval-seg: evaluates a weight file with the Eigen kernel on a dataset's test split
+// (OUT/metrics.json, OUT/clouds.png, OUT/COMMAND.txt), or with --scan on the voxels of a
+// simulated echosightd run labelled from the simulator's truth (OUT/metrics.json, COMMAND.txt).
 #include <CLI/CLI.hpp>
 #include <filesystem>
 #include <fstream>
@@ -7,6 +8,7 @@
 
 #include "dataset/dataset_generator.h"
 #include "dataset/scene.h"
+#include "eval/scan_eval.h"
 #include "eval/seg_eval.h"
 
 int main(int argc, char** argv) {
@@ -14,7 +16,9 @@ int main(int argc, char** argv) {
   CLI::App app{
       "Evaluates PointNet segmentation weights (the Eigen kernel) on DATA/test.esseg: "
       "OUT/metrics.json (per-class accuracy and IoU, class mean, overall, mIoU, test-set "
-      "size) and OUT/clouds.png (truth | prediction of a few clouds)."};
+      "size) and OUT/clouds.png (truth | prediction of a few clouds). With --scan DIR: the "
+      "voxels of a simulated echosightd run (DIR/cloud.ply), labelled from DIR/truth_surface.ply "
+      "and segmented as the worker does: OUT/metrics.json."};
   std::string weights, out, data, variants = "partial";
   std::size_t pictures = 4;
   app.add_option("--weights", weights, "weight file (.esw)")->required()->check(CLI::ExistingFile);
@@ -34,7 +38,54 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"all", "complete", "partial"}))
       ->capture_default_str();
   app.add_option("--pictures", pictures, "clouds drawn in clouds.png")->capture_default_str();
+  ScanEvalOptions scan;
+  std::vector<double> roi;
+  auto* scan_opt =
+      app.add_option("--scan", scan.scan_dir,
+                     "echosightd --out folder of a simulated run (cloud.ply, truth_surface.ply): "
+                     "score its voxels instead of a dataset")
+          ->check(CLI::ExistingDirectory);
+  app.add_option("--truth-radius", scan.truth_radius_m,
+                 "with --scan: a voxel takes the part label of the nearest truth sample within "
+                 "this (metres), else 'none'")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--roi", roi,
+                 "with --scan: region of interest xmin ymin zmin xmax ymax zmax (metres, base "
+                 "frame); default the whole cloud")
+      ->expected(6);
+  scan_opt->excludes(app.get_option("--data"));
   CLI11_PARSE(app, argc, argv);
+  if (!scan.scan_dir.empty()) {
+    for (std::size_t a = 0; a < 3 && roi.size() == 6; ++a) {
+      scan.roi_min_m[a] = roi[a];
+      scan.roi_max_m[a] = roi[a + 3];
+    }
+    const ScanEvaluation r = evaluate_scan(weights, scan);
+    std::string error = r.seg.error;
+    if (error.empty()) {
+      std::filesystem::create_directories(out);
+      error = write_metrics_json(
+          out + "/metrics.json", weights, r.seg,
+          "\"source\": \"scan\", \"scan\": {\"dir\": \"" + scan.scan_dir +
+              "\", \"cloud_voxels\": " + std::to_string(r.cloud_voxels) +
+              ", \"region_voxels\": " + std::to_string(r.region_voxels) +
+              ", \"truth_samples\": " + std::to_string(r.truth_samples) +
+              ", \"truth_radius_m\": " + std::to_string(scan.truth_radius_m) +
+              ", \"beyond_truth_radius\": " + std::to_string(r.beyond_truth_radius) + "}");
+    }
+    if (!error.empty()) {
+      std::cerr << "echosight-eval-seg: " << error << "\n";
+      return 1;
+    }
+    std::ofstream cmd(out + "/COMMAND.txt");
+    for (int i = 0; i < argc; ++i) cmd << (i ? " " : "") << argv[i];
+    cmd << "\n";
+    std::cout << r.region_voxels << " voxels of " << scan.scan_dir << ": class mean "
+              << r.seg.confusion.class_mean() << ", overall " << r.seg.confusion.overall()
+              << ", mIoU " << r.seg.confusion.mean_iou() << "\n";
+    return 0;
+  }
   if (data.empty()) {
     DatasetOptions o;
     o.out_dir = data = out + "/data";

@@ -46,13 +46,15 @@ SegEvaluation evaluate_weights(const std::string& weights_path,
 }
 
 std::string write_metrics_json(const std::string& path, const std::string& weights,
-                               const SegEvaluation& e) {
+                               const SegEvaluation& e, const std::string& extra) {
   std::ofstream o(path);
   if (!o) return path + ": cannot create";
   const auto num = [](double v) { return v < 0 ? std::string("null") : std::to_string(v); };
   o << "{\n  \"schema\": \"echosight.seg_metrics/1\",\n  \"weights\": \"" << weights
     << "\",\n  \"test_clouds\": " << e.clouds << ",\n  \"test_points\": " << e.confusion.total()
-    << ",\n  \"classes\": {\n";
+    << ",\n";
+  if (!extra.empty()) o << "  " << extra << ",\n";
+  o << "  \"classes\": {\n";
   for (int c = 0; c < e.confusion.classes(); ++c)
     o << "    \"" << seg_class_name(c)
       << "\": {\"accuracy\": " << num(e.confusion.class_accuracy(c))

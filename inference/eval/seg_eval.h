@@ -23,9 +23,10 @@ SegEvaluation evaluate_weights(const std::string& weights_path,
 
 // metrics.json: {"schema", "weights", "test_clouds", "test_points", "classes": {name:
 // {"accuracy", "iou", "points"}}, "class_mean_accuracy", "overall_accuracy", "miou"}; absent
-// classes have null accuracy / IoU.
+// classes have null accuracy / IoU. extra: more members, written as given after "test_points"
+// (e.g. "\"source\": \"scan\", ..."), for evaluations of another source.
 std::string write_metrics_json(const std::string& path, const std::string& weights,
-                               const SegEvaluation& e);
+                               const SegEvaluation& e, const std::string& extra = "");
 
 // A PNG of up to `count` clouds, each as truth (left) and prediction (right), oblique view,
 // coloured by class, with a legend.

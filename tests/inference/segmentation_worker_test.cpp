@@ -83,12 +83,12 @@ void one_cycle(SegmentationWorker& w, VoxelSnapshotExchange& x, const VoxelHash&
 
 // What a worker runs against in these tests: fill()'s patch in a hash, its snapshot exchange,
 // an idle upstream stage and a recording sink.
-struct Rig {
+struct WorkerRig {
   VoxelHash h{1 << 16, 0.001, 0.75};
   VoxelSnapshotExchange x{h.max_voxels()};
   Upstream up;
   RecordingSink sink;
-  Rig() { fill(&h); }
+  WorkerRig() { fill(&h); }
   std::unique_ptr<SegmentationWorker> worker(
       const SegmentationWorkerParams& p, std::unique_ptr<completion::ObjectCompleter> c = nullptr) {
     return std::make_unique<SegmentationWorker>(p, kernel(), &x, &up, &h, &sink, std::move(c));
@@ -99,7 +99,7 @@ struct Rig {
 }  // namespace
 
 TEST(SegmentationWorker, CycleLabelsEveryRegionPointAndCutsOutTheObject) {
-  Rig r;
+  WorkerRig r;
   SegmentationWorkerParams p;
   p.budget_s = 60;  // no miss even on a loaded machine
   auto w = r.worker(p);
@@ -135,7 +135,7 @@ TEST(SegmentationWorker, CycleLabelsEveryRegionPointAndCutsOutTheObject) {
 }
 
 TEST(SegmentationWorker, BudgetMissIsCountedAndTheCycleSkipped) {
-  Rig r;
+  WorkerRig r;
   SegmentationWorkerParams p;
   p.budget_s = 1e-9;  // no cycle fits
   p.cycle_period_s = 1e-6;
@@ -150,7 +150,7 @@ TEST(SegmentationWorker, BudgetMissIsCountedAndTheCycleSkipped) {
 }
 
 TEST(SegmentationWorker, RegionOfInterestAndTooSmallRegions) {
-  Rig r;
+  WorkerRig r;
   SegmentationWorkerParams p;
   p.budget_s = 60;
   p.cycle_period_s = 1e-6;
@@ -173,7 +173,7 @@ TEST(SegmentationWorker, RegionOfInterestAndTooSmallRegions) {
 }
 
 TEST(SegmentationWorker, FinishesWithUpstreamAndLabelsTheFinalMap) {
-  Rig r;
+  WorkerRig r;
   SegmentationWorkerParams p;
   p.budget_s = 60;
   auto w = r.worker(p);
@@ -313,7 +313,7 @@ TEST(SegmentationWorkerDaemon, SighupAppliesANewBudget) {
 }
 
 TEST(SegmentationWorker, CompletesTheCutOutObjectWithinItsFrame) {
-  Rig r;
+  WorkerRig r;
   SegmentationWorkerParams p;
   p.budget_s = 60;
   p.completion_budget_s = 60;
@@ -354,7 +354,7 @@ TEST(SegmentationWorker, CompletesTheCutOutObjectWithinItsFrame) {
 TEST(SegmentationWorker, CompletionThatCannotFitIsSkippedAndSmallObjectsAreNotCompleted) {
   {
     // The expected time is over the completion budget: skipped, segmentation still published.
-    Rig r;
+    WorkerRig r;
     SegmentationWorkerParams p;
     p.budget_s = 60;
     p.completion_budget_s = 1e-9;
@@ -368,7 +368,7 @@ TEST(SegmentationWorker, CompletionThatCannotFitIsSkippedAndSmallObjectsAreNotCo
   }
   {
     // The next cycle is due before a completion could end: skipped.
-    Rig r;
+    WorkerRig r;
     SegmentationWorkerParams p;
     p.budget_s = 60;
     p.completion_budget_s = 60;
@@ -381,7 +381,7 @@ TEST(SegmentationWorker, CompletionThatCannotFitIsSkippedAndSmallObjectsAreNotCo
   }
   {
     // The object is smaller than completion_min_points: not attempted, not counted.
-    Rig r;
+    WorkerRig r;
     SegmentationWorkerParams p;
     p.budget_s = 60;
     p.completion_budget_s = 60;
