@@ -11,6 +11,23 @@
 #include "eval/scan_eval.h"
 #include "eval/seg_eval.h"
 
+namespace {
+// The end of either evaluation: the error (exit 1), or OUT/COMMAND.txt and the summary line.
+int finish(const std::string& error, const std::string& out, int argc, char** argv,
+           const std::string& what, const echosight::seg::ConfusionMatrix& m) {
+  if (!error.empty()) {
+    std::cerr << "echosight-eval-seg: " << error << "\n";
+    return 1;
+  }
+  std::ofstream cmd(out + "/COMMAND.txt");
+  for (int i = 0; i < argc; ++i) cmd << (i ? " " : "") << argv[i];
+  cmd << "\n";
+  std::cout << what << ": class mean " << m.class_mean() << ", overall " << m.overall() << ", mIoU "
+            << m.mean_iou() << "\n";
+  return 0;
+}
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace echosight::seg;
   CLI::App app{
@@ -74,17 +91,8 @@ int main(int argc, char** argv) {
               ", \"truth_radius_m\": " + std::to_string(scan.truth_radius_m) +
               ", \"beyond_truth_radius\": " + std::to_string(r.beyond_truth_radius) + "}");
     }
-    if (!error.empty()) {
-      std::cerr << "echosight-eval-seg: " << error << "\n";
-      return 1;
-    }
-    std::ofstream cmd(out + "/COMMAND.txt");
-    for (int i = 0; i < argc; ++i) cmd << (i ? " " : "") << argv[i];
-    cmd << "\n";
-    std::cout << r.region_voxels << " voxels of " << scan.scan_dir << ": class mean "
-              << r.seg.confusion.class_mean() << ", overall " << r.seg.confusion.overall()
-              << ", mIoU " << r.seg.confusion.mean_iou() << "\n";
-    return 0;
+    return finish(error, out, argc, argv,
+                  std::to_string(r.region_voxels) + " voxels of " + scan.scan_dir, r.seg.confusion);
   }
   if (data.empty()) {
     DatasetOptions o;
@@ -117,14 +125,5 @@ int main(int argc, char** argv) {
     error = write_metrics_json(out + "/metrics.json", weights, e);
   }
   if (error.empty()) error = write_cloud_png(out + "/clouds.png", te.samples, pred, pictures);
-  if (!error.empty()) {
-    std::cerr << "echosight-eval-seg: " << error << "\n";
-    return 1;
-  }
-  std::ofstream cmd(out + "/COMMAND.txt");
-  for (int i = 0; i < argc; ++i) cmd << (i ? " " : "") << argv[i];
-  cmd << "\n";
-  std::cout << e.clouds << " clouds: class mean " << e.confusion.class_mean() << ", overall "
-            << e.confusion.overall() << ", mIoU " << e.confusion.mean_iou() << "\n";
-  return 0;
+  return finish(error, out, argc, argv, std::to_string(e.clouds) + " clouds", e.confusion);
 }
