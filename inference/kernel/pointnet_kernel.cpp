@@ -39,8 +39,10 @@ std::unique_ptr<PointNetKernel> PointNetKernel::load(const WeightFile& wf, std::
     const WeightTensor* b = w ? expect_tensor(wf, d.name + ".bias", {o}, error) : nullptr;
     if (!b) return nullptr;
     Layer l;
-    l.w = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-        w->data.data(), o, i);
+    // Folded here, then packed: the kernel keeps only the packed copy.
+    Eigen::MatrixXf fw =
+        Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+            w->data.data(), o, i);
     l.b = Eigen::Map<const Eigen::VectorXf>(b->data.data(), o);
     l.relu = d.batch_norm_relu;
     if (d.batch_norm_relu) {
@@ -54,13 +56,25 @@ std::unique_ptr<PointNetKernel> PointNetKernel::load(const WeightFile& wf, std::
       for (std::int64_t r = 0; r < o; ++r) {
         const auto ri = static_cast<std::size_t>(r);
         const float s = g->data[ri] / std::sqrt(v->data[ri] + kBatchNormEps);
-        l.w.row(r) *= s;
+        fw.row(r) *= s;
         l.b[r] = s * (l.b[r] - m->data[ri]) + be->data[ri];
       }
     }
-    l.gemm =
-        std::make_unique<PackedGemm>(l.w.data(), l.w.rows(), l.w.rows(), l.w.cols(), kChunk, isa);
     const std::string& n = d.name;
+    const bool head0 = n.rfind("head.", 0) == 0 && k->head_.empty();
+    if (head0) {
+      // head.0 runs as two products: its local columns per point, its global columns (which
+      // follow them, column-major) once per cloud.
+      const int lw = spec->local_width(), gw = spec->global_width();
+      k->head0_local_gemm_ =
+          std::make_unique<PackedGemm>(fw.data(), fw.rows(), fw.rows(), lw, kChunk, isa);
+      k->head0_global_gemm_ = std::make_unique<PackedGemm>(fw.data() + fw.rows() * lw, fw.rows(),
+                                                           fw.rows(), gw, 1, isa);
+      k->head0_bias_ = l.b;
+    } else {
+      l.gemm =
+          std::make_unique<PackedGemm>(fw.data(), fw.rows(), fw.rows(), fw.cols(), kChunk, isa);
+    }
     if (n.rfind("tnet.conv", 0) == 0)
       k->tnet_conv_.push_back(std::move(l));
     else if (n.rfind("tnet.fc", 0) == 0)
@@ -74,14 +88,6 @@ std::unique_ptr<PointNetKernel> PointNetKernel::load(const WeightFile& wf, std::
     else
       k->head_.push_back(std::move(l));
   }
-  const int lw = spec->local_width(), gw = spec->global_width();
-  const Eigen::MatrixXf& h0 = k->head_.front().w;  // column-major: the right columns follow
-  k->head0_local_gemm_ =
-      std::make_unique<PackedGemm>(h0.data(), h0.rows(), h0.rows(), lw, kChunk, isa);
-  k->head0_global_gemm_ =
-      std::make_unique<PackedGemm>(h0.data() + h0.rows() * lw, h0.rows(), h0.rows(), gw, 1, isa);
-  k->head0_bias_ = k->head_.front().b;
-  k->head_.front().gemm.reset();  // head.0 runs as its two parts
   return k;
 }
 

@@ -49,10 +49,9 @@ class PointNetKernel {
 
  private:
   struct Layer {
-    Eigen::MatrixXf w;  // out x in, batch norm folded
-    Eigen::VectorXf b;
+    Eigen::VectorXf b;  // batch norm folded
     bool relu = true;
-    std::unique_ptr<PackedGemm> gemm;  // w, packed
+    std::unique_ptr<PackedGemm> gemm;  // the folded out x in weights, packed (null for head.0)
   };
   explicit PointNetKernel(const PointNetSpec& spec);
   // out (g.rows() x cols, contiguous) = relu?(W in + bias) with in (g.depth() x cols,
