@@ -65,7 +65,8 @@ std::vector<DenseLayer> PointNetSpec::layers() const {
 std::string PointNetSpec::architecture() const {
   return std::string(kTag) + " classes=" + std::to_string(classes) +
          " tnet_conv=" + join(tnet_conv) + " tnet_fc=" + join(tnet_fc) + " mlp1=" + join(mlp1) +
-         " mlp2=" + join(mlp2) + " head=" + join(head);
+         " mlp2=" + join(mlp2) + " head=" + join(head) +
+         (skip > 0 ? " skip=" + std::to_string(skip) : std::string());
 }
 
 std::optional<PointNetSpec> PointNetSpec::parse(const std::string& a, std::string* error) {
@@ -81,6 +82,14 @@ std::optional<PointNetSpec> PointNetSpec::parse(const std::string& a, std::strin
   for (std::string kv; ss >> kv;) {
     const auto eq = kv.find('=');
     const std::string k = kv.substr(0, eq), v = eq == std::string::npos ? "" : kv.substr(eq + 1);
+    if (k == "skip") {
+      const auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), s.skip);
+      if (ec != std::errc() || p != v.data() + v.size() || s.skip < 0) {
+        *error = "architecture key 'skip' has bad value '" + v + "'";
+        return std::nullopt;
+      }
+      continue;  // optional: not counted in `seen`
+    }
     std::vector<int> list;
     if (!parse_list(v, &list)) {
       *error = "architecture key '" + k + "' has bad value '" + v + "'";
@@ -107,6 +116,11 @@ std::optional<PointNetSpec> PointNetSpec::parse(const std::string& a, std::strin
   if (seen != 6) {
     *error =
         "architecture '" + a + "' lacks keys (needs classes, tnet_conv, tnet_fc, mlp1, mlp2, head)";
+    return std::nullopt;
+  }
+  if (s.skip >= static_cast<int>(s.mlp2.size())) {
+    *error = "architecture key 'skip' is " + std::to_string(s.skip) + ", not less than mlp2's " +
+             std::to_string(s.mlp2.size()) + " layers (the last one is the global feature)";
     return std::nullopt;
   }
   return s;

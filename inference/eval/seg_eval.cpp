@@ -62,7 +62,14 @@ std::string write_metrics_json(const std::string& path, const std::string& weigh
       << "}" << (c + 1 < e.confusion.classes() ? "," : "") << "\n";
   o << "  },\n  \"class_mean_accuracy\": " << e.confusion.class_mean()
     << ",\n  \"overall_accuracy\": " << e.confusion.overall()
-    << ",\n  \"miou\": " << e.confusion.mean_iou() << "\n}\n";
+    << ",\n  \"miou\": " << e.confusion.mean_iou()
+    << ",\n  \"confusion\": {\"rows\": \"truth\", \"columns\": \"predicted\", \"counts\": [";
+  for (int t = 0; t < e.confusion.classes(); ++t) {
+    o << (t ? ",\n    [" : "\n    [");
+    for (int p = 0; p < e.confusion.classes(); ++p) o << (p ? ", " : "") << e.confusion.at(t, p);
+    o << "]";
+  }
+  o << "]}\n}\n";
   return o ? "" : path + ": write failed";
 }
 

@@ -129,22 +129,28 @@ void PointNetKernel::run(const float* xyz, float* logits) noexcept {
   t += Eigen::Matrix3f::Identity();
   xyz_t_.noalias() = t.transpose() * Eigen::Map<const Eigen::Matrix3Xf>(xyz, 3, kPoints);
 
-  // mlp1 (local features kept for the head), mlp2 and the global max-pool.
+  // mlp1 and the first spec_.skip mlp2 layers write their rows of the local feature (kept for
+  // the head), the rest of mlp2 the scratch buffers; then the global max-pool.
   const int gw = spec_.global_width(), lw = spec_.local_width();
   pool_.head(gw).setConstant(kLowest);
   for (int c0 = 0; c0 < kPoints; c0 += kChunk) {
+    float* local = local_.data() + static_cast<Eigen::Index>(lw) * c0;
     const float* in = xyz_t_.data() + 3 * c0;
-    for (std::size_t i = 0; i < mlp1_.size(); ++i) {
-      float* out = (i + 1 == mlp1_.size()) ? local_.data() + static_cast<Eigen::Index>(lw) * c0 : a;
-      dense(*mlp1_[i].gemm, mlp1_[i].b.data(), true, in, out, kChunk);
+    Eigen::Index ld_in = 3;
+    int local_row = 0;
+    const auto step = [&](const Layer& l, bool keep) {
+      float* out = keep ? local + local_row : a;
+      const Eigen::Index ld_out = keep ? lw : l.gemm->rows();
+      l.gemm->run(kChunk, in, ld_in, out, ld_out, /*accumulate=*/false, l.b.data(), true);
       in = out;
-      if (out == a) std::swap(a, b);
-    }
-    for (const Layer& l : mlp2_) {
-      dense(*l.gemm, l.b.data(), true, in, a, kChunk);
-      in = a;
-      std::swap(a, b);
-    }
+      ld_in = ld_out;
+      if (keep)
+        local_row += static_cast<int>(l.gemm->rows());
+      else
+        std::swap(a, b);
+    };
+    for (std::size_t i = 0; i < mlp1_.size(); ++i) step(mlp1_[i], i + 1 == mlp1_.size());
+    for (std::size_t i = 0; i < mlp2_.size(); ++i) step(mlp2_[i], static_cast<int>(i) < spec_.skip);
     pool_.head(gw) = pool_.head(gw).cwiseMax(
         Eigen::Map<const Eigen::MatrixXf>(in, gw, kChunk).rowwise().maxCoeff());
   }

@@ -49,10 +49,14 @@ torch::Tensor PointNetSegImpl::forward(torch::Tensor x) {
   const torch::Tensor t = h.view({B, 3, 3}) + torch::eye(3, x.options()).unsqueeze(0);
   h = torch::bmm(x.transpose(1, 2), t).transpose(1, 2);
   for (; layers_[i].desc.name.rfind("mlp1.", 0) == 0; ++i) h = apply(layers_[i], h);
-  const torch::Tensor local = h;
-  for (; layers_[i].desc.name.rfind("mlp2.", 0) == 0; ++i) h = apply(layers_[i], h);
+  std::vector<torch::Tensor> parts{h};  // the local feature's pieces, then the global one
+  for (int m = 0; layers_[i].desc.name.rfind("mlp2.", 0) == 0; ++i, ++m) {
+    h = apply(layers_[i], h);
+    if (m < spec_.skip) parts.push_back(h);
+  }
   const torch::Tensor global = std::get<0>(h.max(2));
-  h = torch::cat({local, global.unsqueeze(2).expand({B, global.size(1), N})}, 1);
+  parts.push_back(global.unsqueeze(2).expand({B, global.size(1), N}));
+  h = torch::cat(parts, 1);
   for (; i < layers_.size(); ++i) h = apply(layers_[i], h);
   return h;
 }

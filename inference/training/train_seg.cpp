@@ -77,6 +77,31 @@ EvalStats evaluate(PointNetSeg& model, const std::vector<DatasetSample>& samples
   return e;
 }
 
+// Running statistics of every batch norm as the plain average over whole, unaugmented training
+// clouds (momentum none: cumulative), with the weights untouched.
+void recalibrate(PointNetSeg& model, const std::vector<DatasetSample>& samples, int batch) {
+  std::vector<torch::nn::BatchNorm1dImpl*> norms;
+  for (const auto& m : model->modules(/*include_self=*/false))
+    if (auto* bn = m->as<torch::nn::BatchNorm1d>()) norms.push_back(bn);
+  for (auto* bn : norms) {
+    bn->reset_running_stats();
+    bn->options.momentum(c10::nullopt);
+  }
+  model->train();
+  torch::NoGradGuard ng;
+  std::vector<std::size_t> idx(samples.size());
+  for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+  const auto B = static_cast<std::size_t>(batch);
+  // Batch norm in training mode needs two samples: a lone last sample is left out.
+  const std::size_t usable = idx.size() >= 2 && idx.size() % B == 1 ? idx.size() - 1 : idx.size();
+  for (std::size_t first = 0; first < usable; first += B) {
+    auto [x, y] = make_batch(samples, idx, first, std::min(B, usable - first));
+    model->forward(x);
+  }
+  for (auto* bn : norms) bn->options.momentum(0.1);
+  model->eval();
+}
+
 void progress_bar(int epoch, int epochs, std::size_t done, std::size_t total, double loss,
                   double acc) {
   const int w = 30, filled = static_cast<int>(w * done / std::max<std::size_t>(total, 1));
@@ -199,6 +224,29 @@ TrainResult train_segmentation(const std::vector<DatasetSample>& train,
         r.error = write_weight_file(r.best_weights, wf);
       }
       if (!r.error.empty()) return r;
+    }
+  }
+  if (opt.recalibrate_batch_norm) {
+    if (!r.best_weights.empty()) {
+      r.error = training::init_from_weight_file(r.best_weights, *model);
+      if (!r.error.empty()) return r;
+    }
+    recalibrate(model, train, opt.batch);
+    const EvalStats ev = evaluate(model, val, weights, C, opt.batch);
+    r.recalibrated = true;
+    EpochStats& st = r.recalibrated_stats;
+    st.val_loss = ev.loss;
+    st.val_accuracy = ev.cm.overall();
+    st.val_class_mean = ev.cm.class_mean();
+    st.val_miou = ev.cm.mean_iou();
+    if (opt.progress)
+      std::fprintf(stderr,
+                   "batch norm recalibrated on %zu whole training clouds | val loss %.4f acc %.3f "
+                   "class mean %.3f mIoU %.3f\n",
+                   train.size(), st.val_loss, st.val_accuracy, st.val_class_mean, st.val_miou);
+    if (!opt.out_dir.empty()) {
+      r.recalibrated_weights = opt.out_dir + "/recalibrated.esw";
+      r.error = write_weight_file(r.recalibrated_weights, model->export_weights());
     }
   }
   return r;

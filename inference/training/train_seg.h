@@ -37,6 +37,13 @@ struct TrainOptions {
   // A weight file of the same architecture to start from (empty: fresh weights from the seed):
   // a run continued from a checkpoint, with its own learning-rate schedule from epoch 1.
   std::string init_weights;
+  // After the epochs, re-estimate every batch norm's running mean and variance (a plain average
+  // over the training clouds, whole and unaugmented) on the best epoch's weights, or on
+  // init_weights when no epoch ran; the result is OUT/recalibrated.esw. Why: a run on
+  // train_points subsets leaves the statistics of those subsets (momentum 0.1, the last few
+  // batches weighing most), while the kernel runs whole clouds, whose max-pooled global
+  // feature is larger than a subset's.
+  bool recalibrate_batch_norm = false;
 };
 
 struct EpochStats {
@@ -52,6 +59,10 @@ struct TrainResult {
   bool stopped_by_time_limit = false;  // fewer than `epochs` epochs ran
   std::vector<double> class_weights;
   std::string best_weights;  // path of the best (validation class mean) weight file, if written
+  // With recalibrate_batch_norm: the recalibrated model's validation scores and its file.
+  bool recalibrated = false;
+  EpochStats recalibrated_stats;
+  std::string recalibrated_weights;
   std::string error;
 };
 

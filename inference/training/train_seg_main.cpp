@@ -51,6 +51,15 @@ int main(int argc, char** argv) {
                  "wall-clock budget: no epoch is started that would end after it (0: none)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  int skip = -1;
+  app.add_option("--skip", skip,
+                 "mlp2 layers whose outputs join mlp1's in the local feature (default: the "
+                 "preset's, 0; at most the preset's mlp2 layers - 1)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--recalibrate-bn", opt.recalibrate_batch_norm,
+               "after the epochs, re-estimate the batch norms' statistics on whole training "
+               "clouds (best epoch's weights, or --init's with --epochs 0); writes "
+               "OUT/recalibrated.esw");
   bool no_rotate = false;
   app.add_flag("--no-rotate", no_rotate, "no random turn about z (on-the-fly augmentation)");
   app.add_flag("--unbalanced", unbalanced, "unit class weights instead of balanced ones");
@@ -68,6 +77,14 @@ int main(int argc, char** argv) {
     }
   opt.spec = preset == "paper" ? PointNetSpec::paper(static_cast<int>(tr.header.class_count))
                                : PointNetSpec::cpu(static_cast<int>(tr.header.class_count));
+  if (skip >= 0) {
+    if (skip >= static_cast<int>(opt.spec.mlp2.size())) {
+      std::cerr << "echosight-train-seg: --skip " << skip << " is not less than the preset's "
+                << opt.spec.mlp2.size() << " mlp2 layers\n";
+      return 1;
+    }
+    opt.spec.skip = skip;
+  }
   const auto keep = [&](std::vector<DatasetSample>& v) {
     if (variants == "all") return;
     const bool complete = variants == "complete";
@@ -89,7 +106,12 @@ int main(int argc, char** argv) {
     std::cerr << "echosight-train-seg: " << r.error << "\n";
     return 1;
   }
-  std::cout << "best weights: " << r.best_weights << " (" << r.epochs.size() << " epochs"
-            << (r.stopped_by_time_limit ? ", stopped by --time-limit-min" : "") << ")\n";
+  if (!r.best_weights.empty())
+    std::cout << "best weights: " << r.best_weights << " (" << r.epochs.size() << " epochs"
+              << (r.stopped_by_time_limit ? ", stopped by --time-limit-min" : "") << ")\n";
+  if (r.recalibrated)
+    std::cout << "recalibrated weights: " << r.recalibrated_weights << " (validation class mean "
+              << r.recalibrated_stats.val_class_mean << ", overall "
+              << r.recalibrated_stats.val_accuracy << ")\n";
   return 0;
 }

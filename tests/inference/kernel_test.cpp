@@ -90,10 +90,12 @@ std::vector<double> reference(const WeightFile& w, const PointNetSpec& spec, con
         xt[std::size_t(c)][std::size_t(p)] += x[std::size_t(r)][std::size_t(p)] * T[r][c];
   h = xt;
   for (; layers[i].name.rfind("mlp1.", 0) == 0; ++i) h = layer(layers[i], h);
-  const Mat local = h;
-  for (; layers[i].name.rfind("mlp2.", 0) == 0; ++i) h = layer(layers[i], h);
+  Mat cat = h;  // the local feature: mlp1's output, then the first spec.skip mlp2 outputs
+  for (int m = 0; layers[i].name.rfind("mlp2.", 0) == 0; ++i, ++m) {
+    h = layer(layers[i], h);
+    if (m < spec.skip) cat.insert(cat.end(), h.begin(), h.end());
+  }
   const Mat g = pool(h);
-  Mat cat = local;
   for (const auto& row : g) cat.push_back(std::vector<double>(std::size_t(N), row[0]));
   h = cat;
   for (; i < layers.size(); ++i) h = layer(layers[i], h);
@@ -146,5 +148,30 @@ TEST(PointNetKernel, FoldedKernelMatchesUnfoldedReference) {
     EXPECT_EQ(k->uses_avx2(), isa == echosight::PackedGemm::Isa::kBest &&
                                   echosight::PackedGemm::cpu_has_avx2_fma());
     expect_matches_reference(*k, w, spec);
+  }
+}
+
+// With skip, mlp2's first outputs join the local feature (rows written into the local buffer with
+// its stride, then read back from it by the next layer).
+TEST(PointNetKernel, SkipLayersJoinTheLocalFeature) {
+  for (const int skip : {1, 2}) {
+    SCOPED_TRACE("skip " + std::to_string(skip));
+    PointNetSpec spec = PointNetSpec::cpu(kSegClassCount);
+    spec.tnet_conv = {16, 32, 64};
+    spec.tnet_fc = {32, 16};
+    spec.mlp1 = {24, 20};  // widths not multiples of the micro-kernel's 16 rows
+    spec.mlp2 = {28, 40, 96};
+    spec.head = {64, 32, 16};
+    spec.skip = skip;
+    EXPECT_EQ(spec.local_width(), skip == 1 ? 20 + 28 : 20 + 28 + 40);
+    const WeightFile w = random_weights(spec, 7);
+    for (const echosight::PackedGemm::Isa isa :
+         {echosight::PackedGemm::Isa::kBest, echosight::PackedGemm::Isa::kPortable}) {
+      std::string error;
+      auto k = PointNetKernel::load(w, &error, isa);
+      ASSERT_TRUE(k) << error;
+      EXPECT_EQ(k->spec().skip, skip);
+      expect_matches_reference(*k, w, spec);
+    }
   }
 }

@@ -102,3 +102,22 @@ TEST(PointNetSpec, ArchitectureStringRoundTrips) {
   EXPECT_FALSE(PointNetSpec::parse("pointnet_seg_v1 classes=8 mlp1=a", &error));
   EXPECT_TRUE(has(error, "mlp1"));
 }
+
+// skip is optional (files written before it had none) and written only when set; it must leave
+// mlp2's last layer as the global feature.
+TEST(PointNetSpec, SkipIsOptionalAndBounded) {
+  PointNetSpec s = PointNetSpec::cpu(8);
+  EXPECT_EQ(s.architecture().find("skip"), std::string::npos);
+  s.skip = 2;
+  std::string error;
+  auto p = PointNetSpec::parse(s.architecture(), &error);
+  ASSERT_TRUE(p) << error;
+  EXPECT_EQ(p->skip, 2);
+  EXPECT_EQ(p->local_width(), 32 + 32 + 64);
+  EXPECT_EQ(p->layers()[p->layers().size() - 4].in, 128 + 512);  // head.0: [local, global]
+  s.skip = 3;
+  EXPECT_FALSE(PointNetSpec::parse(s.architecture(), &error));
+  EXPECT_TRUE(has(error, "'skip' is 3")) << error;
+  EXPECT_FALSE(PointNetSpec::parse(PointNetSpec::cpu(8).architecture() + " skip=-1", &error));
+  EXPECT_TRUE(has(error, "'skip' has bad value '-1'")) << error;
+}

@@ -71,6 +71,14 @@ TEST(KernelParity, PaperWidthsMatchLibtorch) {
   EXPECT_LE(d, 1e-4);
 }
 
+TEST(KernelParity, CpuPresetWithSkipLayersMatchesLibtorch) {
+  PointNetSpec spec = PointNetSpec::cpu(kSegClassCount);
+  spec.skip = 2;
+  const double d = max_logit_difference(spec, 100);
+  std::printf("cpu preset, skip 2: max |logit difference| %.3g over 100 clouds\n", d);
+  EXPECT_LE(d, 1e-4);
+}
+
 TEST(TorchWeights, ExportImportRoundTrip) {
   torch::manual_seed(2);
   PointNetSeg a(PointNetSpec::cpu(kSegClassCount)), b(PointNetSpec::cpu(kSegClassCount));

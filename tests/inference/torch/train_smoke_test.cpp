@@ -161,3 +161,67 @@ TEST(TrainSmoke, InitResumesFromACheckpointAndRefusesABadOne) {
   EXPECT_TRUE(other.epochs.empty());
   fs::remove_all(dir);
 }
+
+// --recalibrate-bn: with the whole training set in one batch, the first layer's recalibrated
+// running mean and variance are exactly those of its outputs over every point of the unaugmented
+// training clouds (a linear layer of the points: W mean(x) + b and w^T cov(x) w, unbiased), and
+// they differ from the statistics training left.
+TEST(TrainSmoke, RecalibratedBatchNormIsTheTrainingCloudsStatistics) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("echosight_train_recal_" + std::to_string(::getpid()));
+  std::vector<DatasetSample> few, val;
+  ASSERT_EQ(smoke_data(dir, &few, &val), "");
+  TrainOptions o = smoke_options(3);
+  o.batch = static_cast<int>(few.size());
+  o.train_points = 256;
+  o.rotate = true;
+  o.jitter = 0.01;
+  o.recalibrate_batch_norm = true;
+  o.out_dir = (dir / "run").string();
+  const TrainResult r = train_segmentation(few, val, o);
+  ASSERT_EQ(r.error, "");
+  ASSERT_TRUE(r.recalibrated);
+  EXPECT_EQ(r.recalibrated_weights, o.out_dir + "/recalibrated.esw");
+  EXPECT_GE(r.recalibrated_stats.val_class_mean, 0.0);
+  EXPECT_LE(r.recalibrated_stats.val_accuracy, 1.0);
+  const WeightLoad rec = read_weight_file(r.recalibrated_weights);
+  const WeightLoad best = read_weight_file(r.best_weights);
+  ASSERT_EQ(rec.error, "");
+  ASSERT_EQ(best.error, "");
+  std::string error;
+  ASSERT_TRUE(PointNetKernel::load(rec.file, &error)) << error;
+
+  double mean[3] = {0, 0, 0}, cov[3][3] = {};
+  double n = 0;
+  for (const auto& s : few)
+    for (std::size_t p = 0; p < s.labels.size(); ++p, n += 1)
+      for (int a = 0; a < 3; ++a) mean[a] += s.xyz[3 * p + static_cast<std::size_t>(a)];
+  for (double& m : mean) m /= n;
+  for (const auto& s : few)
+    for (std::size_t p = 0; p < s.labels.size(); ++p)
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b)
+          cov[a][b] += (s.xyz[3 * p + static_cast<std::size_t>(a)] - mean[a]) *
+                       (s.xyz[3 * p + static_cast<std::size_t>(b)] - mean[b]);
+  const auto* w = rec.file.find("tnet.conv0.weight");
+  const auto* bias = rec.file.find("tnet.conv0.bias");
+  const auto* rm = rec.file.find("tnet.conv0.bn.running_mean");
+  const auto* rv = rec.file.find("tnet.conv0.bn.running_var");
+  const auto* trained_rm = best.file.find("tnet.conv0.bn.running_mean");
+  ASSERT_TRUE(w && bias && rm && rv && trained_rm);
+  double moved = 0;
+  for (std::size_t o = 0; o < rm->data.size(); ++o) {
+    const float* wr = w->data.data() + 3 * o;
+    double m = bias->data[o], v = 0;
+    for (int a = 0; a < 3; ++a) {
+      m += wr[a] * mean[a];
+      for (int b = 0; b < 3; ++b) v += wr[a] * wr[b] * cov[a][b];
+    }
+    v /= n - 1;
+    EXPECT_NEAR(rm->data[o], m, 1e-4) << "channel " << o;
+    EXPECT_NEAR(rv->data[o], v, 1e-3 * v + 1e-6) << "channel " << o;
+    moved = std::max(moved, std::fabs(double(rm->data[o]) - trained_rm->data[o]));
+  }
+  EXPECT_GT(moved, 1e-4) << "training's statistics should differ from the recalibrated ones";
+  fs::remove_all(dir);
+}
