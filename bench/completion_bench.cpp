@@ -22,6 +22,7 @@
 #include "completion/mvpcc_kernel.h"
 #include "completion/object_completer.h"
 #include "completion/projection.h"
+#include "torch_anchor.h"
 #include "training/mvpcc_torch.h"
 
 using namespace echosight;
@@ -132,7 +133,7 @@ void bench_kernel(const BenchArgs& args, Network& net, int reps) {
   const MultiView in = project_points(ViewRig(spec.size, spec.size), pts);
   std::vector<float> out(kernel->values_per_call());
 
-  torch::set_num_threads(1);
+  set_torch_threads(1);
   torch::NoGradGuard ng;
   const torch::Tensor x =
       torch::from_blob(const_cast<float*>(in.data.data()), {1, spec.views, spec.size, spec.size, 3})
@@ -239,6 +240,7 @@ void bench_cycle(const BenchArgs& args, Network& net, int reps) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  keep_torch_allocations_on_the_heap();
   BenchArgs args = parse_bench_args(&argc, argv);
   int reps = 20;
   std::string weights;
@@ -258,7 +260,7 @@ int main(int argc, char** argv) {
   }
   // Before any torch op: a pool started with more threads would keep them (and their spinning)
   // for the whole run.
-  torch::set_num_threads(1);
+  set_torch_threads(1);
   Network net = make_network(weights);
   bench_kernel(args, net, reps);
   bench_cycle(args, net, reps);

@@ -3,6 +3,8 @@
 // the system libblas.so.3, OpenBLAS here), and farthest point sampling of 1024 of 50 000 points
 // (bucketed against the plain O(n k) loop), and the segmentation worker's cycle. Median of
 // repeated runs, wall clock.
+#include <time.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -15,6 +17,7 @@
 #include "fps.h"
 #include "kernel/pointnet_kernel.h"
 #include "seg_classes.h"
+#include "torch_anchor.h"
 #include "training/pointnet_torch.h"
 #include "voxel/voxel_hash.h"
 #include "voxel/voxel_snapshot.h"
@@ -25,23 +28,39 @@ using namespace echosight::bench;
 using namespace echosight::seg;
 
 namespace {
+double clock_ms(clockid_t clock) {
+  timespec ts{};
+  clock_gettime(clock, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
+
+// Median over reps calls of f (after one warm-up) of the wall time, and in *process_cpu_ms (when
+// given) the median CPU time of the whole process per call: above the wall time when more than
+// one core worked on a call.
 template <typename F>
-double median_ms(int reps, F&& f) {
-  std::vector<double> t;
+double median_ms(int reps, F&& f, double* process_cpu_ms = nullptr) {
+  std::vector<double> t, cpu;
   f();  // warm-up
   for (int i = 0; i < reps; ++i) {
+    const double c0 = clock_ms(CLOCK_PROCESS_CPUTIME_ID);
     const auto a = std::chrono::steady_clock::now();
     f();
     t.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
+    cpu.push_back(clock_ms(CLOCK_PROCESS_CPUTIME_ID) - c0);
   }
   std::nth_element(t.begin(), t.begin() + static_cast<long>(t.size() / 2), t.end());
+  std::nth_element(cpu.begin(), cpu.begin() + static_cast<long>(cpu.size() / 2), cpu.end());
+  if (process_cpu_ms) *process_cpu_ms = cpu[cpu.size() / 2];
   return t[t.size() / 2];
 }
 
+// preset: "cpu" (shipped), "paper", or "cpu_skip0" (the cpu widths without skip layers, the
+// shipped architecture until 2026-12-18).
 void bench_network(const BenchArgs& args, const std::string& preset, int reps) {
-  const PointNetSpec spec =
+  PointNetSpec spec =
       preset == "paper" ? PointNetSpec::paper(kSegClassCount) : PointNetSpec::cpu(kSegClassCount);
+  if (preset == "cpu_skip0") spec.skip = 0;
   torch::manual_seed(1);
   PointNetSeg model(spec);
   model->eval();
@@ -54,7 +73,9 @@ void bench_network(const BenchArgs& args, const std::string& preset, int reps) {
   torch::Tensor pts = torch::randn({PointNetKernel::kPoints, 3});
   pts = pts / pts.norm(2, 1).max();
   std::vector<float> logits(PointNetKernel::kPoints * std::size_t(spec.classes));
-  const double ours = median_ms(reps, [&] { kernel->run(pts.data_ptr<float>(), logits.data()); });
+  double ours_cpu_ms = 0;
+  const double ours = median_ms(
+      reps, [&] { kernel->run(pts.data_ptr<float>(), logits.data()); }, &ours_cpu_ms);
   // The same kernel on Eigen's GEMM (what it ran before the AVX2 micro-kernel, and what a CPU
   // without AVX2 + FMA gets).
   auto portable = PointNetKernel::load(model->export_weights(), &error, PackedGemm::Isa::kPortable);
@@ -62,10 +83,12 @@ void bench_network(const BenchArgs& args, const std::string& preset, int reps) {
       median_ms(reps, [&] { portable->run(pts.data_ptr<float>(), logits.data()); });
   torch::NoGradGuard ng;
   const torch::Tensor x = pts.t().unsqueeze(0).contiguous();
-  double torch_ms[2];
+  double torch_ms[2], torch_cpu_ms[2];
+  bool openblas_threads = false;
   for (int threads : {1, 2}) {
-    torch::set_num_threads(threads);
-    torch_ms[threads - 1] = median_ms(reps, [&] { model->forward(x); });
+    openblas_threads = set_torch_threads(threads);
+    torch_ms[threads - 1] = median_ms(
+        reps, [&] { model->forward(x); }, &torch_cpu_ms[threads - 1]);
   }
   Comparison c = make_comparison("pointnet_kernel_latency_" + preset, "ms", "lower", ours);
   c.anchors = {{"libtorch_1_thread", torch_ms[0]},
@@ -79,7 +102,11 @@ void bench_network(const BenchArgs& args, const std::string& preset, int reps) {
   c.targets = {{"kernel at most 0.25x libtorch's single-thread latency", "libtorch_1_thread", 4.0}};
   c.details = {{"architecture", json_string(spec.architecture())},
                {"repetitions", json_number(reps)},
-               {"avx2_fma", kernel->uses_avx2() ? "true" : "false"}};
+               {"avx2_fma", kernel->uses_avx2() ? "true" : "false"},
+               {"openblas_threads_set", openblas_threads ? "true" : "false"},
+               {"kernel_process_cpu_ms", json_number(ours_cpu_ms)},
+               {"libtorch_1_thread_process_cpu_ms", json_number(torch_cpu_ms[0])},
+               {"libtorch_2_threads_process_cpu_ms", json_number(torch_cpu_ms[1])}};
   write_comparison(args.out_dir, c);
 }
 
@@ -145,7 +172,7 @@ void bench_worker(const BenchArgs& args, std::size_t n, int reps) {
   torch::Tensor pts = torch::randn({PointNetKernel::kPoints, 3});
   pts = pts / pts.norm(2, 1).max();
   torch::NoGradGuard ng;
-  torch::set_num_threads(1);
+  set_torch_threads(1);
   const torch::Tensor x = pts.t().unsqueeze(0).contiguous();
   const double torch_ms = median_ms(reps, [&] { model->forward(x); });
   Comparison c =
@@ -163,6 +190,7 @@ void bench_worker(const BenchArgs& args, std::size_t n, int reps) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  keep_torch_allocations_on_the_heap();
   BenchArgs args = parse_bench_args(&argc, argv);
   int reps = 30;
   for (int i = 1; i < argc; ++i)
@@ -178,6 +206,7 @@ int main(int argc, char** argv) {
   }
   bench_fps(args, reps);
   bench_network(args, "cpu", reps);
+  bench_network(args, "cpu_skip0", reps);
   bench_network(args, "paper", reps);
   bench_worker(args, 20000, reps);
   bench_worker(args, 50000, reps);

@@ -39,6 +39,7 @@ PointNetSpec PointNetSpec::cpu(int classes) {
   s.mlp1 = {32, 32};
   s.mlp2 = {32, 64, 512};
   s.head = {256, 128, 64};
+  s.skip = 2;
   return s;
 }
 

@@ -29,8 +29,9 @@ struct PointNetSpec {
   std::vector<int> head{512, 256, 128};
   int skip = 0;  // mlp2 layers whose outputs join the local feature; less than mlp2.size()
 
-  // The original PointNet segmentation widths (Qi et al. 2017) and the preset trained on the
-  // 2 CPU cores here (half the widths, a quarter of the multiply-adds).
+  // The original PointNet segmentation widths (Qi et al. 2017; skip 0) and the preset trained on
+  // the 2 CPU cores here (half the widths, a quarter of the multiply-adds; skip 2: mlp2's first
+  // two outputs join the local feature, inference/README.md says why).
   static PointNetSpec paper(int classes);
   static PointNetSpec cpu(int classes);
 

@@ -56,6 +56,11 @@ struct LossWeights {
   double mse = 0, adversarial = 0, sobel = 0, object = 0, feature_matching = 0;
   double pixel_scale = 255;
   double l1 = 0;  // mean absolute error of the 8-bit values
+  // Mean absolute error of the depth along each view's forward axis, over the truth's
+  // foreground pixels, in 8-bit units of the encoding (depth = 3 - p . direction, p = 2 c - 1).
+  // Why: back-projection with on_ray reads only a pixel's depth, while the channel errors weigh
+  // the two coordinates across the ray (which the pixel already fixes) twice as much as it.
+  double depth = 0;
   // The paper's Methods: 5, 40, 500.
   static LossWeights methods() { return {5, 40, 500, 0, 0}; }
   // The paper's best configuration in Results: object 3, MSE 2, adversarial 10, feature

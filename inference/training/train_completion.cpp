@@ -91,6 +91,10 @@ CompletionTrainResult train_completion(const std::vector<CompletionSample>& trai
   const LossWeights& L = opt.loss;
   const auto V = static_cast<std::int64_t>(ViewRig::kViews),
              S = static_cast<std::int64_t>(opt.spec.size);
+  // Each view's forward axis, broadcast over (B, views, 3, S, S), for the depth term.
+  torch::Tensor forward = torch::empty({1, V, 3, 1, 1});
+  for (int v = 0; v < ViewRig::kViews; ++v)
+    for (int a = 0; a < 3; ++a) forward[0][v][a] = rig.camera(v).forward[a];
   double best_val = 1e30;
   std::size_t steps = 0;
   training::EpochBudget budget(opt.time_limit_s);
@@ -135,6 +139,12 @@ CompletionTrainResult train_completion(const std::vector<CompletionSample>& trai
       if (L.sobel > 0) g_loss = g_loss + L.sobel * px2 * sobel_magnitude_mse(fv, yv);
       if (L.object > 0) g_loss = g_loss + L.object * px2 * object_mse(fake, y);
       if (L.l1 > 0) g_loss = g_loss + L.l1 * L.pixel_scale * torch::l1_loss(fake, y);
+      if (L.depth > 0) {
+        // Encoded c = 0.5 + 0.5 p, so a depth difference along forward is 2 (c - c') . forward.
+        const torch::Tensor fg = (y.abs().amax(2, /*keepdim=*/true) > 0.18).to(torch::kFloat);
+        const torch::Tensor err = 2.0 * ((fake - y) * forward).sum(2, /*keepdim=*/true).abs();
+        g_loss = g_loss + L.depth * L.pixel_scale * (err * fg).sum() / fg.sum().clamp_min(1.0);
+      }
       if (L.adversarial > 0 || L.feature_matching > 0) {
         std::vector<torch::Tensor> f_fake, f_real;
         const torch::Tensor logits = disc->forward(xv, fv, &f_fake);

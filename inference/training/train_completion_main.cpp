@@ -52,6 +52,12 @@ int main(int argc, char** argv) {
                  "this: 255 = 8-bit pixel values, as the paper's images; 1 = the [0, 1] views")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  double depth_weight = 0;
+  app.add_option("--depth-weight", depth_weight,
+                 "adds this times the mean absolute depth error (along each view's axis, 8-bit "
+                 "units) over the truth's foreground pixels to the loss preset's terms")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   o.time_limit_s = 60.0 * time_limit_min;
   o.spec = preset == "paper" ? MvpccSpec::paper() : MvpccSpec::cpu();
@@ -60,6 +66,7 @@ int main(int argc, char** argv) {
            : loss == "l1"    ? LossWeights::l1_only()
                              : LossWeights::results();
   o.loss.pixel_scale = pixel_scale;
+  o.loss.depth = depth_weight;
   const CompletionRead tr = read_completion_dataset(data + "/train.escmp");
   const CompletionRead va = read_completion_dataset(data + "/val.escmp");
   for (const auto* r : {&tr, &va})

@@ -102,6 +102,39 @@ void recalibrate(PointNetSeg& model, const std::vector<DatasetSample>& samples, 
   model->eval();
 }
 
+// The alpha of TrainOptions::adjust_logits for `model` on `val`: the validation logits once, then
+// every alpha's predictions.
+double choose_logit_alpha(PointNetSeg& model, const std::vector<DatasetSample>& val,
+                          const torch::Tensor& log_prior, int classes, int batch) {
+  if (val.empty()) return 0;
+  model->eval();
+  torch::NoGradGuard ng;
+  std::vector<std::size_t> idx(val.size());
+  for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+  std::vector<torch::Tensor> logits, labels;
+  for (std::size_t first = 0; first < idx.size(); first += static_cast<std::size_t>(batch)) {
+    auto [x, y] =
+        make_batch(val, idx, first,
+                   std::min<std::size_t>(static_cast<std::size_t>(batch), idx.size() - first));
+    logits.push_back(model->forward(x));
+    labels.push_back(y);
+  }
+  const torch::Tensor l = torch::cat(logits), y = torch::cat(labels).flatten();
+  double best_alpha = 0, best_score = -1;
+  for (int step = 0; step <= 20; ++step) {
+    const double alpha = 0.05 * step;
+    const torch::Tensor pred = (l + alpha * log_prior.view({1, -1, 1})).argmax(1).flatten();
+    ConfusionMatrix cm(classes);
+    const auto* pp = pred.data_ptr<std::int64_t>();
+    const auto* yp = y.data_ptr<std::int64_t>();
+    for (std::int64_t i = 0; i < y.numel(); ++i)
+      cm.add(static_cast<int>(yp[i]), static_cast<int>(pp[i]));
+    const double score = std::min(cm.class_mean(), cm.overall());
+    if (score > best_score) best_score = score, best_alpha = alpha;
+  }
+  return best_alpha;
+}
+
 void progress_bar(int epoch, int epochs, std::size_t done, std::size_t total, double loss,
                   double acc) {
   const int w = 30, filled = static_cast<int>(w * done / std::max<std::size_t>(total, 1));
@@ -232,6 +265,23 @@ TrainResult train_segmentation(const std::vector<DatasetSample>& train,
       if (!r.error.empty()) return r;
     }
     recalibrate(model, train, opt.batch);
+    if (opt.adjust_logits) {
+      // log prior_c = -log(C w_c) from the balanced weights; absent classes keep their bias.
+      const std::vector<double> bw = class_weights(train, C, true);
+      std::vector<float> lp(static_cast<std::size_t>(C), 0.0f);
+      for (std::size_t c = 0; c < lp.size(); ++c)
+        if (bw[c] > 0) lp[c] = static_cast<float>(-std::log(C * bw[c]));
+      const torch::Tensor log_prior = torch::tensor(lp);
+      r.logit_alpha = choose_logit_alpha(model, val, log_prior, C, opt.batch);
+      torch::NoGradGuard ng;
+      bool found = false;
+      for (auto& p : model->named_parameters())
+        if (p.key() == "head_out.bias") p.value().add_(r.logit_alpha * log_prior), found = true;
+      if (!found) {
+        r.error = "adjust_logits: the model has no head_out.bias";
+        return r;
+      }
+    }
     const EvalStats ev = evaluate(model, val, weights, C, opt.batch);
     r.recalibrated = true;
     EpochStats& st = r.recalibrated_stats;
@@ -241,9 +291,13 @@ TrainResult train_segmentation(const std::vector<DatasetSample>& train,
     st.val_miou = ev.cm.mean_iou();
     if (opt.progress)
       std::fprintf(stderr,
-                   "batch norm recalibrated on %zu whole training clouds | val loss %.4f acc %.3f "
-                   "class mean %.3f mIoU %.3f\n",
-                   train.size(), st.val_loss, st.val_accuracy, st.val_class_mean, st.val_miou);
+                   "batch norm recalibrated on %zu whole training clouds%s | val loss %.4f acc "
+                   "%.3f class mean %.3f mIoU %.3f\n",
+                   train.size(),
+                   opt.adjust_logits
+                       ? (", logits adjusted, alpha " + std::to_string(r.logit_alpha)).c_str()
+                       : "",
+                   st.val_loss, st.val_accuracy, st.val_class_mean, st.val_miou);
     if (!opt.out_dir.empty()) {
       r.recalibrated_weights = opt.out_dir + "/recalibrated.esw";
       r.error = write_weight_file(r.recalibrated_weights, model->export_weights());

@@ -44,6 +44,13 @@ struct TrainOptions {
   // batches weighing most), while the kernel runs whole clouds, whose max-pooled global
   // feature is larger than a subset's.
   bool recalibrate_batch_norm = false;
+  // With recalibrate_batch_norm: then add alpha log(prior_c) to the output bias of each class c
+  // (prior: the training labels' class frequencies), alpha in [0, 1] in steps of 0.05 chosen
+  // on the validation split for the largest min(class mean, overall). Why: balanced class
+  // weights train for equal priors, which maximises the class mean and costs overall accuracy
+  // on the frequent 'none'; alpha = 1 is the correction back to the true priors (logit
+  // adjustment, Menon et al. 2021), 0 leaves the balanced model.
+  bool adjust_logits = false;
 };
 
 struct EpochStats {
@@ -62,6 +69,7 @@ struct TrainResult {
   // With recalibrate_batch_norm: the recalibrated model's validation scores and its file.
   bool recalibrated = false;
   EpochStats recalibrated_stats;
+  double logit_alpha = 0;  // with adjust_logits: the alpha chosen
   std::string recalibrated_weights;
   std::string error;
 };

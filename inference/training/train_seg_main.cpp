@@ -60,10 +60,17 @@ int main(int argc, char** argv) {
                "after the epochs, re-estimate the batch norms' statistics on whole training "
                "clouds (best epoch's weights, or --init's with --epochs 0); writes "
                "OUT/recalibrated.esw");
+  app.add_flag("--adjust-logits", opt.adjust_logits,
+               "with --recalibrate-bn: add alpha log(class prior) to the output biases, alpha "
+               "in [0, 1] chosen on the validation split for the best min(class mean, overall)");
   bool no_rotate = false;
   app.add_flag("--no-rotate", no_rotate, "no random turn about z (on-the-fly augmentation)");
   app.add_flag("--unbalanced", unbalanced, "unit class weights instead of balanced ones");
   CLI11_PARSE(app, argc, argv);
+  if (opt.adjust_logits && !opt.recalibrate_batch_norm) {
+    std::cerr << "echosight-train-seg: --adjust-logits needs --recalibrate-bn\n";
+    return 1;
+  }
   opt.balanced = !unbalanced;
   opt.rotate = !no_rotate;
   opt.out_dir = out;
@@ -112,6 +119,8 @@ int main(int argc, char** argv) {
   if (r.recalibrated)
     std::cout << "recalibrated weights: " << r.recalibrated_weights << " (validation class mean "
               << r.recalibrated_stats.val_class_mean << ", overall "
-              << r.recalibrated_stats.val_accuracy << ")\n";
+              << r.recalibrated_stats.val_accuracy
+              << (opt.adjust_logits ? ", logit alpha " + std::to_string(r.logit_alpha) : "")
+              << ")\n";
   return 0;
 }

@@ -107,6 +107,7 @@ TEST(PointNetSpec, ArchitectureStringRoundTrips) {
 // mlp2's last layer as the global feature.
 TEST(PointNetSpec, SkipIsOptionalAndBounded) {
   PointNetSpec s = PointNetSpec::cpu(8);
+  s.skip = 0;
   EXPECT_EQ(s.architecture().find("skip"), std::string::npos);
   s.skip = 2;
   std::string error;
@@ -118,6 +119,7 @@ TEST(PointNetSpec, SkipIsOptionalAndBounded) {
   s.skip = 3;
   EXPECT_FALSE(PointNetSpec::parse(s.architecture(), &error));
   EXPECT_TRUE(has(error, "'skip' is 3")) << error;
-  EXPECT_FALSE(PointNetSpec::parse(PointNetSpec::cpu(8).architecture() + " skip=-1", &error));
+  s.skip = 0;
+  EXPECT_FALSE(PointNetSpec::parse(s.architecture() + " skip=-1", &error));
   EXPECT_TRUE(has(error, "'skip' has bad value '-1'")) << error;
 }

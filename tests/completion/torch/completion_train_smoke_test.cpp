@@ -129,6 +129,36 @@ TEST(CompletionTrainSmoke, ReconstructionErrorGoesDownAndSeedsRepeat) {
   fs::remove_all(dir);
 }
 
+// --depth-weight: L1 plus the depth term still learns, and the term is in the gradient (the
+// runs part after the first step, whose MSE is measured before any update).
+TEST(CompletionTrainSmoke, DepthTermLearnsAndChangesTheRun) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("echosight_ctrain_depth_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const CompletionRead tr = tiny_training_pairs(dir);
+  ASSERT_EQ(tr.error, "");
+  LossWeights depth = LossWeights::l1_only();
+  depth.depth = 0.05;
+  const CompletionTrainResult r = train_completion(tr.samples, {}, tiny_run(depth, 50, dir / "a"));
+  ASSERT_EQ(r.error, "");
+  ASSERT_GE(r.step_mse.size(), 100u);
+  const double first = (r.step_mse[0] + r.step_mse[1]) / 2;
+  double last = 0;
+  for (std::size_t k = r.step_mse.size() - 10; k < r.step_mse.size(); ++k)
+    last += r.step_mse[k] / 10;
+  std::printf("l1 + depth 0.05: MSE %.4f -> %.4f over %zu steps\n", first, last, r.step_mse.size());
+  EXPECT_LT(last, 0.6 * first);
+  CompletionTrainOptions o = tiny_run(depth, 1, dir / "b");
+  o.out_dir.clear();
+  const CompletionTrainResult with = train_completion(tr.samples, {}, o);
+  o.loss = LossWeights::l1_only();
+  const CompletionTrainResult without = train_completion(tr.samples, {}, o);
+  ASSERT_GE(with.step_mse.size(), 3u);
+  EXPECT_EQ(with.step_mse[0], without.step_mse[0]);
+  EXPECT_NE(with.step_mse[2], without.step_mse[2]);
+  fs::remove_all(dir);
+}
+
 TEST(CompletionTrainSmoke, InitResumesFromACheckpointAndRefusesABadOne) {
   const fs::path dir =
       fs::temp_directory_path() / ("echosight_cinit_" + std::to_string(::getpid()));

@@ -71,11 +71,11 @@ TEST(KernelParity, PaperWidthsMatchLibtorch) {
   EXPECT_LE(d, 1e-4);
 }
 
-TEST(KernelParity, CpuPresetWithSkipLayersMatchesLibtorch) {
+TEST(KernelParity, CpuWidthsWithoutSkipLayersMatchLibtorch) {
   PointNetSpec spec = PointNetSpec::cpu(kSegClassCount);
-  spec.skip = 2;
+  spec.skip = 0;  // the shipped preset before 2026-12-18
   const double d = max_logit_difference(spec, 100);
-  std::printf("cpu preset, skip 2: max |logit difference| %.3g over 100 clouds\n", d);
+  std::printf("cpu widths, skip 0: max |logit difference| %.3g over 100 clouds\n", d);
   EXPECT_LE(d, 1e-4);
 }
 
