@@ -98,6 +98,16 @@ CompletionTrainOptions tiny_run(const LossWeights& loss, int epochs, const fs::p
   return o;
 }
 
+// The mean MSE of a run's first two and of its last ten steps, printed.
+std::pair<double, double> first_and_last_mse(const CompletionTrainResult& r, const char* what) {
+  const double first = (r.step_mse[0] + r.step_mse[1]) / 2;
+  double last = 0;
+  for (std::size_t k = r.step_mse.size() - 10; k < r.step_mse.size(); ++k)
+    last += r.step_mse[k] / 10;
+  std::printf("%s: MSE %.4f -> %.4f over %zu steps\n", what, first, last, r.step_mse.size());
+  return {first, last};
+}
+
 TEST(CompletionTrainSmoke, ReconstructionErrorGoesDownAndSeedsRepeat) {
   const fs::path dir =
       fs::temp_directory_path() / ("echosight_ctrain_" + std::to_string(::getpid()));
@@ -113,11 +123,7 @@ TEST(CompletionTrainSmoke, ReconstructionErrorGoesDownAndSeedsRepeat) {
     const CompletionTrainResult r = train_completion(tr.samples, {}, o);
     ASSERT_EQ(r.error, "");
     ASSERT_GE(r.step_mse.size(), 100u);
-    const double first = (r.step_mse[0] + r.step_mse[1]) / 2;
-    double last = 0;
-    for (std::size_t k = r.step_mse.size() - 10; k < r.step_mse.size(); ++k)
-      last += r.step_mse[k] / 10;
-    std::printf("MSE %.4f -> %.4f over %zu steps\n", first, last, r.step_mse.size());
+    const auto [first, last] = first_and_last_mse(r, "preset");
     EXPECT_LT(last, 0.6 * first) << "MSE " << first << " -> " << last;
     EXPECT_TRUE(fs::exists(dir / "run" / "best.esw"));
     o.out_dir.clear();
@@ -142,11 +148,7 @@ TEST(CompletionTrainSmoke, DepthTermLearnsAndChangesTheRun) {
   const CompletionTrainResult r = train_completion(tr.samples, {}, tiny_run(depth, 50, dir / "a"));
   ASSERT_EQ(r.error, "");
   ASSERT_GE(r.step_mse.size(), 100u);
-  const double first = (r.step_mse[0] + r.step_mse[1]) / 2;
-  double last = 0;
-  for (std::size_t k = r.step_mse.size() - 10; k < r.step_mse.size(); ++k)
-    last += r.step_mse[k] / 10;
-  std::printf("l1 + depth 0.05: MSE %.4f -> %.4f over %zu steps\n", first, last, r.step_mse.size());
+  const auto [first, last] = first_and_last_mse(r, "l1 + depth 0.05");
   EXPECT_LT(last, 0.6 * first);
   CompletionTrainOptions o = tiny_run(depth, 1, dir / "b");
   o.out_dir.clear();
