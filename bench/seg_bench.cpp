@@ -132,8 +132,10 @@ void bench_fps(const BenchArgs& args, int reps) {
 // The worker's cycle on a region of n voxels (a 0.3 m x 0.3 m seabed patch with a bump, 1 mm
 // voxels): crop + FPS + kernel + labels carried back + cut-out, timed by the worker itself
 // (its service histogram), against libtorch's single-thread forward of one 1024-point cloud on
-// the same weights (the network alone, without sampling or carrying labels back).
+// the same weights (the network alone, without sampling or carrying labels back). The kernel
+// runs with the worker's default 4 test-time rotations ([inference] rotations).
 void bench_worker(const BenchArgs& args, std::size_t n, int reps) {
+  constexpr int kRotations = 4;
   const PointNetSpec spec = PointNetSpec::cpu(kSegClassCount);
   torch::manual_seed(1);
   PointNetSeg model(spec);
@@ -144,6 +146,7 @@ void bench_worker(const BenchArgs& args, std::size_t n, int reps) {
     std::fprintf(stderr, "echosight_bench_seg: %s\n", error.c_str());
     std::exit(1);
   }
+  kernel->set_rotations(kRotations);
   VoxelHash hash(std::size_t(1) << 20, 0.001, 0.75);
   std::mt19937 g(2);
   std::uniform_real_distribution<float> u(-0.15f, 0.15f);
@@ -179,9 +182,11 @@ void bench_worker(const BenchArgs& args, std::size_t n, int reps) {
       make_comparison("seg_worker_cycle_" + std::to_string(n / 1000) + "k", "ms", "lower", ours);
   c.anchors = {{"libtorch_1_thread_forward", torch_ms}};
   c.description = "segmentation worker cycle on a " + std::to_string(n) +
-                  "-voxel region (crop, FPS to 1024, Eigen kernel, labels carried back, cut-out; "
+                  "-voxel region (crop, FPS to 1024, Eigen kernel x 4 rotations, labels carried "
+                  "back, cut-out; "
                   "median of the worker's own timing) vs libtorch's single-thread forward alone";
   c.details = {{"region_voxels", json_number(static_cast<double>(n))},
+               {"rotations", json_number(kRotations)},
                {"cycles", json_number(static_cast<double>(worker.cycles()))},
                {"p99_ms", json_number(worker.counters().service.percentile_ns(0.99) / 1e6)},
                {"default_budget_ms", json_number(250)}};

@@ -55,6 +55,13 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"all", "complete", "partial"}))
       ->capture_default_str();
   app.add_option("--pictures", pictures, "clouds drawn in clouds.png")->capture_default_str();
+  int rotations = 4;
+  app.add_option("--rotations", rotations,
+                 "test-time turns about z: the mean of the kernel's logits over R turned copies "
+                 "of each cloud; the default is the worker's ([inference] rotations), 1 is a "
+                 "single pass")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
   ScanEvalOptions scan;
   std::vector<double> roi;
   auto* scan_opt =
@@ -78,6 +85,7 @@ int main(int argc, char** argv) {
       scan.roi_min_m[a] = roi[a];
       scan.roi_max_m[a] = roi[a + 3];
     }
+    scan.rotations = rotations;
     const ScanEvaluation r = evaluate_scan(weights, scan);
     std::string error = r.seg.error;
     if (error.empty()) {
@@ -118,7 +126,7 @@ int main(int argc, char** argv) {
              (variants == "complete");
     });
   std::vector<std::vector<std::uint8_t>> pred;
-  const SegEvaluation e = evaluate_weights(weights, te.samples, &pred);
+  const SegEvaluation e = evaluate_weights(weights, te.samples, &pred, rotations);
   std::string error = e.error;
   if (error.empty()) {
     std::filesystem::create_directories(out);

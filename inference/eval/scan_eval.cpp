@@ -75,6 +75,7 @@ ScanEvaluation evaluate_scan(const std::string& weights_path, const ScanEvalOpti
     return r;
   }
   r.seg.confusion = ConfusionMatrix(kernel->spec().classes);
+  kernel->set_rotations(o.rotations);
   RegionSegmenter segmenter(std::move(kernel), truth_labels.size());
   std::vector<std::uint8_t> predicted(truth_labels.size());
   if (!segmenter.segment(xyz.data(), truth_labels.size(), predicted.data())) {

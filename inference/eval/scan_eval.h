@@ -16,6 +16,7 @@ struct ScanEvalOptions {
   double truth_radius_m = 0.002;    // a voxel farther from every truth sample is 'none'
   double roi_min_m[3] = {0, 0, 0};  // base frame; min == max on every axis: the whole cloud
   double roi_max_m[3] = {0, 0, 0};
+  int rotations = 1;  // test-time turns of the kernel (PointNetKernel::set_rotations)
 };
 
 struct ScanEvaluation {

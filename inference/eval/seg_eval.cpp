@@ -12,7 +12,7 @@ namespace echosight::seg {
 
 SegEvaluation evaluate_weights(const std::string& weights_path,
                                const std::vector<DatasetSample>& samples,
-                               std::vector<std::vector<std::uint8_t>>* predictions) {
+                               std::vector<std::vector<std::uint8_t>>* predictions, int rotations) {
   SegEvaluation e;
   const WeightLoad wl = read_weight_file(weights_path);
   if (!wl.error.empty()) {
@@ -25,6 +25,7 @@ SegEvaluation evaluate_weights(const std::string& weights_path,
     e.error = weights_path + ": " + error;
     return e;
   }
+  kernel->set_rotations(rotations);
   e.confusion = ConfusionMatrix(kernel->spec().classes);
   std::vector<float> logits(PointNetKernel::kPoints *
                             static_cast<std::size_t>(kernel->spec().classes));

@@ -16,10 +16,12 @@ struct SegEvaluation {
   std::string error;
 };
 
-// Runs every sample (which must have PointNetKernel::kPoints points) through the kernel.
+// Runs every sample (which must have PointNetKernel::kPoints points) through the kernel, with
+// `rotations` test-time turns (PointNetKernel::set_rotations).
 SegEvaluation evaluate_weights(const std::string& weights_path,
                                const std::vector<DatasetSample>& samples,
-                               std::vector<std::vector<std::uint8_t>>* predictions);
+                               std::vector<std::vector<std::uint8_t>>* predictions,
+                               int rotations = 1);
 
 // metrics.json: {"schema", "weights", "test_clouds", "test_points", "classes": {name:
 // {"accuracy", "iou", "points"}}, "class_mean_accuracy", "overall_accuracy", "miou"}; absent

@@ -96,7 +96,34 @@ void PointNetKernel::dense(PackedGemm& g, const float* bias, bool relu, const fl
   g.run(cols, in, g.depth(), out, g.rows(), /*accumulate=*/false, bias, relu);
 }
 
+void PointNetKernel::set_rotations(int rotations) {
+  rotations_ = std::max(1, rotations);
+  const std::size_t n = rotations_ > 1 ? std::size_t(kPoints) : 0;
+  turned_xyz_.assign(3 * n, 0.0f);
+  turned_logits_.assign(n * static_cast<std::size_t>(spec_.classes), 0.0f);
+}
+
 void PointNetKernel::run(const float* xyz, float* logits) noexcept {
+  run_once(xyz, logits);
+  if (rotations_ == 1) return;
+  const std::size_t values = std::size_t(kPoints) * static_cast<std::size_t>(spec_.classes);
+  for (int r = 1; r < rotations_; ++r) {
+    const double a = 2.0 * 3.14159265358979323846 * r / rotations_;
+    const float c = static_cast<float>(std::cos(a)), s = static_cast<float>(std::sin(a));
+    for (int p = 0; p < kPoints; ++p) {
+      const float x = xyz[3 * p], y = xyz[3 * p + 1];
+      turned_xyz_[std::size_t(3 * p)] = c * x - s * y;
+      turned_xyz_[std::size_t(3 * p + 1)] = s * x + c * y;
+      turned_xyz_[std::size_t(3 * p + 2)] = xyz[3 * p + 2];
+    }
+    run_once(turned_xyz_.data(), turned_logits_.data());
+    for (std::size_t i = 0; i < values; ++i) logits[i] += turned_logits_[i];
+  }
+  const float inv = 1.0f / static_cast<float>(rotations_);
+  for (std::size_t i = 0; i < values; ++i) logits[i] *= inv;
+}
+
+void PointNetKernel::run_once(const float* xyz, float* logits) noexcept {
   constexpr float kLowest = std::numeric_limits<float>::lowest();
   float* a = buf_a_.data();
   float* b = buf_b_.data();

@@ -38,8 +38,14 @@ class PointNetKernel {
   ~PointNetKernel();
 
   // xyz: kPoints x 3 (interleaved, normalised as dataset/scene.h normalise_cloud);
-  // logits: kPoints x classes, point-major.
+  // logits: kPoints x classes, point-major. With rotations() R > 1: the mean of the logits of
+  // R passes, the cloud turned about z by 2 pi r / R in pass r (R times the work).
   void run(const float* xyz, float* logits) noexcept;
+  // Test-time rotations (1: one pass, the default). Why: the network is trained on clouds
+  // turned at random about z, so its answers at different turns are different draws of the
+  // same function and their mean has less variance. Allocates its buffers: call at start-up.
+  void set_rotations(int rotations);
+  int rotations() const noexcept { return rotations_; }
   // Per-point argmax of logits.
   void labels(const float* logits, std::uint8_t* out) const noexcept;
 
@@ -54,6 +60,7 @@ class PointNetKernel {
     std::unique_ptr<PackedGemm> gemm;  // the folded out x in weights, packed (null for head.0)
   };
   explicit PointNetKernel(const PointNetSpec& spec);
+  void run_once(const float* xyz, float* logits) noexcept;
   // out (g.rows() x cols, contiguous) = relu?(W in + bias) with in (g.depth() x cols,
   // contiguous), W the weights g was packed from.
   static void dense(PackedGemm& g, const float* bias, bool relu, const float* in, float* out,
@@ -70,6 +77,8 @@ class PointNetKernel {
   Eigen::MatrixXf local_;  // local features, local_width x kPoints
   Eigen::VectorXf pool_, fc_a_, fc_b_, head0_global_part_;
   std::vector<float> buf_a_, buf_b_;
+  int rotations_ = 1;
+  std::vector<float> turned_xyz_, turned_logits_;  // sized by set_rotations
 };
 
 }  // namespace echosight::seg

@@ -30,13 +30,14 @@ std::unique_ptr<completion::ObjectCompleter> SegmentationOutput::make_completer(
 
 SegmentationOutput::SegmentationOutput(const Config& config, Pipeline* pipeline,
                                        SegmentationSink* sink)
-    : weights_(config.inference.weights) {
+    : weights_(config.inference.weights), rotations_(static_cast<int>(config.inference.rotations)) {
   const Config::Inference& c = config.inference;
   const WeightLoad w = read_weight_file(c.weights);
   if (!w.error.empty()) throw std::runtime_error("inference.weights " + c.weights + ": " + w.error);
   std::string error;
   std::unique_ptr<PointNetKernel> kernel = PointNetKernel::load(w.file, &error);
   if (!kernel) throw std::runtime_error("inference.weights " + c.weights + ": " + error);
+  kernel->set_rotations(static_cast<int>(c.rotations));
   SegmentationWorkerParams p;
   p.cycle_period_s = c.cycle_period_s;
   p.budget_s = c.budget_s;
@@ -67,10 +68,11 @@ std::string SegmentationOutput::summary_json_fields() const {
                 "{\"cycles\": %" PRIu64 ", \"published\": %" PRIu64 ", \"budget_misses\": %" PRIu64
                 ", \"regions_too_small\": %" PRIu64 ", \"regions_truncated\": %" PRIu64
                 ", \"last_object_points\": %" PRIu64
+                ", \"rotations\": %d"
                 ", \"budget_s\": %.6g, \"cycle_p50_ms\": %.4f, \"cycle_p99_ms\": %.4f"
                 ", \"cycle_max_ms\": %.4f, \"completion\": %s}",
                 w.cycles(), w.published(), w.budget_misses(), w.regions_too_small(),
-                w.regions_truncated(), w.object_points(), w.params().budget_s,
+                w.regions_truncated(), w.object_points(), rotations_, w.params().budget_s,
                 h.percentile_ns(0.5) / 1e6, h.percentile_ns(0.99) / 1e6, h.max_ns() / 1e6,
                 completion);
   return buf;

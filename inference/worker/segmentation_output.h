@@ -26,6 +26,7 @@ class SegmentationOutput {
       const Config::Inference::Completion& c);
   std::unique_ptr<SegmentationWorker> worker_;
   std::string weights_;
+  int rotations_;  // [inference] rotations, for summary.json
 };
 
 }  // namespace echosight::seg

@@ -170,6 +170,7 @@ void read_inference(ConfigReader& r, Config* c, const std::string& dir) {
   r.get_array("inference.roi_max_m", i.roi_max_m, 3);
   r.get("inference.max_region_points", &i.max_region_points, 1, 1 << 24);
   r.get("inference.min_region_points", &i.min_region_points, 1, 1 << 24);
+  r.get("inference.rotations", &i.rotations, 1, 64);
   i.weights = resolve(dir, i.weights);
   if (i.enabled && i.weights.empty())
     r.error("inference.weights",

@@ -109,6 +109,7 @@ struct Config {
     double roi_max_m[3] = {0, 0, 0};
     long long max_region_points = 50000;  // voxels beyond this are left out (counted)
     long long min_region_points = 64;     // fewer: the cycle is skipped (counted)
+    long long rotations = 4;  // test-time turns about z averaged per cycle (kernel work x this)
     // Completion of the cut-out object (issue #7; docs/completion.md), after segmentation.
     struct Completion {
       bool enabled = false;

@@ -103,6 +103,7 @@ TEST(NoAllocation, PointNetKernelFpsAndRegionSegmenterAllocateNothingPerCall) {
     std::string error;
     auto kernel = PointNetKernel::load(w, &error);
     ASSERT_TRUE(kernel) << error;
+    kernel->set_rotations(4);  // the worker's default: the turned copies' buffers too
     std::vector<float> xyz(3 * 50000), logits(PointNetKernel::kPoints * std::size_t(spec.classes));
     for (std::size_t i = 0; i < xyz.size(); ++i) xyz[i] = float((i * 7919) % 1000) * 1e-3f;
     std::vector<std::uint32_t> picks(PointNetKernel::kPoints), nearest(50000);

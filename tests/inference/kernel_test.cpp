@@ -175,3 +175,49 @@ TEST(PointNetKernel, SkipLayersJoinTheLocalFeature) {
     }
   }
 }
+
+// Test-time rotations: the logits are the mean of the kernel's on the cloud turned about z by
+// 2 pi r / R; set_rotations(1) is the single pass again.
+TEST(PointNetKernel, RotationsAverageTheTurnedClouds) {
+  PointNetSpec spec = PointNetSpec::cpu(kSegClassCount);
+  spec.tnet_conv = {16, 32, 64};
+  spec.tnet_fc = {32, 16};
+  spec.mlp2 = {32, 48, 96};
+  spec.head = {64, 32, 16};
+  const WeightFile w = random_weights(spec, 9);
+  std::string error;
+  auto averaged = PointNetKernel::load(w, &error);
+  auto single = PointNetKernel::load(w, &error);
+  ASSERT_TRUE(averaged && single) << error;
+  std::mt19937 g(3);
+  std::normal_distribution<float> nd(0, 0.4f);
+  std::vector<float> xyz(3 * PointNetKernel::kPoints), turned(xyz.size());
+  for (auto& v : xyz) v = nd(g);
+  const std::size_t n = PointNetKernel::kPoints * std::size_t(spec.classes);
+  std::vector<float> got(n), one(n), sum(n, 0.0f);
+  const int R = 4;
+  for (int r = 0; r < R; ++r) {
+    const double a = 2.0 * 3.14159265358979323846 * r / R;
+    for (int p = 0; p < PointNetKernel::kPoints; ++p) {
+      turned[3 * p] = float(std::cos(a) * xyz[3 * p] - std::sin(a) * xyz[3 * p + 1]);
+      turned[3 * p + 1] = float(std::sin(a) * xyz[3 * p] + std::cos(a) * xyz[3 * p + 1]);
+      turned[3 * p + 2] = xyz[3 * p + 2];
+    }
+    single->run(turned.data(), one.data());
+    for (std::size_t i = 0; i < n; ++i) sum[i] += one[i] / R;
+  }
+  averaged->set_rotations(R);
+  EXPECT_EQ(averaged->rotations(), R);
+  averaged->run(xyz.data(), got.data());
+  double worst = 0, spread = 0;
+  single->run(xyz.data(), one.data());
+  for (std::size_t i = 0; i < n; ++i) {
+    worst = std::max(worst, double(std::fabs(got[i] - sum[i])));
+    spread = std::max(spread, double(std::fabs(got[i] - one[i])));
+  }
+  EXPECT_LE(worst, 1e-5);
+  EXPECT_GT(spread, 1e-3) << "the turned copies should change the logits";
+  averaged->set_rotations(1);
+  averaged->run(xyz.data(), got.data());
+  EXPECT_EQ(got, one);
+}

@@ -133,7 +133,9 @@ TEST(Config, BrokenInferenceKeysNameTheKey) {
   const ConfigResult r = load_config(
       write_temp("es_cfg_inf.toml",
                  "[inference]\nenabled = true\nbudget_s = -1\nroi_min_m = [1, 0, 0]\n"
-                 "roi_max_m = [0, 1, 1]\nmin_region_points = 500\nmax_region_points = 100\n"));
+                 "roi_max_m = [0, 1, 1]\nmin_region_points = 500\nmax_region_points = 100\n"
+                 "rotations = 0\n"));
+  EXPECT_TRUE(any_contains(r.errors, "inference.rotations")) << joined(r.errors);
   EXPECT_TRUE(any_contains(r.errors, "inference.budget_s")) << joined(r.errors);
   EXPECT_TRUE(any_contains(r.errors, "inference.weights")) << joined(r.errors);
   EXPECT_TRUE(any_contains(r.errors, "inference.roi_min_m")) << joined(r.errors);
