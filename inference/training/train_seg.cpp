@@ -48,31 +48,50 @@ struct EvalStats {
   ConfusionMatrix cm{8};
 };
 
+std::vector<std::size_t> in_order(std::size_t n) {
+  std::vector<std::size_t> idx(n);
+  for (std::size_t i = 0; i < n; ++i) idx[i] = i;
+  return idx;
+}
+
+// Samples a pass in training mode can take: batch norm in training mode needs two samples, so a
+// lone last sample is left out.
+std::size_t usable_samples(std::size_t n, std::size_t batch) {
+  return n >= 2 && n % batch == 1 ? n - 1 : n;
+}
+
+// The model in evaluation mode, no grad, over samples in order, batch by batch:
+// fn(logits (B, classes, N), labels (B, N)).
+template <typename F>
+void forward_in_order(PointNetSeg& model, const std::vector<DatasetSample>& samples, int batch,
+                      F&& fn) {
+  model->eval();
+  torch::NoGradGuard ng;
+  const std::vector<std::size_t> idx = in_order(samples.size());
+  const auto B = static_cast<std::size_t>(batch);
+  for (std::size_t first = 0; first < idx.size(); first += B) {
+    auto [x, y] = make_batch(samples, idx, first, std::min(B, idx.size() - first));
+    fn(model->forward(x), y);
+  }
+}
+
 EvalStats evaluate(PointNetSeg& model, const std::vector<DatasetSample>& samples,
                    const torch::Tensor& weights, int classes, int batch) {
   EvalStats e{0, ConfusionMatrix(classes)};
   if (samples.empty()) return e;
-  model->eval();
-  torch::NoGradGuard ng;
-  std::vector<std::size_t> idx(samples.size());
-  for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
   double loss_sum = 0;
-  for (std::size_t first = 0; first < idx.size(); first += static_cast<std::size_t>(batch)) {
-    const std::size_t n =
-        std::min<std::size_t>(static_cast<std::size_t>(batch), idx.size() - first);
-    auto [x, y] = make_batch(samples, idx, first, n);
-    const torch::Tensor logits = model->forward(x);
+  forward_in_order(model, samples, batch, [&](const torch::Tensor& logits, const torch::Tensor& y) {
     loss_sum += torch::nn::functional::cross_entropy(
                     logits, y, torch::nn::functional::CrossEntropyFuncOptions().weight(weights))
                     .item<double>() *
-                static_cast<double>(n);
+                static_cast<double>(y.size(0));
     const torch::Tensor pred = logits.argmax(1);
     auto pa = pred.accessor<std::int64_t, 2>();
     auto ya = y.accessor<std::int64_t, 2>();
     for (std::int64_t b = 0; b < pred.size(0); ++b)
       for (std::int64_t p = 0; p < pred.size(1); ++p)
         e.cm.add(static_cast<int>(ya[b][p]), static_cast<int>(pa[b][p]));
-  }
+  });
   e.loss = loss_sum / static_cast<double>(samples.size());
   return e;
 }
@@ -89,11 +108,9 @@ void recalibrate(PointNetSeg& model, const std::vector<DatasetSample>& samples, 
   }
   model->train();
   torch::NoGradGuard ng;
-  std::vector<std::size_t> idx(samples.size());
-  for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+  const std::vector<std::size_t> idx = in_order(samples.size());
   const auto B = static_cast<std::size_t>(batch);
-  // Batch norm in training mode needs two samples: a lone last sample is left out.
-  const std::size_t usable = idx.size() >= 2 && idx.size() % B == 1 ? idx.size() - 1 : idx.size();
+  const std::size_t usable = usable_samples(idx.size(), B);
   for (std::size_t first = 0; first < usable; first += B) {
     auto [x, y] = make_batch(samples, idx, first, std::min(B, usable - first));
     model->forward(x);
@@ -107,18 +124,12 @@ void recalibrate(PointNetSeg& model, const std::vector<DatasetSample>& samples, 
 double choose_logit_alpha(PointNetSeg& model, const std::vector<DatasetSample>& val,
                           const torch::Tensor& log_prior, int classes, int batch) {
   if (val.empty()) return 0;
-  model->eval();
-  torch::NoGradGuard ng;
-  std::vector<std::size_t> idx(val.size());
-  for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
   std::vector<torch::Tensor> logits, labels;
-  for (std::size_t first = 0; first < idx.size(); first += static_cast<std::size_t>(batch)) {
-    auto [x, y] =
-        make_batch(val, idx, first,
-                   std::min<std::size_t>(static_cast<std::size_t>(batch), idx.size() - first));
-    logits.push_back(model->forward(x));
+  forward_in_order(model, val, batch, [&](const torch::Tensor& l, const torch::Tensor& y) {
+    logits.push_back(l);
     labels.push_back(y);
-  }
+  });
+  torch::NoGradGuard ng;
   const torch::Tensor l = torch::cat(logits), y = torch::cat(labels).flatten();
   double best_alpha = 0, best_score = -1;
   for (int step = 0; step <= 20; ++step) {
@@ -163,8 +174,7 @@ TrainResult train_segmentation(const std::vector<DatasetSample>& train,
   }
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(opt.learning_rate));
   DatasetRng shuffle_rng(opt.seed ^ 0x5eedULL);
-  std::vector<std::size_t> idx(train.size());
-  for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+  std::vector<std::size_t> idx = in_order(train.size());
   std::ofstream log;
   if (!opt.out_dir.empty()) {
     std::filesystem::create_directories(opt.out_dir);
@@ -186,8 +196,7 @@ TrainResult train_segmentation(const std::vector<DatasetSample>& train,
                 idx[static_cast<std::size_t>(shuffle_rng.unit() * static_cast<double>(i))]);
     model->train();
     double loss_sum = 0, correct = 0, seen = 0;
-    // Batch norm needs two samples: a lone last sample joins the previous batch's epoch end.
-    const std::size_t usable = idx.size() >= 2 && idx.size() % B == 1 ? idx.size() - 1 : idx.size();
+    const std::size_t usable = usable_samples(idx.size(), B);
     for (std::size_t first = 0; first < usable; first += B) {
       const std::size_t n = std::min(B, usable - first);
       auto [x, y] = make_batch(train, idx, first, n);
