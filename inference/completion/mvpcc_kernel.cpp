@@ -1,9 +1,11 @@
 #include "completion/mvpcc_kernel.h"
 
 #include <algorithm>
+#include <array>
 #include <cstring>
 #include <vector>
 
+#include "completion/mvpcc_pixel_ops.h"
 #include "kernel/packed_gemm.h"
 
 namespace echosight::completion {
@@ -26,7 +28,7 @@ struct Slot {
 struct Conv {
   int cin = 0, cout = 0, k = 0, stride = 1, pad = 0, in_size = 0, out_size = 0;
   Index chunk_rows = 0;  // output rows (all views counted) per im2col chunk
-  Eigen::MatrixXf w;     // until packed into gemm (the output conv's: until out_taps)
+  Eigen::MatrixXf w;     // until packed into gemm (the output conv's: until out_w)
   Eigen::VectorXf b;
   std::unique_ptr<PackedGemm> gemm;
 };
@@ -35,13 +37,25 @@ struct Conv {
 // w is 16 cout x cin with row (ky 4 + kx) cout + co; output (oy, ox) then sums the (up to
 // four) taps with oy = 2 iy - 1 + ky, ox = 2 ix - 1 + kx. Its bias is not applied: instance
 // norm follows, and subtracting the per-channel mean cancels any per-channel constant.
+// Every block but dec0 runs instead as four implicit GEMMs, one per output parity (py, px):
+// output (2 m + py, 2 n + px) = sum over the 2 x 2 taps of that parity of w_tap times input
+// pixel (iy, ix), i.e. cout x 4 cin weights times the four input pixels' channels gathered
+// per column (PackedGemm::run_gathered). Why: the tap products of the GEMM + gather form are
+// 16 cout floats an input pixel, written and read back once each, at the full resolution's
+// layers more memory traffic than arithmetic; here each output is stored once.
 struct Deconv {
   int cin = 0, cout = 0, in_size = 0;
   int depth = 0;         // input channels read from the input buffer (dec0: bottleneck only)
-  Index chunk_rows = 0;  // input rows (all views counted) per chunk
-  Eigen::MatrixXf w;     // until packed into gemm
-  std::unique_ptr<PackedGemm> gemm;
+  Index chunk_rows = 0;  // input rows (all views counted) per chunk (the tap ring: dec0)
+  Eigen::MatrixXf w;     // until packed into gemm / parity
+  std::unique_ptr<PackedGemm> gemm;                   // dec0: 16 cout x depth tap products
+  std::array<std::unique_ptr<PackedGemm>, 4> parity;  // the others: cout x 4 cin, py 2 + px
 };
+
+// Taps of an output parity along one axis: output 2 m + p reads input m + kInputStep[p][a]
+// through kernel row / column kTap[p][a], a = 0, 1.
+constexpr int kTap[2][2] = {{1, 3}, {2, 0}};
+constexpr int kInputStep[2][2] = {{0, -1}, {0, 1}};
 
 struct Norm {
   Eigen::ArrayXf gamma, beta;
@@ -90,6 +104,16 @@ bool load_deconv(const seg::WeightFile& f, const std::string& name, int cin, int
   return true;
 }
 
+// n floats from src to dst, in 4-float packets and a scalar tail.
+// Why not memcpy: im2col copies runs of 12 to 128 floats, tens of thousands a call, where a
+// libc call's set-up costs about as much as the copy.
+inline void copy_floats(float* dst, const float* src, Index n) noexcept {
+  using A4 = Eigen::Array4f;
+  Index i = 0;
+  for (; i + 4 <= n; i += 4) Eigen::Map<A4>(dst + i) = Eigen::Map<const A4>(src + i);
+  for (; i < n; ++i) dst[i] = src[i];
+}
+
 // Columns for output rows [g0, g1) of all views stacked (row g: view g / out_size), one
 // column of k k cin floats per output pixel, zero where the patch leaves the image.
 void im2col(const Conv& c, const float* src, Index src_stride, Index g0, Index g1,
@@ -112,7 +136,7 @@ void im2col(const Conv& c, const float* src, Index src_stride, Index g0, Index g
         }
         const float* row = view + Index(iy) * W * src_stride;
         if (whole_pixel && ix0 >= 0 && ix0 + k <= W) {
-          std::memcpy(col, row + Index(ix0) * cin, sizeof(float) * std::size_t(run));
+          copy_floats(col, row + Index(ix0) * cin, run);
           continue;
         }
         for (int kx = 0; kx < k; ++kx) {
@@ -121,66 +145,10 @@ void im2col(const Conv& c, const float* src, Index src_stride, Index g0, Index g
           if (ix < 0 || ix >= W)
             std::fill(dst, dst + cin, 0.0f);
           else
-            std::memcpy(dst, row + Index(ix) * src_stride, sizeof(float) * std::size_t(cin));
+            copy_floats(dst, row + Index(ix) * src_stride, cin);
         }
       }
     }
-  }
-}
-
-// The per-pixel channel loops below in blocks of 4 (fixed-size Eigen arrays: fully inlined,
-// one SSE packet each) with a scalar tail: a dynamic-size Map per pixel costs more in loop
-// set-up than its 16 to 64 channels take to compute.
-using A4 = Eigen::Array4f;
-using Map4 = Eigen::Map<A4>;
-using CMap4 = Eigen::Map<const A4>;
-
-// out = sum of the NT tap vectors t[.] (c floats each); s += out, q += out^2.
-template <int NT>
-inline void sum_taps(const float* const* t, int c, float* out, float* s, float* q) noexcept {
-  int i = 0;
-  for (; i + 4 <= c; i += 4) {
-    A4 v = CMap4(t[0] + i);
-    for (int k = 1; k < NT; ++k) v += CMap4(t[k] + i);
-    Map4(out + i) = v;
-    Map4(s + i) += v;
-    Map4(q + i) += v * v;
-  }
-  for (; i < c; ++i) {
-    float v = t[0][i];
-    for (int k = 1; k < NT; ++k) v += t[k][i];
-    out[i] = v;
-    s[i] += v;
-    q[i] += v * v;
-  }
-}
-
-// x = max(y, slope y), y = x scale + offset (c floats).
-inline void affine_act(float* x, const float* scale, const float* offset, float slope,
-                       int c) noexcept {
-  int i = 0;
-  for (; i + 4 <= c; i += 4) {
-    Map4 v(x + i);
-    const A4 y = v * CMap4(scale + i) + CMap4(offset + i);
-    v = y.max(slope * y);
-  }
-  for (; i < c; ++i) {
-    const float y = x[i] * scale[i] + offset[i];
-    x[i] = std::max(y, slope * y);
-  }
-}
-
-// s += x, q += x^2 (c floats).
-inline void add_moments(const float* x, int c, float* s, float* q) noexcept {
-  int i = 0;
-  for (; i + 4 <= c; i += 4) {
-    const A4 v = CMap4(x + i);
-    Map4(s + i) += v;
-    Map4(q + i) += v * v;
-  }
-  for (; i < c; ++i) {
-    s[i] += x[i];
-    q[i] += x[i] * x[i];
   }
 }
 
@@ -210,6 +178,8 @@ struct MvpccKernel::Impl {
   static constexpr Index kChunkFloats = Index(1) << 16;
 
   MvpccSpec spec;
+  PackedGemm::Isa isa = PackedGemm::Isa::kBest;
+  MvpccPixelOps ops = MvpccPixelOps::portable();
   std::vector<Conv> enc;
   std::vector<Norm> enc_norm;  // [0] loaded (the file has it) but unused, as in forward()
   Eigen::MatrixXf fuse_w;      // cb x views cb, column v cb + c: view v's bottleneck channel c
@@ -218,15 +188,14 @@ struct MvpccKernel::Impl {
   Norm fuse_norm;
   std::vector<Deconv> dec;
   std::vector<Norm> dec_norm;
-  // The 3x3 output conv the same way as the transposed ones (tap products per input pixel,
-  // then a gather): as an im2col GEMM its 3 output channels would leave most of the GEMM
-  // kernel's rows idle. Rows (ky 3 + kx) 3 + c, zero-padded to two 16-row panels; a tap is
-  // read as one 4-float packet (its 4th lane, the next tap's first value, is dropped).
-  static constexpr Index kOutTapRows = 32;
+  // The 3x3 output conv directly (ops.conv3x3_rgb_row): as a GEMM its 3 output channels
+  // would leave most of the micro-kernel's rows idle. out_w: row-major 3 x 9 cin, element
+  // (co, (ky 3 + kx) cin + ci).
   Conv out;
-  Eigen::MatrixXf out_taps;  // kOutTapRows x base
-  Index out_chunk_rows = 0;
-  std::unique_ptr<PackedGemm> out_gemm;
+  Eigen::VectorXf out_w;
+  Eigen::VectorXf zero_row;  // padding: a row of `top`, a pixel of any decoder input; zeros
+  std::vector<const float*>
+      runs;  // deconv_by_parity's gathered columns: 4 per input pixel of a row
 
   // Activations. cat[i] at encoder level i's scale: [decoder output, encoder skip] (2 width(i)
   // channels), the bottleneck level holding the encoder output alone: the fusion's half of
@@ -254,6 +223,7 @@ struct MvpccKernel::Impl {
                const float* init) noexcept;
   void deconv(const Deconv& d, const float* src, Slot dst, const float* init) noexcept;
   void gather(const Deconv& d, const TapRing& ring, Index g0, Index g1, Slot dst) noexcept;
+  void deconv_by_parity(const Deconv& d, const float* src, Slot dst) noexcept;
   void accumulate(Slot x, Index pixels, int c, int v) noexcept;
   void normalise(Slot x, Index pixels, int c, int v, const Norm& n, float slope) noexcept;
   void output(const float* in, float* out) noexcept;
@@ -274,7 +244,8 @@ void MvpccKernel::Impl::allocate() {
     const Index K = Index(16) * c.cin;
     c.chunk_rows = std::clamp<Index>(kChunkFloats / (K * c.out_size), 1, Index(V) * c.out_size);
     cols_floats = std::max(cols_floats, K * c.chunk_rows * c.out_size);
-    c.gemm = std::make_unique<PackedGemm>(c.w.data(), c.cout, c.cout, K, c.chunk_rows * c.out_size);
+    c.gemm =
+        std::make_unique<PackedGemm>(c.w.data(), c.cout, c.cout, K, c.chunk_rows * c.out_size, isa);
     c.w = Eigen::MatrixXf();  // the GEMM holds its own (packed) copy
     cat.emplace_back(Eigen::VectorXf::Zero(V * level_pixels(i) * cat_channels(i)));
     max_channels = std::max(max_channels, c.cout);
@@ -282,38 +253,54 @@ void MvpccKernel::Impl::allocate() {
   const Index pb = level_pixels(L - 1);
   for (int v = 0; v < V; ++v)
     fuse_gemm.push_back(
-        std::make_unique<PackedGemm>(fuse_w.data() + Index(v) * cb * cb, cb, cb, cb, pb));
+        std::make_unique<PackedGemm>(fuse_w.data() + Index(v) * cb * cb, cb, cb, cb, pb, isa));
   fused.setZero(cb * pb);
   // A chunk of r input rows needs the row either side: a ring of r + 2 rows.
   auto ring_rows = [&](Index row_floats, Index rows) {
     return std::clamp<Index>(kChunkFloats / row_floats - 2, 1, rows);
   };
+  Index max_cin = 0, max_width = 0;
   for (int j = 0; j < L; ++j) {
     Deconv& d = dec[std::size_t(j)];
     d.in_size = level_size(L - 1 - j);
     d.depth = j == 0 ? cb : d.cin;
-    const Index row_floats = Index(16) * d.cout * d.in_size;
-    d.chunk_rows = ring_rows(row_floats, Index(V) * d.in_size);
-    cols_floats = std::max(cols_floats, (d.chunk_rows + 2) * row_floats);
-    d.gemm = std::make_unique<PackedGemm>(d.w.data(), Index(16) * d.cout, Index(16) * d.cout,
-                                          d.depth, (d.chunk_rows + 2) * d.in_size);
-    if (j > 0) d.w = Eigen::MatrixXf();  // as above; dec0's fused half is packed below
     max_channels = std::max(max_channels, d.cout);
+    if (j == 0) {
+      const Index row_floats = Index(16) * d.cout * d.in_size;
+      d.chunk_rows = ring_rows(row_floats, Index(V) * d.in_size);
+      cols_floats = std::max(cols_floats, (d.chunk_rows + 2) * row_floats);
+      d.gemm = std::make_unique<PackedGemm>(d.w.data(), Index(16) * d.cout, Index(16) * d.cout,
+                                            d.depth, (d.chunk_rows + 2) * d.in_size, isa);
+      continue;  // dec0's fused half is packed below
+    }
+    Eigen::MatrixXf a(d.cout, Index(4) * d.cin);
+    for (int py = 0; py < 2; ++py)
+      for (int px = 0; px < 2; ++px) {
+        for (int ay = 0; ay < 2; ++ay)
+          for (int ax = 0; ax < 2; ++ax) {
+            const int tap =
+                mvpcc_kernel_detail::kTap[py][ay] * 4 + mvpcc_kernel_detail::kTap[px][ax];
+            a.middleCols(Index(ay * 2 + ax) * d.cin, d.cin) =
+                d.w.middleRows(Index(tap) * d.cout, d.cout);
+          }
+        d.parity[std::size_t(py * 2 + px)] = std::make_unique<PackedGemm>(
+            a.data(), d.cout, d.cout, a.cols(), d.in_size, isa, d.in_size);
+      }
+    d.w = Eigen::MatrixXf();  // as above
+    max_cin = std::max<Index>(max_cin, d.cin);
+    max_width = std::max<Index>(max_width, d.in_size);
   }
+  runs.assign(std::size_t(4 * max_width), nullptr);
   fused_taps.setZero(Index(16) * dec[0].cout * pb);
   const Index m0 = Index(16) * dec[0].cout;
-  fused_taps_gemm = std::make_unique<PackedGemm>(dec[0].w.data() + cb * m0, m0, m0, cb, pb);
+  fused_taps_gemm = std::make_unique<PackedGemm>(dec[0].w.data() + cb * m0, m0, m0, cb, pb, isa);
   dec[0].w = Eigen::MatrixXf();
   top.setZero(Index(V) * s.size * s.size * s.base);
-  out_taps.setZero(kOutTapRows, out.cin);
-  for (int t = 0; t < 9; ++t)
-    for (int c = 0; c < 3; ++c)
-      out_taps.row(t * 3 + c) = out.w.row(c).segment(Index(t) * out.cin, out.cin);
+  out_w.resize(out.w.size());
+  Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      out_w.data(), out.w.rows(), out.w.cols()) = out.w;
   out.w = Eigen::MatrixXf();
-  out_chunk_rows = ring_rows(kOutTapRows * s.size, Index(V) * s.size);
-  cols_floats = std::max(cols_floats, (out_chunk_rows + 2) * kOutTapRows * s.size);
-  out_gemm = std::make_unique<PackedGemm>(out_taps.data(), kOutTapRows, kOutTapRows, out.cin,
-                                          (out_chunk_rows + 2) * s.size);
+  zero_row.setZero(std::max(Index(s.size) * out.cin, max_cin));
   cols.setZero(cols_floats);
   sum.setZero(max_channels, V);
   sumsq.setZero(max_channels, V);
@@ -375,7 +362,6 @@ void MvpccKernel::Impl::deconv(const Deconv& d, const float* src, Slot dst,
 void MvpccKernel::Impl::gather(const Deconv& d, const TapRing& ring, Index g0, Index g1,
                                Slot dst) noexcept {
   const int H = d.in_size, W = d.in_size, c = d.cout;
-  const Index pix_floats = Index(16) * c;
   auto s = part_sum.head(c);
   auto q = part_sumsq.head(c);
   for (Index g = g0; g < g1; ++g) {
@@ -395,37 +381,36 @@ void MvpccKernel::Impl::gather(const Deconv& d, const TapRing& ring, Index g0, I
       float* drow = dst.data + ((v * 2 * H + 2 * m + py) * 2 * W) * dst.stride;
       s.setZero();
       q.setZero();
-      auto emit = [&](int ox, const float* const* t, int nt) {
-        float* out = drow + Index(ox) * dst.stride;
-        if (nt == 4)
-          mvpcc_kernel_detail::sum_taps<4>(t, c, out, s.data(), q.data());
-        else if (nt == 2)
-          mvpcc_kernel_detail::sum_taps<2>(t, c, out, s.data(), q.data());
-        else
-          mvpcc_kernel_detail::sum_taps<1>(t, c, out, s.data(), q.data());
-      };
-      // Along x: column 2 n takes (kx 1, ix n) and (kx 3, ix n - 1), column 2 n + 1 takes
-      // (kx 2, ix n) and (kx 0, ix n + 1); only the first and the last column lose one.
-      for (int n = 0; n < W; ++n) {
-        const float* t[4];
-        int nt = 0;
-        for (int a = 0; a < ny; ++a) {
-          const float* r = rows[a] + n * pix_floats + ky[a] * 4 * c;
-          t[nt++] = r + c;
-          if (n > 0) t[nt++] = r - pix_floats + 3 * c;
-        }
-        emit(2 * n, t, nt);
-        nt = 0;
-        for (int a = 0; a < ny; ++a) {
-          const float* r = rows[a] + n * pix_floats + ky[a] * 4 * c;
-          t[nt++] = r + 2 * c;
-          if (n + 1 < W) t[nt++] = r + pix_floats;
-        }
-        emit(2 * n + 1, t, nt);
-      }
+      ops.deconv_row(rows, ky, ny, W, c, drow, dst.stride, s.data(), q.data());
       sum.col(v).head(c) += s.cast<double>();
       sumsq.col(v).head(c) += q.cast<double>();
     }
+  }
+}
+
+// dst = deconv(src) for every view (blocks after dec0; no instance-norm sums). src: the whole
+// input buffer, d.cin channels a pixel.
+void MvpccKernel::Impl::deconv_by_parity(const Deconv& d, const float* src, Slot dst) noexcept {
+  const int H = d.in_size, W = d.in_size;
+  const Index cin = d.cin;
+  for (Index g = 0; g < Index(spec.views) * H; ++g) {
+    const Index v = g / H;
+    const int m = int(g % H);
+    for (int py = 0; py < 2; ++py)
+      for (int px = 0; px < 2; ++px) {
+        for (int n = 0; n < W; ++n)
+          for (int ay = 0; ay < 2; ++ay) {
+            const int iy = m + mvpcc_kernel_detail::kInputStep[py][ay];
+            for (int ax = 0; ax < 2; ++ax) {
+              const int ix = n + mvpcc_kernel_detail::kInputStep[px][ax];
+              runs[std::size_t(n * 4 + ay * 2 + ax)] = iy >= 0 && iy < H && ix >= 0 && ix < W
+                                                           ? src + ((v * H + iy) * W + ix) * cin
+                                                           : zero_row.data();
+            }
+          }
+        float* c = dst.data + ((v * 2 * H + 2 * m + py) * 2 * W + px) * dst.stride;
+        d.parity[std::size_t(py * 2 + px)]->run_gathered(W, runs.data(), 4, c, 2 * dst.stride);
+      }
   }
 }
 
@@ -440,8 +425,8 @@ void MvpccKernel::Impl::accumulate(Slot x, Index pixels, int c, int v) noexcept 
   for (Index p0 = 0; p0 < pixels; p0 += kPart) {
     s.setZero();
     q.setZero();
-    for (Index i = p0, e = std::min(pixels, p0 + kPart); i < e; ++i)
-      mvpcc_kernel_detail::add_moments(p + i * x.stride, c, s.data(), q.data());
+    ops.add_moments(p + p0 * x.stride, std::min(kPart, pixels - p0), x.stride, c, s.data(),
+                    q.data());
     sum.col(v).head(c) += s.cast<double>();
     sumsq.col(v).head(c) += q.cast<double>();
   }
@@ -457,44 +442,25 @@ void MvpccKernel::Impl::normalise(Slot x, Index pixels, int c, int v, const Norm
   sc = n.gamma * (var + double(kInstanceNormEps)).rsqrt().cast<float>();
   of = n.beta - mean.cast<float>() * sc;
   float* p = x.data + Index(v) * pixels * x.stride;
-  for (Index i = 0; i < pixels; ++i)
-    mvpcc_kernel_detail::affine_act(p + i * x.stride, sc.data(), of.data(), slope, c);
+  ops.affine_act(p, pixels, x.stride, sc.data(), of.data(), slope, c);
 }
 
-// The output conv 3x3 pad 1 (tap products of `top` in a ring, summed per output pixel) and
-// the sigmoid, into out in the I/O layout.
+// The output conv 3x3 pad 1 and the sigmoid, from `top` into out in the I/O layout.
 void MvpccKernel::Impl::output(const float* in, float* out_views) noexcept {
-  const int S = spec.size;
-  const Index rows = Index(spec.views) * S, pix_floats = kOutTapRows;
-  TapRing ring{cols.data(), pix_floats, S, out_chunk_rows + 2, 0};
-  const Eigen::Array4f bias(out.b[0], out.b[1], out.b[2], 0.0f);
-  using Tap = Eigen::Map<const Eigen::Array4f>;
-  for (Index g0 = 0; g0 < rows; g0 += out_chunk_rows) {
-    const Index g1 = std::min(rows, g0 + out_chunk_rows);
-    produce(&ring, std::min(rows, g1 + 1), *out_gemm, in, nullptr);
-    for (Index g = g0; g < g1; ++g) {
-      const Index v = g / S;
-      const int oy = int(g % S);
-      const float* rows3[3];
-      int kys[3], ny = 0;
-      for (int ky = 0; ky < 3; ++ky)
-        if (oy + ky - 1 >= 0 && oy + ky - 1 < S) {
-          kys[ny] = ky;
-          rows3[ny++] = ring.row(v * S + oy + ky - 1);
-        }
-      float* o = out_views + g * S * 3;
-      for (int ox = 0; ox < S; ++ox, o += 3) {
-        Eigen::Array4f acc = bias;
-        const int kx0 = ox == 0 ? 1 : 0, kx1 = ox == S - 1 ? 2 : 3;
-        for (int a = 0; a < ny; ++a)
-          for (int kx = kx0; kx < kx1; ++kx)
-            acc += Tap(rows3[a] + Index(ox + kx - 1) * pix_floats + (kys[a] * 3 + kx) * 3);
-        acc = acc.logistic();
-        o[0] = acc[0];
-        o[1] = acc[1];
-        o[2] = acc[2];
-      }
+  const int S = spec.size, cin = out.cin;
+  const Index rows = Index(spec.views) * S, row_floats = Index(S) * cin;
+  for (Index g = 0; g < rows; ++g) {
+    const Index v = g / S;
+    const int oy = int(g % S);
+    const float* in_rows[3];
+    for (int ky = 0; ky < 3; ++ky) {
+      const int iy = oy + ky - 1;
+      in_rows[ky] = iy >= 0 && iy < S ? in + (v * S + iy) * row_floats : zero_row.data();
     }
+    // Pre-activations first, the sigmoid then over the whole row in one vectorised pass.
+    float* o = out_views + g * S * 3;
+    ops.conv3x3_rgb_row(in_rows, S, cin, out_w.data(), out.b.data(), o);
+    ops.sigmoid(o, Index(S) * 3);
   }
 }
 
@@ -511,9 +477,8 @@ void MvpccKernel::Impl::run(const float* in, float* out_views) noexcept {
       conv(c, in, 3, dst);
       scale.head(c.cout).setOnes();
       offset.head(c.cout) = c.b.array();
-      for (Index p = 0; p < V * pixels; ++p)
-        mvpcc_kernel_detail::affine_act(dst.data + p * dst.stride, scale.data(), offset.data(),
-                                        kLeakySlope, c.cout);
+      ops.affine_act(dst.data, V * pixels, dst.stride, scale.data(), offset.data(), kLeakySlope,
+                     c.cout);
     } else {
       conv(c, cat[std::size_t(i - 1)].data() + spec.width(i - 1), cat_channels(i - 1), dst);
       for (int v = 0; v < V; ++v) {
@@ -537,8 +502,13 @@ void MvpccKernel::Impl::run(const float* in, float* out_views) noexcept {
     const int level = L - 2 - j;
     const Slot dst = level >= 0 ? Slot{cat[std::size_t(level)].data(), cat_channels(level)}
                                 : Slot{top.data(), spec.base};
-    deconv(d, cat[std::size_t(L - 1 - j)].data(), dst, j == 0 ? fused_taps.data() : nullptr);
     const Index pixels = Index(4) * d.in_size * d.in_size;
+    if (j == 0) {
+      deconv(d, cat[std::size_t(L - 1)].data(), dst, fused_taps.data());
+    } else {
+      deconv_by_parity(d, cat[std::size_t(L - 1 - j)].data(), dst);
+      for (int v = 0; v < V; ++v) accumulate(dst, pixels, d.cout, v);
+    }
     for (int v = 0; v < V; ++v) normalise(dst, pixels, d.cout, v, dec_norm[std::size_t(j)], 0.0f);
   }
   output(top.data(), out_views);
@@ -547,8 +517,11 @@ void MvpccKernel::Impl::run(const float* in, float* out_views) noexcept {
 MvpccKernel::MvpccKernel(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 MvpccKernel::~MvpccKernel() = default;
 
-std::unique_ptr<MvpccKernel> MvpccKernel::load(const seg::WeightFile& f, std::string* error) {
+std::unique_ptr<MvpccKernel> MvpccKernel::load(const seg::WeightFile& f, std::string* error,
+                                               PackedGemm::Isa isa) {
   auto k = std::make_unique<Impl>();
+  k->isa = isa;
+  k->ops = isa == PackedGemm::Isa::kBest ? MvpccPixelOps::best() : MvpccPixelOps::portable();
   if (!MvpccSpec::parse(f.architecture, &k->spec, error)) return nullptr;
   const MvpccSpec& s = k->spec;
   const int L = s.depth, cb = s.width(L - 1);
@@ -592,6 +565,8 @@ std::unique_ptr<MvpccKernel> MvpccKernel::load(const seg::WeightFile& f, std::st
 void MvpccKernel::run(const float* in, float* out) noexcept { impl_->run(in, out); }
 
 const MvpccSpec& MvpccKernel::spec() const noexcept { return impl_->spec; }
+
+bool MvpccKernel::uses_avx2() const noexcept { return impl_->enc.front().gemm->uses_avx2(); }
 
 std::size_t MvpccKernel::values_per_call() const noexcept {
   const MvpccSpec& s = impl_->spec;

@@ -134,6 +134,83 @@ __attribute__((target("avx2,fma"))) void run_avx2(Index m, Index k, const float*
     }
   }
 }
+
+// c (16 x NC) = a (nseg ks x 16 packed, k-major) * b, column j of b the nseg runs of ks floats
+// at run[j nseg + t]: the accumulators stay in registers across the runs.
+template <int NC>
+__attribute__((target("avx2,fma"))) inline void micro_16xn_runs(int nseg, Index ks,
+                                                                const float* a,
+                                                                const float* const* run,
+                                                                float* c, Index ldc) noexcept {
+  __m256 lo[NC], hi[NC];
+#pragma GCC unroll 6
+  for (int j = 0; j < NC; ++j) {
+    lo[j] = _mm256_setzero_ps();
+    hi[j] = _mm256_setzero_ps();
+  }
+  for (int t = 0; t < nseg; ++t) {
+    const float* bj[NC];
+#pragma GCC unroll 6
+    for (int j = 0; j < NC; ++j) bj[j] = run[j * nseg + t];
+    for (Index k = 0; k < ks; ++k, a += kMr) {
+      const __m256 al = _mm256_load_ps(a), ah = _mm256_load_ps(a + 8);
+#pragma GCC unroll 6
+      for (int j = 0; j < NC; ++j) {
+        const __m256 x = _mm256_broadcast_ss(bj[j] + k);
+        lo[j] = _mm256_fmadd_ps(al, x, lo[j]);
+        hi[j] = _mm256_fmadd_ps(ah, x, hi[j]);
+      }
+    }
+  }
+#pragma GCC unroll 6
+  for (int j = 0; j < NC; ++j) {
+    _mm256_storeu_ps(c + j * ldc, lo[j]);
+    _mm256_storeu_ps(c + j * ldc + 8, hi[j]);
+  }
+}
+
+// run_gathered's AVX2 path: per tile of six columns and 16 rows, the six columns' runs
+// staying in L1 across the panels of m.
+__attribute__((target("avx2,fma"))) void run_avx2_gathered(Index m, Index k, const float* packed,
+                                                           Index n, const float* const* seg,
+                                                           int nseg, float* c,
+                                                           Index ldc) noexcept {
+  const Index mp = (m + kMr - 1) / kMr * kMr, ks = k / nseg;
+  alignas(32) float edge[kMr * kNr];
+  for (Index j0 = 0; j0 < n; j0 += kNr) {
+    const Index nb = std::min(kNr, n - j0);
+    const float* const* run = seg + j0 * nseg;
+    for (Index p = 0; p < mp; p += kMr) {
+      float* ct = c + j0 * ldc + p;
+      const Index rows = std::min(kMr, m - p);
+      float* dst = rows == kMr ? ct : edge;
+      const Index ld = rows == kMr ? ldc : kMr;
+      const float* a = packed + p * k;
+      switch (nb) {
+        case 6:
+          micro_16xn_runs<6>(nseg, ks, a, run, dst, ld);
+          break;
+        case 5:
+          micro_16xn_runs<5>(nseg, ks, a, run, dst, ld);
+          break;
+        case 4:
+          micro_16xn_runs<4>(nseg, ks, a, run, dst, ld);
+          break;
+        case 3:
+          micro_16xn_runs<3>(nseg, ks, a, run, dst, ld);
+          break;
+        case 2:
+          micro_16xn_runs<2>(nseg, ks, a, run, dst, ld);
+          break;
+        default:
+          micro_16xn_runs<1>(nseg, ks, a, run, dst, ld);
+      }
+      if (rows != kMr)
+        for (Index j = 0; j < nb; ++j)
+          for (Index i = 0; i < rows; ++i) ct[j * ldc + i] = edge[j * kMr + i];
+    }
+  }
+}
 #endif
 
 }  // namespace
@@ -146,7 +223,8 @@ bool PackedGemm::cpu_has_avx2_fma() noexcept {
 #endif
 }
 
-PackedGemm::PackedGemm(const float* a, Index lda, Index m, Index k, Index max_n, Isa isa)
+PackedGemm::PackedGemm(const float* a, Index lda, Index m, Index k, Index max_n, Isa isa,
+                       Index max_gathered_n)
     : m_(m), k_(k), avx2_(isa == Isa::kBest && cpu_has_avx2_fma()) {
   if (avx2_) {
     // Panels of 16 rows (the last zero-padded), each k-major: panel p, depth d at
@@ -164,7 +242,24 @@ PackedGemm::PackedGemm(const float* a, Index lda, Index m, Index k, Index max_n,
     for (Index d = 0; d < k; ++d)
       std::memcpy(packed_.data() + d * m, a + d * lda, sizeof(float) * std::size_t(m));
     eigen_ = std::make_unique<PreallocatedGemm<Eigen::ColMajor>>(m, max_n, k);
+    gathered_.resize(std::size_t(std::min(max_n, max_gathered_n) * k));
   }
+}
+
+void PackedGemm::run_gathered(Index n, const float* const* seg, int nseg, float* c,
+                              Index ldc) noexcept {
+  if (n <= 0 || nseg <= 0) return;
+#ifdef ECHOSIGHT_PACKED_GEMM_X86
+  if (avx2_) {
+    run_avx2_gathered(m_, k_, packed_.data() + offset_, n, seg, nseg, c, ldc);
+    return;
+  }
+#endif
+  const Index ks = k_ / nseg;
+  for (Index j = 0; j < n; ++j)
+    for (int t = 0; t < nseg; ++t)
+      std::copy_n(seg[j * nseg + t], ks, gathered_.data() + j * k_ + t * ks);
+  run(n, gathered_.data(), k_, c, ldc, false);
 }
 
 PackedGemm::~PackedGemm() = default;

@@ -22,8 +22,9 @@ namespace echosight {
 class PackedGemm {
  public:
   enum class Isa { kBest, kPortable };  // kBest: AVX2 + FMA when the CPU has them
+  // max_gathered_n: the most columns run_gathered() will take (0: it is not used).
   PackedGemm(const float* a, Eigen::Index lda, Eigen::Index m, Eigen::Index k, Eigen::Index max_n,
-             Isa isa = Isa::kBest);
+             Isa isa = Isa::kBest, Eigen::Index max_gathered_n = 0);
   ~PackedGemm();
 
   // C (m x n) = A B, or C += A B when accumulate; n <= max_n. With an epilogue, each column
@@ -31,6 +32,14 @@ class PackedGemm {
   // stored: a layer's bias and activation without two more passes over its output.
   void run(Eigen::Index n, const float* b, Eigen::Index ldb, float* c, Eigen::Index ldc,
            bool accumulate, const float* bias = nullptr, bool relu = false) noexcept;
+
+  // C (m x n) = A B for a B gathered from runs: column j is the concatenation of nseg runs of
+  // k / nseg floats, run t at seg[j nseg + t] (an implicit-GEMM convolution: each run one
+  // input pixel's channels, a zero pixel where the tap leaves the image); n <= max_n and
+  // <= max_gathered_n, nseg divides k. The portable path copies the columns into a buffer
+  // sized at construction.
+  void run_gathered(Eigen::Index n, const float* const* seg, int nseg, float* c,
+                    Eigen::Index ldc) noexcept;
 
   bool uses_avx2() const noexcept { return avx2_; }
   Eigen::Index rows() const noexcept { return m_; }
@@ -44,6 +53,7 @@ class PackedGemm {
   std::vector<float> packed_;  // AVX2: 16-row panels, k-major; portable: A column-major
   Eigen::Index offset_ = 0;    // AVX2: the panels' 32-byte aligned start in packed_
   std::unique_ptr<PreallocatedGemm<Eigen::ColMajor>> eigen_;
+  std::vector<float> gathered_;  // portable run_gathered's B: max_gathered_n x k
 };
 
 }  // namespace echosight

@@ -76,6 +76,31 @@ TEST(MvpccKernel, RefusesAWrongShapedTensorNamingIt) {
   EXPECT_NE(error.find("shape"), std::string::npos) << error;
 }
 
+// The AVX2 paths (PackedGemm's micro-kernels, the implicit-GEMM transposed convs, the 8-wide
+// pixel loops, the four-pixel output conv) against the baseline x86-64 ones on the same
+// weights: the shipped cpu size, a base width the output conv has no fixed-size kernel for,
+// and odd widths that take every fallback.
+TEST(MvpccKernel, BestAndPortablePathsAgree) {
+  for (const MvpccSpec& spec : {MvpccSpec::cpu(), MvpccSpec{32, 8, 3, 4}, MvpccSpec{16, 3, 2, 2}}) {
+    const seg::WeightFile w = test_support::mvpcc_test_weights(spec, 5);
+    std::string error;
+    auto best = MvpccKernel::load(w, &error);
+    ASSERT_TRUE(best) << error;
+    auto portable = MvpccKernel::load(w, &error, PackedGemm::Isa::kPortable);
+    ASSERT_TRUE(portable) << error;
+    EXPECT_EQ(best->uses_avx2(), PackedGemm::cpu_has_avx2_fma());
+    EXPECT_FALSE(portable->uses_avx2());
+    std::vector<float> in(best->values_per_call()), a(in.size()), b(in.size());
+    for (std::size_t i = 0; i < in.size(); ++i) in[i] = float((i * 7919) % 1000) * 1e-3f;
+    best->run(in.data(), a.data());
+    portable->run(in.data(), b.data());
+    double worst = 0;
+    for (std::size_t i = 0; i < a.size(); ++i)
+      worst = std::max(worst, double(std::abs(a[i] - b[i])));
+    EXPECT_LT(worst, 1e-5) << spec.architecture();
+  }
+}
+
 TEST(MvpccKernel, OutputIsTheOutputConvOfTheLastNormsShiftWithZeroPaddingAtTheBorder) {
   // Every conv weight zero: every instance norm sees a constant (zero-variance) input and
   // outputs its shift, so the last decoder block gives ReLU(beta) at every pixel, and the

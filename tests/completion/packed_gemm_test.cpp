@@ -63,4 +63,44 @@ TEST(PackedGemm, BothPathsMatchADoublePrecisionProductOnEdgeShapes) {
             }
 }
 
+// run_gathered: column j of B is nseg runs of k / nseg floats scattered over a buffer (some
+// runs shared between columns, as neighbouring output pixels share input pixels), C strided;
+// both paths against a double-precision product.
+TEST(PackedGemm, GatheredColumnsMatchADoublePrecisionProduct) {
+  for (PackedGemm::Isa isa : {PackedGemm::Isa::kBest, PackedGemm::Isa::kPortable})
+    for (Eigen::Index m : {3, 16, 17, 32, 40})
+      for (int nseg : {1, 2, 4})
+        for (Eigen::Index ks : {1, 8, 32, 100})
+          for (Eigen::Index n : {1, 5, 6, 13, 64}) {
+            const Eigen::Index k = nseg * ks, ldc = 2 * m + 3;
+            std::mt19937 rng(std::uint32_t(m * 131 + nseg * 17 + ks * 7 + n));
+            std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+            std::vector<float> a(std::size_t(m * k)), pool(std::size_t(ks * (n + 3))),
+                c(std::size_t(ldc * n), 7.0f);
+            for (float& x : a) x = u(rng);
+            for (float& x : pool) x = u(rng);
+            std::vector<const float*> runs(std::size_t(n * nseg));
+            std::uniform_int_distribution<Eigen::Index> pick(0, n + 2);
+            for (const float*& r : runs) r = pool.data() + pick(rng) * ks;
+            PackedGemm g(a.data(), m, m, k, n, isa, n);
+            g.run_gathered(n, runs.data(), nseg, c.data(), ldc);
+            double worst = 0;
+            for (Eigen::Index j = 0; j < n; ++j) {
+              for (Eigen::Index i = 0; i < m; ++i) {
+                double r = 0;
+                for (int t = 0; t < nseg; ++t)
+                  for (Eigen::Index d = 0; d < ks; ++d)
+                    r += double(a[std::size_t((t * ks + d) * m + i)]) *
+                         double(runs[std::size_t(j * nseg + t)][d]);
+                worst =
+                    std::max(worst, std::abs(c[std::size_t(j * ldc + i)] - r) / (1 + std::abs(r)));
+              }
+              for (Eigen::Index i = m; i < ldc; ++i) ASSERT_EQ(c[std::size_t(j * ldc + i)], 7.0f);
+            }
+            EXPECT_LT(worst, 1e-5 * std::sqrt(double(k)) + 1e-6)
+                << "m " << m << " nseg " << nseg << " ks " << ks << " n " << n
+                << (g.uses_avx2() ? " avx2" : " portable");
+          }
+}
+
 }  // namespace echosight
