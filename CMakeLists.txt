@@ -77,6 +77,9 @@ if(ECHOSIGHT_BUILD_TESTS)
 endif()
 # PointNet segmentation (issue #6): inference/CMakeLists.txt.
 add_subdirectory(inference)
+if(ECHOSIGHT_BUILD_TESTS)
+  add_subdirectory(tests/cli)  # after every tool's directory: it tests their command lines
+endif()
 if(ECHOSIGHT_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

@@ -54,7 +54,7 @@ int main(int argc, char** argv) {
   int skip = -1;
   app.add_option("--skip", skip,
                  "mlp2 layers whose outputs join mlp1's in the local feature (default: the "
-                 "preset's, 0; at most the preset's mlp2 layers - 1)")
+                 "preset's, 2 for cpu and 0 for paper; at most the preset's mlp2 layers - 1)")
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--recalibrate-bn", opt.recalibrate_batch_norm,
                "after the epochs, re-estimate the batch norms' statistics on whole training "
