@@ -183,7 +183,9 @@ TrainResult train_segmentation(const std::vector<DatasetSample>& train,
   }
   double best = -1;
   const auto B = static_cast<std::size_t>(opt.batch);
-  training::EpochBudget budget(opt.time_limit_s);
+  // --recalibrate-bn's passes over the whole training clouds take about one epoch (36 s after
+  // 35 s epochs, 2026-12-18): kept back, so that the whole run stays within the budget.
+  training::EpochBudget budget(opt.time_limit_s, opt.recalibrate_batch_norm ? 1 : 0);
   for (int epoch = 1; epoch <= opt.epochs; ++epoch) {
     if (!budget.may_start(epoch, opt.progress)) {
       r.stopped_by_time_limit = true;

@@ -48,7 +48,8 @@ int main(int argc, char** argv) {
   app.add_option("--threads", opt.threads)->capture_default_str();
   double time_limit_min = 0;
   app.add_option("--time-limit-min", time_limit_min,
-                 "wall-clock budget: no epoch is started that would end after it (0: none)")
+                 "wall-clock budget: no epoch is started that would end after it, with one "
+                 "epoch's time kept back for --recalibrate-bn when given (0: none)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   int skip = -1;
