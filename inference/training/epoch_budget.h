@@ -35,9 +35,8 @@ class EpochBudget {
     const double used = std::chrono::duration<double>(now - start_).count();
     if (fits(epoch, used, slowest_s_, limit_s_, reserve_epochs_)) return true;
     if (progress)
-      std::fprintf(stderr,
-                   "time limit: %.0f s used of %.0f s, epoch %d would end after it%s\n", used,
-                   limit_s_, epoch,
+      std::fprintf(stderr, "time limit: %.0f s used of %.0f s, epoch %d would end after it%s\n",
+                   used, limit_s_, epoch,
                    reserve_epochs_ > 0 ? " (with the time kept back for the calibration)" : "");
     return false;
   }
