@@ -138,10 +138,9 @@ __attribute__((target("avx2,fma"))) void run_avx2(Index m, Index k, const float*
 // c (16 x NC) = a (nseg ks x 16 packed, k-major) * b, column j of b the nseg runs of ks floats
 // at run[j nseg + t]: the accumulators stay in registers across the runs.
 template <int NC>
-__attribute__((target("avx2,fma"))) inline void micro_16xn_runs(int nseg, Index ks,
-                                                                const float* a,
-                                                                const float* const* run,
-                                                                float* c, Index ldc) noexcept {
+__attribute__((target("avx2,fma"))) inline void micro_16xn_runs(int nseg, Index ks, const float* a,
+                                                                const float* const* run, float* c,
+                                                                Index ldc) noexcept {
   __m256 lo[NC], hi[NC];
 #pragma GCC unroll 6
   for (int j = 0; j < NC; ++j) {
@@ -173,8 +172,7 @@ __attribute__((target("avx2,fma"))) inline void micro_16xn_runs(int nseg, Index 
 // staying in L1 across the panels of m.
 __attribute__((target("avx2,fma"))) void run_avx2_gathered(Index m, Index k, const float* packed,
                                                            Index n, const float* const* seg,
-                                                           int nseg, float* c,
-                                                           Index ldc) noexcept {
+                                                           int nseg, float* c, Index ldc) noexcept {
   const Index mp = (m + kMr - 1) / kMr * kMr, ks = k / nseg;
   alignas(32) float edge[kMr * kNr];
   for (Index j0 = 0; j0 < n; j0 += kNr) {
