@@ -202,22 +202,30 @@ seg::WeightFile weights_giving(MvpccGenerator& g, const std::vector<float>& xyz,
 // The cycle the worker runs per object: ObjectCompleter::complete on a 2500-point partial
 // object in metres, giving about 3300 points (the dataset's truth views average 3305,
 // docs/completion.md).
-void bench_cycle(const BenchArgs& args, Network& net, int reps) {
+// With symmetry (the worker's default) the mirror-plane search and the fusion are in the cycle
+// (completion_cycle_cpu); without, the network's points alone (..._network_alone).
+void bench_cycle(const BenchArgs& args, Network& net, int reps, bool symmetry) {
   const std::size_t n = 2500;
   const std::vector<float> xyz = partial_object(n);
+  SymmetryOptions sym;
+  sym.enabled = symmetry;
   ObjectCompleter completer(load_kernel(net.trained ? net.file : weights_giving(net.g, xyz, 3300)),
-                            n);
+                            n, BackProjectOptions{}, sym);
   CompletionStats stats;
   std::size_t points = completer.complete(xyz.data(), n, &stats);  // warm-up
   Timing t;
   for (int i = 0; i < reps; ++i)
     time_once(&t, [&] { points = completer.complete(xyz.data(), n, &stats); });
-  Comparison c = make_comparison("completion_cycle_cpu", "ms", "lower", median(t.cpu));
+  const std::string name = symmetry ? "completion_cycle_cpu" : "completion_cycle_cpu_network_alone";
+  Comparison c = make_comparison(name, "ms", "lower", median(t.cpu));
   c.description =
       "completion of one 2500-point partial object (ObjectCompleter: normalise, project into "
       "4 views of 128 x 128, Eigen kernel, back-project on the pixels' rays into the views' "
-      "visual hull with the input points, erosion and outlier removal), cpu "
-      "preset, 1 thread, " +
+      "visual hull with the input points, erosion and outlier removal" +
+      std::string(symmetry ? "; then the mirror-plane search and the fusion of the confirmed "
+                             "reflections with the network's points in the gaps"
+                           : "; no symmetry fusion") +
+      "), cpu preset, 1 thread, " +
       std::string(net.trained ? "the --weights network"
                               : "an untrained network biased to give about 3300 points") +
       "; CPU time of the thread per call, median";
@@ -230,10 +238,12 @@ void bench_cycle(const BenchArgs& args, Network& net, int reps) {
       {"outliers_removed", json_number(double(stats.back.outliers))},
       {"moved_into_hull", json_number(double(stats.back.moved))},
       {"off_the_hull", json_number(double(stats.back.inconsistent))},
+      {"reflections_kept", json_number(double(stats.symmetry.kept))},
+      {"network_points_added", json_number(double(stats.symmetry.network_added))},
       {"wall_ms", json_number(median(t.wall))},
       {"repetitions", json_number(reps)}};
   write_comparison(args.out_dir, c);
-  std::printf("completion cycle %.2f ms (thread CPU), %zu points out of %zu\n", median(t.cpu),
+  std::printf("%s %.2f ms (thread CPU), %zu points out of %zu\n", name.c_str(), median(t.cpu),
               points, n);
 }
 
@@ -263,6 +273,7 @@ int main(int argc, char** argv) {
   set_torch_threads(1);
   Network net = make_network(weights);
   bench_kernel(args, net, reps);
-  bench_cycle(args, net, reps);
+  bench_cycle(args, net, reps, true);
+  bench_cycle(args, net, reps, false);
   return 0;
 }

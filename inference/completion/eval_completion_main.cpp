@@ -65,12 +65,40 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 64))
       ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress bar");
+  SymmetryOptions symmetry;  // the worker's defaults too
+  app.add_flag("--symmetry,!--no-symmetry", symmetry.enabled,
+               "the network's completion adds the input's reflections about its best vertical "
+               "plane where the inpainted views confirm them, and its own points only in the "
+               "gaps; 'network_alone' is then scored too (docs/completion.md)")
+      ->capture_default_str();
+  auto ranged = [&app](const char* name, auto* value, const char* help, auto lo, auto hi) {
+    app.add_option(name, *value, help)->check(CLI::Range(lo, hi))->capture_default_str();
+  };
+  ranged("--symmetry-gap", &symmetry.gap,
+         "a network point joins only when farther than this from every input point and kept "
+         "reflection (normalised frame: the input's diagonal is 1)",
+         0.0f, 4.0f);
+  ranged("--symmetry-tolerance", &symmetry.hull_tolerance,
+         "pixels around a reflection's pixel in which a view must have foreground", 0, 8);
+  ranged("--symmetry-depth-margin", &symmetry.depth_margin,
+         "free-space test: drop a reflection lying this far in front of the inpainted depth near "
+         "its pixel in some view (0: off)",
+         0.0f, 4.0f);
+  ranged("--symmetry-candidates", &symmetry.candidates,
+         "planes tried (the search's best directions, 15 deg apart); the one the inpainted views "
+         "confirm most is used",
+         1, SymmetryOptions::kMaxCandidates);
+  ranged("--symmetry-directions", &symmetry.mirror.directions,
+         "plane normals searched (the mirror_symmetry baseline uses 128)", 1, 4096);
+  ranged("--symmetry-subsample", &symmetry.mirror.subsample,
+         "input points each candidate plane is scored on (the baseline uses 256)", std::size_t{1},
+         std::size_t{1} << 20);
   CLI11_PARSE(app, argc, argv);
   auto fail = [](const std::string& e) {
     std::cerr << "echosight-eval-completion: " << e << "\n";
     return 1;
   };
-  std::unique_ptr<ObjectCompleter> completer;
+  std::unique_ptr<ObjectCompleter> completer, alone;
   if (!baselines_only) {
     if (weights.empty()) return fail("--weights FILE is required (or --baselines-only)");
     const echosight::seg::WeightLoad w = echosight::seg::read_weight_file(weights);
@@ -80,7 +108,12 @@ int main(int argc, char** argv) {
     if (!kernel) return fail(weights + ": " + error);
     if (kernel->spec().size != size && data.empty())
       size = kernel->spec().size;  // generate the test split at the network's view size
-    completer = std::make_unique<ObjectCompleter>(std::move(kernel), 2500, back);
+    completer = std::make_unique<ObjectCompleter>(std::move(kernel), 2500, back, symmetry);
+    if (symmetry.enabled) {
+      SymmetryOptions off = symmetry;
+      off.enabled = false;
+      alone = std::make_unique<ObjectCompleter>(MvpccKernel::load(w.file, &error), 2500, back, off);
+    }
   }
   auto bar = [quiet](const char* what) {
     return [quiet, what](std::size_t done, std::size_t total) {
@@ -123,6 +156,12 @@ int main(int argc, char** argv) {
         "network", [&completer](const CompletionSample&, const std::vector<Eigen::Vector3f>& in) {
           const std::size_t n = completer->complete_normalised(in.data(), in.size());
           return std::vector<Eigen::Vector3f>(completer->points(), completer->points() + n);
+        });
+  if (alone)
+    methods.emplace_back(
+        "network_alone", [&alone](const CompletionSample&, const std::vector<Eigen::Vector3f>& in) {
+          const std::size_t n = alone->complete_normalised(in.data(), in.size());
+          return std::vector<Eigen::Vector3f>(alone->points(), alone->points() + n);
         });
   const CompletionEvaluation e = evaluate_completion(te.samples, methods, bar("samples"));
   std::string error =

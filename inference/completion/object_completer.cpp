@@ -15,7 +15,7 @@ const MvpccKernel& checked(const std::unique_ptr<MvpccKernel>& k) {
 }  // namespace
 
 ObjectCompleter::ObjectCompleter(std::unique_ptr<MvpccKernel> kernel, std::size_t max_input,
-                                 const BackProjectOptions& back)
+                                 const BackProjectOptions& back, const SymmetryOptions& symmetry)
     : kernel_(std::move(kernel)),
       rig_(checked(kernel_).spec().size, kernel_->spec().size),
       input_(std::max<std::size_t>(max_input, 1)),
@@ -24,7 +24,12 @@ ObjectCompleter::ObjectCompleter(std::unique_ptr<MvpccKernel> kernel, std::size_
       depth_(in_views_.pixel_count()),
       back_(in_views_.views, in_views_.height, in_views_.width, back,
             back.keep_input ? input_.size() : 0),
-      out_(in_views_.pixel_count() + (back.keep_input ? input_.size() : 0)) {
+      symmetry_(symmetry.enabled
+                    ? std::make_unique<SymmetryFusion>(symmetry, input_.size(),
+                                                       in_views_.pixel_count() + input_.size())
+                    : nullptr),
+      out_(symmetry_ ? symmetry_->max_output()
+                     : in_views_.pixel_count() + (back.keep_input ? input_.size() : 0)) {
   if (in_views_.views != kernel_->spec().views)
     throw std::invalid_argument("ObjectCompleter: the network has " +
                                 std::to_string(kernel_->spec().views) + " views, the rig " +
@@ -72,13 +77,21 @@ std::size_t ObjectCompleter::run(std::size_t used, CompletionStats* stats) noexc
   BackProjectStats b;
   const std::size_t m =
       back_.run(out_views_, &b, input_.data(), back_.options().keep_input ? used : 0);
-  std::copy(back_.points(), back_.points() + m, out_.begin());
+  SymmetryStats sym;
+  std::size_t n = m;
+  if (symmetry_) {
+    n = symmetry_->run(out_views_, rig_, input_.data(), used, back_.points(), m, &sym);
+    std::copy(symmetry_->points(), symmetry_->points() + n, out_.begin());
+  } else {
+    std::copy(back_.points(), back_.points() + m, out_.begin());
+  }
   if (stats) {
+    stats->symmetry = sym;
     stats->used = used;
-    stats->output = m;
+    stats->output = n;
     stats->back = b;
   }
-  return m;
+  return n;
 }
 
 }  // namespace echosight::completion

@@ -4,7 +4,9 @@
 // scores: the normalised object frame from the input's bounding box (training_pairs.h step 6),
 // at most max_input points of it (an even stride: the network was trained on 800 and 2500),
 // the four XYZ views (project_points_into), the generator (MvpccKernel), back to points
-// (BackProjector: erosion, merge, outlier removal), back to metres.
+// (BackProjector: erosion, merge, outlier removal), with `symmetry` the measured points'
+// reflections that the inpainted views confirm and the network's points only in the gaps
+// (symmetry_fusion.h), back to metres.
 // Contract: constructed on any thread (allocates every buffer from the kernel's spec and
 // max_input); complete() on one thread at a time, noexcept, no heap allocation, no locks.
 #include <Eigen/Core>
@@ -14,6 +16,7 @@
 #include "completion/back_projection.h"
 #include "completion/multi_view.h"
 #include "completion/mvpcc_kernel.h"
+#include "completion/symmetry_fusion.h"
 #include "completion/view_rig.h"
 
 namespace echosight::completion {
@@ -23,12 +26,13 @@ struct CompletionStats {
   std::size_t used = 0;    // of them projected (after the stride)
   std::size_t output = 0;  // completed points
   BackProjectStats back;   // pixels and outliers of the back-projection
+  SymmetryStats symmetry;  // with symmetry enabled
 };
 
 class ObjectCompleter {
  public:
   ObjectCompleter(std::unique_ptr<MvpccKernel> kernel, std::size_t max_input,
-                  const BackProjectOptions& back = {});
+                  const BackProjectOptions& back = {}, const SymmetryOptions& symmetry = {});
 
   // xyz: n points (x y z interleaved, metres). Returns the completed cloud's size; its points
   // are points()[0, size), metres. n == 0 gives 0.
@@ -55,6 +59,7 @@ class ObjectCompleter {
   MultiView in_views_, out_views_;
   std::vector<float> depth_;
   BackProjector back_;
+  std::unique_ptr<SymmetryFusion> symmetry_;  // null when disabled
   std::vector<Eigen::Vector3f> out_;
 };
 

@@ -122,6 +122,22 @@ float PointGrid::nearest(const Eigen::Vector3f& q, std::uint32_t* index) const n
   return best;
 }
 
+bool PointGrid::any_within(const Eigen::Vector3f& q, float r2) const noexcept {
+  if (points_.empty() || !(r2 >= 0)) return false;
+  const int cx = cell_of(q.x(), 0), cy = cell_of(q.y(), 1), cz = cell_of(q.z(), 2);
+  // A point in shell s is at least (s - 1) cells from q: shells past sqrt(r2) / cell + 1 cannot
+  // hold one within reach.
+  const int rmax = std::max({dims_[0], dims_[1], dims_[2]});
+  const int reach = static_cast<int>(std::min(std::sqrt(r2) / cell_, static_cast<float>(rmax))) + 1;
+  bool found = false;
+  for (int r = 0; r <= std::min(reach, rmax) && !found; ++r)
+    for_shell(dims_, cx, cy, cz, r, [&](std::size_t c) {
+      for (std::uint32_t i = start_[c]; i < start_[c + 1] && !found; ++i)
+        found = (points_[i] - q).squaredNorm() <= r2;
+    });
+  return found;
+}
+
 void PointGrid::k_nearest(const Eigen::Vector3f& q, std::size_t k, std::vector<float>* sq_dists,
                           std::uint32_t skip) const {
   sq_dists->clear();

@@ -23,6 +23,9 @@ class PointGrid {
   bool empty() const noexcept { return points_.empty(); }
   // Squared distance to the nearest point (infinity when empty); index in *index if given.
   float nearest(const Eigen::Vector3f& q, std::uint32_t* index = nullptr) const noexcept;
+  // Whether some point lies within squared distance r2 of q (<= r2): nearest(q) <= r2, searching
+  // only the cells that can hold such a point - far cheaper for a query in empty space.
+  bool any_within(const Eigen::Vector3f& q, float r2) const noexcept;
   // The k nearest (ascending squared distances; fewer when the set is smaller). `skip`: an index
   // to leave out (the query itself), or UINT32_MAX.
   void k_nearest(const Eigen::Vector3f& q, std::size_t k, std::vector<float>* sq_dists,

@@ -24,8 +24,11 @@ std::unique_ptr<completion::ObjectCompleter> SegmentationOutput::make_completer(
   b.on_ray = c.on_ray;
   b.view_consistency = c.view_consistency;
   b.keep_input = c.keep_input;
+  completion::SymmetryOptions s;
+  s.enabled = c.symmetry;
+  s.gap = static_cast<float>(c.symmetry_gap);
   return std::make_unique<completion::ObjectCompleter>(
-      std::move(kernel), static_cast<std::size_t>(c.max_input_points), b);
+      std::move(kernel), static_cast<std::size_t>(c.max_input_points), b, s);
 }
 
 SegmentationOutput::SegmentationOutput(const Config& config, Pipeline* pipeline,

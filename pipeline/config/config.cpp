@@ -192,6 +192,8 @@ void read_inference(ConfigReader& r, Config* c, const std::string& dir) {
   r.get("inference.completion.on_ray", &k.on_ray);
   r.get("inference.completion.view_consistency", &k.view_consistency);
   r.get("inference.completion.keep_input", &k.keep_input);
+  r.get("inference.completion.symmetry", &k.symmetry);
+  r.get("inference.completion.symmetry_gap", &k.symmetry_gap, 0, 4);
   k.weights = resolve(dir, k.weights);
   if (k.enabled && k.weights.empty())
     r.error("inference.completion.weights",

@@ -123,6 +123,8 @@ struct Config {
       bool on_ray = true;            // a pixel's point on its camera ray at the predicted depth
       bool view_consistency = true;  // points inside the 4 silhouettes' visual hull
       bool keep_input = true;        // the measured points join the completed cloud
+      bool symmetry = true;          // confirmed reflections; network points only in the gaps
+      double symmetry_gap = 0.1;     // ... farther than this (object frame, diagonal 1)
     } completion;
     // Not in the thread table (that lists the pipeline's own stages): [threads.segmentation].
     ThreadSpec thread{"es-seg", 1, false, 10};

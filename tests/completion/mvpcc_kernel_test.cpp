@@ -169,7 +169,9 @@ TEST(ObjectCompleter, KeepInputAddsTheMeasuredPointsToTheNetworksOwn) {
     BackProjectOptions b;
     b.sor_k = 0;  // no point dropped, so the counts add up
     b.keep_input = keep;
-    return ObjectCompleter(std::move(k), 2500, b);
+    SymmetryOptions off;  // its own test below
+    off.enabled = false;
+    return ObjectCompleter(std::move(k), 2500, b, off);
   };
   ObjectCompleter without = make(false), with = make(true);
   CompletionStats s0, s1;
@@ -179,6 +181,31 @@ TEST(ObjectCompleter, KeepInputAddsTheMeasuredPointsToTheNetworksOwn) {
   for (std::size_t i = 0; i < n; ++i)
     for (int a = 0; a < 3; ++a)
       EXPECT_NEAR(with.points()[m0 + i][a], xyz[3 * i + static_cast<std::size_t>(a)], 1e-5f);
+}
+
+// symmetry: the measured points first, as they went in (metres), then their confirmed
+// reflections, then network points; the counts add up.
+TEST(ObjectCompleter, SymmetryPutsTheMeasuredPointsFirstAndCountsTheRest) {
+  const MvpccSpec spec{32, 8, 3, 4};
+  std::vector<float> xyz;
+  for (int i = 0; i < 60; ++i)
+    for (float v : {0.01f * static_cast<float>(i % 10), 0.02f * static_cast<float>(i / 10),
+                    1.0f + 0.002f * static_cast<float>(i % 3)})
+      xyz.push_back(v);
+  const std::size_t n = xyz.size() / 3;
+  std::string error;
+  auto k = MvpccKernel::load(test_support::mvpcc_test_weights(spec), &error);
+  ASSERT_TRUE(k) << error;
+  ObjectCompleter c(std::move(k), 2500);
+  CompletionStats s;
+  const std::size_t m = c.complete(xyz.data(), n, &s);
+  EXPECT_EQ(s.symmetry.reflections, n);
+  EXPECT_EQ(s.symmetry.kept + s.symmetry.off_hull + s.symmetry.in_free_space, n);
+  EXPECT_EQ(m, n + s.symmetry.kept + s.symmetry.network_added);
+  EXPECT_EQ(s.output, m);
+  for (std::size_t i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a)
+      EXPECT_NEAR(c.points()[i][a], xyz[3 * i + static_cast<std::size_t>(a)], 1e-5f);
 }
 
 }  // namespace echosight::completion

@@ -280,6 +280,9 @@ TEST(PointGrid, NearestAndKNearestMatchBruteForce) {
     ASSERT_EQ(knn.size(), 8u);
     for (int k = 0; k < 8; ++k)
       EXPECT_EQ(knn[static_cast<std::size_t>(k)], sorted[static_cast<std::size_t>(k)]);
+    // any_within agrees with the nearest distance at radii below, at and above it.
+    for (float r2 : {0.0f, 0.5f * sorted[0], sorted[0], 1.01f * sorted[0], 0.0004f, 0.04f, 1.0f})
+      EXPECT_EQ(grid.any_within(x, r2), sorted[0] <= r2) << "r2 " << r2;
   }
 }
 

@@ -174,7 +174,7 @@ TEST(Config, CompletionKeys) {
       "es_cfg_completion.toml",
       "[inference]\nenabled = true\nweights = \"seg.esw\"\n[inference.completion]\nenabled = "
       "true\nweights = \"gen.esw\"\nbudget_s = 0.2\nmax_input_points = 800\nsor_k = 0\non_ray = "
-      "false\n"));
+      "false\nsymmetry_gap = 0.05\n"));
   ASSERT_TRUE(ok.errors.empty()) << ok.errors.front();
   const auto& c = ok.config.inference.completion;
   EXPECT_TRUE(c.enabled);
@@ -185,15 +185,18 @@ TEST(Config, CompletionKeys) {
   EXPECT_FALSE(c.on_ray);
   EXPECT_TRUE(c.keep_input);
   EXPECT_TRUE(c.view_consistency);
+  EXPECT_TRUE(c.symmetry);
+  EXPECT_DOUBLE_EQ(c.symmetry_gap, 0.05);
   EXPECT_FALSE(Config().inference.completion.enabled) << "completion is off by default";
-  const ConfigResult bad =
-      load_config(write_temp("es_cfg_completion_bad.toml",
-                             "[inference.completion]\nenabled = true\nbudget_s = -1\nerosion = "
-                             "\"x\"\nsor_sigma = 1e9\nkeep_input = 3\n"));
+  const ConfigResult bad = load_config(write_temp(
+      "es_cfg_completion_bad.toml",
+      "[inference.completion]\nenabled = true\nbudget_s = -1\nerosion = "
+      "\"x\"\nsor_sigma = 1e9\nkeep_input = 3\nsymmetry = \"yes\"\nsymmetry_gap = -0.1\n"));
   std::string all;
   for (const auto& e : bad.errors) all += e + "\n";
   for (const char* key : {"inference.completion.weights", "inference.completion.enabled",
                           "inference.completion.budget_s", "inference.completion.erosion",
-                          "inference.completion.sor_sigma", "inference.completion.keep_input"})
+                          "inference.completion.sor_sigma", "inference.completion.keep_input",
+                          "inference.completion.symmetry", "inference.completion.symmetry_gap"})
     EXPECT_NE(all.find(key), std::string::npos) << key << " not named in:\n" << all;
 }
