@@ -9,11 +9,14 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "bench_common.h"
+#include "dataset/procedural_shapes.h"
+#include "dataset/scene.h"
 #include "fps.h"
 #include "kernel/pointnet_kernel.h"
 #include "seg_classes.h"
@@ -21,6 +24,7 @@
 #include "training/pointnet_torch.h"
 #include "voxel/voxel_hash.h"
 #include "voxel/voxel_snapshot.h"
+#include "weights_file.h"
 #include "worker/segmentation_worker.h"
 
 using namespace echosight;
@@ -55,14 +59,41 @@ double median_ms(int reps, F&& f, double* process_cpu_ms = nullptr) {
   return t[t.size() / 2];
 }
 
-// preset: "cpu" (shipped), "paper", or "cpu_skip0" (the cpu widths without skip layers, the
-// shipped architecture until 2026-12-18).
-void bench_network(const BenchArgs& args, const std::string& preset, int reps) {
-  PointNetSpec spec =
-      preset == "paper" ? PointNetSpec::paper(kSegClassCount) : PointNetSpec::cpu(kSegClassCount);
-  if (preset == "cpu_skip0") spec.skip = 0;
-  torch::manual_seed(1);
-  PointNetSeg model(spec);
+// Medians over reps rounds of each f's wall time (and process CPU time in cpu_ms), the fs
+// taking turns within a round (after one warm-up call each): on a shared host a slow phase
+// then slows every contender of the round alike, so their ratios hold better than when each
+// is timed in its own block.
+std::vector<double> interleaved_medians_ms(int reps, const std::vector<std::function<void()>>& fs,
+                                           std::vector<double>* cpu_ms) {
+  std::vector<std::vector<double>> t(fs.size()), cpu(fs.size());
+  for (const auto& f : fs) f();
+  for (int r = 0; r < reps; ++r)
+    for (std::size_t i = 0; i < fs.size(); ++i) {
+      const double c0 = clock_ms(CLOCK_PROCESS_CPUTIME_ID);
+      const auto a = std::chrono::steady_clock::now();
+      fs[i]();
+      t[i].push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
+      cpu[i].push_back(clock_ms(CLOCK_PROCESS_CPUTIME_ID) - c0);
+    }
+  const auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  std::vector<double> out;
+  cpu_ms->clear();
+  for (std::size_t i = 0; i < fs.size(); ++i) {
+    out.push_back(median(t[i]));
+    cpu_ms->push_back(median(cpu[i]));
+  }
+  return out;
+}
+
+// One comparison: our kernel on `model`'s weights and the cloud pts (kPoints x 3) against
+// libtorch's forward of the same, named pointnet_kernel_latency_<name>.
+void bench_kernel_against_torch(const BenchArgs& args, const std::string& name,
+                                const std::string& what, const PointNetSpec& spec,
+                                PointNetSeg& model, torch::Tensor pts, int reps) {
   model->eval();
   std::string error;
   auto kernel = PointNetKernel::load(model->export_weights(), &error);
@@ -70,44 +101,102 @@ void bench_network(const BenchArgs& args, const std::string& preset, int reps) {
     std::fprintf(stderr, "echosight_bench_seg: %s\n", error.c_str());
     std::exit(1);
   }
-  torch::Tensor pts = torch::randn({PointNetKernel::kPoints, 3});
-  pts = pts / pts.norm(2, 1).max();
+  // The same kernel multiplying every depth: what the zero-skipping GEMM saves.
+  auto dense = PointNetKernel::load(model->export_weights(), &error);
+  dense->set_skip_zeros(false);
   std::vector<float> logits(PointNetKernel::kPoints * std::size_t(spec.classes));
-  double ours_cpu_ms = 0;
-  const double ours = median_ms(
-      reps, [&] { kernel->run(pts.data_ptr<float>(), logits.data()); }, &ours_cpu_ms);
+  torch::NoGradGuard ng;
+  const torch::Tensor x = pts.t().unsqueeze(0).contiguous();
+  double torch_ms[2], torch_cpu_ms[2];
+  bool openblas_threads = set_torch_threads(1);
+  // The target's pair (and the dense kernel) in turns, then the rest each in its own block.
+  std::vector<double> cpu_ms;
+  const std::vector<double> turns = interleaved_medians_ms(
+      reps,
+      {[&] { kernel->run(pts.data_ptr<float>(), logits.data()); },
+       [&] { dense->run(pts.data_ptr<float>(), logits.data()); }, [&] { model->forward(x); }},
+      &cpu_ms);
+  const double ours = turns[0], dense_ms = turns[1], ours_cpu_ms = cpu_ms[0];
+  torch_ms[0] = turns[2];
+  torch_cpu_ms[0] = cpu_ms[2];
+  openblas_threads = set_torch_threads(2);
+  torch_ms[1] = median_ms(
+      reps, [&] { model->forward(x); }, &torch_cpu_ms[1]);
   // The same kernel on Eigen's GEMM (what it ran before the AVX2 micro-kernel, and what a CPU
   // without AVX2 + FMA gets).
   auto portable = PointNetKernel::load(model->export_weights(), &error, PackedGemm::Isa::kPortable);
   const double portable_ms =
       median_ms(reps, [&] { portable->run(pts.data_ptr<float>(), logits.data()); });
-  torch::NoGradGuard ng;
-  const torch::Tensor x = pts.t().unsqueeze(0).contiguous();
-  double torch_ms[2], torch_cpu_ms[2];
-  bool openblas_threads = false;
-  for (int threads : {1, 2}) {
-    openblas_threads = set_torch_threads(threads);
-    torch_ms[threads - 1] = median_ms(
-        reps, [&] { model->forward(x); }, &torch_cpu_ms[threads - 1]);
-  }
-  Comparison c = make_comparison("pointnet_kernel_latency_" + preset, "ms", "lower", ours);
+  Comparison c = make_comparison("pointnet_kernel_latency_" + name, "ms", "lower", ours);
   c.anchors = {{"libtorch_1_thread", torch_ms[0]},
                {"libtorch_2_threads", torch_ms[1]},
+               {"kernel_without_zero_skipping", dense_ms},
                {"kernel_eigen_gemm", portable_ms}};
-  c.description =
-      "PointNet segmentation of one 1024-point cloud, " + preset +
-      " widths: our kernel (1 thread; AVX2 + FMA GEMM where the CPU has it) vs libtorch "
-      "forward (eval, no grad, batch 1) on the same weights, and vs the same kernel on "
-      "Eigen's GEMM";
+  c.description = "PointNet segmentation of one 1024-point cloud, " + what +
+                  ": our kernel (1 thread; AVX2 + FMA GEMM with zero-skipping where the CPU has "
+                  "it) vs libtorch forward (eval, no grad, batch 1) on the same weights, and vs "
+                  "the same kernel multiplying every depth and on Eigen's GEMM";
   c.targets = {{"kernel at most 0.25x libtorch's single-thread latency", "libtorch_1_thread", 4.0}};
   c.details = {{"architecture", json_string(spec.architecture())},
                {"repetitions", json_number(reps)},
+               {"timing", json_string("ours, kernel_without_zero_skipping and libtorch_1_thread "
+                                      "timed in turns within each repetition")},
                {"avx2_fma", kernel->uses_avx2() ? "true" : "false"},
                {"openblas_threads_set", openblas_threads ? "true" : "false"},
                {"kernel_process_cpu_ms", json_number(ours_cpu_ms)},
                {"libtorch_1_thread_process_cpu_ms", json_number(torch_cpu_ms[0])},
                {"libtorch_2_threads_process_cpu_ms", json_number(torch_cpu_ms[1])}};
   write_comparison(args.out_dir, c);
+}
+
+// preset: "cpu" (shipped), "paper", or "cpu_skip0" (the cpu widths without skip layers, the
+// shipped architecture until 2026-12-18): random weights (torch's initialisation, seed 1) on
+// a Gaussian cloud scaled into the unit sphere.
+void bench_network(const BenchArgs& args, const std::string& preset, int reps) {
+  PointNetSpec spec =
+      preset == "paper" ? PointNetSpec::paper(kSegClassCount) : PointNetSpec::cpu(kSegClassCount);
+  if (preset == "cpu_skip0") spec.skip = 0;
+  torch::manual_seed(1);
+  PointNetSeg model(spec);
+  torch::Tensor pts = torch::randn({PointNetKernel::kPoints, 3});
+  pts = pts / pts.norm(2, 1).max();
+  bench_kernel_against_torch(args, preset, preset + " widths, random weights, Gaussian cloud", spec,
+                             model, pts, reps);
+}
+
+// The shipped model (a weight file) on what it is trained for: a procedural airplane scene in
+// the one-side variant (seabed, rocks, noise), sampled and normalised as the dataset's clouds.
+// Zero-skipping's gain depends on the activations, so this is the figure that speaks for the
+// worker.
+void bench_shipped(const BenchArgs& args, const std::string& weights_path, int reps) {
+  const WeightLoad w = read_weight_file(weights_path);
+  std::string error;
+  const std::optional<PointNetSpec> spec =
+      w.error.empty() ? PointNetSpec::parse(w.file.architecture, &error) : std::nullopt;
+  if (!spec) {
+    std::fprintf(stderr, "echosight_bench_seg: %s\n",
+                 w.error.empty() ? error.c_str() : w.error.c_str());
+    std::exit(1);
+  }
+  PointNetSeg model(*spec);
+  error = model->import_weights(w.file);
+  if (!error.empty()) {
+    std::fprintf(stderr, "echosight_bench_seg: %s: %s\n", weights_path.c_str(), error.c_str());
+    std::exit(1);
+  }
+  DatasetRng rng(1);
+  const LabelledMesh plane = random_airplane(rng, 0.004f);
+  const LabelledCloud scene = make_scene(plane, SceneVariant::kOneSide, rng);
+  SampledCloud cloud;
+  if (!sample_cloud(scene, PointNetKernel::kPoints, rng, &cloud)) {
+    std::fprintf(stderr, "echosight_bench_seg: the bench scene has too few points\n");
+    std::exit(1);
+  }
+  torch::Tensor pts = torch::from_blob(cloud.xyz.data(), {PointNetKernel::kPoints, 3}).clone();
+  bench_kernel_against_torch(
+      args, "shipped",
+      "the shipped weights (" + weights_path + ") on a procedural airplane scene, one-side variant",
+      *spec, model, pts, reps);
 }
 
 void bench_fps(const BenchArgs& args, int reps) {
@@ -198,14 +287,20 @@ int main(int argc, char** argv) {
   keep_torch_allocations_on_the_heap();
   BenchArgs args = parse_bench_args(&argc, argv);
   int reps = 30;
-  for (int i = 1; i < argc; ++i)
+  std::string weights;
+  for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--repetitions") == 0 && i + 1 < argc) reps = std::atoi(argv[++i]);
+    if (std::strcmp(argv[i], "--weights") == 0 && i + 1 < argc) weights = argv[++i];
+  }
   if (args.help) {
     std::printf(
         "echosight_bench_seg: PointNet kernel vs libtorch latency, FPS 1024 of 50k, worker "
         "cycle on 20k / 50k voxel regions.\n"
         "usage: echosight_bench_seg [options]\n%s  --repetitions N   timed runs per "
-        "figure (median; default 30)\n",
+        "figure (median; default 30)\n"
+        "  --weights FILE    also pointnet_kernel_latency_shipped: these weights (the shipped\n"
+        "                    inference/weights/pointnet_seg_cpu.esw, as bench/run passes) on\n"
+        "                    a procedural airplane scene\n",
         common_usage());
     return 0;
   }
@@ -213,6 +308,7 @@ int main(int argc, char** argv) {
   bench_network(args, "cpu", reps);
   bench_network(args, "cpu_skip0", reps);
   bench_network(args, "paper", reps);
+  if (!weights.empty()) bench_shipped(args, weights, reps);
   bench_worker(args, 20000, reps);
   bench_worker(args, 50000, reps);
   return 0;

@@ -12,6 +12,7 @@
 // to max_n columns); run() is noexcept, allocates nothing, takes no locks, single-threaded;
 // one PackedGemm is used by one thread at a time.
 #include <Eigen/Core>
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -22,9 +23,10 @@ namespace echosight {
 class PackedGemm {
  public:
   enum class Isa { kBest, kPortable };  // kBest: AVX2 + FMA when the CPU has them
-  // max_gathered_n: the most columns run_gathered() will take (0: it is not used).
+  // max_gathered_n: the most columns run_gathered() will take (0: it is not used); max_pool:
+  // run_max_pool() will be used (the portable path then keeps an m x max_n product buffer).
   PackedGemm(const float* a, Eigen::Index lda, Eigen::Index m, Eigen::Index k, Eigen::Index max_n,
-             Isa isa = Isa::kBest, Eigen::Index max_gathered_n = 0);
+             Isa isa = Isa::kBest, Eigen::Index max_gathered_n = 0, bool max_pool = false);
   ~PackedGemm();
 
   // C (m x n) = A B, or C += A B when accumulate; n <= max_n. With an epilogue, each column
@@ -41,6 +43,20 @@ class PackedGemm {
   void run_gathered(Eigen::Index n, const float* const* seg, int nseg, float* c,
                     Eigen::Index ldc) noexcept;
 
+  // pool[i] = max(pool[i], max over j < n of (A B)(i, j) + bias[i]) for i < m, n <= max_n, the
+  // product never stored: a layer followed by a max-pool over its columns. A pool that starts at
+  // 0 gives the max-pool of the ReLU'd layer (max(0, max z) = max relu(z)), exactly.
+  // Needs max_pool at construction.
+  void run_max_pool(Eigen::Index n, const float* b, Eigen::Index ldb, const float* bias,
+                    float* pool) noexcept;
+
+  // B is a ReLU'd activation (about half its entries 0): the AVX2 path then multiplies, per
+  // tile of six columns, only the depths where one of them is not 0. Exact: what it skips is
+  // 0 x a (finite A); for k <= 256 bit for bit the dense result (up to a zero's sign). Affects
+  // run() and run_max_pool(); the portable path ignores it. Allocates: call at start-up.
+  void set_skip_zeros(bool on);
+  bool skips_zeros() const noexcept { return skip_zeros_; }
+
   bool uses_avx2() const noexcept { return avx2_; }
   Eigen::Index rows() const noexcept { return m_; }
   Eigen::Index depth() const noexcept { return k_; }
@@ -54,6 +70,9 @@ class PackedGemm {
   Eigen::Index offset_ = 0;    // AVX2: the panels' 32-byte aligned start in packed_
   std::unique_ptr<PreallocatedGemm<Eigen::ColMajor>> eigen_;
   std::vector<float> gathered_;  // portable run_gathered's B: max_gathered_n x k
+  std::vector<float> pooled_;    // portable run_max_pool's product: m x max_n
+  bool skip_zeros_ = false;
+  std::vector<std::int32_t> depths_;  // zero-skipping: a tile's non-zero depths (k + 8)
 };
 
 }  // namespace echosight

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 
 namespace echosight::seg {
 
@@ -24,6 +23,9 @@ PointNetKernel::PointNetKernel(const PointNetSpec& spec) : spec_(spec) {
   fc_b_.setZero(w);
   head0_global_part_.setZero(spec.head.front());
   xyz_t_.setZero(3, kPoints);
+  order_.assign(kPoints, 0);
+  sorted_xyz_.assign(3 * std::size_t(kPoints), 0.0f);
+  sorted_logits_.assign(std::size_t(kPoints) * static_cast<std::size_t>(spec.classes), 0.0f);
 }
 
 PointNetKernel::~PointNetKernel() = default;
@@ -72,8 +74,12 @@ std::unique_ptr<PointNetKernel> PointNetKernel::load(const WeightFile& wf, std::
                                                            fw.rows(), gw, 1, isa);
       k->head0_bias_ = l.b;
     } else {
-      l.gemm =
-          std::make_unique<PackedGemm>(fw.data(), fw.rows(), fw.rows(), fw.cols(), kChunk, isa);
+      // The last T-Net and mlp2 layers feed max-pools: their products are reduced as the tiles
+      // come out (PackedGemm::run_max_pool), never stored.
+      const bool pooled = n == "tnet.conv" + std::to_string(spec->tnet_conv.size() - 1) ||
+                          n == "mlp2." + std::to_string(spec->mlp2.size() - 1);
+      l.gemm = std::make_unique<PackedGemm>(fw.data(), fw.rows(), fw.rows(), fw.cols(), kChunk, isa,
+                                            0, pooled);
     }
     if (n.rfind("tnet.conv", 0) == 0)
       k->tnet_conv_.push_back(std::move(l));
@@ -88,7 +94,21 @@ std::unique_ptr<PointNetKernel> PointNetKernel::load(const WeightFile& wf, std::
     else
       k->head_.push_back(std::move(l));
   }
+  k->set_skip_zeros(true);
   return k;
+}
+
+void PointNetKernel::set_skip_zeros(bool on) {
+  // Every per-point layer but the first of the T-Net and of mlp1 (whose input is xyz)
+  // multiplies a ReLU'd activation.
+  for (std::vector<Layer>* layers : {&tnet_conv_, &mlp1_, &mlp2_, &head_})
+    for (std::size_t i = 0; i < layers->size(); ++i) {
+      const bool reads_xyz = i == 0 && layers != &mlp2_ && layers != &head_;
+      // head_[0] has no GEMM of its own (head0_local_gemm_ below).
+      if (!reads_xyz && (*layers)[i].gemm) (*layers)[i].gemm->set_skip_zeros(on);
+    }
+  head0_local_gemm_->set_skip_zeros(on);
+  skip_zeros_ = on;
 }
 
 void PointNetKernel::dense(PackedGemm& g, const float* bias, bool relu, const float* in, float* out,
@@ -123,23 +143,67 @@ void PointNetKernel::run(const float* xyz, float* logits) noexcept {
   for (std::size_t i = 0; i < values; ++i) logits[i] *= inv;
 }
 
+namespace {
+// The 10 low bits of v spread to every third bit (bit i to bit 3 i).
+std::uint32_t spread_bits(std::uint32_t v) noexcept {
+  v &= 0x3ffu;
+  v = (v | (v << 16)) & 0x030000ffu;
+  v = (v | (v << 8)) & 0x0300f00fu;
+  v = (v | (v << 4)) & 0x030c30c3u;
+  v = (v | (v << 2)) & 0x09249249u;
+  return v;
+}
+// A normalised coordinate (about [-1, 1]) on 10 bits; out-of-range and NaN values are clamped.
+std::uint32_t quantise(float v) noexcept {
+  const float t = (v + 1.0f) * 512.0f;
+  if (t >= 1023.0f) return 1023u;
+  if (!(t > 0.0f)) return 0u;
+  return static_cast<std::uint32_t>(t);
+}
+}  // namespace
+
 void PointNetKernel::run_once(const float* xyz, float* logits) noexcept {
-  constexpr float kLowest = std::numeric_limits<float>::lowest();
+  // Points in Morton (z-order) order, so the six columns of a GEMM tile are neighbours in
+  // space, whose ReLU patterns mostly agree: the depths at which all six are 0 are what the
+  // zero-skipping GEMM saves (0.62 of the depths left in a tile against 0.97 in the sampler's
+  // order, measured on the shipped model's test clouds). Every per-point output depends on
+  // its own point only and a max-pool on none's order, so the logits are the same.
+  for (int p = 0; p < kPoints; ++p) {
+    const float* q = xyz + 3 * p;
+    const std::uint64_t code = spread_bits(quantise(q[0])) | spread_bits(quantise(q[1])) << 1 |
+                               spread_bits(quantise(q[2])) << 2;
+    order_[std::size_t(p)] = code << 16 | static_cast<std::uint64_t>(p);
+  }
+  std::sort(order_.begin(), order_.end());
+  for (int p = 0; p < kPoints; ++p) {
+    const auto from = static_cast<std::size_t>(order_[std::size_t(p)] & 0xffffu);
+    std::copy_n(xyz + 3 * from, 3, sorted_xyz_.data() + 3 * p);
+  }
+  run_sorted(sorted_xyz_.data(), sorted_logits_.data());
+  const auto c = static_cast<std::size_t>(spec_.classes);
+  for (int p = 0; p < kPoints; ++p) {
+    const auto to = static_cast<std::size_t>(order_[std::size_t(p)] & 0xffffu);
+    std::copy_n(sorted_logits_.data() + c * std::size_t(p), c, logits + c * to);
+  }
+}
+
+void PointNetKernel::run_sorted(const float* xyz, float* logits) noexcept {
   float* a = buf_a_.data();
   float* b = buf_b_.data();
 
   // Input T-Net: shared MLP, max-pool (chunk by chunk), fully connected, 3x3 matrix.
+  // Every pooled layer is ReLU'd, so its pool starts at 0 (max(0, max z) = max relu(z)).
   const int tg = spec_.tnet_conv.back();
-  pool_.head(tg).setConstant(kLowest);
+  pool_.head(tg).setZero();
   for (int c0 = 0; c0 < kPoints; c0 += kChunk) {
     const float* in = xyz + 3 * c0;
-    for (const Layer& l : tnet_conv_) {
-      dense(*l.gemm, l.b.data(), true, in, a, kChunk);
+    for (std::size_t i = 0; i + 1 < tnet_conv_.size(); ++i) {
+      dense(*tnet_conv_[i].gemm, tnet_conv_[i].b.data(), true, in, a, kChunk);
       in = a;
       std::swap(a, b);
     }
-    pool_.head(tg) = pool_.head(tg).cwiseMax(
-        Eigen::Map<const Eigen::MatrixXf>(in, tg, kChunk).rowwise().maxCoeff());
+    const Layer& last = tnet_conv_.back();
+    last.gemm->run_max_pool(kChunk, in, last.gemm->depth(), last.b.data(), pool_.data());
   }
   const float* v = pool_.data();
   float* fa = fc_a_.data();
@@ -159,7 +223,7 @@ void PointNetKernel::run_once(const float* xyz, float* logits) noexcept {
   // mlp1 and the first spec_.skip mlp2 layers write their rows of the local feature (kept for
   // the head), the rest of mlp2 the scratch buffers; then the global max-pool.
   const int gw = spec_.global_width(), lw = spec_.local_width();
-  pool_.head(gw).setConstant(kLowest);
+  pool_.head(gw).setZero();
   for (int c0 = 0; c0 < kPoints; c0 += kChunk) {
     float* local = local_.data() + static_cast<Eigen::Index>(lw) * c0;
     const float* in = xyz_t_.data() + 3 * c0;
@@ -177,9 +241,10 @@ void PointNetKernel::run_once(const float* xyz, float* logits) noexcept {
         std::swap(a, b);
     };
     for (std::size_t i = 0; i < mlp1_.size(); ++i) step(mlp1_[i], i + 1 == mlp1_.size());
-    for (std::size_t i = 0; i < mlp2_.size(); ++i) step(mlp2_[i], static_cast<int>(i) < spec_.skip);
-    pool_.head(gw) = pool_.head(gw).cwiseMax(
-        Eigen::Map<const Eigen::MatrixXf>(in, gw, kChunk).rowwise().maxCoeff());
+    for (std::size_t i = 0; i + 1 < mlp2_.size(); ++i)
+      step(mlp2_[i], static_cast<int>(i) < spec_.skip);
+    const Layer& last = mlp2_.back();
+    last.gemm->run_max_pool(kChunk, in, ld_in, last.b.data(), pool_.data());
   }
 
   // Head: the global part of the first layer once per cloud, then per point.

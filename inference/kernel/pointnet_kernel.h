@@ -8,13 +8,15 @@
 //  - the first head layer split into its local and global columns: the global part (W_g g + b)
 //    is computed once per cloud, not once per point;
 //  - points processed in chunks of kChunk so each chunk's activations stay in cache, with the
-//    max-pools reduced as chunks go.
+//    max-pools reduced as chunks go; the two pooled layers' products are reduced tile by tile
+//    as the GEMM makes them (PackedGemm::run_max_pool), never stored.
 //  - every layer's folded weights packed once for PackedGemm (kernel/packed_gemm.h): its AVX2 +
 //    FMA micro-kernel where the CPU has them (checked at run time), Eigen's GEMM otherwise.
 // Contract: construct/load on any thread (allocates everything: folded and packed weights,
 // activation buffers, the GEMM packing buffers); run() on one thread at a time, noexcept, no
 // heap allocation, no locks. Single-threaded (EIGEN_DONT_PARALLELIZE): the worker owns its core.
 #include <Eigen/Core>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -46,6 +48,11 @@ class PointNetKernel {
   // same function and their mean has less variance. Allocates its buffers: call at start-up.
   void set_rotations(int rotations);
   int rotations() const noexcept { return rotations_; }
+  // Zero-skipping in the GEMMs of the layers that read a ReLU'd activation (on after load();
+  // PackedGemm::set_skip_zeros: the logits are the same, bit for bit, either way; off is the
+  // bench's dense anchor and a test's reference). Allocates: call at start-up.
+  void set_skip_zeros(bool on);
+  bool skips_zeros() const noexcept { return skip_zeros_; }
   // Per-point argmax of logits.
   void labels(const float* logits, std::uint8_t* out) const noexcept;
 
@@ -60,7 +67,8 @@ class PointNetKernel {
     std::unique_ptr<PackedGemm> gemm;  // the folded out x in weights, packed (null for head.0)
   };
   explicit PointNetKernel(const PointNetSpec& spec);
-  void run_once(const float* xyz, float* logits) noexcept;
+  void run_once(const float* xyz, float* logits) noexcept;  // Morton order, then run_sorted
+  void run_sorted(const float* xyz, float* logits) noexcept;
   // out (g.rows() x cols, contiguous) = relu?(W in + bias) with in (g.depth() x cols,
   // contiguous), W the weights g was packed from.
   static void dense(PackedGemm& g, const float* bias, bool relu, const float* in, float* out,
@@ -77,7 +85,10 @@ class PointNetKernel {
   Eigen::MatrixXf local_;  // local features, local_width x kPoints
   Eigen::VectorXf pool_, fc_a_, fc_b_, head0_global_part_;
   std::vector<float> buf_a_, buf_b_;
+  std::vector<std::uint64_t> order_;  // per point: Morton code << 16 | index, sorted
+  std::vector<float> sorted_xyz_, sorted_logits_;
   int rotations_ = 1;
+  bool skip_zeros_ = false;
   std::vector<float> turned_xyz_, turned_logits_;  // sized by set_rotations
 };
 

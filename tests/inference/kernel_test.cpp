@@ -2,10 +2,15 @@
 // without libtorch; the libtorch parity test is tests/torch/parity_test.cpp).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <numeric>
 #include <random>
 
+#include "dataset/procedural_shapes.h"
+#include "dataset/scene.h"
 #include "kernel/pointnet_kernel.h"
 #include "seg_classes.h"
+#include "weights_file.h"
 
 using namespace echosight::seg;
 
@@ -172,6 +177,58 @@ TEST(PointNetKernel, SkipLayersJoinTheLocalFeature) {
       ASSERT_TRUE(k) << error;
       EXPECT_EQ(k->spec().skip, skip);
       expect_matches_reference(*k, w, spec);
+    }
+  }
+}
+
+// Zero-skipping and the Morton order change the work, not the numbers: on the shipped model
+// and a procedural scene (the activations the worker meets) and on random weights with a
+// Gaussian cloud, the logits with zero-skipping are those without, bit for bit, and a shuffled
+// cloud gives the same logits shuffled alike, bit for bit.
+TEST(PointNetKernel, ZeroSkippingAndPointOrderLeaveTheLogitsUnchanged) {
+  const WeightLoad shipped = read_weight_file(std::string(ECHOSIGHT_SOURCE_DIR) +
+                                              "/inference/weights/pointnet_seg_cpu.esw");
+  ASSERT_TRUE(shipped.error.empty()) << shipped.error;
+  PointNetSpec small = PointNetSpec::cpu(kSegClassCount);
+  small.mlp2 = {32, 48, 96};
+  small.skip = 1;
+  for (const WeightFile& w : {shipped.file, random_weights(small, 11)}) {
+    SCOPED_TRACE(w.architecture);
+    std::string error;
+    auto k = PointNetKernel::load(w, &error);
+    ASSERT_TRUE(k) << error;
+    EXPECT_TRUE(k->skips_zeros());  // the default
+    const std::size_t classes = static_cast<std::size_t>(k->spec().classes);
+    const std::size_t n = PointNetKernel::kPoints;
+    std::vector<float> xyz(3 * n);
+    DatasetRng rng(5);
+    SampledCloud cloud;
+    ASSERT_TRUE(sample_cloud(make_scene(random_airplane(rng, 0.004f), SceneVariant::kOneSide, rng),
+                             n, rng, &cloud));
+    std::mt19937 g(2);
+    std::normal_distribution<float> nd(0, 0.4f);
+    for (int c = 0; c < 2; ++c) {
+      if (c == 0)
+        xyz = cloud.xyz;
+      else
+        for (float& v : xyz) v = nd(g);
+      std::vector<float> skipped(n * classes), dense(n * classes), shuffled_out(n * classes);
+      k->set_skip_zeros(true);
+      k->run(xyz.data(), skipped.data());
+      k->set_skip_zeros(false);
+      k->run(xyz.data(), dense.data());
+      k->set_skip_zeros(true);
+      EXPECT_EQ(skipped, dense) << (c == 0 ? "scene" : "gaussian");
+      std::vector<std::size_t> perm(n);
+      std::iota(perm.begin(), perm.end(), std::size_t{0});
+      std::shuffle(perm.begin(), perm.end(), g);
+      std::vector<float> shuffled(3 * n);
+      for (std::size_t p = 0; p < n; ++p)
+        std::copy_n(xyz.data() + 3 * perm[p], 3, shuffled.data() + 3 * p);
+      k->run(shuffled.data(), shuffled_out.data());
+      for (std::size_t p = 0; p < n; ++p)
+        for (std::size_t i = 0; i < classes; ++i)
+          ASSERT_EQ(shuffled_out[p * classes + i], skipped[perm[p] * classes + i]) << p;
     }
   }
 }
