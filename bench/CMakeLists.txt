@@ -54,10 +54,14 @@ add_executable(echosight_bench_report report.cpp)
 add_executable(echosight_bench_can can_bench.cpp)
 target_link_libraries(echosight_bench_can PRIVATE echosight_bench_common)
 
+# A diagnostic of the PointNet kernel's zero-skipping (docs/benchmarks.md): no anchor, no JSON.
+add_executable(echosight_seg_tile_density seg_tile_density.cpp)
+target_link_libraries(echosight_seg_tile_density PRIVATE echosight_inference)
+
 # `ninja echosight_bench` builds everything bench/run runs.
 add_custom_target(echosight_bench DEPENDS echosight_bench_echo echosight_bench_voxel
                                           echosight_bench_e2e echosight_bench_report
-                                          echosight_bench_can)
+                                          echosight_bench_can echosight_seg_tile_density)
 
 # PointNet segmentation (issue #6): needs libtorch for the anchor (inference/CMakeLists.txt).
 if(TARGET echosight_training)

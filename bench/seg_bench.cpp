@@ -3,6 +3,9 @@
 // the system libblas.so.3, OpenBLAS here), and farthest point sampling of 1024 of 50 000 points
 // (bucketed against the plain O(n k) loop), and the segmentation worker's cycle. Median of
 // repeated runs, wall clock.
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 #include <time.h>
 
 #include <algorithm>
@@ -32,6 +35,9 @@ using namespace echosight::bench;
 using namespace echosight::seg;
 
 namespace {
+volatile float benchmark_sink = 0;  // keeps the FMA peak loop's result alive
+double g_fma_peak_gmacs = 0;        // measured once in main
+
 double clock_ms(clockid_t clock) {
   timespec ts{};
   clock_gettime(clock, &ts);
@@ -59,6 +65,43 @@ double median_ms(int reps, F&& f, double* process_cpu_ms = nullptr) {
   return t[t.size() / 2];
 }
 
+// The core's FMA peak in G multiply-adds/s: 12 independent chains of 8-float FMAs (enough
+// to cover the latency of both FMA pipes), best of three 0.1 s runs. 0 without AVX2 + FMA.
+// Reported beside the kernel's figures: the dense kernel runs near it, so what it saves is
+// arithmetic, not instruction scheduling.
+#if defined(__x86_64__)
+__attribute__((target("avx2,fma"))) double fma_peak_gmacs_avx2() {
+  double best = 0;
+  for (int run = 0; run < 3; ++run) {
+    __m256 acc[12];
+    volatile float seed = 1.0f;
+    const __m256 m = _mm256_set1_ps(seed * 0.999999f), a = _mm256_set1_ps(seed * 1e-7f);
+    for (__m256& v : acc) v = _mm256_set1_ps(seed);
+    constexpr long kSteps = 20'000'000;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (long i = 0; i < kSteps; ++i) {
+#pragma GCC unroll 12
+      for (__m256& v : acc) v = _mm256_fmadd_ps(v, m, a);
+    }
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    float sink[8];
+    __m256 sum = acc[0];
+    for (int i = 1; i < 12; ++i) sum = _mm256_add_ps(sum, acc[i]);
+    _mm256_storeu_ps(sink, sum);
+    benchmark_sink = sink[0];
+    best = std::max(best, 12.0 * 8.0 * double(kSteps) / s / 1e9);
+  }
+  return best;
+}
+
+double fma_peak_gmacs() {
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") ? fma_peak_gmacs_avx2()
+                                                                         : 0.0;
+}
+#else
+double fma_peak_gmacs() { return 0.0; }
+#endif
+
 // Medians over reps rounds of each f's wall time (and process CPU time in cpu_ms), the fs
 // taking turns within a round (after one warm-up call each): on a shared host a slow phase
 // then slows every contender of the round alike, so their ratios hold better than when each
@@ -67,8 +110,11 @@ std::vector<double> interleaved_medians_ms(int reps, const std::vector<std::func
                                            std::vector<double>* cpu_ms) {
   std::vector<std::vector<double>> t(fs.size()), cpu(fs.size());
   for (const auto& f : fs) f();
+  // The order rotates from round to round, so each f follows each other one (whose cache
+  // footprint it then meets) equally often.
   for (int r = 0; r < reps; ++r)
-    for (std::size_t i = 0; i < fs.size(); ++i) {
+    for (std::size_t turn = 0; turn < fs.size(); ++turn) {
+      const std::size_t i = (turn + static_cast<std::size_t>(r)) % fs.size();
       const double c0 = clock_ms(CLOCK_PROCESS_CPUTIME_ID);
       const auto a = std::chrono::steady_clock::now();
       fs[i]();
@@ -141,6 +187,7 @@ void bench_kernel_against_torch(const BenchArgs& args, const std::string& name,
                {"repetitions", json_number(reps)},
                {"timing", json_string("ours, kernel_without_zero_skipping and libtorch_1_thread "
                                       "timed in turns within each repetition")},
+               {"core_fma_peak_g_multiply_adds_per_s", json_number(g_fma_peak_gmacs)},
                {"avx2_fma", kernel->uses_avx2() ? "true" : "false"},
                {"openblas_threads_set", openblas_threads ? "true" : "false"},
                {"kernel_process_cpu_ms", json_number(ours_cpu_ms)},
@@ -304,6 +351,9 @@ int main(int argc, char** argv) {
         common_usage());
     return 0;
   }
+  g_fma_peak_gmacs = fma_peak_gmacs();
+  std::fprintf(stderr, "echosight_bench_seg: core FMA peak %.1f G multiply-adds/s\n",
+               g_fma_peak_gmacs);
   bench_fps(args, reps);
   bench_network(args, "cpu", reps);
   bench_network(args, "cpu_skip0", reps);

@@ -93,6 +93,45 @@ void bm_ours(benchmark::State& state, Setup* s) {
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * s->points.size()));
 }
 
+// Diagnostics of where an insert's time goes (same stream, same point count, same run):
+// refill: the stream again into a table that already holds all its voxels (every insert an
+// update: what creating voxels costs is the difference); hot: the stream's first kHotPoints
+// points (a few frames, ~4k voxels, ~160 KB of slots) cycled to the stream's length, so the
+// table's lines stay cached: the insert's arithmetic without the cache misses, a floor for
+// any layout of this table.
+constexpr std::size_t kHotPoints = 8192;
+
+void insert_stream(VoxelHash* hash, const std::vector<PointXYZI>& points, std::size_t cycle) {
+  const std::size_t n = points.size();
+  for (std::size_t i = 0; i < n; i += 256) {
+    const std::size_t at = cycle ? i % cycle : i;
+    const std::uint32_t m =
+        static_cast<std::uint32_t>(std::min<std::size_t>({256, n - i, (cycle ? cycle : n) - at}));
+    benchmark::DoNotOptimize(
+        hash->insert_batch(&points[at], m, static_cast<std::uint32_t>(i >> 8)));
+  }
+}
+
+void bm_ours_refill(benchmark::State& state, Setup* s) {
+  auto hash = std::make_unique<VoxelHash>(s->capacity, kVoxelM, s->max_load_factor);
+  insert_stream(hash.get(), s->points, 0);  // untimed: every voxel now exists
+  for (auto _ : state) {
+    insert_stream(hash.get(), s->points, 0);
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * s->points.size()));
+}
+
+void bm_ours_hot(benchmark::State& state, Setup* s) {
+  auto hash = std::make_unique<VoxelHash>(s->capacity, kVoxelM, s->max_load_factor);
+  const std::size_t cycle = std::min(kHotPoints, s->points.size()) / 256 * 256;
+  for (auto _ : state) {
+    insert_stream(hash.get(), s->points, cycle);
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * s->points.size()));
+}
+
 void bin_into_map(const std::vector<PointXYZI>& points,
                   std::unordered_map<std::uint64_t, Accumulator>* map) {
   const float inv = static_cast<float>(1.0 / kVoxelM);
@@ -189,6 +228,10 @@ int main(int argc, char** argv) {
   benchmark::RegisterBenchmark("ours_voxel_hash", bm_ours, &s)
 
       ->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("ours_voxel_hash_refill", bm_ours_refill, &s)
+      ->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("ours_voxel_hash_hot", bm_ours_hot, &s)
+      ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("std_unordered_map", bm_unordered_map, &s, true)
 
       ->Unit(benchmark::kMillisecond);
@@ -231,6 +274,22 @@ int main(int argc, char** argv) {
   if (rep.ran("std_unordered_map"))
     c.targets.push_back({"voxel hash at least 3x std::unordered_map", "std_unordered_map", 3});
   auto num = [](double v) { return json_number(v); };
+  // ns per point of each binner that ran (the diagnostics above included).
+  std::string per_point = "{";
+  for (const char* b : {"ours_voxel_hash", "ours_voxel_hash_refill", "ours_voxel_hash_hot",
+                        "pcl_voxelgrid", "std_unordered_map", "octomap"})
+    if (rep.ran(b)) {
+      if (per_point.size() > 1) per_point += ", ";
+      per_point += json_string(b) + ": " + num(1e9 / rep.items_per_second(b));
+    }
+  per_point += "}";
+  if (rep.ran("ours_voxel_hash_hot") && rep.ran("ours_voxel_hash_refill"))
+    std::fprintf(stderr,
+                 "echosight_bench_voxel: ns per point: ours %.1f, refill (all updates) %.1f, hot "
+                 "(lines cached) %.1f\n",
+                 1e9 / rep.items_per_second("ours_voxel_hash"),
+                 1e9 / rep.items_per_second("ours_voxel_hash_refill"),
+                 1e9 / rep.items_per_second("ours_voxel_hash_hot"));
   c.details = {
       {"points", std::to_string(s.points.size())},
       {"voxel_m", num(kVoxelM)},
@@ -247,6 +306,7 @@ int main(int argc, char** argv) {
       {"pcl_voxelgrid_voxels", std::to_string(s.pcl_voxels)},
       {"octomap_leaves", std::to_string(s.octomap_voxels)},
       {"pinned_cpu", std::to_string(core)},
+      {"ns_per_point", per_point},
       {"timing",
        json_string("Google Benchmark, CPU time of the pinned thread, whole stream per iteration")},
   };

@@ -24,11 +24,14 @@ int SymmetryFusion::judge(const MultiView& views, const ViewRig& rig,
     const Camera& cam = rig.camera(v);
     bool seen = false;
     float nearest_surface = std::numeric_limits<float>::infinity();
-    for (int r = std::max(0, h.row - t); r <= std::min(views.height - 1, h.row + t); ++r)
+    // Without the free-space test the first foreground pixel of the window settles the view.
+    const bool first_settles = options_.depth_margin <= 0;
+    for (int r = std::max(0, h.row - t);
+         r <= std::min(views.height - 1, h.row + t) && !(seen && first_settles); ++r)
       for (int c = std::max(0, h.col - t); c <= std::min(views.width - 1, h.col + t); ++c) {
         if (!views.foreground(v, r, c, options_.threshold)) continue;
         seen = true;
-        if (options_.depth_margin <= 0) break;
+        if (first_settles) break;
         const Eigen::Vector3f q = decode_xyz(views.at(v, r, c));
         nearest_surface = std::min(nearest_surface, (q - cam.position).dot(cam.forward));
       }

@@ -111,9 +111,6 @@ __attribute__((target("avx2,fma"))) inline void micro(Index nc, Index kc, const 
   }
 }
 
-// The depths d < k at which one of the nb columns cols[j][d] is not 0, ascending, into idx;
-// returns their count. A NaN compares unequal to 0, so it is kept (and propagates as in the
-// dense product).
 // Row b of the table: the positions of b's set bits, ascending (then zeros): eight depths'
 // mask turned into their indices with one store.
 struct SetBitTable {
@@ -128,8 +125,10 @@ struct SetBitTable {
 };
 constexpr SetBitTable kSetBits;
 
-// idx needs room for k + 8 (each group of eight stores eight indices, of which the set bits'
-// count). A NaN compares unequal to 0, so it is kept.
+// The depths d < k at which one of the NC columns cols[j][d] is not 0, ascending, into idx;
+// returns their count. idx needs room for k + 8 (each group of eight depths stores eight
+// indices, of which its set bits' count stay). A NaN compares unequal to 0, so it is kept and
+// propagates as in the dense product.
 template <int NC>
 __attribute__((target("avx2,fma"))) inline Index nonzero_depths_n(Index k, const float* const* cols,
                                                                   std::int32_t* idx) noexcept {
