@@ -62,6 +62,14 @@ std::unique_ptr<PointNetKernel> PointNetKernel::load(const WeightFile& wf, std::
         l.b[r] = s * (l.b[r] - m->data[ri]) + be->data[ri];
       }
     }
+    // A non-finite weight (a diverged training run passes the file's checksum) would turn
+    // every logit into NaN, and zero-skipping's exactness rests on 0 x w being 0.
+    if (!fw.allFinite() || !l.b.allFinite()) {
+      if (error)
+        *error =
+            "layer '" + d.name + "' has a non-finite weight or bias (after folding its batch norm)";
+      return nullptr;
+    }
     const std::string& n = d.name;
     const bool head0 = n.rfind("head.", 0) == 0 && k->head_.empty();
     if (head0) {

@@ -11,7 +11,13 @@
 //    max-pools reduced as chunks go; the two pooled layers' products are reduced tile by tile
 //    as the GEMM makes them (PackedGemm::run_max_pool), never stored.
 //  - every layer's folded weights packed once for PackedGemm (kernel/packed_gemm.h): its AVX2 +
-//    FMA micro-kernel where the CPU has them (checked at run time), Eigen's GEMM otherwise.
+//    FMA micro-kernel where the CPU has them (checked at run time), Eigen's GEMM otherwise;
+//  - zero-skipping in every layer that reads a ReLU'd activation (only the depths where one of
+//    a tile's six points is non-zero are multiplied), with the points run in Morton order of
+//    their coordinates so a tile's six are neighbours and share their zeros; the logits come
+//    back in the caller's order and are bit for bit the dense kernel's. Its time therefore
+//    depends on the activations (docs/benchmarks.md: 1.4-1.5x less on the shipped model).
+// load() refuses weights that are not finite after folding (the error names the layer).
 // Contract: construct/load on any thread (allocates everything: folded and packed weights,
 // activation buffers, the GEMM packing buffers); run() on one thread at a time, noexcept, no
 // heap allocation, no locks. Single-threaded (EIGEN_DONT_PARALLELIZE): the worker owns its core.

@@ -5,6 +5,8 @@
 
 #include <fstream>
 #include <iterator>
+#include <limits>
+#include <utility>
 
 #include "kernel/pointnet_kernel.h"
 #include "seg_classes.h"
@@ -89,6 +91,27 @@ TEST(WeightFile, KernelRefusesShapeMismatchAndUnknownArchitecture) {
   std::erase_if(w.tensors, [](const WeightTensor& t) { return t.name == "mlp2.1.weight"; });
   EXPECT_EQ(PointNetKernel::load(w, &error), nullptr);
   EXPECT_TRUE(has(error, "missing tensor")) << error;
+  // Right shapes, one NaN weight, then a running variance of -1 (a NaN scale once folded):
+  // refused, the layer named.
+  WeightFile good = r.file;
+  for (WeightTensor& t : good.tensors) {
+    if (t.name != "mlp2.1.weight") continue;
+    t.shape = {64, 32};
+    t.data.assign(64 * 32, 0.5f);
+  }
+  ASSERT_NE(PointNetKernel::load(good, &error), nullptr) << error;
+  for (const auto& [name, index] : {std::pair<std::string, std::size_t>{"head.1.weight", 7},
+                                    {"tnet.conv2.bn.running_var", 3}}) {
+    WeightFile bad = good;
+    for (WeightTensor& t : bad.tensors)
+      if (t.name == name)
+        t.data[index] =
+            name.find("var") != std::string::npos ? -1.0f : std::numeric_limits<float>::quiet_NaN();
+    EXPECT_EQ(PointNetKernel::load(bad, &error), nullptr) << name;
+    const std::string layer =
+        name.substr(0, name.find(name.find(".bn.") != std::string::npos ? ".bn." : ".weight"));
+    EXPECT_TRUE(has(error, "layer '" + layer + "' has a non-finite")) << error;
+  }
 }
 
 TEST(PointNetSpec, ArchitectureStringRoundTrips) {
