@@ -144,11 +144,29 @@ FrameSource::ReadResult VideoCaptureSource::read(std::uint8_t* dst, FrameInfo* i
     // A pipe carries no capture time: a frame is stamped when it is read, which is right only
     // if read() had to wait for it. One that was mostly in the pipe already waited in a
     // backlog (at open, or when the daemon fell behind): it is dropped, not mis-stamped.
+    // A pipe carries no capture time, so a stream frame is stamped when its first bytes
+    // arrive: read() waits for them (poll) when the pipe is empty. Not when the decoder hands
+    // the frame over: on a loaded machine the read, the demuxer and the colour conversion can
+    // take a good part of a frame period, and a stamp that late could lie nearer the next
+    // frame's frame-sync pulse than its own. Bytes already waiting arrived at some time since
+    // the previous read() returned; the frame is used only if that window is short
+    // (kArrivalWindowNs), else it waited in a backlog (at open, or when the daemon fell
+    // behind) and is dropped as stale_in_pipe, not mis-stamped.
     bool stale = false;
+    TimeNs arrival_ns = -1;
     if (kind_ == Kind::kStream) {
       int pending = 0;
-      stale = ::ioctl(hold_fd_, FIONREAD, &pending) == 0 &&
-              2L * pending >= static_cast<long>(width_) * height_;
+      const TimeNs asked_ns = monotonic_ns();
+      if (::ioctl(hold_fd_, FIONREAD, &pending) != 0) {
+        stale = true;
+      } else if (pending == 0) {
+        pollfd p{hold_fd_, POLLIN, 0};
+        if (::poll(&p, 1, 100) > 0 && (p.revents & POLLIN)) arrival_ns = monotonic_ns();
+      } else {
+        stale = 2L * pending >= static_cast<long>(width_) * height_ || last_read_ns_ < 0 ||
+                asked_ns - last_read_ns_ > kArrivalWindowNs;
+        arrival_ns = asked_ns;
+      }
     }
     if (!cap_.read(frame_)) {
       if (kind_ == Kind::kStream) {
@@ -170,7 +188,8 @@ FrameSource::ReadResult VideoCaptureSource::read(std::uint8_t* dst, FrameInfo* i
       const TimeNs drv = static_cast<TimeNs>(ms * 1e6);
       info->t_capture_ns = (std::isfinite(ms) && std::llabs(now - drv) < kNsPerSecond) ? drv : now;
     } else if (kind_ == Kind::kStream) {
-      info->t_capture_ns = now;
+      last_read_ns_ = now;
+      info->t_capture_ns = arrival_ns >= 0 ? arrival_ns : now;
       if (stale) {
         stale_.fetch_add(1, std::memory_order_relaxed);
         info->reject = FrameReject::kStaleInPipe;

@@ -9,9 +9,10 @@
 // rejected (bad_size), decode failures mid-stream as corrupt.
 // Timestamps: a device's driver stamp (CAP_PROP_POS_MSEC, CLOCK_MONOTONIC for V4L2 buffers)
 // when it is plausible (within 1 s of now), else the time read() returned; a stream's frames
-// the time read() returned (a pipe carries no capture clock); a file's presentation time
+// the time their first bytes arrived (a pipe carries no capture clock); a file's presentation time
 // (CAP_PROP_POS_MSEC) shifted onto the run's time base.
-// A stream frame that was mostly in the pipe before read() asked for it waited in a backlog
+// A stream frame is stamped when its first bytes arrive (read() polls for them). One whose
+// bytes were already waiting, and had been for possibly longer than 2 ms, waited in a backlog
 // (at open, or when the daemon fell behind): its arrival time is not its capture time, so it
 // is rejected as stale_in_pipe (counted `stream_stale_frames`). The writer must not block on
 // a slow reader (a capture device does not): echosight-sim-video drops a frame the pipe has
@@ -64,6 +65,11 @@ class VideoCaptureSource final : public FrameSource {
   TimeNs reconnect_ns_ = 0;
   TimeNs broken_since_ns_ = 0;  // kStream: when the current break began (0: not broken)
   std::uint64_t index_ = 0;
+  // kStream: when the last frame was read. Bytes found waiting more than this window after it
+  // arrived at an unknown time (2 ms: half the frame-sync matcher's quarter-period tolerance
+  // at 60 frames/s).
+  static constexpr TimeNs kArrivalWindowNs = 2'000'000;
+  TimeNs last_read_ns_ = -1;
   int consecutive_failures_ = 0;
   cv::Mat frame_, grey_;
   std::atomic<std::uint64_t> stale_{0}, breaks_{0}, reopens_{0};

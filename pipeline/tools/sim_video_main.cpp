@@ -19,6 +19,7 @@
 #include "runtime/timed_spec.h"
 #include "sim/sim_sources.h"
 #include "sim/simulation.h"
+#include "tools/frame_render_ahead.h"
 #include "tools/y4m_stream.h"
 
 using namespace echosight;
@@ -71,6 +72,7 @@ int main(int argc, char** argv) {
       "unpaced. Pair it with echosight-bridge-sim on the same --start-ns. See docs/simulator.md."};
   std::string config_path, out;
   double duration = 0, latency_ms = 5;
+  int render_ahead = 32;
   long long start_ns = -1;
   std::vector<std::string> fault_args;
   bool quiet = false;
@@ -85,6 +87,11 @@ int main(int argc, char** argv) {
   app.add_option("--latency-ms", latency_ms,
                  "capture latency: frame k leaves this long after pulse k")
       ->check(CLI::Range(0.0, 1000.0))
+      ->capture_default_str();
+  app.add_option("--render-ahead", render_ahead,
+                 "frames rendered ahead of the one being sent (a render thread; each holds one "
+                 "frame of memory), so a slow frame does not make the output late")
+      ->check(CLI::Range(1, 1024))
       ->capture_default_str();
   app.add_option("--duration", duration, "seconds of video (0: the whole scan)")
       ->check(CLI::NonNegativeNumber);
@@ -123,21 +130,38 @@ int main(int argc, char** argv) {
     const TimeNs latency = ns_from_seconds(latency_ms * 1e-3);
     const TimeNs end = duration > 0 ? ns_from_seconds(duration) : INT64_MAX;
     const TimeNs period = static_cast<TimeNs>(1e9 / fps);
-    std::vector<std::uint8_t> img(static_cast<std::size_t>(frames.width()) *
-                                  static_cast<std::size_t>(frames.height()));
+    const std::size_t frame_bytes =
+        static_cast<std::size_t>(frames.width()) * static_cast<std::size_t>(frames.height());
     std::uint64_t stalled = 0, doubled = 0, torn = 0, late = 0, rejected = 0;
     TimeNs torn_until = -1;
     double double_left = 0;
     FrameInfo info;
+    FrameRenderAhead ahead(frames, static_cast<std::size_t>(render_ahead));
+    ahead.start();
+    const std::uint8_t* img = nullptr;
     while (!g_stop) {
-      const FrameSource::ReadResult r = frames.read(img.data(), &info);
+      ahead.release();
+      const FrameSource::ReadResult r = ahead.next(&img, &info, 100'000'000);
       if (r == FrameSource::ReadResult::kEnd) break;
+      if (r == FrameSource::ReadResult::kRetry) continue;
       if (r != FrameSource::ReadResult::kFrame) {
         ++rejected;
         continue;
       }
       const TimeNs t = info.t_capture_ns;
       if (t > end) break;
+      const TimeNs due = start + t + latency;
+      if (paced) {
+        // A frame rendered too late to leave on time is dropped, as a capture device drops
+        // one: sent late it would arrive nearer a later frame-sync pulse and take that
+        // pulse's pose. An eighth of a period stays well inside the receiver's quarter
+        // period tolerance (PulseMatchedFrameSource). It is dropped before the faults are
+        // looked at, so a fault scheduled on it applies to the next frame that is sent.
+        if (monotonic_ns() > due + period / 8) {
+          ++late;
+          continue;
+        }
+      }
       const double ts = static_cast<double>(t) * 1e-9;
       bool stall = false, tear = false;
       for (VideoFault& f : faults) {
@@ -151,30 +175,23 @@ int main(int argc, char** argv) {
             tear = true;
         }
       }
-      const TimeNs due = start + t + latency;
-      if (paced) {
-        if (monotonic_ns() > due + 2 * period) {  // the reader held us up: a capture drops
-          ++late;
-          continue;
-        }
-        sleep_until(due);
-      }
+      if (paced) sleep_until(due);
       if (stall) {
         ++stalled;
         continue;
       }
       if (torn_until >= 0 && t < torn_until) continue;  // the link is down
       if (tear) {
-        stream.write_torn_frame(img.data(), img.size() / 2);
+        stream.write_torn_frame(img, frame_bytes / 2);
         torn_until = t + ns_from_seconds(0.1);
         ++torn;
         continue;
       }
-      stream.write_frame(img.data());
+      stream.write_frame(img);
       if (double_left > 0) {
         double_left -= 1;
         if (paced) sleep_until(due + period / 2);
-        stream.write_frame(img.data());
+        stream.write_frame(img);
         ++doubled;
       }
     }

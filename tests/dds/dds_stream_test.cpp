@@ -18,10 +18,16 @@ const std::string kHeadset = ECHOSIGHT_HEADSET_PATH;
 // Sanitizer builds run the long stream shorter (the plain build keeps the 30 s).
 constexpr double kStreamSeconds = ECHOSIGHT_SANITIZER_RUN ? 8.0 : 30.0;
 
-// A 60 frames/s simulated scan publishing on `domain`; extra TOML lines appended.
+// A 60 frames/s simulated scan publishing on `domain`; extra TOML lines appended to [dds].
+// The scan is drawn without speckle or analog noise and with one ray across the slice (about
+// a third of the default image model's cost): the simulator renders on the daemon's grabber
+// thread, and at 60 frames/s the full model has rendered at only 35-48 frames/s on the
+// 2-core machines when the shared host is slow (2026-12-20), which is the renderer's speed,
+// not the DDS path's that these tests check.
 std::string write_config(const std::string& dir, int domain, const std::string& extra = "") {
   const std::string path = dir + "/daemon.toml";
-  std::ofstream(path) << "[sim]\nfps = 60.0\n[dds]\nenabled = true\ndomain_id = " << domain << "\n"
+  std::ofstream(path) << "[sim]\nfps = 60.0\nnoise = false\n[sim.render]\nelevation_rays = 1\n"
+                      << "[dds]\nenabled = true\ndomain_id = " << domain << "\n"
                       << extra;
   return path;
 }

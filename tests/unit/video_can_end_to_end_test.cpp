@@ -28,12 +28,16 @@ const test::RunOut& direct_run_for_video() {
   static test::RunOut r = [] {
     Config c = load_config("").config;
     c.sim = test::short_clean_scan();
+    c.sim.render.elevation_rays = 1;  // as the rig's config: see write_rig_config
     return test::run_once(c, false);
   }();
   return r;
 }
 
-// The scan of test::short_clean_scan() as a config file both simulators read.
+// The scan of test::short_clean_scan() as a config file both simulators read, drawn with one
+// ray across the slice (a third of the rays): the simulated scanner must render in real time
+// beside the daemon and the bridge on two cores whose speed, on a shared host, has been seen
+// to vary 3-4x (docs/testing.md); what is tested is the capture path, not the image model.
 std::string write_rig_config(const std::string& dir, const std::string& fifo) {
   const std::string path = dir + "/video_rig.toml";
   std::FILE* f = std::fopen(path.c_str(), "w");
@@ -41,7 +45,8 @@ std::string write_rig_config(const std::string& dir, const std::string& fifo) {
                "[frames]\nsource = \"video\"\npath = \"%s\"\n"
                "[poses]\nsource = \"can\"\npath = \"fd:3\"\ncan_capture_latency_s = 0.005\n"
                "[sim]\npreset = \"quick\"\nnoise = false\n"
-               "[sim.trajectory]\npass_length_scale = 0.4\ntilt_angles_deg = []\n",
+               "[sim.trajectory]\npass_length_scale = 0.4\ntilt_angles_deg = []\n"
+               "[sim.render]\nelevation_rays = 1\n",
                fifo.c_str());
   std::fclose(f);
   return path;
@@ -86,10 +91,10 @@ VideoRun run_video_rig(const std::string& name, const std::vector<std::string>& 
   const std::string cfg_path = write_rig_config(dir, fifo);
   int sv[2];
   EXPECT_EQ(::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, sv), 0);
-  // Both simulators start the scan 0.5 s from now. The daemon opens the capture once the
-  // bridge's clock has 16 time-sync samples; frames written before that are lost, as a
-  // capture device's are.
-  const std::string start = std::to_string(monotonic_ns() + 500'000'000LL);
+  // Both simulators start the scan 1 s from now (the video simulator renders ahead from its
+  // start-up on). The daemon opens the capture once the bridge's clock has 16 time-sync
+  // samples; frames written before that are lost, as a capture device's are.
+  const std::string start = std::to_string(monotonic_ns() + 1'000'000'000LL);
   VideoRun v;
   const pid_t bridge = spawn_rig_process(
       {ECHOSIGHT_BRIDGE_SIM_PATH, "--config", cfg_path, "--fd", "3", "--start-ns", start}, sv[0]);
