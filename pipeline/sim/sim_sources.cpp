@@ -27,6 +27,16 @@ FrameSource::ReadResult SimFrameSource::read(std::uint8_t* dst, FrameInfo* info)
   return ReadResult::kFrame;
 }
 
+std::uint64_t SimFrameSource::skip_before(TimeNs t_capture_ns) noexcept {
+  std::uint64_t skipped = 0;
+  while (next_ < sim_->frame_count() &&
+         shift_ns_ + sim_->frame_time_ns(next_) + video_delay_ns_ < t_capture_ns) {
+    if (!sim_->frame_dropped(next_)) ++skipped;
+    ++next_;
+  }
+  return skipped;
+}
+
 SimPoseSource::SimPoseSource(std::shared_ptr<const Simulation> sim) : sim_(std::move(sim)) {}
 
 void SimPoseSource::sample(std::uint64_t k, PoseSample* out) const noexcept {

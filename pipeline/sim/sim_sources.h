@@ -38,6 +38,11 @@ class SimFrameSource : public FrameSource {
   std::optional<TimeNs> first_timestamp_ns() const override { return TimeNs{0}; }
   std::optional<std::uint64_t> frame_count() const override { return sim_->frame_count(); }
   ReadResult read(std::uint8_t* dst, FrameInfo* info) noexcept override;
+  // Passes over the frames read() would stamp before t_capture_ns, without rendering them;
+  // returns how many. For a writer paced in real time that has fallen behind (a scanner's
+  // video output never does: it drops frames), so it renders only frames it can still send.
+  // Same thread as read().
+  std::uint64_t skip_before(TimeNs t_capture_ns) noexcept;
 
  private:
   std::shared_ptr<const Simulation> sim_;

@@ -159,12 +159,12 @@ FrameSource::ReadResult VideoCaptureSource::read(std::uint8_t* dst, FrameInfo* i
       const TimeNs asked_ns = monotonic_ns();
       if (::ioctl(hold_fd_, FIONREAD, &pending) != 0) {
         stale = true;
-      } else if (pending == 0) {
+      } else if (pending == 0 && static_cast<long>(width_) * height_ >= kMinPolledFrameBytes) {
         pollfd p{hold_fd_, POLLIN, 0};
         if (::poll(&p, 1, 100) > 0 && (p.revents & POLLIN)) arrival_ns = monotonic_ns();
       } else {
         stale = 2L * pending >= static_cast<long>(width_) * height_ || last_read_ns_ < 0 ||
-                asked_ns - last_read_ns_ > kArrivalWindowNs;
+                next_is_backlog_ || asked_ns - last_read_ns_ > kArrivalWindowNs;
         arrival_ns = asked_ns;
       }
     }
@@ -189,6 +189,10 @@ FrameSource::ReadResult VideoCaptureSource::read(std::uint8_t* dst, FrameInfo* i
       info->t_capture_ns = (std::isfinite(ms) && std::llabs(now - drv) < kNsPerSecond) ? drv : now;
     } else if (kind_ == Kind::kStream) {
       last_read_ns_ = now;
+      // Bytes of the next frame here already: they arrived while this one was still being
+      // read, at a time nobody saw, so the next frame is a backlog.
+      int after = 0;
+      next_is_backlog_ = ::ioctl(hold_fd_, FIONREAD, &after) != 0 || after > 0;
       info->t_capture_ns = arrival_ns >= 0 ? arrival_ns : now;
       if (stale) {
         stale_.fetch_add(1, std::memory_order_relaxed);

@@ -70,6 +70,12 @@ class VideoCaptureSource final : public FrameSource {
   // at 60 frames/s).
   static constexpr TimeNs kArrivalWindowNs = 2'000'000;
   TimeNs last_read_ns_ = -1;
+  bool next_is_backlog_ = false;  // bytes were waiting when the last frame had been read
+  // FFmpeg reads a stream through its own buffer (64 KB seen at open): a frame smaller than
+  // that may already sit in it, whole, while the pipe is empty, and polling would then wait
+  // for the next frame's bytes. Frames under 256 KB are stamped when read() returns (their
+  // decode is quick); the scanner's (820 x 616 = 505 KB) are polled for.
+  static constexpr long kMinPolledFrameBytes = 256 * 1024;
   int consecutive_failures_ = 0;
   cv::Mat frame_, grey_;
   std::atomic<std::uint64_t> stale_{0}, breaks_{0}, reopens_{0};

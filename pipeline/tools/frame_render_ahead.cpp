@@ -2,8 +2,10 @@
 
 namespace echosight {
 
-FrameRenderAhead::FrameRenderAhead(FrameSource& source, std::size_t depth)
+FrameRenderAhead::FrameRenderAhead(FrameSource& source, std::size_t depth,
+                                   std::function<void()> before_read)
     : source_(source),
+      before_read_(std::move(before_read)),
       frame_bytes_(static_cast<std::size_t>(source.width()) *
                    static_cast<std::size_t>(source.height())),
       buffers_(new std::uint8_t[frame_bytes_ * (depth < 1 ? 1 : depth)]),
@@ -15,7 +17,9 @@ FrameRenderAhead::FrameRenderAhead(FrameSource& source, std::size_t depth)
 
 FrameRenderAhead::~FrameRenderAhead() { stop(); }
 
-void FrameRenderAhead::start() { thread_ = std::thread([this] { render_loop(); }); }
+void FrameRenderAhead::start() {
+  thread_ = std::thread([this] { render_loop(); });
+}
 
 void FrameRenderAhead::stop() noexcept {
   stop_.store(true, std::memory_order_relaxed);
@@ -39,6 +43,7 @@ void FrameRenderAhead::render_loop() noexcept {
     if (out == nullptr) return;
     out->buffer = *b;
     out->info = FrameInfo{};
+    if (before_read_) before_read_();
     out->result = source_.read(buffers_.get() + frame_bytes_ * *b, &out->info);
     if (out->result == FrameSource::ReadResult::kFrame) free_.pop();
     const bool end = out->result == FrameSource::ReadResult::kEnd;

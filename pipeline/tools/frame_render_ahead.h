@@ -12,9 +12,11 @@
 //   set, no image), kEnd (the source ended) or kRetry (nothing yet); release() hands the
 //   buffer of the last kFrame back. stop() (or the destructor) ends the thread.
 // - Frames come out in the order the source gave them; the source is read by the render
-//   thread only.
+//   thread only. `before_read`, when given, runs on the render thread before each read (a
+//   paced writer skips there what it could no longer send on time).
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <thread>
 
@@ -26,7 +28,8 @@ namespace echosight {
 
 class FrameRenderAhead {
  public:
-  FrameRenderAhead(FrameSource& source, std::size_t depth);
+  FrameRenderAhead(FrameSource& source, std::size_t depth,
+                   std::function<void()> before_read = nullptr);
   ~FrameRenderAhead();
   FrameRenderAhead(const FrameRenderAhead&) = delete;
   FrameRenderAhead& operator=(const FrameRenderAhead&) = delete;
@@ -48,6 +51,7 @@ class FrameRenderAhead {
   void render_loop() noexcept;
 
   FrameSource& source_;
+  std::function<void()> before_read_;
   std::size_t frame_bytes_;
   std::unique_ptr<std::uint8_t[]> buffers_;
   Doorbell ready_bell_, free_bell_;

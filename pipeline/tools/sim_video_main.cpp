@@ -136,7 +136,16 @@ int main(int argc, char** argv) {
     TimeNs torn_until = -1;
     double double_left = 0;
     FrameInfo info;
-    FrameRenderAhead ahead(frames, static_cast<std::size_t>(render_ahead));
+    // Behind its schedule (rendering slower than real time for a while), the render thread
+    // passes over the frames whose time to leave has gone, so it spends its time on frames
+    // that can still leave on time; they count as late.
+    std::atomic<std::uint64_t> skipped_late{0};
+    auto skip_late = [&] {
+      if (!paced) return;
+      const std::uint64_t n = frames.skip_before(monotonic_ns() - start - latency);
+      skipped_late.fetch_add(n, std::memory_order_relaxed);
+    };
+    FrameRenderAhead ahead(frames, static_cast<std::size_t>(render_ahead), skip_late);
     ahead.start();
     const std::uint8_t* img = nullptr;
     while (!g_stop) {
@@ -195,6 +204,8 @@ int main(int argc, char** argv) {
         ++doubled;
       }
     }
+    ahead.stop();
+    late += skipped_late.load(std::memory_order_relaxed);
     if (!quiet)
       std::fprintf(
           stderr,
