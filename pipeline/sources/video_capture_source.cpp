@@ -141,9 +141,6 @@ FrameSource::ReadResult VideoCaptureSource::read(std::uint8_t* dst, FrameInfo* i
         return ReadResult::kRetry;
       }
     }
-    // A pipe carries no capture time: a frame is stamped when it is read, which is right only
-    // if read() had to wait for it. One that was mostly in the pipe already waited in a
-    // backlog (at open, or when the daemon fell behind): it is dropped, not mis-stamped.
     // A pipe carries no capture time, so a stream frame is stamped when its first bytes
     // arrive: read() waits for them (poll) when the pipe is empty. Not when the decoder hands
     // the frame over: on a loaded machine the read, the demuxer and the colour conversion can
@@ -161,7 +158,11 @@ FrameSource::ReadResult VideoCaptureSource::read(std::uint8_t* dst, FrameInfo* i
         stale = true;
       } else if (pending == 0 && static_cast<long>(width_) * height_ >= kMinPolledFrameBytes) {
         pollfd p{hold_fd_, POLLIN, 0};
-        if (::poll(&p, 1, 100) > 0 && (p.revents & POLLIN)) arrival_ns = monotonic_ns();
+        const int ready = ::poll(&p, 1, 100);
+        // Nothing yet: the grabber asks again (a stop request is seen in between), so a frame
+        // after a silence is still stamped by its first bytes, never at hand-over.
+        if (ready == 0) return ReadResult::kRetry;
+        if (ready > 0 && (p.revents & POLLIN)) arrival_ns = monotonic_ns();
       } else {
         stale = 2L * pending >= static_cast<long>(width_) * height_ || last_read_ns_ < 0 ||
                 next_is_backlog_ || asked_ns - last_read_ns_ > kArrivalWindowNs;
@@ -193,6 +194,10 @@ FrameSource::ReadResult VideoCaptureSource::read(std::uint8_t* dst, FrameInfo* i
       // read, at a time nobody saw, so the next frame is a backlog.
       int after = 0;
       next_is_backlog_ = ::ioctl(hold_fd_, FIONREAD, &after) != 0 || after > 0;
+      // The bytes polled for are still in the pipe: this frame came out of FFmpeg's own
+      // buffers (the packets its probe read at open keep, CI 2026-12-20: the first frame after
+      // open took the next frame's pulse), not from them, so their arrival is not its own.
+      if (arrival_ns >= 0 && next_is_backlog_) stale = true;
       info->t_capture_ns = arrival_ns >= 0 ? arrival_ns : now;
       if (stale) {
         stale_.fetch_add(1, std::memory_order_relaxed);

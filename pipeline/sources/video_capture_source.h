@@ -12,9 +12,11 @@
 // the time their first bytes arrived (a pipe carries no capture clock); a file's presentation time
 // (CAP_PROP_POS_MSEC) shifted onto the run's time base.
 // A stream frame is stamped when its first bytes arrive (read() polls for them). One whose
-// bytes were already waiting, and had been for possibly longer than 2 ms, waited in a backlog
-// (at open, or when the daemon fell behind): its arrival time is not its capture time, so it
-// is rejected as stale_in_pipe (counted `stream_stale_frames`). The writer must not block on
+// bytes were already waiting, possibly for longer than 2 ms or since before the previous frame
+// had been read, waited in a backlog (at open, or when the daemon fell behind); one handed
+// over while the bytes polled for stay in the pipe came from FFmpeg's own buffers (the first
+// after an open). Their arrival times are not their capture times, so they are rejected as
+// stale_in_pipe (counted `stream_stale_frames`). The writer must not block on
 // a slow reader (a capture device does not): echosight-sim-video drops a frame the pipe has
 // no room for.
 // A stream that breaks (its writer went away, possibly mid-frame) is reopened when a writer is
