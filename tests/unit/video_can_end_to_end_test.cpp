@@ -210,3 +210,21 @@ TEST(VideoCanEndToEnd, SimVideoRefusesABadFaultWithItsName) {
         << bad << ": " << std::string(buf, n);
   }
 }
+
+TEST(VideoCanEndToEnd, SimVideoRefusesABadRenderAheadWithItsName) {
+  const std::string log = testing::TempDir() + "/sim_video_bad_render_ahead.log";
+  for (const char* bad : {"0", "-3", "2000", "abc"}) {
+    const std::string cmd = std::string(ECHOSIGHT_SIM_VIDEO_PATH) + " --out " + testing::TempDir() +
+                            "/unused.y4m --render-ahead '" + bad + "' > " + log + " 2>&1";
+    const int st = std::system(cmd.c_str());
+    ASSERT_TRUE(WIFEXITED(st)) << bad;
+    EXPECT_NE(WEXITSTATUS(st), 0) << bad;
+    std::FILE* f = std::fopen(log.c_str(), "r");
+    char buf[512] = {};
+    const std::size_t n = f ? std::fread(buf, 1, sizeof buf - 1, f) : 0;
+    if (f) std::fclose(f);
+    const std::string out(buf, n);
+    EXPECT_NE(out.find("--render-ahead"), std::string::npos) << bad << ": " << out;
+    EXPECT_NE(out.find(bad), std::string::npos) << bad << ": " << out;
+  }
+}
