@@ -19,13 +19,13 @@
 #include <thread>
 #include <vector>
 
-#include "bench_common.h"
-#include "core/bridge_core.h"
-#include "core/e2e.h"
-#include "host/bridge_link.h"
-#include "host/can_pose_source.h"
-#include "runtime/spsc_ring.h"
-#include "simulator/bridge_sim.h"
+#include "bench/bench_common.h"
+#include "firmware_bridge/core/bridge_core.h"
+#include "firmware_bridge/core/e2e.h"
+#include "firmware_bridge/host/bridge_link.h"
+#include "firmware_bridge/host/can_pose_source.h"
+#include "firmware_bridge/simulator/bridge_sim.h"
+#include "pipeline/runtime/spsc_ring.h"
 
 using namespace echosight;
 using namespace echosight::bench;

@@ -17,13 +17,13 @@
 #include <string>
 #include <vector>
 
-#include "bench_common.h"
-#include "completion/multi_view.h"
-#include "completion/mvpcc_kernel.h"
-#include "completion/object_completer.h"
-#include "completion/projection.h"
-#include "torch_anchor.h"
-#include "training/mvpcc_torch.h"
+#include "bench/bench_common.h"
+#include "bench/torch_anchor.h"
+#include "inference/completion/multi_view.h"
+#include "inference/completion/mvpcc_kernel.h"
+#include "inference/completion/object_completer.h"
+#include "inference/completion/projection.h"
+#include "inference/training/mvpcc_torch.h"
 
 using namespace echosight;
 using namespace echosight::bench;

@@ -30,10 +30,10 @@
 #include <thread>
 #include <vector>
 
-#include "bench_common.h"
-#include "dds/point_layout.h"
-#include "dds/topics.h"
-#include "dds/wall_clock.h"
+#include "bench/bench_common.h"
+#include "pipeline/dds/point_layout.h"
+#include "pipeline/dds/topics.h"
+#include "pipeline/dds/wall_clock.h"
 
 using namespace echosight;
 using namespace echosight::dds;

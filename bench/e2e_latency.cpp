@@ -12,12 +12,12 @@
 #include <cstdio>
 #include <thread>
 
-#include "bench_common.h"
-#include "config/config.h"
-#include "daemon/pipeline.h"
-#include "daemon/source_factory.h"
-#include "runtime/clock.h"
-#include "runtime/thread_spec.h"
+#include "bench/bench_common.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/config/config.h"
+#include "pipeline/graph/pipeline.h"
+#include "pipeline/runtime/clock.h"
+#include "pipeline/runtime/thread_spec.h"
 
 using namespace echosight;
 using namespace echosight::bench;

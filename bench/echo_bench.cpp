@@ -14,14 +14,14 @@
 #include <string>
 #include <vector>
 
-#include "bench_common.h"
-#include "config/config.h"
-#include "echo/back_projector.h"
-#include "echo/echo_filter.h"
-#include "fan_frames.h"
-#include "gbench_collect.h"
-#include "geometry/rigid.h"
-#include "runtime/clock.h"
+#include "bench/bench_common.h"
+#include "bench/fan_frames.h"
+#include "bench/gbench_collect.h"
+#include "pipeline/config/config.h"
+#include "pipeline/echo/back_projector.h"
+#include "pipeline/echo/echo_filter.h"
+#include "pipeline/geometry/rigid.h"
+#include "pipeline/runtime/clock.h"
 
 using namespace echosight;
 using namespace echosight::bench;

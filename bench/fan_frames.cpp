@@ -1,14 +1,14 @@
-#include "fan_frames.h"
+#include "bench/fan_frames.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <exception>
 
-#include "bench_random.h"
-#include "daemon/source_factory.h"
-#include "geometry/rigid.h"
-#include "sim/simulation.h"
+#include "bench/bench_random.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/geometry/rigid.h"
+#include "pipeline/sim/simulation.h"
 
 namespace echosight::bench {
 

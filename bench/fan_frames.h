@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "config/config.h"
-#include "geometry/fan_geometry.h"
+#include "pipeline/config/config.h"
+#include "pipeline/geometry/fan_geometry.h"
 
 namespace echosight::bench {
 

@@ -1,9 +1,9 @@
-#include "scan_points.h"
+#include "bench/scan_points.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "bench_random.h"
+#include "bench/bench_random.h"
 
 namespace echosight::bench {
 namespace {

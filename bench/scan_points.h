@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "messages/point_batch_msg.h"
+#include "pipeline/messages/point_batch_msg.h"
 
 namespace echosight::bench {
 

@@ -17,18 +17,18 @@
 #include <string>
 #include <vector>
 
-#include "bench_common.h"
-#include "dataset/procedural_shapes.h"
-#include "dataset/scene.h"
-#include "fps.h"
-#include "kernel/pointnet_kernel.h"
-#include "seg_classes.h"
-#include "torch_anchor.h"
-#include "training/pointnet_torch.h"
-#include "voxel/voxel_hash.h"
-#include "voxel/voxel_snapshot.h"
-#include "weights_file.h"
-#include "worker/segmentation_worker.h"
+#include "bench/bench_common.h"
+#include "bench/torch_anchor.h"
+#include "inference/dataset/procedural_shapes.h"
+#include "inference/dataset/scene.h"
+#include "inference/fps.h"
+#include "inference/kernel/pointnet_kernel.h"
+#include "inference/seg_classes.h"
+#include "inference/training/pointnet_torch.h"
+#include "inference/weights_file.h"
+#include "inference/worker/segmentation_worker.h"
+#include "pipeline/voxel/voxel_hash.h"
+#include "pipeline/voxel/voxel_snapshot.h"
 
 using namespace echosight;
 using namespace echosight::bench;

@@ -19,9 +19,9 @@
 #include <string>
 #include <vector>
 
-#include "dataset/dataset_file.h"
-#include "pointnet_spec.h"
-#include "weights_file.h"
+#include "inference/dataset/dataset_file.h"
+#include "inference/pointnet_spec.h"
+#include "inference/weights_file.h"
 
 using namespace echosight::seg;
 using Mat = Eigen::MatrixXf;

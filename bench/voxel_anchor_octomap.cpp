@@ -2,7 +2,7 @@
 
 #include <memory>
 
-#include "voxel_anchors.h"
+#include "bench/voxel_anchors.h"
 
 namespace echosight::bench {
 

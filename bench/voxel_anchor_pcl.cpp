@@ -2,7 +2,7 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
-#include "voxel_anchors.h"
+#include "bench/voxel_anchors.h"
 
 namespace echosight::bench {
 

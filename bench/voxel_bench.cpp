@@ -24,13 +24,13 @@
 #include <unordered_map>
 #include <vector>
 
-#include "bench_common.h"
-#include "config/config.h"
-#include "gbench_collect.h"
-#include "runtime/clock.h"
-#include "scan_points.h"
-#include "voxel/voxel_hash.h"
-#include "voxel_anchors.h"
+#include "bench/bench_common.h"
+#include "bench/gbench_collect.h"
+#include "bench/scan_points.h"
+#include "bench/voxel_anchors.h"
+#include "pipeline/config/config.h"
+#include "pipeline/runtime/clock.h"
+#include "pipeline/voxel/voxel_hash.h"
 
 using namespace echosight;
 using namespace echosight::bench;

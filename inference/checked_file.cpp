@@ -1,4 +1,4 @@
-#include "checked_file.h"
+#include "inference/checked_file.h"
 
 #include <zlib.h>
 

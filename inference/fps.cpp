@@ -1,4 +1,4 @@
-#include "fps.h"
+#include "inference/fps.h"
 
 #include <algorithm>
 #include <limits>

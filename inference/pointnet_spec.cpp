@@ -1,4 +1,4 @@
-#include "pointnet_spec.h"
+#include "inference/pointnet_spec.h"
 
 #include <charconv>
 #include <sstream>

@@ -1,6 +1,6 @@
-#include "region_segmenter.h"
+#include "inference/region_segmenter.h"
 
-#include "dataset/scene.h"
+#include "inference/dataset/scene.h"
 
 namespace echosight::seg {
 

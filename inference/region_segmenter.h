@@ -12,8 +12,8 @@
 #include <memory>
 #include <vector>
 
-#include "fps.h"
-#include "kernel/pointnet_kernel.h"
+#include "inference/fps.h"
+#include "inference/kernel/pointnet_kernel.h"
 
 namespace echosight::seg {
 

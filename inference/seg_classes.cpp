@@ -1,4 +1,4 @@
-#include "seg_classes.h"
+#include "inference/seg_classes.h"
 
 #include <array>
 #include <cctype>

@@ -1,4 +1,4 @@
-#include "seg_metrics.h"
+#include "inference/seg_metrics.h"
 
 namespace echosight::seg {
 

@@ -1,4 +1,4 @@
-#include "weights_file.h"
+#include "inference/weights_file.h"
 
 #include <zlib.h>
 

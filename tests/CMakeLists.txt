@@ -41,3 +41,14 @@ endif()
 add_subdirectory(dds)  # DDS, headset, watchdog, systemd unit tests (issue #5)
 add_subdirectory(hil)  # the hardware-in-loop soak harness, tests/hil/soak (issue #9)
 add_subdirectory(completion)  # multi-view completion (issue #7)
+
+# The layer table (cmake/layers.txt): every quoted include follows it, and the picture in
+# docs/architecture.md is the one the table draws.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME Layers.IncludesFollowTheTable
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/check-layers)
+add_test(NAME Layers.ArchitecturePictureIsCurrent
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/check-layers --check-docs)
+add_test(NAME Layers.CheckerNamesEveryViolation
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_layers_test.sh
+                 ${CMAKE_SOURCE_DIR}/scripts/check-layers)

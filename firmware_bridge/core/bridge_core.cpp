@@ -1,9 +1,9 @@
-#include "core/bridge_core.h"
+#include "firmware_bridge/core/bridge_core.h"
 
 #include <cmath>
 #include <cstring>
 
-#include "core/e2e.h"
+#include "firmware_bridge/core/e2e.h"
 
 namespace echosight::can {
 

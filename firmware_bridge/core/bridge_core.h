@@ -20,9 +20,9 @@
 // thread-safe (one main loop).
 #include <cstdint>
 
-#include "core/can_frame.h"
-#include "core/e2e.h"
-#include "core/protocol.h"
+#include "firmware_bridge/core/can_frame.h"
+#include "firmware_bridge/core/e2e.h"
+#include "firmware_bridge/core/protocol.h"
 
 namespace echosight::can {
 

@@ -1,4 +1,4 @@
-#include "core/e2e.h"
+#include "firmware_bridge/core/e2e.h"
 
 namespace echosight::can {
 

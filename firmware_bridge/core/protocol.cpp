@@ -1,9 +1,9 @@
-#include "core/protocol.h"
+#include "firmware_bridge/core/protocol.h"
 
 #include <cmath>
 #include <cstring>
 
-#include "core/e2e.h"
+#include "firmware_bridge/core/e2e.h"
 
 namespace echosight::can {
 

@@ -6,7 +6,7 @@
 // Portable: no OS calls, no heap, no exceptions; the table is constant data.
 #include <cstdint>
 
-#include "core/can_frame.h"
+#include "firmware_bridge/core/can_frame.h"
 
 namespace echosight::can {
 

@@ -4,7 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "fuzz/can_fuzz_one.h"
+#include "firmware_bridge/fuzz/can_fuzz_one.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (echosight::can::can_fuzz_one(data, size) < 0) __builtin_trap();

@@ -1,11 +1,11 @@
-#include "fuzz/can_fuzz_one.h"
+#include "firmware_bridge/fuzz/can_fuzz_one.h"
 
 #include <cmath>
 #include <cstring>
 
-#include "host/can_decoder.h"
-#include "host/candump_log.h"
-#include "host/socketcan.h"
+#include "firmware_bridge/host/can_decoder.h"
+#include "firmware_bridge/host/candump_log.h"
+#include "firmware_bridge/host/socketcan.h"
 
 namespace echosight::can {
 

@@ -7,7 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "core/can_frame.h"
+#include "firmware_bridge/core/can_frame.h"
 
 namespace echosight::can {
 // Returns the number of inputs that decoded into an event (so the work is not optimised away),

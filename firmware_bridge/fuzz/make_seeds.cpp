@@ -11,10 +11,10 @@
 #include <cstring>
 #include <string>
 
-#include "core/bridge_core.h"
-#include "fuzz/can_fuzz_one.h"
-#include "host/candump_log.h"
-#include "host/socketcan.h"
+#include "firmware_bridge/core/bridge_core.h"
+#include "firmware_bridge/fuzz/can_fuzz_one.h"
+#include "firmware_bridge/host/candump_log.h"
+#include "firmware_bridge/host/socketcan.h"
 
 using namespace echosight::can;
 

@@ -1,4 +1,4 @@
-#include "host/bridge_link.h"
+#include "firmware_bridge/host/bridge_link.h"
 
 namespace echosight::can {
 

@@ -15,11 +15,11 @@
 #include <utility>
 #include <vector>
 
-#include "host/can_decoder.h"
-#include "host/trigger_table.h"
-#include "messages/pose_sample.h"
-#include "sources/clock_offset_estimator.h"
-#include "sources/pose_source.h"
+#include "firmware_bridge/host/can_decoder.h"
+#include "firmware_bridge/host/trigger_table.h"
+#include "pipeline/messages/pose_sample.h"
+#include "pipeline/sources/clock_offset_estimator.h"
+#include "pipeline/sources/pose_source.h"
 
 namespace echosight::can {
 

@@ -1,4 +1,4 @@
-#include "host/can_decoder.h"
+#include "firmware_bridge/host/can_decoder.h"
 
 #include <cmath>
 

@@ -10,9 +10,9 @@
 #include <atomic>
 #include <cstdint>
 
-#include "core/can_frame.h"
-#include "core/e2e.h"
-#include "core/protocol.h"
+#include "firmware_bridge/core/can_frame.h"
+#include "firmware_bridge/core/e2e.h"
+#include "firmware_bridge/core/protocol.h"
 
 namespace echosight::can {
 

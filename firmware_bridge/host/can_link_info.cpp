@@ -1,4 +1,4 @@
-#include "host/can_link_info.h"
+#include "firmware_bridge/host/can_link_info.h"
 
 #include <linux/can/netlink.h>
 #include <linux/if_link.h>

@@ -1,12 +1,12 @@
-#include "host/can_pose_source.h"
+#include "firmware_bridge/host/can_pose_source.h"
 
 #include <unistd.h>
 
 #include <stdexcept>
 
-#include "core/e2e.h"
-#include "core/protocol.h"
-#include "host/can_link_info.h"
+#include "firmware_bridge/core/e2e.h"
+#include "firmware_bridge/core/protocol.h"
+#include "firmware_bridge/host/can_link_info.h"
 
 namespace echosight::can {
 

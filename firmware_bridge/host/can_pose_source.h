@@ -13,9 +13,9 @@
 #include <memory>
 #include <string>
 
-#include "host/bridge_link.h"
-#include "host/socketcan.h"
-#include "sources/pose_source.h"
+#include "firmware_bridge/host/bridge_link.h"
+#include "firmware_bridge/host/socketcan.h"
+#include "pipeline/sources/pose_source.h"
 
 namespace echosight::can {
 

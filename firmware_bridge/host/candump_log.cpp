@@ -1,4 +1,4 @@
-#include "host/candump_log.h"
+#include "firmware_bridge/host/candump_log.h"
 
 #include <cstring>
 #include <stdexcept>

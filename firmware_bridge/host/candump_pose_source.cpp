@@ -1,8 +1,8 @@
-#include "host/candump_pose_source.h"
+#include "firmware_bridge/host/candump_pose_source.h"
 
 #include <cstdio>
 
-#include "host/candump_log.h"
+#include "firmware_bridge/host/candump_log.h"
 
 namespace echosight::can {
 

@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "host/bridge_link.h"
-#include "sources/pose_source.h"
+#include "firmware_bridge/host/bridge_link.h"
+#include "pipeline/sources/pose_source.h"
 
 namespace echosight::can {
 

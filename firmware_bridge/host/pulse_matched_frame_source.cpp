@@ -1,4 +1,4 @@
-#include "host/pulse_matched_frame_source.h"
+#include "firmware_bridge/host/pulse_matched_frame_source.h"
 
 #include <thread>
 

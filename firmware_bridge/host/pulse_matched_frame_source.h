@@ -22,8 +22,8 @@
 #include <atomic>
 #include <memory>
 
-#include "host/trigger_table.h"
-#include "sources/frame_source.h"
+#include "firmware_bridge/host/trigger_table.h"
+#include "pipeline/sources/frame_source.h"
 
 namespace echosight::can {
 

@@ -1,4 +1,4 @@
-#include "host/socketcan.h"
+#include "firmware_bridge/host/socketcan.h"
 
 #include <linux/can.h>
 #include <linux/can/error.h>
@@ -11,7 +11,7 @@
 #include <cerrno>
 #include <cstring>
 
-#include "core/protocol.h"
+#include "firmware_bridge/core/protocol.h"
 
 namespace echosight::can {
 

@@ -18,8 +18,8 @@
 #include <cstdint>
 #include <string>
 
-#include "core/can_frame.h"
-#include "runtime/clock.h"
+#include "firmware_bridge/core/can_frame.h"
+#include "pipeline/runtime/clock.h"
 
 namespace echosight::can {
 

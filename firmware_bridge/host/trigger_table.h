@@ -9,7 +9,7 @@
 #include <atomic>
 #include <cstdint>
 
-#include "runtime/clock.h"
+#include "pipeline/runtime/clock.h"
 
 namespace echosight::can {
 

@@ -1,4 +1,4 @@
-#include "host/triggered_frame_source.h"
+#include "firmware_bridge/host/triggered_frame_source.h"
 
 #include <cmath>
 

@@ -1,12 +1,12 @@
-#include "simulator/bridge_sim.h"
+#include "firmware_bridge/simulator/bridge_sim.h"
 
 #include <algorithm>
 #include <cmath>
 #include <string>
 
-#include "host/candump_log.h"
-#include "host/socketcan.h"
-#include "runtime/timed_spec.h"
+#include "firmware_bridge/host/candump_log.h"
+#include "firmware_bridge/host/socketcan.h"
+#include "pipeline/runtime/timed_spec.h"
 
 namespace echosight::can {
 

@@ -21,10 +21,10 @@
 #include <memory>
 #include <vector>
 
-#include "core/bridge_core.h"
-#include "runtime/clock.h"
-#include "sim/sim_sources.h"
-#include "sim/simulation.h"
+#include "firmware_bridge/core/bridge_core.h"
+#include "pipeline/runtime/clock.h"
+#include "pipeline/sim/sim_sources.h"
+#include "pipeline/sim/simulation.h"
 
 namespace echosight::can {
 

@@ -1,4 +1,4 @@
-#include "completion/back_projection.h"
+#include "inference/completion/back_projection.h"
 
 #include <algorithm>
 #include <cmath>

@@ -35,9 +35,9 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "completion/multi_view.h"
-#include "completion/point_grid.h"
-#include "completion/view_rig.h"
+#include "inference/completion/multi_view.h"
+#include "inference/completion/point_grid.h"
+#include "inference/completion/view_rig.h"
 
 namespace echosight::completion {
 

@@ -1,12 +1,12 @@
-#include "completion/completion_dataset.h"
+#include "inference/completion/completion_dataset.h"
 
 #include <filesystem>
 #include <fstream>
 
-#include "completion/completion_dataset_file.h"
-#include "dataset/dataset_generator.h"
-#include "dataset/procedural_shapes.h"
-#include "sim/mesh_io.h"
+#include "inference/completion/completion_dataset_file.h"
+#include "inference/dataset/dataset_generator.h"
+#include "inference/dataset/procedural_shapes.h"
+#include "pipeline/sim/mesh_io.h"
 
 namespace echosight::completion {
 

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "completion/training_pairs.h"
-#include "dataset/labelled_mesh.h"
+#include "inference/completion/training_pairs.h"
+#include "inference/dataset/labelled_mesh.h"
 
 namespace echosight::completion {
 

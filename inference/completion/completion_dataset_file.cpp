@@ -1,4 +1,4 @@
-#include "completion/completion_dataset_file.h"
+#include "inference/completion/completion_dataset_file.h"
 
 #include <zlib.h>
 

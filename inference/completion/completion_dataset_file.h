@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "checked_file.h"
-#include "completion/multi_view.h"
+#include "inference/checked_file.h"
+#include "inference/completion/multi_view.h"
 
 namespace echosight::completion {
 

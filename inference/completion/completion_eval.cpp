@@ -1,4 +1,4 @@
-#include "completion/completion_eval.h"
+#include "inference/completion/completion_eval.h"
 
 #include <chrono>
 #include <cmath>
@@ -8,8 +8,8 @@
 #include <opencv2/imgproc.hpp>
 #include <set>
 
-#include "completion/back_projection.h"
-#include "completion/projection.h"
+#include "inference/completion/back_projection.h"
+#include "inference/completion/projection.h"
 
 namespace echosight::completion {
 

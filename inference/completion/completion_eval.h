@@ -10,9 +10,9 @@
 #include <string>
 #include <vector>
 
-#include "completion/completion_dataset_file.h"
-#include "completion/completion_metrics.h"
-#include "completion/object_completer.h"
+#include "inference/completion/completion_dataset_file.h"
+#include "inference/completion/completion_metrics.h"
+#include "inference/completion/object_completer.h"
 
 namespace echosight::completion {
 

@@ -1,9 +1,9 @@
-#include "completion/completion_metrics.h"
+#include "inference/completion/completion_metrics.h"
 
 #include <cmath>
 #include <limits>
 
-#include "completion/point_grid.h"
+#include "inference/completion/point_grid.h"
 
 namespace echosight::completion {
 

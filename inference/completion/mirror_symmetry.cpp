@@ -1,4 +1,4 @@
-#include "completion/mirror_symmetry.h"
+#include "inference/completion/mirror_symmetry.h"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>

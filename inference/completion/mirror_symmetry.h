@@ -17,7 +17,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "completion/point_grid.h"
+#include "inference/completion/point_grid.h"
 
 namespace echosight::completion {
 

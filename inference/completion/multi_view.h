@@ -10,7 +10,7 @@
 #include <cstddef>
 #include <vector>
 
-#include "completion/view_rig.h"
+#include "inference/completion/view_rig.h"
 
 namespace echosight::completion {
 

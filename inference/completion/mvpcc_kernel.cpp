@@ -1,12 +1,12 @@
-#include "completion/mvpcc_kernel.h"
+#include "inference/completion/mvpcc_kernel.h"
 
 #include <algorithm>
 #include <array>
 #include <cstring>
 #include <vector>
 
-#include "completion/mvpcc_pixel_ops.h"
-#include "kernel/packed_gemm.h"
+#include "inference/completion/mvpcc_pixel_ops.h"
+#include "inference/kernel/packed_gemm.h"
 
 namespace echosight::completion {
 

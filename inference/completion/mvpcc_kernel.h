@@ -16,9 +16,9 @@
 #include <memory>
 #include <string>
 
-#include "completion/mvpcc_spec.h"
-#include "kernel/packed_gemm.h"
-#include "weights_file.h"
+#include "inference/completion/mvpcc_spec.h"
+#include "inference/kernel/packed_gemm.h"
+#include "inference/weights_file.h"
 
 namespace echosight::completion {
 

@@ -1,9 +1,9 @@
-#include "completion/mvpcc_pixel_ops.h"
+#include "inference/completion/mvpcc_pixel_ops.h"
 
 #include <Eigen/Core>
 #include <algorithm>
 
-#include "kernel/packed_gemm.h"
+#include "inference/kernel/packed_gemm.h"
 
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>

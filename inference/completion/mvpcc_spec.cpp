@@ -1,4 +1,4 @@
-#include "completion/mvpcc_spec.h"
+#include "inference/completion/mvpcc_spec.h"
 
 #include <charconv>
 #include <sstream>

@@ -1,9 +1,9 @@
-#include "completion/object_completer.h"
+#include "inference/completion/object_completer.h"
 
 #include <algorithm>
 #include <stdexcept>
 
-#include "completion/projection.h"
+#include "inference/completion/projection.h"
 
 namespace echosight::completion {
 

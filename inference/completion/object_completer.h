@@ -13,11 +13,11 @@
 #include <memory>
 #include <vector>
 
-#include "completion/back_projection.h"
-#include "completion/multi_view.h"
-#include "completion/mvpcc_kernel.h"
-#include "completion/symmetry_fusion.h"
-#include "completion/view_rig.h"
+#include "inference/completion/back_projection.h"
+#include "inference/completion/multi_view.h"
+#include "inference/completion/mvpcc_kernel.h"
+#include "inference/completion/symmetry_fusion.h"
+#include "inference/completion/view_rig.h"
 
 namespace echosight::completion {
 

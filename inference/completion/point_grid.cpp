@@ -1,4 +1,4 @@
-#include "completion/point_grid.h"
+#include "inference/completion/point_grid.h"
 
 #include <algorithm>
 #include <cmath>

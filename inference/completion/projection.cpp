@@ -1,4 +1,4 @@
-#include "completion/projection.h"
+#include "inference/completion/projection.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>

@@ -15,7 +15,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "completion/multi_view.h"
+#include "inference/completion/multi_view.h"
 
 namespace echosight::completion {
 

@@ -1,4 +1,4 @@
-#include "completion/symmetry_fusion.h"
+#include "inference/completion/symmetry_fusion.h"
 
 #include <algorithm>
 #include <limits>

@@ -19,10 +19,10 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "completion/mirror_symmetry.h"
-#include "completion/multi_view.h"
-#include "completion/point_grid.h"
-#include "completion/view_rig.h"
+#include "inference/completion/mirror_symmetry.h"
+#include "inference/completion/multi_view.h"
+#include "inference/completion/point_grid.h"
+#include "inference/completion/view_rig.h"
 
 namespace echosight::completion {
 

@@ -1,12 +1,12 @@
-#include "completion/training_pairs.h"
+#include "inference/completion/training_pairs.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <numeric>
 
-#include "completion/projection.h"
-#include "dataset/augment.h"
+#include "inference/completion/projection.h"
+#include "inference/dataset/augment.h"
 
 namespace echosight::completion {
 

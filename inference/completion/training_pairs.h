@@ -19,9 +19,9 @@
 #include <string>
 #include <vector>
 
-#include "completion/multi_view.h"
-#include "dataset/dataset_rng.h"
-#include "dataset/labelled_mesh.h"
+#include "inference/completion/multi_view.h"
+#include "inference/dataset/dataset_rng.h"
+#include "inference/dataset/labelled_mesh.h"
 
 namespace echosight::completion {
 

@@ -1,4 +1,4 @@
-#include "completion/view_rig.h"
+#include "inference/completion/view_rig.h"
 
 #include <Eigen/Geometry>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "dataset/augment.h"
+#include "inference/dataset/augment.h"
 
 #include <Eigen/Geometry>
 #include <cmath>

@@ -2,8 +2,8 @@
 // The seed paper's augmentations of labelled clouds ("Point cloud segmentation using PointNet",
 // "Datasets"): Gaussian coordinate noise, slicing by a plane through the centroid (partial
 // shapes), scanned from one side (only what a sonar above sees), partly buried in the seabed.
-#include "dataset/dataset_rng.h"
-#include "dataset/labelled_mesh.h"
+#include "inference/dataset/dataset_rng.h"
+#include "inference/dataset/labelled_mesh.h"
 
 namespace echosight::seg {
 

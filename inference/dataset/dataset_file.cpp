@@ -1,4 +1,4 @@
-#include "dataset/dataset_file.h"
+#include "inference/dataset/dataset_file.h"
 
 #include <cstring>
 

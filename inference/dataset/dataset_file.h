@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "checked_file.h"
+#include "inference/checked_file.h"
 
 namespace echosight::seg {
 

@@ -1,13 +1,13 @@
-#include "dataset/dataset_generator.h"
+#include "inference/dataset/dataset_generator.h"
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 
-#include "dataset/dataset_file.h"
-#include "dataset/procedural_shapes.h"
-#include "dataset/scene.h"
-#include "seg_classes.h"
+#include "inference/dataset/dataset_file.h"
+#include "inference/dataset/procedural_shapes.h"
+#include "inference/dataset/scene.h"
+#include "inference/seg_classes.h"
 
 namespace echosight::seg {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "dataset/labelled_mesh.h"
+#include "inference/dataset/labelled_mesh.h"
 
 namespace echosight::seg {
 

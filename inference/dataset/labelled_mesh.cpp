@@ -1,6 +1,6 @@
-#include "dataset/labelled_mesh.h"
+#include "inference/dataset/labelled_mesh.h"
 
-#include "seg_classes.h"
+#include "inference/seg_classes.h"
 
 namespace echosight::seg {
 

@@ -1,4 +1,4 @@
-#include "dataset/mesh_builder.h"
+#include "inference/dataset/mesh_builder.h"
 
 #include <algorithm>
 #include <cmath>

@@ -4,7 +4,7 @@
 #include <Eigen/Geometry>
 #include <functional>
 
-#include "dataset/labelled_mesh.h"
+#include "inference/dataset/labelled_mesh.h"
 
 namespace echosight::seg {
 

@@ -1,8 +1,8 @@
-#include "dataset/mesh_file.h"
+#include "inference/dataset/mesh_file.h"
 
-#include "seg_classes.h"
-#include "sim/mesh_io.h"
-#include "sim/scene_objects.h"
+#include "inference/seg_classes.h"
+#include "pipeline/sim/mesh_io.h"
+#include "pipeline/sim/scene_objects.h"
 
 namespace echosight::seg {
 

@@ -4,7 +4,7 @@
 // The simulator's part labels are ours except funnel (8), which is superstructure here.
 #include <string>
 
-#include "dataset/labelled_mesh.h"
+#include "inference/dataset/labelled_mesh.h"
 
 namespace echosight::seg {
 

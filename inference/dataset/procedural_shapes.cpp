@@ -1,10 +1,10 @@
-#include "dataset/procedural_shapes.h"
+#include "inference/dataset/procedural_shapes.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "dataset/mesh_builder.h"
-#include "seg_classes.h"
+#include "inference/dataset/mesh_builder.h"
+#include "inference/seg_classes.h"
 
 namespace echosight::seg {
 

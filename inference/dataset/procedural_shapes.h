@@ -9,8 +9,8 @@
 // Ship: hull (rounded bottom below a vertical side wall), deck (flat plate on the hull),
 // superstructure (a bridge block, optionally a second cabin, a funnel and a mast).
 // `edge` is the target triangle size in metres: it sets how many centroid points a shape has.
-#include "dataset/dataset_rng.h"
-#include "dataset/labelled_mesh.h"
+#include "inference/dataset/dataset_rng.h"
+#include "inference/dataset/labelled_mesh.h"
 
 namespace echosight::seg {
 

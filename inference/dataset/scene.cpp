@@ -1,13 +1,13 @@
-#include "dataset/scene.h"
+#include "inference/dataset/scene.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <unordered_set>
 
-#include "dataset/augment.h"
-#include "fps.h"
-#include "seg_classes.h"
+#include "inference/dataset/augment.h"
+#include "inference/fps.h"
+#include "inference/seg_classes.h"
 
 namespace echosight::seg {
 

@@ -13,9 +13,9 @@
 // 20 - 50 % of its height into the bed).
 #include <string>
 
-#include "dataset/dataset_rng.h"
-#include "dataset/labelled_mesh.h"
-#include "dataset/procedural_shapes.h"
+#include "inference/dataset/dataset_rng.h"
+#include "inference/dataset/labelled_mesh.h"
+#include "inference/dataset/procedural_shapes.h"
 
 namespace echosight::seg {
 

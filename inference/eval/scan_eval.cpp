@@ -1,15 +1,15 @@
-#include "eval/scan_eval.h"
+#include "inference/eval/scan_eval.h"
 
 #include <stdexcept>
 #include <vector>
 
-#include "eval/ply_points.h"
-#include "eval/point_grid.h"
-#include "kernel/pointnet_kernel.h"
-#include "region_segmenter.h"
-#include "seg_classes.h"
-#include "sim/scene_objects.h"
-#include "weights_file.h"
+#include "inference/kernel/pointnet_kernel.h"
+#include "inference/region_segmenter.h"
+#include "inference/seg_classes.h"
+#include "inference/weights_file.h"
+#include "pipeline/eval/ply_points.h"
+#include "pipeline/eval/point_grid.h"
+#include "pipeline/sim/scene_objects.h"
 
 namespace echosight::seg {
 

@@ -7,7 +7,7 @@
 // every voxel) over the region of interest (the whole cloud when roi_min == roi_max).
 #include <string>
 
-#include "eval/seg_eval.h"
+#include "inference/eval/seg_eval.h"
 
 namespace echosight::seg {
 

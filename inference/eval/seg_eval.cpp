@@ -1,12 +1,12 @@
-#include "eval/seg_eval.h"
+#include "inference/eval/seg_eval.h"
 
 #include <cmath>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "kernel/pointnet_kernel.h"
-#include "seg_classes.h"
+#include "inference/kernel/pointnet_kernel.h"
+#include "inference/seg_classes.h"
 
 namespace echosight::seg {
 

@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "dataset/dataset_file.h"
-#include "seg_metrics.h"
+#include "inference/dataset/dataset_file.h"
+#include "inference/seg_metrics.h"
 
 namespace echosight::seg {
 

@@ -1,4 +1,4 @@
-#include "kernel/packed_gemm.h"
+#include "inference/kernel/packed_gemm.h"
 
 #include <algorithm>
 #include <cstdint>

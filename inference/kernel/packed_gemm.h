@@ -16,7 +16,7 @@
 #include <memory>
 #include <vector>
 
-#include "kernel/gemm.h"
+#include "inference/kernel/gemm.h"
 
 namespace echosight {
 

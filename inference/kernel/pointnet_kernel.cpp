@@ -1,4 +1,4 @@
-#include "kernel/pointnet_kernel.h"
+#include "inference/kernel/pointnet_kernel.h"
 
 #include <algorithm>
 #include <cmath>

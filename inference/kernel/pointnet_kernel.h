@@ -27,9 +27,9 @@
 #include <string>
 #include <vector>
 
-#include "kernel/packed_gemm.h"
-#include "pointnet_spec.h"
-#include "weights_file.h"
+#include "inference/kernel/packed_gemm.h"
+#include "inference/pointnet_spec.h"
+#include "inference/weights_file.h"
 
 namespace echosight::seg {
 

@@ -13,7 +13,7 @@
 #include <cstdio>
 #include <string>
 
-#include "weights_file.h"
+#include "inference/weights_file.h"
 
 namespace echosight::training {
 

@@ -1,8 +1,8 @@
-#include "training/mvpcc_torch.h"
+#include "inference/training/mvpcc_torch.h"
 
 #include <cstring>
 
-#include "completion/multi_view.h"
+#include "inference/completion/multi_view.h"
 
 namespace echosight::completion {
 

@@ -5,8 +5,8 @@
 // tests include this.
 #include <torch/torch.h>
 
-#include "completion/mvpcc_spec.h"
-#include "weights_file.h"
+#include "inference/completion/mvpcc_spec.h"
+#include "inference/weights_file.h"
 
 namespace echosight::completion {
 

@@ -1,4 +1,4 @@
-#include "training/pointnet_torch.h"
+#include "inference/training/pointnet_torch.h"
 
 namespace echosight::seg {
 

@@ -4,8 +4,8 @@
 // tests include this (torch headers cost seconds per translation unit).
 #include <torch/torch.h>
 
-#include "pointnet_spec.h"
-#include "weights_file.h"
+#include "inference/pointnet_spec.h"
+#include "inference/weights_file.h"
 
 namespace echosight::seg {
 

@@ -1,4 +1,4 @@
-#include "training/train_completion.h"
+#include "inference/training/train_completion.h"
 
 #include <chrono>
 #include <cstdio>
@@ -6,11 +6,11 @@
 #include <filesystem>
 #include <fstream>
 
-#include "completion/completion_eval.h"
-#include "completion/projection.h"
-#include "dataset/dataset_rng.h"
-#include "training/epoch_budget.h"
-#include "training/mvpcc_torch.h"
+#include "inference/completion/completion_eval.h"
+#include "inference/completion/projection.h"
+#include "inference/dataset/dataset_rng.h"
+#include "inference/training/epoch_budget.h"
+#include "inference/training/mvpcc_torch.h"
 
 namespace echosight::completion {
 

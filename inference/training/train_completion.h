@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "completion/completion_dataset_file.h"
-#include "completion/mvpcc_spec.h"
+#include "inference/completion/completion_dataset_file.h"
+#include "inference/completion/mvpcc_spec.h"
 
 namespace echosight::completion {
 

@@ -1,4 +1,4 @@
-#include "training/train_seg.h"
+#include "inference/training/train_seg.h"
 
 #include <algorithm>
 #include <chrono>
@@ -6,9 +6,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "dataset/dataset_rng.h"
-#include "training/epoch_budget.h"
-#include "training/pointnet_torch.h"
+#include "inference/dataset/dataset_rng.h"
+#include "inference/training/epoch_budget.h"
+#include "inference/training/pointnet_torch.h"
 
 namespace echosight::seg {
 

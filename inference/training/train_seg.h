@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "dataset/dataset_file.h"
-#include "pointnet_spec.h"
-#include "seg_metrics.h"
+#include "inference/dataset/dataset_file.h"
+#include "inference/pointnet_spec.h"
+#include "inference/seg_metrics.h"
 
 namespace echosight::seg {
 

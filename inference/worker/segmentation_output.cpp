@@ -1,10 +1,10 @@
-#include "worker/segmentation_output.h"
+#include "inference/worker/segmentation_output.h"
 
 #include <cinttypes>
 #include <cstdio>
 #include <stdexcept>
 
-#include "completion/mvpcc_kernel.h"
+#include "inference/completion/mvpcc_kernel.h"
 
 namespace echosight::seg {
 

@@ -7,8 +7,8 @@
 #include <memory>
 #include <string>
 
-#include "daemon/pipeline.h"
-#include "worker/segmentation_worker.h"
+#include "inference/worker/segmentation_worker.h"
+#include "pipeline/graph/pipeline.h"
 
 namespace echosight::seg {
 

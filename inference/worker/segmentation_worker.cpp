@@ -1,10 +1,10 @@
-#include "worker/segmentation_worker.h"
+#include "inference/worker/segmentation_worker.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "seg_classes.h"
+#include "inference/seg_classes.h"
 
 namespace echosight::seg {
 

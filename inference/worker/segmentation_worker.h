@@ -30,11 +30,11 @@
 #include <memory>
 #include <vector>
 
-#include "completion/object_completer.h"
-#include "messages/segmentation_msg.h"
-#include "region_segmenter.h"
-#include "runtime/stage.h"
-#include "voxel/voxel_snapshot.h"
+#include "inference/completion/object_completer.h"
+#include "inference/region_segmenter.h"
+#include "pipeline/messages/segmentation_msg.h"
+#include "pipeline/runtime/stage.h"
+#include "pipeline/voxel/voxel_snapshot.h"
 
 namespace echosight::seg {
 

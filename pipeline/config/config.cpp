@@ -1,15 +1,16 @@
-#include "config/config.h"
+#include "pipeline/config/config.h"
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 
-#include "config/config_reader.h"
-#include "config/plus_config_xml.h"
-#include "config/sim_section.h"
-#include "geometry/angles.h"
-#include "geometry/calibration.h"
-#include "sources/rtde/rtde_pose_source.h"
+#include "pipeline/config/config_reader.h"
+#include "pipeline/config/plus_config_xml.h"
+#include "pipeline/config/sim_section.h"
+#include "pipeline/geometry/angles.h"
+#include "pipeline/geometry/calibration.h"
+#include "pipeline/messages/echo_batch_msg.h"  // kMaxBeams
+#include "pipeline/sources/rtde/rtde_address.h"
 
 namespace echosight {
 
@@ -242,6 +243,14 @@ double Config::range_mm_per_px() const {
   // Length in mm of one pixel step along image y through ImageToProbe (isotropic scan
   // conversion makes this the range scale along every beam).
   return image_to_probe.linear().col(1).norm() * 1e3;
+}
+
+SimConfig sim_config_for(const Config& config) {
+  SimConfig s = config.sim;
+  s.fan = config.fan;
+  s.image_to_probe = config.image_to_probe;
+  s.probe_to_flange = config.probe_to_flange;
+  return s;
 }
 
 std::string set_rtde_pose_source(Config* c, const std::string& url) {

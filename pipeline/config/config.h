@@ -8,11 +8,11 @@
 #include <string>
 #include <vector>
 
-#include "echo/echo_filter.h"
-#include "geometry/fan_geometry.h"
-#include "runtime/thread_spec.h"
-#include "sim/sim_config.h"
-#include "stages/synchronizer_stage.h"
+#include "pipeline/echo/echo_filter_params.h"
+#include "pipeline/geometry/fan_geometry.h"
+#include "pipeline/runtime/thread_spec.h"
+#include "pipeline/sim/sim_config.h"
+#include "pipeline/stages/sync_params.h"
 
 namespace echosight {
 
@@ -155,5 +155,9 @@ ConfigResult load_config(const std::string& path);
 std::string set_rtde_pose_source(Config* config, const std::string& url);
 // `--pose-source URL`: rtde://HOST[:PORT], can:IFACE, can:fd:N or candump:FILE.
 std::string set_pose_source_url(Config* config, const std::string& url);
+
+// The simulator's configuration for a run: the [sim] table with the rig (fan, calibration)
+// taken from the run's config, so the images it draws are those the pipeline expects.
+SimConfig sim_config_for(const Config& config);
 
 }  // namespace echosight

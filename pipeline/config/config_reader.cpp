@@ -1,4 +1,4 @@
-#include "config/config_reader.h"
+#include "pipeline/config/config_reader.h"
 
 #include <algorithm>
 #include <cmath>

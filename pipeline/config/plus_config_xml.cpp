@@ -1,4 +1,4 @@
-#include "config/plus_config_xml.h"
+#include "pipeline/config/plus_config_xml.h"
 
 #include <Eigen/LU>
 #include <cerrno>

@@ -1,4 +1,4 @@
-#include "config/sim_section.h"
+#include "pipeline/config/sim_section.h"
 
 #include <filesystem>
 #include <string>

@@ -21,25 +21,15 @@ find_path(ECHOSIGHT_DDS_SECURITY_PLUGIN_DIR libdds_security_auth.so
                 /usr/lib/x86_64-linux-gnu/libddsc0debian
           DOC "folder of libdds_security_{auth,crypto,ac}.so")
 
-add_library(echosight_dds STATIC dds_publisher_stage.cpp dds_output.cpp dds_security.cpp
-                                 headset/frame_trace_join.cpp)
-target_include_directories(echosight_dds PUBLIC ${CMAKE_SOURCE_DIR}/pipeline)
-target_link_libraries(echosight_dds PUBLIC echosight_core echosight_types)
+echosight_layer_library(dds)
+target_link_libraries(echosight_dds PUBLIC echosight_types)
 target_compile_definitions(echosight_dds PRIVATE
                            ECHOSIGHT_DDS_SECURITY_PLUGIN_DIR="${ECHOSIGHT_DDS_SECURITY_PLUGIN_DIR}")
-
-add_executable(echosight-headset headset/headset_main.cpp headset/headset_scene.cpp
-                                 headset/headset_render.cpp headset/latency_stats.cpp)
-target_link_libraries(echosight-headset PRIVATE echosight_dds CLI11::CLI11)
+# The glasses side's library (pipeline/headset): scene assembly, rendering, latency and trace
+# joins; echosight-headset (pipeline/apps) is its main.
+echosight_layer_library(headset)
 
 # The repo's Cyclone profiles, for tests (CYCLONEDDS_URI) and for installation.
 set(ECHOSIGHT_DDS_LOOPBACK_PROFILE ${CMAKE_CURRENT_SOURCE_DIR}/profiles/loopback.xml
     CACHE INTERNAL "Cyclone DDS loopback profile used by tests")
-install(TARGETS echosight-headset RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-find_package(OpenCV QUIET COMPONENTS highgui)
-if(OpenCV_highgui_FOUND OR TARGET opencv_highgui)
-  target_link_libraries(echosight-headset PRIVATE opencv_highgui)
-  target_compile_definitions(echosight-headset PRIVATE ECHOSIGHT_HEADSET_WINDOW=1)
-endif()
-# Next to echosightd in the build tree.
-set_target_properties(echosight-headset PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+# The repo's Cyclone profiles are installed by cmake/EchosightPackaging.cmake.

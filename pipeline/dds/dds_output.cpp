@@ -1,4 +1,4 @@
-#include "dds/dds_output.h"
+#include "pipeline/dds/dds_output.h"
 
 #include <chrono>
 #include <cinttypes>

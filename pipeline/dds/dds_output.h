@@ -4,7 +4,7 @@
 // alive until the pipeline is joined.
 #include <memory>
 
-#include "dds/dds_publisher_stage.h"
+#include "pipeline/dds/dds_publisher_stage.h"
 
 namespace echosight::dds {
 

@@ -1,10 +1,10 @@
-#include "dds/dds_publisher_stage.h"
+#include "pipeline/dds/dds_publisher_stage.h"
 
 #include <algorithm>
 #include <chrono>
 #include <thread>
 
-#include "geometry/rigid.h"
+#include "pipeline/geometry/rigid.h"
 
 namespace echosight::dds {
 

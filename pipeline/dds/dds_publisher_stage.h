@@ -16,13 +16,13 @@
 #include <array>
 #include <memory>
 
-#include "daemon/pipeline.h"
-#include "dds/dds_entity.h"
-#include "dds/dds_security.h"
-#include "dds/point_layout.h"
-#include "dds/topics.h"
-#include "dds/wall_clock.h"
-#include "messages/segmentation_msg.h"
+#include "pipeline/dds/dds_entity.h"
+#include "pipeline/dds/dds_security.h"
+#include "pipeline/dds/point_layout.h"
+#include "pipeline/dds/topics.h"
+#include "pipeline/dds/wall_clock.h"
+#include "pipeline/graph/pipeline.h"
+#include "pipeline/messages/segmentation_msg.h"
 
 namespace echosight::dds {
 

@@ -1,4 +1,4 @@
-#include "dds/dds_security.h"
+#include "pipeline/dds/dds_security.h"
 
 #include <dds/security/dds_security_api_defs.h>
 

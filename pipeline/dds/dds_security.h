@@ -9,7 +9,7 @@
 // encrypted and signed.
 #include <string>
 
-#include "dds/dds_entity.h"
+#include "pipeline/dds/dds_entity.h"
 
 namespace echosight::dds {
 

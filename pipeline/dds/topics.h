@@ -1,8 +1,8 @@
 #pragma once
 // The DDS topics echosight publishes: names (ROS 2 form: rt/<ros topic>), types, and the QoS
 // of each, in one place so the daemon, the headset and the tests agree. Why each QoS: docs/dds.md.
-#include "dds/dds_entity.h"
 #include "echosight.h"
+#include "pipeline/dds/dds_entity.h"
 #include "ros2_types.h"
 
 namespace echosight::dds {

@@ -6,8 +6,8 @@
 // running does not reorder stamps.
 #include <time.h>
 
+#include "pipeline/runtime/clock.h"
 #include "ros2_types.h"
-#include "runtime/clock.h"
 
 namespace echosight::dds {
 

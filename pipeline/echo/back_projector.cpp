@@ -1,6 +1,6 @@
-#include "echo/back_projector.h"
+#include "pipeline/echo/back_projector.h"
 
-#include "geometry/rigid.h"
+#include "pipeline/geometry/rigid.h"
 
 namespace echosight {
 

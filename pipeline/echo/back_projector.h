@@ -7,9 +7,9 @@
 #include <Eigen/Geometry>
 #include <memory>
 
-#include "geometry/fan_geometry.h"
-#include "messages/echo_batch_msg.h"
-#include "messages/point_batch_msg.h"
+#include "pipeline/geometry/fan_geometry.h"
+#include "pipeline/messages/echo_batch_msg.h"
+#include "pipeline/messages/point_batch_msg.h"
 
 namespace echosight {
 

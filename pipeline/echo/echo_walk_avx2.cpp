@@ -1,4 +1,4 @@
-#include "echo/echo_walk_avx2.h"
+#include "pipeline/echo/echo_walk_avx2.h"
 
 #include <immintrin.h>
 

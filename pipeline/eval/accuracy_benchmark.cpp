@@ -1,4 +1,4 @@
-#include "eval/accuracy_benchmark.h"
+#include "pipeline/eval/accuracy_benchmark.h"
 
 #include <fcntl.h>
 #include <spawn.h>
@@ -13,12 +13,11 @@
 #include <fstream>
 #include <stdexcept>
 
-#include "config/config.h"
-#include "daemon/source_factory.h"
-#include "eval/error_figure.h"
-#include "eval/ply_points.h"
-#include "output/json_writer.h"
-#include "sim/simulation.h"
+#include "pipeline/config/config.h"
+#include "pipeline/eval/error_figure.h"
+#include "pipeline/eval/ply_points.h"
+#include "pipeline/output/json_writer.h"
+#include "pipeline/sim/simulation.h"
 
 extern char** environ;
 

@@ -1,9 +1,9 @@
 #pragma once
 // The reconstruction-accuracy benchmark (docs/accuracy.md): named scenes, each an echosightd
-// config in pipeline/eval/scenes/NAME.toml; a run writes the effective config to DIR/config.toml, runs the
-// real daemon on it as a subprocess (`echosightd --fast --no-realtime -q --config ... --out
-// DIR/run`), rebuilds the scene from the same config for exact distances and labels, and writes
-// DIR/metrics.json and DIR/accuracy.png.
+// config in pipeline/eval/scenes/NAME.toml; a run writes the effective config to DIR/config.toml,
+// runs the real daemon on it as a subprocess (`echosightd --fast --no-realtime -q --config ...
+// --out DIR/run`), rebuilds the scene from the same config for exact distances and labels, and
+// writes DIR/metrics.json and DIR/accuracy.png.
 //
 // Quick mode (CI): the same scene with shorter passes (pass_length_scale 0.25, one grid pass, one
 // pass per tilt angle, a 12 s freehand / vertical scan); the gtest suite runs every scene so.
@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "eval/accuracy_metrics.h"
+#include "pipeline/eval/accuracy_metrics.h"
 
 namespace echosight {
 

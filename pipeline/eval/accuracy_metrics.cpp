@@ -1,11 +1,11 @@
-#include "eval/accuracy_metrics.h"
+#include "pipeline/eval/accuracy_metrics.h"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-#include "eval/point_grid.h"
-#include "sim/scene_objects.h"
+#include "pipeline/eval/point_grid.h"
+#include "pipeline/sim/scene_objects.h"
 
 namespace echosight {
 

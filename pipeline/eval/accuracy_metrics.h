@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/scene.h"
+#include "pipeline/sim/scene.h"
 
 namespace echosight {
 

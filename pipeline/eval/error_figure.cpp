@@ -1,4 +1,4 @@
-#include "eval/error_figure.h"
+#include "pipeline/eval/error_figure.h"
 
 #include <algorithm>
 #include <cmath>

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "eval/accuracy_metrics.h"
+#include "pipeline/eval/accuracy_metrics.h"
 
 namespace echosight {
 

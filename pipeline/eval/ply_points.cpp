@@ -1,4 +1,4 @@
-#include "eval/ply_points.h"
+#include "pipeline/eval/ply_points.h"
 
 #include <cmath>
 #include <cstdint>

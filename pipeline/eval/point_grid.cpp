@@ -1,4 +1,4 @@
-#include "eval/point_grid.h"
+#include "pipeline/eval/point_grid.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "eval/temporal_calibration.h"
+#include "pipeline/eval/temporal_calibration.h"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>

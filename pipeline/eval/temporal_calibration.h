@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-#include "geometry/fan_geometry.h"
+#include "pipeline/geometry/fan_geometry.h"
 
 namespace echosight {
 

@@ -1,11 +1,11 @@
-#include "eval/temporal_signals.h"
+#include "pipeline/eval/temporal_signals.h"
 
 #include <stdexcept>
 #include <vector>
 
-#include "sim/sim_sources.h"
-#include "sources/mha_frame_source.h"
-#include "sources/mha_sequence.h"
+#include "pipeline/sim/sim_sources.h"
+#include "pipeline/sources/mha_frame_source.h"
+#include "pipeline/sources/mha_sequence.h"
 
 namespace echosight {
 

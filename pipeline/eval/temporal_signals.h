@@ -12,9 +12,9 @@
 // Contract: tool code; allocates; throws std::runtime_error naming the file / what is missing.
 #include <string>
 
-#include "eval/temporal_calibration.h"
-#include "sim/simulation.h"
-#include "sources/mha_pose_source.h"
+#include "pipeline/eval/temporal_calibration.h"
+#include "pipeline/sim/simulation.h"
+#include "pipeline/sources/mha_pose_source.h"
 
 namespace echosight {
 

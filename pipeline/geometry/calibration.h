@@ -11,7 +11,7 @@
 // elevation direction (out of the image plane).
 #include <Eigen/Geometry>
 
-#include "geometry/fan_geometry.h"
+#include "pipeline/geometry/fan_geometry.h"
 
 namespace echosight {
 

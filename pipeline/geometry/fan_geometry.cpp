@@ -1,4 +1,4 @@
-#include "geometry/fan_geometry.h"
+#include "pipeline/geometry/fan_geometry.h"
 
 #include <cmath>
 #include <sstream>

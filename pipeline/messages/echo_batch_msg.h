@@ -3,8 +3,8 @@
 // Producer: echo filter. Consumer: back-projector.
 #include <cstdint>
 
-#include "messages/frame_trace.h"
-#include "runtime/clock.h"
+#include "pipeline/messages/frame_trace.h"
+#include "pipeline/runtime/clock.h"
 
 namespace echosight {
 

@@ -4,7 +4,7 @@
 // reason) to the echo filter; the echo filter returns the slot to the pool's free ring.
 #include <cstdint>
 
-#include "runtime/clock.h"
+#include "pipeline/runtime/clock.h"
 
 namespace echosight {
 

@@ -3,7 +3,7 @@
 // to the glasses can be split by stage (docs/dds.md rt/echosight/frame_trace, docs/hil-soak.md).
 // Each stage stamps its own field just before it publishes the frame's message and copies the
 // earlier ones forward; a stamp includes the wait in the stage's input ring.
-#include "runtime/clock.h"
+#include "pipeline/runtime/clock.h"
 
 namespace echosight {
 

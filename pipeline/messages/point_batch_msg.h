@@ -4,7 +4,7 @@
 // tap ring, if one is attached).
 #include <cstdint>
 
-#include "messages/echo_batch_msg.h"
+#include "pipeline/messages/echo_batch_msg.h"
 
 namespace echosight {
 

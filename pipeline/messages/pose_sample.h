@@ -4,7 +4,7 @@
 // Poses are never dropped on overload: the pose source waits for ring space instead.
 #include <cstdint>
 
-#include "runtime/clock.h"
+#include "pipeline/runtime/clock.h"
 
 namespace echosight {
 

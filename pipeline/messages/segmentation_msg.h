@@ -5,7 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "runtime/clock.h"
+#include "pipeline/runtime/clock.h"
 
 namespace echosight {
 

@@ -4,7 +4,7 @@
 // the pool slot's last user, can hand the slot back; they carry no pose.
 #include <cstdint>
 
-#include "messages/frame_msg.h"
+#include "pipeline/messages/frame_msg.h"
 
 namespace echosight {
 

@@ -1,4 +1,4 @@
-#include "output/cloud_writers.h"
+#include "pipeline/output/cloud_writers.h"
 
 #include <bit>
 #include <cstring>

@@ -8,7 +8,7 @@
 #include <cstddef>
 #include <string>
 
-#include "voxel/voxel_hash.h"
+#include "pipeline/voxel/voxel_hash.h"
 
 namespace echosight {
 

@@ -13,7 +13,7 @@
 #include <cstdint>
 #include <ctime>
 
-#include "runtime/clock.h"
+#include "pipeline/runtime/clock.h"
 
 namespace echosight {
 

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <memory>
 
-#include "runtime/spsc_ring.h"
+#include "pipeline/runtime/spsc_ring.h"
 
 namespace echosight {
 

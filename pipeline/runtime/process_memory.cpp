@@ -1,4 +1,4 @@
-#include "runtime/process_memory.h"
+#include "pipeline/runtime/process_memory.h"
 
 #include <fcntl.h>
 #include <malloc.h>

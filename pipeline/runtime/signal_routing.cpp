@@ -1,4 +1,4 @@
-#include "runtime/signal_routing.h"
+#include "pipeline/runtime/signal_routing.h"
 
 #include <sys/syscall.h>
 #include <unistd.h>

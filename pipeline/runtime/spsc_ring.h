@@ -17,7 +17,7 @@
 #include <new>
 #include <type_traits>
 
-#include "runtime/doorbell.h"
+#include "pipeline/runtime/doorbell.h"
 
 namespace echosight {
 

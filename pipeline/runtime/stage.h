@@ -11,9 +11,9 @@
 //   downstream stages drain and finish in turn.
 #include <atomic>
 
-#include "runtime/clock.h"
-#include "runtime/doorbell.h"
-#include "runtime/stage_counters.h"
+#include "pipeline/runtime/clock.h"
+#include "pipeline/runtime/doorbell.h"
+#include "pipeline/runtime/stage_counters.h"
 
 namespace echosight {
 

@@ -5,7 +5,7 @@
 #include <atomic>
 #include <cstdint>
 
-#include "runtime/latency_histogram.h"
+#include "pipeline/runtime/latency_histogram.h"
 
 namespace echosight {
 

@@ -1,8 +1,8 @@
-#include "runtime/stage_runner.h"
-
-#include "runtime/alloc_probe.h"
+#include "pipeline/runtime/stage_runner.h"
 
 #include <chrono>
+
+#include "pipeline/runtime/alloc_probe.h"
 
 namespace echosight {
 
@@ -23,7 +23,8 @@ void StageRunner::run() noexcept {
   started_.store(true, std::memory_order_release);
   int worked = 0;
   for (;;) {
-    while (stage_->test_hang.load(std::memory_order_relaxed)) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    while (stage_->test_hang.load(std::memory_order_relaxed))
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
     const std::uint32_t token = stage_->doorbell().token();
     const Stage::Step s = stage_->step();
     stage_->last_step_ns.store(monotonic_ns(), std::memory_order_relaxed);

@@ -3,8 +3,8 @@
 // raises the steady-state allocation probe after warm-up, and calls finish().
 #include <thread>
 
-#include "runtime/stage.h"
-#include "runtime/thread_spec.h"
+#include "pipeline/runtime/stage.h"
+#include "pipeline/runtime/thread_spec.h"
 
 namespace echosight {
 

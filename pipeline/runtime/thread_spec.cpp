@@ -1,4 +1,4 @@
-#include "runtime/thread_spec.h"
+#include "pipeline/runtime/thread_spec.h"
 
 #include <malloc.h>
 #include <pthread.h>

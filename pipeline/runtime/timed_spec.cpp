@@ -1,4 +1,4 @@
-#include "runtime/timed_spec.h"
+#include "pipeline/runtime/timed_spec.h"
 
 #include <cmath>
 #include <cstdlib>

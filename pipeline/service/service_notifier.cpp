@@ -1,4 +1,4 @@
-#include "service/service_notifier.h"
+#include "pipeline/service/service_notifier.h"
 
 #include <systemd/sd-daemon.h>
 

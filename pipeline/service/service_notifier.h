@@ -13,7 +13,7 @@
 // no pings are sent. Main thread only.
 #include <string>
 
-#include "daemon/pipeline.h"
+#include "pipeline/graph/pipeline.h"
 
 namespace echosight {
 

@@ -1,4 +1,4 @@
-#include "sim/bvh.h"
+#include "pipeline/sim/bvh.h"
 
 #include <algorithm>
 #include <cmath>

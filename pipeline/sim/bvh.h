@@ -18,7 +18,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "sim/triangle_mesh.h"
+#include "pipeline/sim/triangle_mesh.h"
 
 namespace echosight {
 

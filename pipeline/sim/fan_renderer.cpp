@@ -1,13 +1,13 @@
-#include "sim/fan_renderer.h"
+#include "pipeline/sim/fan_renderer.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
 
-#include "geometry/angles.h"
-#include "sim/scanner_overlay.h"
-#include "sim/sim_random.h"
+#include "pipeline/geometry/angles.h"
+#include "pipeline/sim/scanner_overlay.h"
+#include "pipeline/sim/sim_random.h"
 
 namespace echosight {
 

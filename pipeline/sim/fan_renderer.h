@@ -33,7 +33,7 @@
 #include <memory>
 #include <vector>
 
-#include "sim/simulation.h"
+#include "pipeline/sim/simulation.h"
 
 namespace echosight {
 

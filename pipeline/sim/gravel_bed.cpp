@@ -1,10 +1,10 @@
-#include "sim/gravel_bed.h"
+#include "pipeline/sim/gravel_bed.h"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-#include "sim/sim_random.h"
+#include "pipeline/sim/sim_random.h"
 
 namespace echosight {
 

@@ -15,7 +15,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "sim/sim_config.h"
+#include "pipeline/sim/sim_config.h"
 
 namespace echosight {
 

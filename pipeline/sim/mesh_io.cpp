@@ -1,4 +1,4 @@
-#include "sim/mesh_io.h"
+#include "pipeline/sim/mesh_io.h"
 
 #include <algorithm>
 #include <cctype>
@@ -9,7 +9,7 @@
 #include <iterator>
 #include <sstream>
 
-#include "sim/scene_objects.h"
+#include "pipeline/sim/scene_objects.h"
 
 namespace echosight {
 

@@ -24,7 +24,7 @@
 #include <utility>
 #include <vector>
 
-#include "sim/triangle_mesh.h"
+#include "pipeline/sim/triangle_mesh.h"
 
 namespace echosight {
 

@@ -1,10 +1,10 @@
-#include "sim/primitive_mesh.h"
+#include "pipeline/sim/primitive_mesh.h"
 
 #include <algorithm>
 #include <cmath>
 #include <vector>
 
-#include "geometry/angles.h"
+#include "pipeline/geometry/angles.h"
 
 namespace echosight {
 

@@ -12,8 +12,8 @@
 // Angular steps are chosen so the chord error (sagitta) is at most `max_error_m`.
 //
 // Contract: start-up only (allocates).
-#include "sim/sdf_primitive.h"
-#include "sim/triangle_mesh.h"
+#include "pipeline/sim/sdf_primitive.h"
+#include "pipeline/sim/triangle_mesh.h"
 
 namespace echosight {
 

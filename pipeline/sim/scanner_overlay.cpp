@@ -1,10 +1,10 @@
-#include "sim/scanner_overlay.h"
+#include "pipeline/sim/scanner_overlay.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 
-#include "sim/sim_random.h"
+#include "pipeline/sim/sim_random.h"
 
 namespace echosight {
 

@@ -8,7 +8,7 @@
 // itself; writes the caller's buffer).
 #include <cstdint>
 
-#include "geometry/fan_geometry.h"
+#include "pipeline/geometry/fan_geometry.h"
 
 namespace echosight {
 

@@ -1,4 +1,4 @@
-#include "sim/scene.h"
+#include "pipeline/sim/scene.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,9 +6,9 @@
 #include <limits>
 #include <stdexcept>
 
-#include "geometry/angles.h"
-#include "sim/mesh_io.h"
-#include "sim/primitive_mesh.h"
+#include "pipeline/geometry/angles.h"
+#include "pipeline/sim/mesh_io.h"
+#include "pipeline/sim/primitive_mesh.h"
 
 namespace echosight {
 

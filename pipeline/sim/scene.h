@@ -21,12 +21,12 @@
 #include <string>
 #include <vector>
 
-#include "sim/bvh.h"
-#include "sim/gravel_bed.h"
-#include "sim/scene_objects.h"
-#include "sim/sdf_primitive.h"
-#include "sim/sim_config.h"
-#include "sim/triangle_mesh.h"
+#include "pipeline/sim/bvh.h"
+#include "pipeline/sim/gravel_bed.h"
+#include "pipeline/sim/scene_objects.h"
+#include "pipeline/sim/sdf_primitive.h"
+#include "pipeline/sim/sim_config.h"
+#include "pipeline/sim/triangle_mesh.h"
 
 namespace echosight {
 

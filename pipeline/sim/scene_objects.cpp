@@ -1,8 +1,8 @@
-#include "sim/scene_objects.h"
+#include "pipeline/sim/scene_objects.h"
 
 #include <cmath>
 
-#include "geometry/angles.h"
+#include "pipeline/geometry/angles.h"
 
 namespace echosight {
 

@@ -15,7 +15,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "sim/sdf_primitive.h"
+#include "pipeline/sim/sdf_primitive.h"
 
 namespace echosight {
 

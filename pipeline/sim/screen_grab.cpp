@@ -1,11 +1,11 @@
-#include "sim/screen_grab.h"
+#include "pipeline/sim/screen_grab.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
 
-#include "sim/sim_random.h"
+#include "pipeline/sim/sim_random.h"
 
 namespace echosight {
 

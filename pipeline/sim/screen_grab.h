@@ -21,8 +21,8 @@
 #include <memory>
 #include <vector>
 
-#include "sim/fan_renderer.h"
-#include "sim/simulation.h"
+#include "pipeline/sim/fan_renderer.h"
+#include "pipeline/sim/simulation.h"
 
 namespace echosight {
 

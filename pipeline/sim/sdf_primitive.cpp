@@ -1,4 +1,4 @@
-#include "sim/sdf_primitive.h"
+#include "pipeline/sim/sdf_primitive.h"
 
 #include <algorithm>
 #include <cmath>

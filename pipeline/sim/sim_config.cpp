@@ -1,4 +1,4 @@
-#include "sim/sim_config.h"
+#include "pipeline/sim/sim_config.h"
 
 #include <cmath>
 #include <sstream>

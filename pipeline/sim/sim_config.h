@@ -20,8 +20,8 @@
 #include <string>
 #include <vector>
 
-#include "geometry/calibration.h"
-#include "geometry/fan_geometry.h"
+#include "pipeline/geometry/calibration.h"
+#include "pipeline/geometry/fan_geometry.h"
 
 namespace echosight {
 

@@ -1,10 +1,10 @@
-#include "sim/sim_sources.h"
+#include "pipeline/sim/sim_sources.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "geometry/rigid.h"
-#include "sim/sim_random.h"
+#include "pipeline/geometry/rigid.h"
+#include "pipeline/sim/sim_random.h"
 
 namespace echosight {
 

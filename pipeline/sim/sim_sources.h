@@ -21,10 +21,10 @@
 #include <memory>
 #include <optional>
 
-#include "sim/screen_grab.h"
-#include "sim/simulation.h"
-#include "sources/frame_source.h"
-#include "sources/pose_source.h"
+#include "pipeline/sim/screen_grab.h"
+#include "pipeline/sim/simulation.h"
+#include "pipeline/sources/frame_source.h"
+#include "pipeline/sources/pose_source.h"
 
 namespace echosight {
 

@@ -1,10 +1,10 @@
-#include "sim/simulation.h"
+#include "pipeline/sim/simulation.h"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-#include "sim/sim_random.h"
+#include "pipeline/sim/sim_random.h"
 
 namespace echosight {
 

@@ -14,11 +14,11 @@
 #include <memory>
 #include <vector>
 
-#include "geometry/fan_geometry.h"
-#include "runtime/clock.h"
-#include "sim/scene.h"
-#include "sim/sim_config.h"
-#include "sim/trajectory.h"
+#include "pipeline/geometry/fan_geometry.h"
+#include "pipeline/runtime/clock.h"
+#include "pipeline/sim/scene.h"
+#include "pipeline/sim/sim_config.h"
+#include "pipeline/sim/trajectory.h"
 
 namespace echosight {
 

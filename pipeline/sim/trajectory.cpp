@@ -1,12 +1,12 @@
-#include "sim/trajectory.h"
+#include "pipeline/sim/trajectory.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
 
-#include "geometry/angles.h"
-#include "sim/sim_random.h"
+#include "pipeline/geometry/angles.h"
+#include "pipeline/sim/sim_random.h"
 
 namespace echosight {
 

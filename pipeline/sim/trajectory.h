@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/sim_config.h"
+#include "pipeline/sim/sim_config.h"
 
 namespace echosight {
 

@@ -1,4 +1,4 @@
-#include "sim/truth.h"
+#include "pipeline/sim/truth.h"
 
 #include <bit>
 #include <cerrno>

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "sim/scene.h"
-#include "sim/simulation.h"
-#include "sim/trajectory.h"
+#include "pipeline/sim/scene.h"
+#include "pipeline/sim/simulation.h"
+#include "pipeline/sim/trajectory.h"
 
 namespace echosight {
 

@@ -1,4 +1,4 @@
-#include "sources/clock_offset_estimator.h"
+#include "pipeline/sources/clock_offset_estimator.h"
 
 #include <algorithm>
 #include <cmath>

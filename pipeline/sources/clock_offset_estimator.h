@@ -16,7 +16,7 @@
 // maps). to_host() before the first feed() returns false.
 #include <cstdint>
 
-#include "runtime/clock.h"
+#include "pipeline/runtime/clock.h"
 
 namespace echosight {
 

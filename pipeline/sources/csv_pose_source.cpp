@@ -1,4 +1,4 @@
-#include "sources/csv_pose_source.h"
+#include "pipeline/sources/csv_pose_source.h"
 
 #include <cerrno>
 #include <cstdlib>

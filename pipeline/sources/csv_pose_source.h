@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <string>
 
-#include "sources/pose_source.h"
+#include "pipeline/sources/pose_source.h"
 
 namespace echosight {
 

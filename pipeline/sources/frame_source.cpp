@@ -1,4 +1,4 @@
-#include "sources/frame_source.h"
+#include "pipeline/sources/frame_source.h"
 
 namespace echosight {
 

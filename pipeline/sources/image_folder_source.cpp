@@ -1,4 +1,4 @@
-#include "sources/image_folder_source.h"
+#include "pipeline/sources/image_folder_source.h"
 
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>

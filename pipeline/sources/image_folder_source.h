@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "sources/frame_source.h"
+#include "pipeline/sources/frame_source.h"
 
 namespace echosight {
 

@@ -1,4 +1,4 @@
-#include "sources/mha_frame_source.h"
+#include "pipeline/sources/mha_frame_source.h"
 
 #include <algorithm>
 #include <cmath>

@@ -6,8 +6,8 @@
 // read() streams from the file into the caller's buffer and allocates nothing after frame 0.
 #include <string>
 
-#include "sources/frame_source.h"
-#include "sources/mha_sequence.h"
+#include "pipeline/sources/frame_source.h"
+#include "pipeline/sources/mha_sequence.h"
 
 namespace echosight {
 

@@ -1,11 +1,11 @@
-#include "sources/mha_pose_source.h"
+#include "pipeline/sources/mha_pose_source.h"
 
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <stdexcept>
 
-#include "sources/mha_frame_source.h"
+#include "pipeline/sources/mha_frame_source.h"
 
 namespace echosight {
 

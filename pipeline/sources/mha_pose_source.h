@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "sources/mha_sequence.h"
-#include "sources/pose_source.h"
+#include "pipeline/sources/mha_sequence.h"
+#include "pipeline/sources/pose_source.h"
 
 namespace echosight {
 

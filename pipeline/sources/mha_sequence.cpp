@@ -1,4 +1,4 @@
-#include "sources/mha_sequence.h"
+#include "pipeline/sources/mha_sequence.h"
 
 #include <zlib.h>
 

@@ -1,4 +1,4 @@
-#include "sources/pose_source.h"
+#include "pipeline/sources/pose_source.h"
 
 namespace echosight {
 

@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-#include "messages/pose_sample.h"
+#include "pipeline/messages/pose_sample.h"
 
 namespace echosight {
 

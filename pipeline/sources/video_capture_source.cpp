@@ -1,4 +1,4 @@
-#include "sources/video_capture_source.h"
+#include "pipeline/sources/video_capture_source.h"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -11,7 +11,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "sources/image_folder_source.h"
+#include "pipeline/sources/image_folder_source.h"
 
 namespace echosight {
 

@@ -29,7 +29,7 @@
 #include <opencv2/videoio.hpp>
 #include <string>
 
-#include "sources/frame_source.h"
+#include "pipeline/sources/frame_source.h"
 
 namespace echosight {
 

@@ -1,9 +1,9 @@
 #pragma once
 // BackProjectorStage: echo batches -> point batches in the base frame.
 // Thread: "back_projector". Input: echoes ring. Output: points ring. No drops: it waits for room.
-#include "echo/back_projector.h"
-#include "runtime/spsc_ring.h"
-#include "runtime/stage.h"
+#include "pipeline/echo/back_projector.h"
+#include "pipeline/runtime/spsc_ring.h"
+#include "pipeline/runtime/stage.h"
 
 namespace echosight {
 

@@ -1,4 +1,4 @@
-#include "stages/echo_filter_stage.h"
+#include "pipeline/stages/echo_filter_stage.h"
 
 namespace echosight {
 

@@ -5,12 +5,12 @@
 // Thread: "echo_filter". Input: synced ring. Outputs: echoes ring, the pool's free ring.
 // Frames the synchronizer dropped only have their slot returned (already counted there).
 // Drops: no_echo (a frame with no echo on any beam: probe out of the water, blank fan).
-#include "echo/echo_filter.h"
-#include "messages/echo_batch_msg.h"
-#include "messages/synced_frame_msg.h"
-#include "runtime/frame_pool.h"
-#include "runtime/spsc_ring.h"
-#include "runtime/stage.h"
+#include "pipeline/echo/echo_filter.h"
+#include "pipeline/messages/echo_batch_msg.h"
+#include "pipeline/messages/synced_frame_msg.h"
+#include "pipeline/runtime/frame_pool.h"
+#include "pipeline/runtime/spsc_ring.h"
+#include "pipeline/runtime/stage.h"
 
 namespace echosight {
 

@@ -1,4 +1,4 @@
-#include "stages/grabber_stage.h"
+#include "pipeline/stages/grabber_stage.h"
 
 #include <time.h>
 

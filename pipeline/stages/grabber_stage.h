@@ -11,10 +11,10 @@
 // jumping forward): frames the scanner made that never reached us. Not counted as `in`.
 #include <atomic>
 
-#include "messages/frame_msg.h"
-#include "runtime/frame_pool.h"
-#include "runtime/stage.h"
-#include "sources/frame_source.h"
+#include "pipeline/messages/frame_msg.h"
+#include "pipeline/runtime/frame_pool.h"
+#include "pipeline/runtime/stage.h"
+#include "pipeline/sources/frame_source.h"
 
 namespace echosight {
 

@@ -1,4 +1,4 @@
-#include "stages/pose_reader_stage.h"
+#include "pipeline/stages/pose_reader_stage.h"
 
 #include <time.h>
 

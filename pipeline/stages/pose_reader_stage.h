@@ -10,10 +10,10 @@
 // (duplicate) the last accepted one.
 #include <atomic>
 
-#include "messages/pose_sample.h"
-#include "runtime/spsc_ring.h"
-#include "runtime/stage.h"
-#include "sources/pose_source.h"
+#include "pipeline/messages/pose_sample.h"
+#include "pipeline/runtime/spsc_ring.h"
+#include "pipeline/runtime/stage.h"
+#include "pipeline/sources/pose_source.h"
 
 namespace echosight {
 

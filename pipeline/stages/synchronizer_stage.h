@@ -16,22 +16,14 @@
 #include <memory>
 #include <string>
 
-#include "messages/frame_msg.h"
-#include "messages/pose_sample.h"
-#include "messages/synced_frame_msg.h"
-#include "runtime/spsc_ring.h"
-#include "runtime/stage.h"
+#include "pipeline/messages/frame_msg.h"
+#include "pipeline/messages/pose_sample.h"
+#include "pipeline/messages/synced_frame_msg.h"
+#include "pipeline/runtime/spsc_ring.h"
+#include "pipeline/runtime/stage.h"
+#include "pipeline/stages/sync_params.h"
 
 namespace echosight {
-
-struct SyncParams {
-  double time_offset_s = 0.0;  // added to frame capture times to get pose-clock times
-  double max_gap_s = 0.05;     // bracketing poses may be at most this far apart
-  double max_wait_s = 0.25;    // how long a frame waits for its later bracketing pose
-  int overload_backlog = 6;    // live frame sources: drop oldest beyond this backlog; 0 = off
-  int history = 512;           // poses kept for interpolation
-  std::string validate() const;
-};
 
 // The interpolation, exposed for tests and tools: pose at t between a (t_a <= t) and b (t <= t_b).
 void interpolate_pose(const PoseSample& a, const PoseSample& b, TimeNs t, double position_m[3],

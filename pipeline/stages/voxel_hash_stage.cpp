@@ -1,4 +1,4 @@
-#include "stages/voxel_hash_stage.h"
+#include "pipeline/stages/voxel_hash_stage.h"
 
 #include <algorithm>
 

@@ -9,12 +9,12 @@
 // consumer never holds the hash back. finish() closes the taps.
 #include <atomic>
 
-#include "messages/point_batch_msg.h"
-#include "runtime/latency_histogram.h"
-#include "runtime/spsc_ring.h"
-#include "runtime/stage.h"
-#include "voxel/voxel_hash.h"
-#include "voxel/voxel_snapshot.h"
+#include "pipeline/messages/point_batch_msg.h"
+#include "pipeline/runtime/latency_histogram.h"
+#include "pipeline/runtime/spsc_ring.h"
+#include "pipeline/runtime/stage.h"
+#include "pipeline/voxel/voxel_hash.h"
+#include "pipeline/voxel/voxel_snapshot.h"
 
 namespace echosight {
 

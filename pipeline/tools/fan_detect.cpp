@@ -1,4 +1,4 @@
-#include "tools/fan_detect.h"
+#include "pipeline/tools/fan_detect.h"
 
 #include <algorithm>
 #include <cctype>
@@ -12,8 +12,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "geometry/angles.h"
-#include "sources/mha_sequence.h"
+#include "pipeline/geometry/angles.h"
+#include "pipeline/sources/mha_sequence.h"
 
 namespace echosight {
 

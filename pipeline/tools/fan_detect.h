@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "geometry/fan_geometry.h"
+#include "pipeline/geometry/fan_geometry.h"
 
 namespace echosight {
 

@@ -1,4 +1,4 @@
-#include "tools/frame_render_ahead.h"
+#include "pipeline/tools/frame_render_ahead.h"
 
 namespace echosight {
 

@@ -20,9 +20,9 @@
 #include <memory>
 #include <thread>
 
-#include "runtime/doorbell.h"
-#include "runtime/spsc_ring.h"
-#include "sources/frame_source.h"
+#include "pipeline/runtime/doorbell.h"
+#include "pipeline/runtime/spsc_ring.h"
+#include "pipeline/sources/frame_source.h"
 
 namespace echosight {
 

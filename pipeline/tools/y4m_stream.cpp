@@ -1,4 +1,4 @@
-#include "tools/y4m_stream.h"
+#include "pipeline/tools/y4m_stream.h"
 
 #include <fcntl.h>
 #include <poll.h>

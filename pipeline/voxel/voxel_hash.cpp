@@ -1,4 +1,4 @@
-#include "voxel/voxel_hash.h"
+#include "pipeline/voxel/voxel_hash.h"
 
 #include <sys/mman.h>
 

@@ -19,7 +19,7 @@
 #include <cstdlib>
 #include <memory>
 
-#include "messages/point_batch_msg.h"
+#include "pipeline/messages/point_batch_msg.h"
 
 namespace echosight {
 

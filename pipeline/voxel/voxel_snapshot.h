@@ -14,8 +14,8 @@
 #include <cstdint>
 #include <memory>
 
-#include "runtime/clock.h"
-#include "voxel/voxel_hash.h"
+#include "pipeline/runtime/clock.h"
+#include "pipeline/voxel/voxel_hash.h"
 
 namespace echosight {
 

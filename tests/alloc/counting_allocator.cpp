@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <new>
 
-#include "runtime/alloc_probe.h"
+#include "pipeline/runtime/alloc_probe.h"
 
 extern "C" {
 void* __libc_malloc(std::size_t);

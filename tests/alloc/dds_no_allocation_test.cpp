@@ -10,10 +10,10 @@
 #include <cstdio>
 #include <cstdlib>
 
-#include "config/config.h"
-#include "daemon/pipeline.h"
-#include "daemon/source_factory.h"
-#include "dds/dds_output.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/config/config.h"
+#include "pipeline/dds/dds_output.h"
+#include "pipeline/graph/pipeline.h"
 #include "tests/alloc/counting_allocator.h"
 
 using namespace echosight;

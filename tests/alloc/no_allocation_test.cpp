@@ -6,25 +6,25 @@
 #include <memory>
 #include <vector>
 
-#include "config/config.h"
-#include "daemon/pipeline.h"
-#include "daemon/source_factory.h"
-#include "runtime/stage_runner.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/config/config.h"
+#include "pipeline/graph/pipeline.h"
+#include "pipeline/runtime/stage_runner.h"
 #include "tests/alloc/counting_allocator.h"
 // PointNet segmentation (issue #6).
 #include <cmath>
 
-#include "fps.h"
-#include "kernel/pointnet_kernel.h"
-#include "region_segmenter.h"
-#include "runtime/alloc_probe.h"
-#include "seg_classes.h"
-#include "worker/segmentation_worker.h"
+#include "inference/fps.h"
+#include "inference/kernel/pointnet_kernel.h"
+#include "inference/region_segmenter.h"
+#include "inference/seg_classes.h"
+#include "inference/worker/segmentation_worker.h"
+#include "pipeline/runtime/alloc_probe.h"
 // Multi-view completion (issue #7).
 #include <chrono>
 #include <thread>
 
-#include "completion/mvpcc_kernel.h"
+#include "inference/completion/mvpcc_kernel.h"
 #include "tests/completion/mvpcc_test_weights.h"
 #include "tests/inference/positional_weights.h"
 

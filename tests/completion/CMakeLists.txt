@@ -2,7 +2,7 @@
 # baselines, the two tools. The libtorch network's tests are in torch/ (inference/CMakeLists.txt).
 file(GLOB ECHOSIGHT_COMPLETION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(echosight_completion_tests ${ECHOSIGHT_COMPLETION_TESTS})
-target_link_libraries(echosight_completion_tests PRIVATE echosight_completion GTest::gtest
+target_link_libraries(echosight_completion_tests PRIVATE echosight_core echosight_completion GTest::gtest
                                                          GTest::gtest_main)
 target_compile_definitions(
   echosight_completion_tests PRIVATE

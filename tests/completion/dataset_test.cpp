@@ -8,12 +8,12 @@
 #include <iterator>
 #include <sstream>
 
-#include "completion/back_projection.h"
-#include "completion/completion_dataset.h"
-#include "completion/completion_dataset_file.h"
-#include "completion/completion_eval.h"
-#include "completion/point_grid.h"
-#include "dataset/procedural_shapes.h"
+#include "inference/completion/back_projection.h"
+#include "inference/completion/completion_dataset.h"
+#include "inference/completion/completion_dataset_file.h"
+#include "inference/completion/completion_eval.h"
+#include "inference/completion/point_grid.h"
+#include "inference/dataset/procedural_shapes.h"
 
 namespace echosight::completion {
 namespace {

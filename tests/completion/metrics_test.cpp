@@ -5,10 +5,10 @@
 #include <cmath>
 #include <random>
 
-#include "completion/completion_metrics.h"
-#include "completion/mirror_symmetry.h"
-#include "completion/training_pairs.h"
-#include "dataset/procedural_shapes.h"
+#include "inference/completion/completion_metrics.h"
+#include "inference/completion/mirror_symmetry.h"
+#include "inference/completion/training_pairs.h"
+#include "inference/dataset/procedural_shapes.h"
 
 namespace echosight::completion {
 namespace {

@@ -1,14 +1,14 @@
 // The completion kernel without libtorch: what load() refuses (and that the error names the
 // key or tensor), the output layout on a network whose output can be worked out by hand, and
 // the sizes it reports. Parity with libtorch: tests/completion/torch/mvpcc_parity_test.cpp.
-#include "completion/mvpcc_kernel.h"
+#include "inference/completion/mvpcc_kernel.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "completion/object_completer.h"
-#include "mvpcc_test_weights.h"
+#include "inference/completion/object_completer.h"
+#include "tests/completion/mvpcc_test_weights.h"
 
 namespace echosight::completion {
 

@@ -2,7 +2,7 @@
 // against the portable one, and both against double-precision references, on channel counts
 // that are and are not multiples of the 8-float packet and on widths that exercise the output
 // conv's four-pixel blocks, its tail and its edges.
-#include "completion/mvpcc_pixel_ops.h"
+#include "inference/completion/mvpcc_pixel_ops.h"
 
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 #include <random>
 #include <vector>
 
-#include "kernel/packed_gemm.h"
+#include "inference/kernel/packed_gemm.h"
 
 namespace echosight::completion {
 

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "completion/mvpcc_spec.h"
-#include "weights_file.h"
+#include "inference/completion/mvpcc_spec.h"
+#include "inference/weights_file.h"
 
 namespace echosight::completion::test_support {
 

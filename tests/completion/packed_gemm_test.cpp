@@ -4,7 +4,7 @@
 // of the 6-column tile, depth beyond one 256-deep block, strided B and C, overwrite and
 // accumulate, with and without the bias + ReLU epilogue; the max-pool form against the maximum
 // of the reference's columns.
-#include "kernel/packed_gemm.h"
+#include "inference/kernel/packed_gemm.h"
 
 #include <gtest/gtest.h>
 

@@ -1,13 +1,13 @@
 // The symmetry-guided completion (symmetry_fusion.h) and the allocation-free mirror search.
-#include "completion/symmetry_fusion.h"
+#include "inference/completion/symmetry_fusion.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 
-#include "completion/mirror_symmetry.h"
-#include "completion/projection.h"
+#include "inference/completion/mirror_symmetry.h"
+#include "inference/completion/projection.h"
 
 namespace echosight::completion {
 namespace {

@@ -4,11 +4,11 @@
 #include <cmath>
 #include <random>
 
-#include "completion/back_projection.h"
-#include "completion/completion_metrics.h"
-#include "completion/point_grid.h"
-#include "completion/projection.h"
-#include "dataset/mesh_builder.h"
+#include "inference/completion/back_projection.h"
+#include "inference/completion/completion_metrics.h"
+#include "inference/completion/point_grid.h"
+#include "inference/completion/projection.h"
+#include "inference/dataset/mesh_builder.h"
 
 namespace echosight::completion {
 namespace {

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "config/config.h"
+#include "pipeline/config/config.h"
 
 using namespace echosight;
 

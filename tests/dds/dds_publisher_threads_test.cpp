@@ -8,11 +8,11 @@
 #include <chrono>
 #include <thread>
 
-#include "config/config.h"
-#include "daemon/pipeline.h"
-#include "daemon/source_factory.h"
-#include "dds/dds_output.h"
-#include "dds/wall_clock.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/config/config.h"
+#include "pipeline/dds/dds_output.h"
+#include "pipeline/dds/wall_clock.h"
+#include "pipeline/graph/pipeline.h"
 #include "tests/dds/child_process.h"
 
 using namespace echosight;

@@ -6,7 +6,7 @@
 
 #include <fstream>
 
-#include "runtime/clock.h"
+#include "pipeline/runtime/clock.h"
 #include "tests/dds/child_process.h"
 
 using namespace echosight::test;

@@ -1,6 +1,6 @@
 // FrameTraceJoin pairs a frame batch with its stage stamps by capture time (the topics share no
 // key): exact pairs, a batch whose trace was lost, a trace whose batch was lost, a tolerance.
-#include "dds/headset/frame_trace_join.h"
+#include "pipeline/headset/frame_trace_join.h"
 
 #include <gtest/gtest.h>
 

@@ -10,7 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "sim/scene.h"
+#include "pipeline/sim/scene.h"
 #include "tests/dds/child_process.h"
 
 using namespace echosight;

@@ -14,7 +14,7 @@
 #include <thread>
 #include <vector>
 
-#include "runtime/clock.h"
+#include "pipeline/runtime/clock.h"
 
 namespace echosight::hil {
 

@@ -22,7 +22,7 @@
 #include <thread>
 #include <vector>
 
-#include "runtime/clock.h"
+#include "pipeline/runtime/clock.h"
 #include "tests/hil/rig_bus.h"
 #include "tests/hil/rig_process.h"
 #include "tests/hil/soak_report.h"

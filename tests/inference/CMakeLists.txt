@@ -1,11 +1,11 @@
-# The inference tests (issue #6): added from inference/CMakeLists.txt, which sets _es_torch.
+# The inference tests (issue #6): added from the top-level CMakeLists.txt; inference/ sets ECHOSIGHT_TORCH_ON.
 # echosight_inference_tests: dataset, FPS, weights, kernel, region segmenter, worker, eval tool;
 # echosight_torch_tests (with libtorch): kernel/libtorch parity, training smoke test.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB ECHOSIGHT_INFERENCE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(echosight_inference_tests ${ECHOSIGHT_INFERENCE_TESTS})
-target_link_libraries(echosight_inference_tests PRIVATE echosight_worker echosight_dds
+target_link_libraries(echosight_inference_tests PRIVATE echosight_core echosight_worker echosight_dds
                                                         GTest::gtest GTest::gtest_main)
 target_compile_definitions(echosight_inference_tests PRIVATE
                            ECHOSIGHT_DATASET_TOOL="$<TARGET_FILE:echosight-seg-dataset>"
@@ -17,7 +17,7 @@ target_compile_definitions(echosight_inference_tests PRIVATE
 add_dependencies(echosight_inference_tests echosight-seg-dataset echosight-eval-seg echosightd)
 target_include_directories(echosight_inference_tests PRIVATE ${CMAKE_SOURCE_DIR})
 gtest_discover_tests(echosight_inference_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
-if(_es_torch)
+if(ECHOSIGHT_TORCH_ON)
   file(GLOB ECHOSIGHT_TORCH_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/torch/*_test.cpp)
   add_executable(echosight_torch_tests ${ECHOSIGHT_TORCH_TESTS})
   target_link_libraries(echosight_torch_tests PRIVATE echosight_training GTest::gtest

@@ -7,13 +7,13 @@
 #include <fstream>
 #include <set>
 
-#include "dataset/augment.h"
-#include "dataset/dataset_file.h"
-#include "dataset/dataset_generator.h"
-#include "dataset/mesh_file.h"
-#include "dataset/procedural_shapes.h"
-#include "dataset/scene.h"
-#include "seg_classes.h"
+#include "inference/dataset/augment.h"
+#include "inference/dataset/dataset_file.h"
+#include "inference/dataset/dataset_generator.h"
+#include "inference/dataset/mesh_file.h"
+#include "inference/dataset/procedural_shapes.h"
+#include "inference/dataset/scene.h"
+#include "inference/seg_classes.h"
 
 using namespace echosight::seg;
 namespace fs = std::filesystem;

@@ -7,11 +7,11 @@
 #include <fstream>
 #include <iterator>
 
-#include "dataset/dataset_generator.h"
-#include "pointnet_spec.h"
-#include "seg_classes.h"
-#include "seg_metrics.h"
-#include "weights_file.h"
+#include "inference/dataset/dataset_generator.h"
+#include "inference/pointnet_spec.h"
+#include "inference/seg_classes.h"
+#include "inference/seg_metrics.h"
+#include "inference/weights_file.h"
 
 using namespace echosight::seg;
 namespace fs = std::filesystem;

@@ -1,5 +1,5 @@
 // Bucketed FPS must give exactly the picks of the O(n k) reference for the same start.
-#include "fps.h"
+#include "inference/fps.h"
 
 #include <gtest/gtest.h>
 

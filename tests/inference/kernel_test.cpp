@@ -6,11 +6,11 @@
 #include <numeric>
 #include <random>
 
-#include "dataset/procedural_shapes.h"
-#include "dataset/scene.h"
-#include "kernel/pointnet_kernel.h"
-#include "seg_classes.h"
-#include "weights_file.h"
+#include "inference/dataset/procedural_shapes.h"
+#include "inference/dataset/scene.h"
+#include "inference/kernel/pointnet_kernel.h"
+#include "inference/seg_classes.h"
+#include "inference/weights_file.h"
 
 using namespace echosight::seg;
 

@@ -1,9 +1,9 @@
 #pragma once
 // Test weights whose logit for class 1 is relu(x) and for class 2 relu(-x) (class 0 otherwise):
 // the label depends on where a point is, so carrying labels back and cutting out are visible.
-#include "pointnet_spec.h"
-#include "seg_classes.h"
-#include "weights_file.h"
+#include "inference/pointnet_spec.h"
+#include "inference/seg_classes.h"
+#include "inference/weights_file.h"
 
 namespace echosight::seg::test_support {
 

@@ -1,14 +1,14 @@
 // The worker's compute step: labels of a region come from the kernel's labels of its samples.
-#include "region_segmenter.h"
+#include "inference/region_segmenter.h"
 
 #include <gtest/gtest.h>
 
 #include <random>
 
-#include "dataset/procedural_shapes.h"
-#include "dataset/scene.h"
-#include "positional_weights.h"
-#include "seg_classes.h"
+#include "inference/dataset/procedural_shapes.h"
+#include "inference/dataset/scene.h"
+#include "inference/seg_classes.h"
+#include "tests/inference/positional_weights.h"
 
 using namespace echosight::seg;
 

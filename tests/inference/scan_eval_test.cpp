@@ -1,7 +1,7 @@
 // Segmentation scored on a simulated scan (inference/eval/scan_eval.h): echosightd's quick
 // simulated run, its voxels labelled from truth_surface.ply, segmented with the shipped weights;
 // the region of interest; the echosight-eval-seg --scan contract; missing and broken files.
-#include "eval/scan_eval.h"
+#include "inference/eval/scan_eval.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -12,9 +12,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "eval/ply_points.h"
-#include "seg_classes.h"
-#include "sim/truth.h"
+#include "inference/seg_classes.h"
+#include "pipeline/eval/ply_points.h"
+#include "pipeline/sim/truth.h"
 
 using namespace echosight::seg;
 namespace fs = std::filesystem;

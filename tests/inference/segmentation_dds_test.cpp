@@ -9,12 +9,12 @@
 #include <filesystem>
 #include <thread>
 
-#include "daemon/source_factory.h"
-#include "dds/dds_output.h"
-#include "dds/point_layout.h"
-#include "positional_weights.h"
+#include "inference/worker/segmentation_output.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/dds/dds_output.h"
+#include "pipeline/dds/point_layout.h"
 #include "tests/completion/mvpcc_test_weights.h"
-#include "worker/segmentation_output.h"
+#include "tests/inference/positional_weights.h"
 
 using namespace echosight;
 using namespace echosight::dds;

@@ -1,7 +1,7 @@
 // The budgeted segmentation worker: one cycle by hand (snapshot served in the test thread), the
 // budget miss, the region of interest, completion of the cut-out object and its budget, and the
 // worker inside echosightd with a weight file.
-#include "worker/segmentation_worker.h"
+#include "inference/worker/segmentation_worker.h"
 
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -16,8 +16,8 @@
 #include <sstream>
 #include <thread>
 
-#include "positional_weights.h"
 #include "tests/completion/mvpcc_test_weights.h"
+#include "tests/inference/positional_weights.h"
 
 using namespace echosight;
 using namespace echosight::seg;

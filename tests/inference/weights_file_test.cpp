@@ -1,5 +1,5 @@
 // The weight file refuses truncated, foreign, other-version, corrupt and mismatched files.
-#include "weights_file.h"
+#include "inference/weights_file.h"
 
 #include <gtest/gtest.h>
 
@@ -8,8 +8,8 @@
 #include <limits>
 #include <utility>
 
-#include "kernel/pointnet_kernel.h"
-#include "seg_classes.h"
+#include "inference/kernel/pointnet_kernel.h"
+#include "inference/seg_classes.h"
 
 using namespace echosight::seg;
 

@@ -9,11 +9,11 @@
 #include <fstream>
 #include <string>
 
-#include "eval/accuracy_benchmark.h"
-#include "eval/accuracy_metrics.h"
-#include "eval/ply_points.h"
-#include "eval/point_grid.h"
-#include "sim/truth.h"
+#include "pipeline/eval/accuracy_benchmark.h"
+#include "pipeline/eval/accuracy_metrics.h"
+#include "pipeline/eval/ply_points.h"
+#include "pipeline/eval/point_grid.h"
+#include "pipeline/sim/truth.h"
 
 using namespace echosight;
 
@@ -143,15 +143,15 @@ TEST(AccuracyBenchmark, SceneListHasTheNamedScenesAndTheirFiles) {
   const char* need[] = {"clean", "turbid", "buried", "tilt_only", "fast_offset"};
   for (const char* n : need) {
     ASSERT_NE(find_accuracy_scene(n), nullptr) << n;
-    EXPECT_TRUE(
-        std::filesystem::exists(std::string(ECHOSIGHT_SOURCE_DIR) + "/pipeline/eval/scenes/" + n + ".toml"))
+    EXPECT_TRUE(std::filesystem::exists(std::string(ECHOSIGHT_SOURCE_DIR) +
+                                        "/pipeline/eval/scenes/" + n + ".toml"))
         << n;
   }
   int in_table = 0;
   for (const AccuracyScene& s : accuracy_scenes()) {
     in_table += s.in_table;
-    EXPECT_TRUE(std::filesystem::exists(std::string(ECHOSIGHT_SOURCE_DIR) + "/pipeline/eval/scenes/" +
-                                        s.name + ".toml"))
+    EXPECT_TRUE(std::filesystem::exists(std::string(ECHOSIGHT_SOURCE_DIR) +
+                                        "/pipeline/eval/scenes/" + s.name + ".toml"))
         << s.name;
   }
   EXPECT_GE(in_table, 5);

@@ -10,7 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "runtime/thread_spec.h"
+#include "pipeline/runtime/thread_spec.h"
 
 using namespace echosight;
 

@@ -1,10 +1,10 @@
 // BackProjector against the calibration chain written out by hand.
-#include "echo/back_projector.h"
+#include "pipeline/echo/back_projector.h"
 
 #include <gtest/gtest.h>
 
-#include "geometry/calibration.h"
-#include "sim/sim_config.h"
+#include "pipeline/geometry/calibration.h"
+#include "pipeline/sim/sim_config.h"
 
 using namespace echosight;
 

@@ -11,8 +11,8 @@
 #include <fstream>
 #include <string>
 
-#include "host/candump_log.h"
-#include "host/candump_pose_source.h"
+#include "firmware_bridge/host/candump_log.h"
+#include "firmware_bridge/host/candump_pose_source.h"
 
 using namespace echosight;
 using namespace echosight::can;

@@ -9,8 +9,8 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "core/bridge_core.h"
-#include "host/bridge_link.h"
+#include "firmware_bridge/core/bridge_core.h"
+#include "firmware_bridge/host/bridge_link.h"
 
 using namespace echosight;
 using namespace echosight::can;

@@ -4,8 +4,8 @@
 
 #include <cmath>
 
-#include "core/bridge_core.h"
-#include "host/can_decoder.h"
+#include "firmware_bridge/core/bridge_core.h"
+#include "firmware_bridge/host/can_decoder.h"
 
 using namespace echosight::can;
 

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "core/e2e.h"
-#include "core/protocol.h"
+#include "firmware_bridge/core/e2e.h"
+#include "firmware_bridge/core/protocol.h"
 
 using namespace echosight::can;
 

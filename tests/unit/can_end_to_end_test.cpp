@@ -20,12 +20,12 @@
 #include <map>
 #include <thread>
 
-#include "config/config.h"
-#include "daemon/pipeline.h"
-#include "daemon/source_factory.h"
-#include "host/can_pose_source.h"
-#include "sim/simulation.h"
-#include "simulator/bridge_sim.h"
+#include "firmware_bridge/host/can_pose_source.h"
+#include "firmware_bridge/simulator/bridge_sim.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/config/config.h"
+#include "pipeline/graph/pipeline.h"
+#include "pipeline/sim/simulation.h"
 #include "tests/unit/daemon_run.h"
 
 using namespace echosight;

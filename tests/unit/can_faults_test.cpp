@@ -12,9 +12,9 @@
 #include <map>
 #include <thread>
 
-#include "host/bridge_link.h"
-#include "host/can_pose_source.h"
-#include "simulator/bridge_sim.h"
+#include "firmware_bridge/host/bridge_link.h"
+#include "firmware_bridge/host/can_pose_source.h"
+#include "firmware_bridge/simulator/bridge_sim.h"
 
 using namespace echosight;
 using namespace echosight::can;

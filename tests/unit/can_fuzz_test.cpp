@@ -12,9 +12,9 @@
 #include <iterator>
 #include <vector>
 
-#include "core/bridge_core.h"
-#include "fuzz/can_fuzz_one.h"
-#include "host/can_decoder.h"
+#include "firmware_bridge/core/bridge_core.h"
+#include "firmware_bridge/fuzz/can_fuzz_one.h"
+#include "firmware_bridge/host/can_decoder.h"
 
 using namespace echosight::can;
 

@@ -1,7 +1,7 @@
 // The interface bit-rate check (host/can_link_info.h): the rtnetlink answer parser on crafted
 // RTM_NEWLINK messages (this kernel has no CAN interface to ask), the check's verdicts, and the
 // real query on the loopback interface (not CAN: refused by the check).
-#include "host/can_link_info.h"
+#include "firmware_bridge/host/can_link_info.h"
 
 #include <gtest/gtest.h>
 #include <linux/can/netlink.h>

@@ -9,7 +9,7 @@
 #include <cerrno>
 #include <cstring>
 
-#include "host/socketcan.h"
+#include "firmware_bridge/host/socketcan.h"
 
 using namespace echosight;
 using namespace echosight::can;

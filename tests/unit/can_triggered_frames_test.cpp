@@ -8,9 +8,9 @@
 #include <memory>
 #include <thread>
 
-#include "host/pulse_matched_frame_source.h"
-#include "host/trigger_table.h"
-#include "host/triggered_frame_source.h"
+#include "firmware_bridge/host/pulse_matched_frame_source.h"
+#include "firmware_bridge/host/trigger_table.h"
+#include "firmware_bridge/host/triggered_frame_source.h"
 
 namespace echosight::can {
 namespace {

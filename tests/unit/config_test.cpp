@@ -1,5 +1,5 @@
 // Config loading: defaults, every kind of bad key gets an error naming file, line, key and why.
-#include "config/config.h"
+#include "pipeline/config/config.h"
 
 #include <gtest/gtest.h>
 

@@ -11,10 +11,10 @@
 #include <thread>
 #include <vector>
 
-#include "config/config.h"
-#include "daemon/pipeline.h"
-#include "daemon/source_factory.h"
-#include "sim/simulation.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/config/config.h"
+#include "pipeline/graph/pipeline.h"
+#include "pipeline/sim/simulation.h"
 
 namespace echosight::test {
 

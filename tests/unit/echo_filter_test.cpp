@@ -1,5 +1,5 @@
 // EchoFilter on synthetic fan images whose echo ranges are known exactly.
-#include "echo/echo_filter.h"
+#include "pipeline/echo/echo_filter.h"
 
 #include <gtest/gtest.h>
 
@@ -7,7 +7,7 @@
 #include <random>
 #include <vector>
 
-#include "sim/sim_config.h"
+#include "pipeline/sim/sim_config.h"
 
 using namespace echosight;
 

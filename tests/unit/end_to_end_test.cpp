@@ -9,12 +9,12 @@
 #include <unordered_map>
 #include <vector>
 
-#include "config/config.h"
-#include "daemon/pipeline.h"
-#include "daemon/source_factory.h"
-#include "sim/simulation.h"
-#include "sim/truth.h"
-#include "voxel/voxel_hash.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/config/config.h"
+#include "pipeline/graph/pipeline.h"
+#include "pipeline/sim/simulation.h"
+#include "pipeline/sim/truth.h"
+#include "pipeline/voxel/voxel_hash.h"
 
 using namespace echosight;
 

@@ -1,5 +1,5 @@
 // fan-detect on the real Ultrasonix curvilinear recording and on fans drawn with known geometry.
-#include "tools/fan_detect.h"
+#include "pipeline/tools/fan_detect.h"
 
 #include <gtest/gtest.h>
 
@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "geometry/angles.h"
-#include "sources/mha_sequence.h"
+#include "pipeline/geometry/angles.h"
+#include "pipeline/sources/mha_sequence.h"
 #include "tests/unit/plus_test_data.h"
 
 namespace echosight {

@@ -11,12 +11,12 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "config/config.h"
-#include "daemon/pipeline.h"
-#include "daemon/source_factory.h"
-#include "sim/sim_sources.h"
-#include "sources/image_folder_source.h"
-#include "sources/video_capture_source.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/config/config.h"
+#include "pipeline/graph/pipeline.h"
+#include "pipeline/sim/sim_sources.h"
+#include "pipeline/sources/image_folder_source.h"
+#include "pipeline/sources/video_capture_source.h"
 
 namespace fs = std::filesystem;
 using namespace echosight;

@@ -2,7 +2,7 @@
 // order, rejected ones counted as such, the end seen by every later call; a consumer slower than
 // the renderer holds it back at `depth` frames (no frame is overwritten while it is being sent);
 // stop() ends a renderer waiting for a buffer. Runs under ThreadSanitizer too.
-#include "tools/frame_render_ahead.h"
+#include "pipeline/tools/frame_render_ahead.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "runtime/latency_histogram.h"
+#include "pipeline/runtime/latency_histogram.h"
 
 #include <gtest/gtest.h>
 

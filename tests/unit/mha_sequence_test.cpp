@@ -1,6 +1,6 @@
 // MhaSequence: the real PLUS recordings read correctly, and every kind of damaged file gives a
 // clear error (naming the file and the key) or a clean end of data, never a crash.
-#include "sources/mha_sequence.h"
+#include "pipeline/sources/mha_sequence.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "sources/mha_frame_source.h"
-#include "sources/mha_pose_source.h"
+#include "pipeline/sources/mha_frame_source.h"
+#include "pipeline/sources/mha_pose_source.h"
 #include "tests/unit/plus_test_data.h"
 
 namespace echosight {

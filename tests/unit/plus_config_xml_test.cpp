@@ -1,5 +1,5 @@
 // PlusConfigXml: the real PLUS device set and broken variants.
-#include "config/plus_config_xml.h"
+#include "pipeline/config/plus_config_xml.h"
 
 #include <gtest/gtest.h>
 

@@ -12,10 +12,10 @@
 #include <sstream>
 #include <vector>
 
-#include "config/config.h"
-#include "config/plus_config_xml.h"
-#include "daemon/pipeline.h"
-#include "daemon/source_factory.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/config/config.h"
+#include "pipeline/config/plus_config_xml.h"
+#include "pipeline/graph/pipeline.h"
 #include "tests/unit/example_config.h"
 
 using namespace echosight;

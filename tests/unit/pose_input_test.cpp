@@ -7,8 +7,8 @@
 #include <fstream>
 #include <limits>
 
-#include "sources/csv_pose_source.h"
-#include "stages/pose_reader_stage.h"
+#include "pipeline/sources/csv_pose_source.h"
+#include "pipeline/stages/pose_reader_stage.h"
 
 using namespace echosight;
 

@@ -10,12 +10,12 @@
 #include <map>
 #include <thread>
 
-#include "config/config.h"
-#include "daemon/pipeline.h"
-#include "daemon/source_factory.h"
-#include "sim/simulation.h"
-#include "sources/rtde/rtde_pose_source.h"
-#include "sources/rtde/rtde_robot_sim.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/config/config.h"
+#include "pipeline/graph/pipeline.h"
+#include "pipeline/sim/rtde_robot_sim.h"
+#include "pipeline/sim/simulation.h"
+#include "pipeline/sources/rtde/rtde_pose_source.h"
 #include "tests/unit/daemon_run.h"
 
 using namespace echosight;

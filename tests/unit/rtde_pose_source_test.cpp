@@ -2,7 +2,7 @@
 // errors (unknown field, refused protocol, nobody listening), poses equal to the trajectory,
 // and the faults: garbage, oversized packets, a disconnect and a stall, after each of which
 // the stream goes on.
-#include "sources/rtde/rtde_pose_source.h"
+#include "pipeline/sources/rtde/rtde_pose_source.h"
 
 #include <gtest/gtest.h>
 
@@ -12,10 +12,10 @@
 #include <thread>
 #include <vector>
 
-#include "config/config.h"
-#include "daemon/source_factory.h"
-#include "sim/simulation.h"
-#include "sources/rtde/rtde_robot_sim.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/config/config.h"
+#include "pipeline/sim/rtde_robot_sim.h"
+#include "pipeline/sim/simulation.h"
 
 using namespace echosight;
 

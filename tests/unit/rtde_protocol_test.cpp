@@ -1,6 +1,6 @@
 // RTDE codec, packet framing under garbage / truncation / oversized packets (a bounded fuzz
 // loop), the rotation-vector conversion and the clock offset estimator.
-#include "sources/rtde/rtde_protocol.h"
+#include "pipeline/sources/rtde/rtde_protocol.h"
 
 #include <gtest/gtest.h>
 
@@ -10,8 +10,8 @@
 #include <random>
 #include <vector>
 
-#include "sources/clock_offset_estimator.h"
-#include "sources/rtde/rotation_vector.h"
+#include "pipeline/sources/clock_offset_estimator.h"
+#include "pipeline/sources/rtde/rotation_vector.h"
 
 using namespace echosight;
 using namespace echosight::rtde;

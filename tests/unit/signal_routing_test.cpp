@@ -1,7 +1,7 @@
 // A thread started before the signal thread blocked its signals (as OpenBLAS starts one before
 // echosightd's main) must not take a routed signal's default action: the signal is forwarded
 // and sigtimedwait in the routing thread receives it.
-#include "runtime/signal_routing.h"
+#include "pipeline/runtime/signal_routing.h"
 
 #include <gtest/gtest.h>
 #include <signal.h>

@@ -12,11 +12,11 @@
 #include <limits>
 #include <random>
 
-#include "sim/bvh.h"
-#include "sim/mesh_io.h"
-#include "sim/primitive_mesh.h"
-#include "sim/scene.h"
-#include "sim/scene_objects.h"
+#include "pipeline/sim/bvh.h"
+#include "pipeline/sim/mesh_io.h"
+#include "pipeline/sim/primitive_mesh.h"
+#include "pipeline/sim/scene.h"
+#include "pipeline/sim/scene_objects.h"
 
 using namespace echosight;
 

@@ -6,9 +6,9 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 
-#include "sim/scene.h"
-#include "sim/scene_objects.h"
-#include "sim/simulation.h"
+#include "pipeline/sim/scene.h"
+#include "pipeline/sim/scene_objects.h"
+#include "pipeline/sim/simulation.h"
 
 namespace echosight::test {
 

@@ -17,13 +17,13 @@
 #include <memory>
 #include <vector>
 
-#include "config/config.h"
-#include "geometry/angles.h"
-#include "sim/fan_renderer.h"
-#include "sim/screen_grab.h"
-#include "sim/simulation.h"
+#include "pipeline/config/config.h"
+#include "pipeline/geometry/angles.h"
+#include "pipeline/sim/fan_renderer.h"
+#include "pipeline/sim/screen_grab.h"
+#include "pipeline/sim/simulation.h"
+#include "pipeline/tools/fan_detect.h"
 #include "tests/unit/sim_centre_ray.h"
-#include "tools/fan_detect.h"
 
 using namespace echosight;
 

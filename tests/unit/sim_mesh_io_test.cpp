@@ -12,8 +12,8 @@
 #include <limits>
 #include <string>
 
-#include "sim/mesh_io.h"
-#include "sim/scene_objects.h"
+#include "pipeline/sim/mesh_io.h"
+#include "pipeline/sim/scene_objects.h"
 
 using namespace echosight;
 

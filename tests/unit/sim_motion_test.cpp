@@ -13,13 +13,13 @@
 #include <memory>
 #include <vector>
 
-#include "config/config.h"
-#include "daemon/pipeline.h"
-#include "daemon/source_factory.h"
-#include "geometry/angles.h"
-#include "geometry/rigid.h"
-#include "sim/sim_sources.h"
-#include "sim/simulation.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/config/config.h"
+#include "pipeline/geometry/angles.h"
+#include "pipeline/geometry/rigid.h"
+#include "pipeline/graph/pipeline.h"
+#include "pipeline/sim/sim_sources.h"
+#include "pipeline/sim/simulation.h"
 
 using namespace echosight;
 

@@ -12,9 +12,9 @@
 #include <memory>
 #include <vector>
 
-#include "sim/fan_renderer.h"
-#include "sim/scanner_overlay.h"
-#include "sim/simulation.h"
+#include "pipeline/sim/fan_renderer.h"
+#include "pipeline/sim/scanner_overlay.h"
+#include "pipeline/sim/simulation.h"
 #include "tests/unit/sim_centre_ray.h"
 
 using namespace echosight;

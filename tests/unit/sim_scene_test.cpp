@@ -12,12 +12,12 @@
 #include <string>
 #include <vector>
 
-#include "geometry/angles.h"
-#include "sim/scene.h"
-#include "sim/sdf_primitive.h"
-#include "sim/sim_random.h"
-#include "sim/simulation.h"
-#include "sim/truth.h"
+#include "pipeline/geometry/angles.h"
+#include "pipeline/sim/scene.h"
+#include "pipeline/sim/sdf_primitive.h"
+#include "pipeline/sim/sim_random.h"
+#include "pipeline/sim/simulation.h"
+#include "pipeline/sim/truth.h"
 
 using namespace echosight;
 

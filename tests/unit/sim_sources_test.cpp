@@ -1,6 +1,6 @@
 // Simulator sources and trajectory: frame clock and count, pose rate / jitter / noise statistics,
 // exact poses with noise off, continuity and coverage of the scan, the default scan's length.
-#include "sim/sim_sources.h"
+#include "pipeline/sim/sim_sources.h"
 
 #include <gtest/gtest.h>
 
@@ -10,9 +10,9 @@
 #include <memory>
 #include <vector>
 
-#include "geometry/angles.h"
-#include "geometry/rigid.h"
-#include "sim/simulation.h"
+#include "pipeline/geometry/angles.h"
+#include "pipeline/geometry/rigid.h"
+#include "pipeline/sim/simulation.h"
 
 using namespace echosight;
 

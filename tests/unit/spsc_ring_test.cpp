@@ -1,6 +1,6 @@
 // SpscRing: capacity, order, wrap-around, close/drain, high water, and a two-thread stress run
 // (also built under ThreadSanitizer by tests/CMakeLists.txt).
-#include "runtime/spsc_ring.h"
+#include "pipeline/runtime/spsc_ring.h"
 
 #include <gtest/gtest.h>
 

@@ -5,7 +5,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
-#include "stages/synchronizer_stage.h"
+#include "pipeline/stages/synchronizer_stage.h"
 
 using namespace echosight;
 

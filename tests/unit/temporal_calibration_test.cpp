@@ -1,7 +1,7 @@
 // Temporal calibration (issue 3): the bottom-line detector on a drawn line, the lag search on
 // synthetic signals with a known lag, and the whole method on the simulated flat-bottom scan with
 // a known video delay (error <= 2 ms), plus the real PLUS recording (reports, must not crash).
-#include "eval/temporal_calibration.h"
+#include "pipeline/eval/temporal_calibration.h"
 
 #include <gtest/gtest.h>
 
@@ -10,8 +10,8 @@
 #include <filesystem>
 #include <vector>
 
-#include "eval/temporal_signals.h"
-#include "sim/simulation.h"
+#include "pipeline/eval/temporal_signals.h"
+#include "pipeline/sim/simulation.h"
 
 using namespace echosight;
 

@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "config/config.h"
+#include "pipeline/config/config.h"
 #include "tests/unit/daemon_run.h"
 
 using namespace echosight;

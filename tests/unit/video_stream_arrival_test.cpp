@@ -18,8 +18,8 @@
 #include <thread>
 #include <vector>
 
-#include "runtime/clock.h"
-#include "sources/video_capture_source.h"
+#include "pipeline/runtime/clock.h"
+#include "pipeline/sources/video_capture_source.h"
 
 using namespace echosight;
 

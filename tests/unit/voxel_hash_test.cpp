@@ -1,4 +1,4 @@
-#include "voxel/voxel_hash.h"
+#include "pipeline/voxel/voxel_hash.h"
 
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 #include <tuple>
 #include <vector>
 
-#include "voxel/voxel_snapshot.h"
+#include "pipeline/voxel/voxel_snapshot.h"
 
 using namespace echosight;
 

@@ -1,4 +1,4 @@
-#include "sources/rtde/rotation_vector.h"
+#include "pipeline/sources/rtde/rotation_vector.h"
 
 #include <cmath>
 

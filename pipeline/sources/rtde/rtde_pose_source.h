@@ -22,9 +22,10 @@
 #include <memory>
 #include <string>
 
-#include "sources/clock_offset_estimator.h"
-#include "sources/pose_source.h"
-#include "sources/rtde/rtde_protocol.h"
+#include "pipeline/sources/clock_offset_estimator.h"
+#include "pipeline/sources/pose_source.h"
+#include "pipeline/sources/rtde/rtde_address.h"
+#include "pipeline/sources/rtde/rtde_protocol.h"
 
 namespace echosight {
 
@@ -39,9 +40,6 @@ struct RtdeOptions {
   double late_s = 0.05;  // received this long after the (mapped) sample time = a late packet
   ClockOffsetEstimator::Params clock;
 };
-
-// "rtde://HOST[:PORT]" (or "HOST[:PORT]") -> host, port. False with *error set when malformed.
-bool parse_rtde_address(const std::string& s, std::string* host, int* port, std::string* error);
 
 class RtdePoseSource final : public PoseSource {
  public:

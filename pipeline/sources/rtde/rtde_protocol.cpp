@@ -1,4 +1,4 @@
-#include "sources/rtde/rtde_protocol.h"
+#include "pipeline/sources/rtde/rtde_protocol.h"
 
 #include <algorithm>
 #include <cstring>

@@ -21,9 +21,10 @@
 #include <cstdint>
 #include <string_view>
 
+#include "pipeline/sources/rtde/rtde_address.h"  // kDefaultPort
+
 namespace echosight::rtde {
 
-constexpr std::uint16_t kDefaultPort = 30004;
 constexpr std::uint16_t kProtocolVersion = 2;
 constexpr std::size_t kHeaderSize = 3;
 // Largest packet accepted. A setup reply naming a few dozen fields and a data package of any

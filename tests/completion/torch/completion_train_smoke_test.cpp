@@ -6,9 +6,9 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "completion/completion_dataset.h"
-#include "training/mvpcc_torch.h"
-#include "training/train_completion.h"
+#include "inference/completion/completion_dataset.h"
+#include "inference/training/mvpcc_torch.h"
+#include "inference/training/train_completion.h"
 
 namespace echosight::completion {
 namespace {

@@ -7,9 +7,9 @@
 #include <cstdio>
 #include <random>
 
-#include "completion/mvpcc_kernel.h"
-#include "completion/projection.h"
-#include "training/mvpcc_torch.h"
+#include "inference/completion/mvpcc_kernel.h"
+#include "inference/completion/projection.h"
+#include "inference/training/mvpcc_torch.h"
 
 namespace echosight::completion {
 

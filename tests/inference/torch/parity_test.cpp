@@ -6,9 +6,9 @@
 
 #include <filesystem>
 
-#include "kernel/pointnet_kernel.h"
-#include "seg_classes.h"
-#include "training/pointnet_torch.h"
+#include "inference/kernel/pointnet_kernel.h"
+#include "inference/seg_classes.h"
+#include "inference/training/pointnet_torch.h"
 
 using namespace echosight::seg;
 

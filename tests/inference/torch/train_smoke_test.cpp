@@ -6,9 +6,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "dataset/dataset_generator.h"
-#include "kernel/pointnet_kernel.h"
-#include "training/train_seg.h"
+#include "inference/dataset/dataset_generator.h"
+#include "inference/kernel/pointnet_kernel.h"
+#include "inference/training/train_seg.h"
 
 using namespace echosight::seg;
 namespace fs = std::filesystem;

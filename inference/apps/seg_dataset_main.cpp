@@ -1,0 +1,53 @@
+// echosight-seg-dataset: writes the labelled segmentation dataset (docs/file-formats.md,
+// "Segmentation dataset").
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <iostream>
+
+#include "inference/dataset/dataset_generator.h"
+#include "inference/dataset/mesh_file.h"
+#include "inference/seg_classes.h"
+
+int main(int argc, char** argv) {
+  using namespace echosight::seg;
+  CLI::App app{
+      "Writes a PointNet segmentation dataset: procedural airplanes and ships on a seabed with "
+      "clutter and noise, in four variants each (complete, sliced, one-side, buried), sampled to "
+      "N points by farthest point sampling, split 60/10/30 by object. Files: DIR/train.esseg, "
+      "val.esseg, test.esseg, dataset.json, COMMAND.txt."};
+  DatasetOptions opt;
+  std::vector<std::string> objs;
+  app.add_option("--out", opt.out_dir, "output folder")->required();
+  app.add_option("--seed", opt.seed, "random seed (same seed, same files)")->capture_default_str();
+  app.add_option("--count", opt.objects, "procedural objects (4 samples each)")
+      ->capture_default_str();
+  app.add_option("--points", opt.points, "points per cloud")->capture_default_str();
+  app.add_option("--edge", opt.edge, "procedural triangle size in metres")->capture_default_str();
+  app.add_option("--mesh,--obj", objs,
+                 "extra part-labelled STL / OBJ / PLY meshes (labels as docs/file-formats.md "
+                 "\"Scene meshes\": body, wing, tail, engine, hull, deck, superstructure, funnel)")
+      ->check(CLI::ExistingFile);
+  CLI11_PARSE(app, argc, argv);
+  for (int i = 0; i < argc; ++i) opt.command_line += (i ? " " : "") + std::string(argv[i]);
+  for (const auto& path : objs) {
+    MeshFileLoad l = load_labelled_mesh_file(path);
+    if (!l.error.empty()) {
+      std::cerr << "echosight-seg-dataset: " << l.error << "\n";
+      return 1;
+    }
+    opt.meshes.push_back(std::move(l.mesh));
+  }
+  const DatasetSummary s = generate_dataset(opt, [](std::size_t done, std::size_t total) {
+    const int w = 40, filled = static_cast<int>(w * done / total);
+    std::fprintf(stderr, "\r[%.*s%*s] %zu/%zu objects", filled,
+                 "########################################", w - filled, "", done, total);
+    if (done == total) std::fputc('\n', stderr);
+  });
+  if (!s.error.empty()) {
+    std::cerr << "echosight-seg-dataset: " << s.error << "\n";
+    return 1;
+  }
+  std::cout << "train " << s.samples[0] << ", val " << s.samples[1] << ", test " << s.samples[2]
+            << " samples in " << opt.out_dir << "\n";
+  return 0;
+}

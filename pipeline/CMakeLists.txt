@@ -1,0 +1,78 @@
+# pipeline/: the acquisition layers (runtime .. graph), DDS, systemd glue, the headset's
+# library, the simulator, the tools and evaluation, and pipeline/apps (every application of the
+# scanning computer and the headset). Layers and what each may use: cmake/layers.txt.
+
+echosight_layer_library(runtime)
+target_compile_definitions(echosight_runtime PUBLIC EIGEN_DONT_PARALLELIZE)
+target_link_libraries(echosight_runtime PUBLIC Eigen3::Eigen Threads::Threads)
+echosight_layer_library(geometry)
+target_link_libraries(echosight_geometry PUBLIC Eigen3::Eigen)
+echosight_layer_library(messages)
+echosight_layer_library(params)
+echosight_layer_library(echo)
+echosight_layer_library(voxel)
+echosight_layer_library(output)
+echosight_layer_library(sources)
+target_link_libraries(echosight_sources PUBLIC ${OpenCV_LIBS} ZLIB::ZLIB)
+target_include_directories(echosight_sources SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+echosight_layer_library(sim)
+echosight_layer_library(stages)
+echosight_layer_library(config)
+target_link_libraries(echosight_config PUBLIC PkgConfig::TOMLPP)
+echosight_layer_library(graph)
+echosight_layer_library(tools)
+echosight_layer_library(eval)
+
+add_subdirectory(dds)      # DDS to the glasses (docs/dds.md): types, publisher, headset library
+add_subdirectory(service)  # sd_notify READY / WATCHDOG (docs/operations.md)
+
+# The applications' shared composition: the sources a config names, the run's output files.
+echosight_layer_library(compose)
+
+# What the tests and benchmarks link: every acquisition-side layer.
+add_library(echosight_core INTERFACE)
+target_link_libraries(echosight_core INTERFACE echosight_compose echosight_tools echosight_eval
+                                               echosight_bridge_sim echosight_bridge_fuzz)
+
+# --- applications (pipeline/apps) ---
+add_executable(echosightd apps/echosightd_main.cpp)
+target_link_libraries(echosightd PRIVATE echosight_compose echosight_tools echosight_dds
+                                         echosight_service echosight_worker CLI11::CLI11)
+# The UR RTDE robot simulator (docs/ur-rtde.md).
+add_executable(echosight-ur-sim apps/ur_sim_main.cpp)
+target_link_libraries(echosight-ur-sim PRIVATE echosight_compose CLI11::CLI11)
+# The simulated scanner's video output on a pipe (docs/simulator.md, "Video output").
+add_executable(echosight-sim-video apps/sim_video_main.cpp)
+target_link_libraries(echosight-sim-video PRIVATE echosight_tools echosight_config CLI11::CLI11)
+install(TARGETS echosightd echosight-ur-sim echosight-sim-video RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# At the top of the build tree, where the README's commands, the tests and the tools find them.
+set_target_properties(echosightd echosight-ur-sim echosight-sim-video PROPERTIES
+                      RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+# The glasses-side reference subscriber (docs/dds.md).
+add_executable(echosight-headset apps/headset_main.cpp)
+target_link_libraries(echosight-headset PRIVATE echosight_headset CLI11::CLI11)
+install(TARGETS echosight-headset RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+find_package(OpenCV QUIET COMPONENTS highgui)
+if(OpenCV_highgui_FOUND OR TARGET opencv_highgui)
+  target_link_libraries(echosight-headset PRIVATE opencv_highgui)
+  target_compile_definitions(echosight-headset PRIVATE ECHOSIGHT_HEADSET_WINDOW=1)
+endif()
+# Next to echosightd in the build tree.
+set_target_properties(echosight-headset PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+# Evaluation tools (issue 3): the accuracy benchmark and the temporal calibration; scenes in
+# pipeline/eval/scenes.
+add_executable(echosight-accuracy apps/accuracy_main.cpp)
+target_link_libraries(echosight-accuracy PRIVATE echosight_eval CLI11::CLI11)
+target_compile_definitions(echosight-accuracy PRIVATE
+  ECHOSIGHT_SCENES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/eval/scenes")
+add_dependencies(echosight-accuracy echosightd)
+install(TARGETS echosight-accuracy RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Next to echosightd, which the benchmark runs (it looks beside itself by default).
+set_target_properties(echosight-accuracy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+add_executable(echosight-temporal-calib apps/temporal_calib_main.cpp)
+target_link_libraries(echosight-temporal-calib PRIVATE echosight_eval CLI11::CLI11)
+set_target_properties(echosight-temporal-calib PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+install(TARGETS echosight-temporal-calib RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,284 @@
+// echosightd: the scanning computer's daemon. Frames + probe poses in, a live 3D point cloud out.
+// `echosightd --out DIR` runs the built-in simulated tank scan; see --help and docs/.
+#include <pthread.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cinttypes>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "inference/worker/segmentation_output.h"
+#include "pipeline/apps/run_outputs.h"
+#include "pipeline/apps/source_factory.h"
+#include "pipeline/config/config.h"
+#include "pipeline/dds/dds_output.h"
+#include "pipeline/graph/pipeline.h"
+#include "pipeline/runtime/signal_routing.h"
+#include "pipeline/runtime/thread_spec.h"
+#include "pipeline/service/service_notifier.h"
+#include "pipeline/tools/fan_detect.h"
+
+using namespace echosight;
+
+namespace {
+
+void progress_line(const Pipeline& p, double elapsed_s, bool tty) {
+  const auto t = p.frame_totals();
+  const std::uint64_t expected = p.frames_expected();
+  const LatencyHistogram& e2e = const_cast<Pipeline&>(p).hash_stage().end_to_end;
+  char pct[32] = "";
+  if (expected)
+    std::snprintf(pct, sizeof pct, "/%" PRIu64 " (%3.0f%%)", expected, 100.0 * t.in / expected);
+  std::fprintf(stderr,
+               "%s[%6.1f s] frames %" PRIu64 "%s used %" PRIu64 " dropped %" PRIu64
+               " | points %" PRIu64 " | e2e p99 %.2f ms%s",
+               tty ? "\r" : "", elapsed_s, t.in, pct, t.used, t.dropped,
+               const_cast<Pipeline&>(p).hash_stage().points_inserted(),
+               e2e.percentile_ns(0.99) / 1e6, tty ? "   " : "\n");
+  std::fflush(stderr);
+}
+
+// SIGHUP (systemctl reload): re-read the config file and apply the keys that can change while
+// running - today inference.budget_s. A file with errors is reported and ignored.
+void reload_config(const std::string& path, seg::SegmentationOutput* seg) {
+  if (path.empty()) {
+    std::fprintf(stderr, "echosightd: SIGHUP: no --config file to reload\n");
+    return;
+  }
+  const ConfigResult r = load_config(path);
+  if (!r.errors.empty()) {
+    for (const auto& e : r.errors) std::fprintf(stderr, "echosightd: SIGHUP: %s\n", e.c_str());
+    std::fprintf(stderr, "echosightd: SIGHUP: %s not applied\n", path.c_str());
+    return;
+  }
+  if (seg) {
+    const double before = seg->worker().budget_s();
+    seg->worker().set_budget_s(r.config.inference.budget_s);
+    const StageCounters& c = seg->worker().counters();
+    std::fprintf(stderr,
+                 "echosightd: SIGHUP: %s: inference.budget_s %g -> %g (after %llu cycles, %llu "
+                 "published)\n",
+                 path.c_str(), before, r.config.inference.budget_s,
+                 static_cast<unsigned long long>(c.in()), static_cast<unsigned long long>(c.out()));
+  } else {
+    std::fprintf(stderr, "echosightd: SIGHUP: %s: nothing to apply (inference is off)\n",
+                 path.c_str());
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc >= 2 && std::strcmp(argv[1], "fan-detect") == 0)
+    return fan_detect_command(argc - 1, argv + 1);
+
+  // Signals go to this thread only (sigtimedwait below); stage threads inherit the mask, and
+  // threads that libraries started before main forward them here (runtime/signal_routing.h).
+  // Routed first thing, so that a SIGINT / SIGTERM / SIGUSR1 that arrives while the sources and
+  // the pipeline are still being built (seconds for a large mesh scene) waits for the run loop
+  // instead of killing the process with no outputs written.
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  sigaddset(&sigs, SIGINT);
+  sigaddset(&sigs, SIGTERM);
+  sigaddset(&sigs, SIGUSR1);
+  sigaddset(&sigs, SIGHUP);
+  if (const int e = route_signals_to_this_thread(sigs); e != 0)
+    std::fprintf(stderr, "echosightd: cannot route signals to the main thread: %s\n",
+                 std::strerror(e));
+
+  CLI::App app{
+      "echosightd: turns a robot-held ultrasound probe's fan images and probe poses into a live 3D "
+      "point\n"
+      "cloud. With no --config it runs the built-in simulated tank scan at the scanner's real "
+      "rate.\n"
+      "Subcommand: `echosightd fan-detect FILE` estimates the fan geometry of a recording.\n"
+      "Docs: docs/config.md (every config key), docs/file-formats.md (inputs and outputs)."};
+  std::string config_path, out_dir = "echosight-out", check_path, pose_source;
+  double duration = -1;
+  bool fast = false, quiet = false, no_realtime = false;
+  long long seed = -1;
+  int dds_domain = -1;
+  app.add_option("--config", config_path,
+                 "TOML config: sources, rig geometry, calibration, stages, threads")
+      ->check(CLI::ExistingFile);
+  app.add_option("--out", out_dir,
+                 "folder for cloud.ply, cloud.pcd, summary.json (created if missing)")
+      ->capture_default_str();
+  app.add_option("--check-config", check_path,
+                 "validate a config file, print every problem, and exit (0 = valid)");
+  app.add_option("--duration", duration, "stop after SECONDS (default: at the end of the source)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--fast", fast, "replay as fast as the pipeline allows (no pacing, no SCHED_FIFO)");
+  app.add_option("--seed", seed, "simulator seed (overrides sim.seed)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option(
+      "--pose-source", pose_source,
+      "rtde://HOST[:PORT]: poses from a Universal Robots controller (docs/ur-rtde.md);\n"
+      "can:IFACE or can:fd:N: live from the CAN bridge; candump:FILE: a candump log of it\n"
+      "(docs/can-protocol.md). Overrides poses.*");
+  app.add_option("--dds-domain", dds_domain,
+                 "publish on DDS domain N (sets dds.enabled; docs/dds.md)")
+      ->check(CLI::Range(0, 232));
+  app.add_flag("--no-realtime", no_realtime, "do not ask for SCHED_FIFO or mlockall");
+  app.add_flag("-q,--quiet", quiet, "no progress line");
+  CLI11_PARSE(app, argc, argv);
+
+  if (!check_path.empty()) {
+    const ConfigResult r = load_config(check_path);
+    for (const auto& e : r.errors) std::fprintf(stderr, "%s\n", e.c_str());
+    if (r.errors.empty()) std::printf("%s: valid\n", check_path.c_str());
+    return r.errors.empty() ? 0 : 2;
+  }
+
+  ConfigResult cr = load_config(config_path);
+  if (!cr.errors.empty()) {
+    for (const auto& e : cr.errors) std::fprintf(stderr, "echosightd: %s\n", e.c_str());
+    return 2;
+  }
+  Config& cfg = cr.config;
+  if (!pose_source.empty()) {
+    if (const std::string e = set_pose_source_url(&cfg, pose_source); !e.empty()) {
+      std::fprintf(stderr, "echosightd: --pose-source %s\n", e.c_str());
+      return 2;
+    }
+  }
+  if (duration >= 0) cfg.run.duration_s = duration;
+  if (fast) cfg.run.realtime_playback = false;
+  if (seed >= 0) cfg.sim.seed = static_cast<std::uint64_t>(seed);
+  if (quiet) cfg.run.progress = false;
+  if (dds_domain >= 0) {
+    cfg.dds.enabled = true;
+    cfg.dds.domain_id = dds_domain;
+  }
+  const bool realtime = cfg.run.realtime_playback && !no_realtime;
+  // Before the sources and DDS start their threads (each would get its own malloc arena).
+  if (realtime && cfg.run.lock_memory) configure_allocator_for_realtime(cfg.run.heap_reserve_mib);
+
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) {
+    std::fprintf(stderr, "echosightd: --out %s: %s\n", out_dir.c_str(), ec.message().c_str());
+    return 2;
+  }
+
+  std::unique_ptr<Pipeline> pipeline;
+  std::unique_ptr<dds::DdsOutput> dds_output;           // destroyed first, after pipeline->join()
+  std::unique_ptr<seg::SegmentationOutput> seg_output;  // destroyed before the DDS output
+  Sources sources;
+  try {
+    sources = make_sources(cfg);
+    pipeline = std::make_unique<Pipeline>(cfg, std::move(sources.frames), std::move(sources.poses),
+                                          cfg.run.realtime_playback, realtime);
+    if (cfg.dds.enabled) dds_output = std::make_unique<dds::DdsOutput>(cfg, pipeline.get());
+    if (cfg.inference.enabled) {
+      seg_output = std::make_unique<seg::SegmentationOutput>(
+          cfg, pipeline.get(), dds_output ? &dds_output->publisher() : nullptr);
+      if (dds_output)
+        dds_output->publisher().set_budget_source(seg_output->worker().budget_used_source());
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "echosightd: %s\n", e.what());
+    return 2;
+  }
+  if (realtime && cfg.run.lock_memory) {
+    if (const std::string w = lock_memory(); !w.empty())
+      std::fprintf(stderr, "echosightd: warning: %s; pages may fault under memory pressure\n",
+                   w.c_str());
+  }
+
+  // Test hook (docs/operations.md): ECHOSIGHT_TEST_HANG_STAGE=<stage>:<seconds> makes that stage
+  // hang that long after start, so the watchdog test can see the ping stop.
+  Stage* hang_stage = nullptr;
+  double hang_after_s = 0;
+  if (const char* h = std::getenv("ECHOSIGHT_TEST_HANG_STAGE")) {
+    const std::string spec = h;
+    const auto colon = spec.find(':');
+    hang_stage = pipeline->find_stage(spec.substr(0, colon));
+    hang_after_s = colon == std::string::npos ? 0 : std::atof(spec.c_str() + colon + 1);
+    if (!hang_stage)
+      std::fprintf(stderr, "echosightd: ECHOSIGHT_TEST_HANG_STAGE: no stage '%s'\n", h);
+  }
+  ServiceNotifier notifier(cfg.service.stall_timeout_s);
+
+  const TimeNs t_start = monotonic_ns();
+  pipeline->start();
+  bool warned = false;
+  const bool tty = isatty(STDERR_FILENO);
+  TimeNs next_progress = t_start + (tty ? 1 : 5) * kNsPerSecond;
+  while (!pipeline->finished()) {
+    timespec to{0, 100'000'000};
+    const int sig = sigtimedwait(&sigs, nullptr, &to);
+    if (sig == SIGINT || sig == SIGTERM) {
+      std::fprintf(stderr, "\nechosightd: %s: draining the pipeline and writing outputs\n",
+                   strsignal(sig));
+      notifier.stopping();
+      pipeline->request_stop();
+    } else if (sig == SIGUSR1) {
+      pipeline->print_stats(stderr);
+    } else if (sig == SIGHUP) {
+      reload_config(config_path, seg_output.get());
+    }
+    const TimeNs now = monotonic_ns();
+    if (hang_stage && seconds_from_ns(now - t_start) >= hang_after_s) {
+      std::fprintf(stderr, "echosightd: test hook: stage %s hangs now\n", hang_stage->name());
+      hang_stage->test_hang.store(true);
+      hang_stage = nullptr;
+    }
+    notifier.tick(*pipeline, now);
+    pipeline->sample_counters();  // for the status topic
+    if (!warned) {
+      const auto w = pipeline->thread_warnings();
+      bool all_started = true;
+      for (const Stage* s : pipeline->stages())
+        all_started = all_started && s->last_step_ns.load() != 0;
+      if (all_started) {
+        warned = true;
+        if (!w.empty()) {
+          std::fprintf(
+              stderr,
+              "echosightd: warning: thread settings not granted, running with the fallback "
+              "(unpinned and/or SCHED_OTHER):\n");
+          for (const auto& s : w) std::fprintf(stderr, "  %s\n", s.c_str());
+        }
+      }
+    }
+    if (cfg.run.duration_s > 0 && seconds_from_ns(now - t_start) >= cfg.run.duration_s)
+      pipeline->request_stop();
+    if (cfg.run.progress && now >= next_progress) {
+      progress_line(*pipeline, seconds_from_ns(now - t_start), tty);
+      next_progress = now + (tty ? 1 : 5) * kNsPerSecond;
+    }
+  }
+  // A live pose source never ends by itself: once the frames are done, stop it.
+  if (pipeline->pose_source().is_live()) pipeline->request_stop();
+  pipeline->join();
+  const double wall = seconds_from_ns(monotonic_ns() - t_start);
+  if (cfg.run.progress) {
+    progress_line(*pipeline, wall, tty);
+    if (tty) std::fprintf(stderr, "\n");
+  }
+  try {
+    write_run_outputs(*pipeline, out_dir, wall, config_path);
+    if (dds_output) {
+      std::ofstream d(out_dir + "/dds.json");
+      d << dds_output->summary_json_fields() << "\n";
+      if (!d) throw std::runtime_error(out_dir + "/dds.json: write failed");
+    }
+    if (sources.simulation)
+      write_sim_truth(*sources.simulation, out_dir, pipeline->frame_totals().in);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "echosightd: %s\n", e.what());
+    return 1;
+  }
+  if (!quiet) pipeline->print_stats(stderr);
+  std::fprintf(stderr, "echosightd: wrote %s/cloud.ply, cloud.pcd, summary.json (%zu voxels)\n",
+               out_dir.c_str(), pipeline->hash().size());
+  return 0;
+}

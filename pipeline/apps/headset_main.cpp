@@ -1,0 +1,396 @@
+// echosight-headset: the glasses-side reference subscriber (docs/dds.md). Subscribes to the
+// daemon's topics, keeps the scene, renders the augmented view from the viewer's pose and reports
+// the latency from capture to receipt.
+// Contract: `echosight-headset --out DIR --duration S` writes DIR/scene.ply, DIR/view_*.png and
+// DIR/latency.json (formats: docs/file-formats.md).
+#include <signal.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <thread>
+
+#include "pipeline/dds/dds_security.h"
+#include "pipeline/dds/topics.h"
+#include "pipeline/dds/wall_clock.h"
+#include "pipeline/headset/frame_trace_join.h"
+#include "pipeline/headset/headset_render.h"
+#include "pipeline/headset/headset_scene.h"
+#include "pipeline/headset/latency_stats.h"
+
+#ifdef ECHOSIGHT_HEADSET_WINDOW
+#include <opencv2/highgui.hpp>
+#endif
+
+using namespace echosight;
+using namespace echosight::dds;
+using namespace echosight::headset;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop.store(true); }
+
+Eigen::Isometry3d pose_from(const geometry_msgs_msg_dds__Pose_& p) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() =
+      Eigen::Quaterniond(p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z)
+          .normalized()
+          .toRotationMatrix();
+  t.translation() = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
+  return t;
+}
+
+// One status sample as a JSON line (docs/dds.md, "Status log").
+void write_status_line(std::FILE* f, const echosight_msg_dds__PipelineStatus_& s) {
+  std::fprintf(
+      f,
+      "{\"t_receive_ns\": %lld, \"stamp_ns\": %lld, \"frames_in\": %llu, "
+      "\"frames_used\": %llu, \"frames_dropped\": %llu, \"points_inserted\": %llu, "
+      "\"voxels\": %llu, \"batches_published\": %llu, \"batches_not_published\": %llu, "
+      "\"end_to_end_p99_us\": %.1f, "
+      "\"end_to_end_max_us\": %.1f, \"inference_budget_used\": %.4f, \"counters\": {",
+      static_cast<long long>(realtime_ns()), static_cast<long long>(from_ros_time(s.header.stamp)),
+      static_cast<unsigned long long>(s.frames_in), static_cast<unsigned long long>(s.frames_used),
+      static_cast<unsigned long long>(s.frames_dropped),
+      static_cast<unsigned long long>(s.points_inserted), static_cast<unsigned long long>(s.voxels),
+      static_cast<unsigned long long>(s.batches_published),
+      static_cast<unsigned long long>(s.batches_not_published), s.end_to_end_p99_us,
+      s.end_to_end_max_us, s.inference_budget_used);
+  for (std::uint32_t i = 0; i < s.counters._length; ++i)
+    std::fprintf(f, "%s\"%s\": %llu", i ? ", " : "", s.counters._buffer[i].name,
+                 static_cast<unsigned long long>(s.counters._buffer[i].value));
+  std::fprintf(f, "}}\n");
+  std::fflush(f);
+}
+
+// "x,y,z,qx,qy,qz,qw" -> camera_to_base.
+bool parse_pose(const std::string& s, Eigen::Isometry3d* out) {
+  std::stringstream ss(s);
+  double v[7];
+  char comma;
+  for (int i = 0; i < 7; ++i) {
+    if (!(ss >> v[i])) return false;
+    if (i < 6 && !(ss >> comma && comma == ',')) return false;
+  }
+  const Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
+  if (q.norm() < 1e-9) return false;
+  *out = Eigen::Isometry3d::Identity();
+  out->linear() = q.normalized().toRotationMatrix();
+  out->translation() = Eigen::Vector3d(v[0], v[1], v[2]);
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "echosight-headset: glasses-side reference subscriber. Receives the scene, per-frame points "
+      "and probe pose\n"
+      "from echosightd over DDS, renders the view from the viewer's pose to PNG (or a window), "
+      "writes the scene\n"
+      "as PLY and the capture-to-receive latency as JSON. Cyclone reads its network profile from "
+      "CYCLONEDDS_URI\n"
+      "(pipeline/dds/profiles/). Docs: docs/dds.md."};
+  std::string out_dir = "headset-out", viewer_pose_arg, colour_arg = "auto", security_dir,
+              identity = "headset";
+  double duration = 10, png_period = 1.0, fov = 60, overhead_m = 0.35;
+  int domain = 0, width = 640, height = 480;
+  bool window = false, hide_probe = false;
+  app.add_option("--out", out_dir, "folder for scene.ply, view_*.png, latency.json (created)")
+      ->capture_default_str();
+  app.add_option("--duration", duration, "seconds to run (SIGINT/SIGTERM end it early)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--domain", domain, "DDS domain id")
+      ->check(CLI::Range(0, 232))
+      ->capture_default_str();
+  app.add_option("--viewer-pose", viewer_pose_arg,
+                 "x,y,z,qx,qy,qz,qw: camera-to-base pose of the viewer, optical convention (z "
+                 "forward, y down); "
+                 "a PoseStamped on rt/echosight/viewer_pose overrides it. Default: looking down "
+                 "from above the scene");
+  app.add_option("--overhead-height", overhead_m, "default viewer: metres above the scene centre")
+      ->capture_default_str();
+  app.add_option("--width", width, "image width, pixels")
+      ->check(CLI::Range(16, 8192))
+      ->capture_default_str();
+  app.add_option("--height", height, "image height, pixels")
+      ->check(CLI::Range(16, 8192))
+      ->capture_default_str();
+  app.add_option("--fov", fov, "horizontal field of view, degrees")
+      ->check(CLI::Range(1.0, 170.0))
+      ->capture_default_str();
+  app.add_option("--png-period", png_period,
+                 "seconds between view_NNNN.png frames (0: only the final one)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--colour", colour_arg,
+                 "auto (label when labelled, else intensity) | intensity | label")
+      ->check(CLI::IsMember({"auto", "intensity", "label"}))
+      ->capture_default_str();
+  app.add_flag("--hide-probe", hide_probe, "do not draw the probe");
+  app.add_flag("--window", window, "also show the view in a window (needs a display)");
+  app.add_option("--security", security_dir,
+                 "DDS Security: folder made by scripts/dds-security-setup");
+  app.add_option("--identity", identity, "DDS Security identity in that folder")
+      ->capture_default_str();
+  std::string status_log_path, latency_log_path, trace_log_path;
+  double slow_ms = 0;
+  app.add_option("--latency-log", latency_log_path,
+                 "write each frame batch's receive time, capture stamp (wall clock ns) and point "
+                 "count to FILE (CSV: t_receive_ns,t_capture_ns,points)");
+  app.add_option("--status-log", status_log_path,
+                 "append every rt/echosight/status sample to FILE as one JSON line (JSON Lines; "
+                 "docs/dds.md)");
+  app.add_option("--trace-log", trace_log_path,
+                 "write each frame's stage stamps (rt/echosight/frame_trace, needs the daemon's "
+                 "dds.frame_trace = true) joined with this headset's receipt of its batch to FILE "
+                 "(CSV, CLOCK_MONOTONIC ns: frame_seq,capture_ns,grabbed_ns,synced_ns,echoed_ns,"
+                 "projected_ns,hashed_ns,write_ns,received_ns,points; docs/dds.md)");
+  app.add_option("--slow-ms", slow_ms,
+                 "act as a slow subscriber: spend this many milliseconds on every frame batch "
+                 "taken (the soak's slow-subscriber fault)")
+      ->check(CLI::Range(0.0, 10000.0))
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  std::optional<Eigen::Isometry3d> viewer_cli;
+  if (!viewer_pose_arg.empty()) {
+    Eigen::Isometry3d t;
+    if (!parse_pose(viewer_pose_arg, &t)) {
+      std::fprintf(
+          stderr,
+          "echosight-headset: --viewer-pose: expected 7 numbers x,y,z,qx,qy,qz,qw, got '%s'\n",
+          viewer_pose_arg.c_str());
+      return 2;
+    }
+    viewer_cli = t;
+  }
+  const ColourBy colour = colour_arg == "label"       ? ColourBy::kLabel
+                          : colour_arg == "intensity" ? ColourBy::kIntensity
+                                                      : ColourBy::kAuto;
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) {
+    std::fprintf(stderr, "echosight-headset: --out %s: %s\n", out_dir.c_str(),
+                 ec.message().c_str());
+    return 2;
+  }
+  std::FILE* status_log = nullptr;
+  if (!status_log_path.empty() && !(status_log = std::fopen(status_log_path.c_str(), "a"))) {
+    std::fprintf(stderr, "echosight-headset: --status-log %s: cannot write\n",
+                 status_log_path.c_str());
+    return 2;
+  }
+  std::FILE* latency_log = nullptr;
+  if (!latency_log_path.empty()) {
+    if (!(latency_log = std::fopen(latency_log_path.c_str(), "w"))) {
+      std::fprintf(stderr, "echosight-headset: --latency-log %s: cannot write\n",
+                   latency_log_path.c_str());
+      return 2;
+    }
+    std::fprintf(latency_log, "t_receive_ns,t_capture_ns,points\n");
+  }
+  std::FILE* trace_log = nullptr;
+  if (!trace_log_path.empty()) {
+    if (!(trace_log = std::fopen(trace_log_path.c_str(), "w"))) {
+      std::fprintf(stderr, "echosight-headset: --trace-log %s: cannot write\n",
+                   trace_log_path.c_str());
+      return 2;
+    }
+    std::fprintf(trace_log,
+                 "frame_seq,capture_ns,grabbed_ns,synced_ns,echoed_ns,projected_ns,hashed_ns,"
+                 "write_ns,received_ns,points\n");
+  }
+  signal(SIGINT, on_signal);
+  signal(SIGTERM, on_signal);
+  // Batch stamps are wall time; the trace is CLOCK_MONOTONIC (frame_trace_join.h).
+  const TimeNs wall_minus_monotonic = realtime_ns() - monotonic_ns();
+  FrameTraceJoin join;
+  LatencyStats leg_latency[kLegCount];
+  auto drain_joined = [&] {
+    for (const JoinedFrame& f : join.take_joined()) {
+      TimeNs legs[kLegCount];
+      leg_durations(f, legs);
+      for (int i = 0; i < kLegCount; ++i) leg_latency[i].add(static_cast<double>(legs[i]) / 1e6);
+      if (trace_log) {
+        const TraceStamps& t = f.trace;
+        std::fprintf(trace_log, "%llu,%lld,%lld,%lld,%lld,%lld,%lld,%lld,%lld,%u\n",
+                     static_cast<unsigned long long>(t.frame_seq),
+                     static_cast<long long>(t.capture_ns), static_cast<long long>(t.grabbed_ns),
+                     static_cast<long long>(t.synced_ns), static_cast<long long>(t.echoed_ns),
+                     static_cast<long long>(t.projected_ns), static_cast<long long>(t.hashed_ns),
+                     static_cast<long long>(t.write_ns), static_cast<long long>(f.received_ns),
+                     t.points);
+      }
+    }
+  };
+
+  HeadsetScene scene;
+  LatencyStats frame_latency, scene_latency, pose_latency;
+  std::uint64_t statuses = 0, status_frames_in = 0, status_batches_published = 0, poses = 0;
+  std::optional<Eigen::Isometry3d> viewer_topic;
+  int png_index = 0;
+  try {
+    Participant participant;
+    if (security_dir.empty()) {
+      participant = Participant(static_cast<dds_domainid_t>(domain));
+    } else {
+      const Qos q = secure_participant_qos(security_dir, identity);
+      participant = Participant(static_cast<dds_domainid_t>(domain), &q);
+    }
+    Topic frame_t(participant, &sensor_msgs_msg_dds__PointCloud2__desc, kFramePointsTopic);
+    Topic scene_t(participant, &sensor_msgs_msg_dds__PointCloud2__desc, kSceneTopic);
+    Topic pose_t(participant, &geometry_msgs_msg_dds__PoseStamped__desc, kProbePoseTopic);
+    Topic viewer_t(participant, &geometry_msgs_msg_dds__PoseStamped__desc, kViewerPoseTopic);
+    Topic status_t(participant, &echosight_msg_dds__PipelineStatus__desc, kStatusTopic);
+    Topic trace_t(participant, &echosight_msg_dds__FrameTrace__desc, kFrameTraceTopic);
+    // Reader history deep enough for a second of frames at 240 frames/s between takes.
+    Reader<sensor_msgs_msg_dds__PointCloud2_> frames(participant, frame_t, frame_points_qos(256));
+    Reader<sensor_msgs_msg_dds__PointCloud2_> scenes(participant, scene_t, scene_qos());
+    Reader<geometry_msgs_msg_dds__PoseStamped_> probe(participant, pose_t, pose_qos());
+    Reader<geometry_msgs_msg_dds__PoseStamped_> viewer(participant, viewer_t, pose_qos());
+    Reader<echosight_msg_dds__PipelineStatus_> status(participant, status_t, status_qos());
+    Reader<echosight_msg_dds__FrameTrace_> traces(participant, trace_t, frame_points_qos(256));
+    WaitSet ws(participant);
+    for (const Entity* r :
+         {static_cast<const Entity*>(&frames), static_cast<const Entity*>(&scenes),
+          static_cast<const Entity*>(&probe), static_cast<const Entity*>(&viewer),
+          static_cast<const Entity*>(&status), static_cast<const Entity*>(&traces)})
+      ws.attach_data_available(*r);
+
+    auto render = [&](const char* name) {
+      Camera cam;
+      if (viewer_topic || viewer_cli) {
+        cam.camera_to_base = viewer_topic ? *viewer_topic : *viewer_cli;
+        cam.width = width;
+        cam.height = height;
+        cam.fov_deg = fov;
+      } else {
+        Eigen::Vector3d c = Eigen::Vector3d::Zero();
+        const auto pts = scene.points();
+        for (const auto& p : pts) c += Eigen::Vector3d(p.x, p.y, p.z);
+        if (!pts.empty()) c /= static_cast<double>(pts.size());
+        cam = overhead_camera(c, overhead_m, width, height, fov);
+      }
+      const cv::Mat img = render_view(
+          scene.points(), hide_probe ? std::nullopt : scene.probe_to_base(), cam, colour);
+      const std::string path = out_dir + "/" + name;
+      if (!cv::imwrite(path, img))
+        std::fprintf(stderr, "echosight-headset: %s: write failed\n", path.c_str());
+#ifdef ECHOSIGHT_HEADSET_WINDOW
+      if (window) {
+        cv::imshow("echosight-headset", img);
+        cv::waitKey(1);
+      }
+#endif
+    };
+    if (window) {
+#ifndef ECHOSIGHT_HEADSET_WINDOW
+      std::fprintf(
+          stderr, "echosight-headset: --window: built without OpenCV highgui; writing PNGs only\n");
+#endif
+    }
+
+    const TimeNs t_end = monotonic_ns() + ns_from_seconds(duration);
+    TimeNs next_png = png_period > 0 ? monotonic_ns() + ns_from_seconds(png_period) : 0;
+    while (!g_stop.load() && monotonic_ns() < t_end) {
+      ws.wait(DDS_MSECS(50));
+      for (;;) {
+        const int n = frames.take_each(
+            [&](const sensor_msgs_msg_dds__PointCloud2_& c, const dds_sample_info_t&) {
+              const TimeNs now_wall = realtime_ns(), stamp = from_ros_time(c.header.stamp);
+              frame_latency.add(static_cast<double>(now_wall - stamp) / 1e6);
+              if (latency_log)
+                std::fprintf(latency_log, "%lld,%lld,%u\n", static_cast<long long>(now_wall),
+                             static_cast<long long>(stamp), c.width);
+              scene.on_frame(c);
+              join.add_batch(stamp - wall_minus_monotonic, monotonic_ns());
+              if (slow_ms > 0 && !g_stop.load())
+                std::this_thread::sleep_for(
+                    std::chrono::microseconds(static_cast<long long>(slow_ms * 1000)));
+            });
+        if (n <= 0 || g_stop.load()) break;
+      }
+      while (
+          traces.take_each([&](const echosight_msg_dds__FrameTrace_& t, const dds_sample_info_t&) {
+            join.add_trace({t.frame_seq, t.capture_ns, t.grabbed_ns, t.synced_ns, t.echoed_ns,
+                            t.projected_ns, t.hashed_ns, t.write_ns, t.points});
+          }) > 0) {
+      }
+      drain_joined();
+      scenes.take_each([&](const sensor_msgs_msg_dds__PointCloud2_& c, const dds_sample_info_t&) {
+        scene_latency.add(static_cast<double>(realtime_ns() - from_ros_time(c.header.stamp)) / 1e6);
+        scene.on_scene(c);
+      });
+      probe.take_each([&](const geometry_msgs_msg_dds__PoseStamped_& p, const dds_sample_info_t&) {
+        pose_latency.add(static_cast<double>(realtime_ns() - from_ros_time(p.header.stamp)) / 1e6);
+        scene.on_probe_pose(pose_from(p.pose));
+        ++poses;
+      });
+      viewer.take_each([&](const geometry_msgs_msg_dds__PoseStamped_& p, const dds_sample_info_t&) {
+        viewer_topic = pose_from(p.pose);
+      });
+      status.take_each([&](const echosight_msg_dds__PipelineStatus_& s, const dds_sample_info_t&) {
+        ++statuses;
+        status_frames_in = s.frames_in;
+        status_batches_published = s.batches_published;
+        if (status_log) write_status_line(status_log, s);
+      });
+      if (next_png && monotonic_ns() >= next_png) {
+        char name[32];
+        std::snprintf(name, sizeof name, "view_%04d.png", png_index++);
+        render(name);
+        next_png += ns_from_seconds(png_period);
+      }
+    }
+    char name[32];
+    std::snprintf(name, sizeof name, "view_%04d.png", png_index++);
+    render(name);
+    scene.write_ply(out_dir + "/scene.ply");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "echosight-headset: %s\n", e.what());
+    return 1;
+  }
+
+  std::ofstream j(out_dir + "/latency.json");
+  j << "{\n  \"schema\": \"echosight.headset_latency/1\",\n"
+    << "  \"frame_points\": {\"received\": " << scene.frames()
+    << ", \"points\": " << scene.frame_points() << ", \"out_of_order\": " << scene.out_of_order()
+    << ", \"malformed\": " << scene.malformed()
+    << ", \"first_stamp_ns\": " << scene.first_frame_stamp()
+    << ", \"last_stamp_ns\": " << scene.last_frame_stamp()
+    << ", \"latency\": " << frame_latency.json() << "},\n"
+    << "  \"scene\": {\"received\": " << scene.scenes() << ", \"points\": " << scene.scene_size()
+    << ", \"latency\": " << scene_latency.json() << "},\n"
+    << "  \"probe_pose\": {\"received\": " << poses << ", \"latency\": " << pose_latency.json()
+    << "},\n"
+    << "  \"status\": {\"received\": " << statuses << ", \"last_frames_in\": " << status_frames_in
+    << ", \"last_batches_published\": " << status_batches_published << "},\n"
+    << "  \"frame_trace\": {\"joined\": " << join.joined()
+    << ", \"batches_without_trace\": " << join.batches_without_trace()
+    << ", \"traces_without_batch\": " << join.traces_without_batch()
+    << ", \"unmatched_at_end\": " << join.pending() << ", \"legs\": {";
+  for (int i = 0; i < kLegCount; ++i)
+    j << (i ? ", " : "") << "\"" << kLegNames[i] << "\": " << leg_latency[i].json();
+  j << "}},\n"
+    << "  \"views_written\": " << png_index << "\n}\n";
+  if (!j) {
+    std::fprintf(stderr, "echosight-headset: %s/latency.json: write failed\n", out_dir.c_str());
+    return 1;
+  }
+  std::fprintf(stderr,
+               "echosight-headset: %llu frames (%llu out of order), scene %zu points, latency p50 "
+               "%.3f ms p99 %.3f "
+               "ms max %.3f ms\n",
+               static_cast<unsigned long long>(scene.frames()),
+               static_cast<unsigned long long>(scene.out_of_order()), scene.scene_size(),
+               frame_latency.percentile(0.5), frame_latency.percentile(0.99), frame_latency.max());
+  return 0;
+}

@@ -1,0 +1,71 @@
+#include "pipeline/apps/run_outputs.h"
+
+#include <fstream>
+#include <memory>
+#include <stdexcept>
+
+#include "pipeline/graph/pipeline.h"
+#include "pipeline/output/cloud_writers.h"
+
+namespace echosight {
+
+void write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
+                       const std::string& config_path) {
+  const VoxelHash& h = p.hash();
+  std::unique_ptr<Voxel[]> v(new Voxel[h.size() + 1]);
+  const std::size_t n = h.copy_to(v.get());
+  write_cloud_ply(dir + "/cloud.ply", v.get(), n,
+                  "echosight voxel map: metres, base frame; intensity = mean grey level; count = "
+                  "points per voxel");
+  write_cloud_pcd(dir + "/cloud.pcd", v.get(), n);
+  std::ofstream s(dir + "/summary.json");
+  s << p.summary_json(wall_s, config_path);
+  if (!s) throw std::runtime_error(dir + "/summary.json: write failed");
+}
+
+}  // namespace echosight
+
+#include "pipeline/sim/truth.h"
+
+namespace echosight {
+
+void write_sim_truth(const Simulation& sim, const std::string& dir, std::uint64_t frames_played) {
+  write_truth_ply(
+      dir + "/truth_surface.ply", sim.scene().sample_surface(1e-3),
+      "truth_surface: the simulated scene's surfaces sampled every 1 mm, label per part");
+  // The rendering beams' density would over-sample; the pipeline's default beam count is what
+  // a reconstruction can reach.
+  // Only the frames that were played: a run stopped early saw less.
+  VisibleSurfaceOptions o;
+  o.fps = sim.config().fps;
+  o.frames = frames_played;
+  o.depth_scale =
+      sim.config().render.scanner_speed_of_sound_mps / sim.config().render.speed_of_sound_mps;
+  write_truth_ply(
+      dir + "/truth_visible.ply",
+      frames_played ? visible_surface(sim.scene(), sim.trajectory(), sim.rig(), 256, o)
+                    : std::vector<TruthPoint>{},
+      "truth_visible: noise-free first hits of every beam of every played frame, 1 mm grid");
+  // Which frames the capture lost, duplicated or tore (docs/file-formats.md "truth_frames.json").
+  std::ofstream f(dir + "/truth_frames.json");
+  f << "{\n  \"frames\": " << sim.frame_count() << ",\n  \"dropped\": " << sim.frames_dropped()
+    << ",\n  \"duplicated\": " << sim.frames_duplicated() << ",\n  \"torn\": " << sim.frames_torn()
+    << ",\n  \"duplicated_frames\": [";
+  const char* sep = "";
+  for (std::uint64_t k = 0; k < sim.frame_count(); ++k)
+    if (sim.frame_duplicated(k)) {
+      f << sep << k;
+      sep = ", ";
+    }
+  f << "],\n  \"torn_frames\": [";
+  sep = "";
+  for (std::uint64_t k = 0; k < sim.frame_count(); ++k)
+    if (const int row = sim.frame_tear_row(k); row > 0) {
+      f << sep << "{\"frame\": " << k << ", \"row\": " << row << "}";
+      sep = ", ";
+    }
+  f << "]\n}\n";
+  if (!f) throw std::runtime_error(dir + "/truth_frames.json: write failed");
+}
+
+}  // namespace echosight

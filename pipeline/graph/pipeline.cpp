@@ -1,0 +1,366 @@
+#include "pipeline/graph/pipeline.h"
+
+#include <algorithm>
+#include <cinttypes>
+
+#include "pipeline/output/json_writer.h"
+#include "pipeline/runtime/process_memory.h"
+
+namespace echosight {
+
+Pipeline::Pipeline(const Config& config, std::unique_ptr<FrameSource> frames,
+                   std::unique_ptr<PoseSource> poses, bool pace, bool realtime)
+    : config_(config), frames_(std::move(frames)), poses_(std::move(poses)), realtime_(realtime) {
+  const FanGeometry& fan = config_.fan;
+  if (frames_->width() != fan.image_width || frames_->height() != fan.image_height)
+    throw std::runtime_error("frames are " + std::to_string(frames_->width()) + "x" +
+                             std::to_string(frames_->height()) + " but fan.image_size_px is " +
+                             std::to_string(fan.image_width) + "x" +
+                             std::to_string(fan.image_height));
+
+  // One time base: shift every replayed timeline so its first sample lands just after start.
+  std::optional<TimeNs> first;
+  for (auto t : {frames_->first_timestamp_ns(), poses_->first_timestamp_ns()})
+    if (t && (!first || *t < *first)) first = t;
+  const TimeNs lead = 200'000'000;  // lets the threads come up before the first paced sample
+  const TimeNs shift = monotonic_ns() + lead - first.value_or(0);
+  frames_->set_time_shift(shift);
+  poses_->set_time_shift(shift);
+
+  echo_filter_ = std::make_unique<EchoFilter>(fan, config_.echo);
+  back_projector_ = std::make_unique<BackProjector>(fan, config_.echo.beams, config_.image_to_probe,
+                                                    config_.probe_to_flange);
+  hash_ = std::make_unique<VoxelHash>(static_cast<std::size_t>(config_.voxel.capacity),
+                                      config_.voxel.size_m, config_.voxel.max_load_factor);
+  scratch_.reset(new std::uint8_t[static_cast<std::size_t>(fan.image_width) * fan.image_height]);
+
+  const auto slots = static_cast<std::uint32_t>(config_.rings.frames);
+  frames_ring_ = std::make_unique<SpscRing<FrameMsg>>(slots);
+  poses_ring_ = std::make_unique<SpscRing<PoseSample>>(config_.rings.poses);
+  synced_ring_ = std::make_unique<SpscRing<SyncedFrameMsg>>(config_.rings.synced);
+  echoes_ring_ = std::make_unique<SpscRing<EchoBatchMsg>>(config_.rings.echoes);
+  points_ring_ = std::make_unique<SpscRing<PointBatchMsg>>(config_.rings.points);
+
+  grabber_ = std::make_unique<GrabberStage>(frames_.get(), nullptr, frames_ring_.get(), pace,
+                                            &stop_, scratch_.get());
+  pose_reader_ = std::make_unique<PoseReaderStage>(poses_.get(), poses_ring_.get(), pace, &stop_);
+  synchronizer_ = std::make_unique<SynchronizerStage>(config_.sync, frames_ring_.get(),
+                                                      poses_ring_.get(), synced_ring_.get(),
+                                                      frames_->is_live(), poses_->is_live());
+  pool_ = std::make_unique<FramePool>(slots, fan.image_width, fan.image_height,
+                                      &grabber_->doorbell(), nullptr);
+  grabber_->set_pool(pool_.get());
+  echo_stage_ = std::make_unique<EchoFilterStage>(echo_filter_.get(), pool_.get(),
+                                                  synced_ring_.get(), echoes_ring_.get());
+  pool_->free_ring().attach(&grabber_->doorbell(), &echo_stage_->doorbell());
+  back_stage_ = std::make_unique<BackProjectorStage>(back_projector_.get(), echoes_ring_.get(),
+                                                     points_ring_.get());
+  hash_stage_ = std::make_unique<VoxelHashStage>(hash_.get(), points_ring_.get());
+
+  frames_ring_->attach(&synchronizer_->doorbell(), &grabber_->doorbell());
+  poses_ring_->attach(&synchronizer_->doorbell(), &pose_reader_->doorbell());
+  synced_ring_->attach(&echo_stage_->doorbell(), &synchronizer_->doorbell());
+  echoes_ring_->attach(&back_stage_->doorbell(), &echo_stage_->doorbell());
+  points_ring_->attach(&hash_stage_->doorbell(), &back_stage_->doorbell());
+}
+
+Pipeline::~Pipeline() {
+  request_stop();
+  join();
+}
+
+std::vector<const Stage*> Pipeline::stages() const {
+  return {grabber_.get(),    pose_reader_.get(), synchronizer_.get(),
+          echo_stage_.get(), back_stage_.get(),  hash_stage_.get()};
+}
+
+void Pipeline::start() {
+  // The counter board first: the extra stages (the DDS publisher reads it) start below.
+  std::vector<const Stage*> all = this->stages();
+  for (const auto& e : extra_stages_) all.push_back(e.first);
+  for (const Stage* st : all) {
+    const StageCounters& c = st->counters();
+    board_stages_.push_back({st, board_.size()});
+    for (int i = 0; i < c.reason_count(); ++i)
+      board_.add(std::string(c.name()) + "." + c.reason_name(i));
+  }
+  board_frames_first_ = board_.size();
+  for (const auto& [name, v] : frames_->source_counters())
+    board_.add("frames." + name), ++board_frames_n_;
+  board_poses_first_ = board_.size();
+  for (const auto& [name, v] : poses_->source_counters())
+    board_.add("poses." + name), ++board_poses_n_;
+  board_memory_first_ = board_.add("process.rss_kib");
+  board_.add("process.heap_in_use_kib");
+  board_.add("process.heap_free_kib");
+  sample_counters();
+  Stage* stages[] = {grabber_.get(),    pose_reader_.get(), synchronizer_.get(),
+                     echo_stage_.get(), back_stage_.get(),  hash_stage_.get()};
+  for (std::size_t i = 0; i < std::size(stages); ++i) {
+    ThreadSpec spec = config_.threads.at(kStageThreadNames[i]);
+    spec.realtime = spec.realtime && realtime_;
+    runners_.push_back(std::make_unique<StageRunner>(stages[i], spec));
+  }
+  // Consumers first, so nothing is produced before its reader runs.
+  for (auto& [stage, spec] : extra_stages_) {
+    ThreadSpec s = spec;
+    s.realtime = s.realtime && realtime_;
+    extra_runners_.push_back(std::make_unique<StageRunner>(stage, s));
+    extra_runners_.back()->start();
+  }
+  for (auto it = runners_.rbegin(); it != runners_.rend(); ++it) (*it)->start();
+}
+
+void Pipeline::sample_stage_counters() noexcept {
+  for (const BoardStage& b : board_stages_) {
+    const StageCounters& c = b.stage->counters();
+    for (int i = 0; i < c.reason_count(); ++i) board_.set(b.first + i, c.drops(i));
+  }
+}
+
+void Pipeline::sample_counters() {
+  sample_stage_counters();
+  const auto fc = frames_->source_counters();
+  for (int i = 0; i < board_frames_n_ && i < static_cast<int>(fc.size()); ++i)
+    board_.set(board_frames_first_ + i, fc[static_cast<std::size_t>(i)].second);
+  const auto pc = poses_->source_counters();
+  for (int i = 0; i < board_poses_n_ && i < static_cast<int>(pc.size()); ++i)
+    board_.set(board_poses_first_ + i, pc[static_cast<std::size_t>(i)].second);
+  // Memory once a second: walking the malloc arenas takes their locks.
+  const TimeNs now = monotonic_ns();
+  if (board_memory_first_ >= 0 && now >= next_memory_ns_) {
+    const ProcessMemory m = sample_process_memory();
+    board_.set(board_memory_first_, m.rss_kib);
+    board_.set(board_memory_first_ + 1, m.heap_in_use_kib);
+    board_.set(board_memory_first_ + 2, m.heap_free_kib);
+    next_memory_ns_ = now + kNsPerSecond;
+  }
+}
+
+SpscRing<PointBatchMsg>* Pipeline::add_points_tap(std::size_t depth) {
+  taps_.push_back(std::make_unique<SpscRing<PointBatchMsg>>(depth));
+  hash_stage_->add_tap(taps_.back().get());
+  return taps_.back().get();
+}
+
+VoxelSnapshotExchange* Pipeline::add_snapshot_exchange() {
+  exchanges_.push_back(std::make_unique<VoxelSnapshotExchange>(hash_->max_voxels()));
+  hash_stage_->add_exchange(exchanges_.back().get());
+  return exchanges_.back().get();
+}
+
+void Pipeline::add_stage(Stage* stage, const ThreadSpec& spec) {
+  extra_stages_.emplace_back(stage, spec);
+}
+
+void Pipeline::add_summary_section(std::string key, std::function<std::string()> json) {
+  summary_sections_.emplace_back(std::move(key), std::move(json));
+}
+
+void Pipeline::ring_stats(RingStat out[kRingCount]) const noexcept {
+  out[0] = {"frames", frames_ring_->capacity(), frames_ring_->size(), frames_ring_->high_water()};
+  out[1] = {"poses", poses_ring_->capacity(), poses_ring_->size(), poses_ring_->high_water()};
+  out[2] = {"synced", synced_ring_->capacity(), synced_ring_->size(), synced_ring_->high_water()};
+  out[3] = {"echoes", echoes_ring_->capacity(), echoes_ring_->size(), echoes_ring_->high_water()};
+  out[4] = {"points", points_ring_->capacity(), points_ring_->size(), points_ring_->high_water()};
+}
+
+const Stage* Pipeline::stalled_stage(TimeNs now, TimeNs max_age_ns) const noexcept {
+  auto stalled = [&](const Stage* s) {
+    if (s->finished.load(std::memory_order_acquire)) return false;
+    const TimeNs last = s->last_step_ns.load(std::memory_order_relaxed);
+    return last != 0 && now - last > max_age_ns;
+  };
+  for (const Stage* s :
+       {static_cast<const Stage*>(grabber_.get()), static_cast<const Stage*>(pose_reader_.get()),
+        static_cast<const Stage*>(synchronizer_.get()),
+        static_cast<const Stage*>(echo_stage_.get()), static_cast<const Stage*>(back_stage_.get()),
+        static_cast<const Stage*>(hash_stage_.get())})
+    if (stalled(s)) return s;
+  for (const auto& e : extra_stages_)
+    if (stalled(e.first)) return e.first;
+  return nullptr;
+}
+
+Stage* Pipeline::find_stage(const std::string& name) {
+  Stage* own[] = {grabber_.get(),    pose_reader_.get(), synchronizer_.get(),
+                  echo_stage_.get(), back_stage_.get(),  hash_stage_.get()};
+  for (Stage* s : own)
+    if (name == s->name()) return s;
+  for (auto& e : extra_stages_)
+    if (name == e.first->name()) return e.first;
+  return nullptr;
+}
+
+bool Pipeline::finished() const noexcept {
+  return hash_stage_->finished.load(std::memory_order_acquire);
+}
+
+void Pipeline::join() {
+  for (auto& r : runners_) r->join();
+  for (auto& r : extra_runners_) r->join();
+}
+
+std::vector<std::string> Pipeline::thread_warnings() const {
+  std::vector<std::string> w;
+  for (const auto& r : runners_)
+    if (r->started() && !r->applied().warning.empty())
+      w.push_back(r->spec().name + ": " + r->applied().warning);
+  return w;
+}
+
+Pipeline::FrameTotals Pipeline::frame_totals() const {
+  FrameTotals t;
+  t.in = grabber_->counters().in();
+  t.used = hash_stage_->batches();
+  t.dropped = grabber_->counters().total_drops() + synchronizer_->counters().total_drops() +
+              echo_stage_->counters().total_drops();
+  return t;
+}
+
+std::uint64_t Pipeline::frames_expected() const { return frames_->frame_count().value_or(0); }
+
+void Pipeline::print_stats(std::FILE* f) const {
+  std::fprintf(f, "%-15s %10s %10s %10s %10s %10s %10s\n", "stage", "in", "out", "dropped",
+               "p50_us", "p99_us", "max_us");
+  for (const Stage* s : stages()) {
+    const StageCounters& c = s->counters();
+    std::fprintf(f, "%-15s %10" PRIu64 " %10" PRIu64 " %10" PRIu64 " %10.1f %10.1f %10.1f\n",
+                 c.name(), c.in(), c.out(), c.total_drops(), c.service.percentile_ns(0.5) / 1e3,
+                 c.service.percentile_ns(0.99) / 1e3, c.service.max_ns() / 1e3);
+    for (int i = 0; i < c.reason_count(); ++i)
+      if (c.drops(i))
+        std::fprintf(f, "    drop %-24s %10" PRIu64 "\n", c.reason_name(i), c.drops(i));
+  }
+  const LatencyHistogram& e = hash_stage_->end_to_end;
+  std::fprintf(
+      f,
+      "end-to-end (frame+pose ready -> in hash): p50 %.1f us, p99 %.1f us, max %.1f us, n=%" PRIu64
+      "\n",
+      e.percentile_ns(0.5) / 1e3, e.percentile_ns(0.99) / 1e3, e.max_ns() / 1e3, e.count());
+  std::fprintf(f,
+               "voxels %zu (refused full %" PRIu64 "), rings high water: frames %" PRIu64
+               "/%zu poses %" PRIu64 "/%zu synced %" PRIu64 "/%zu echoes %" PRIu64
+               "/%zu points %" PRIu64 "/%zu\n",
+               hash_stage_->finished ? hash_->size() : 0,
+               hash_stage_->finished ? hash_->refused_full() : 0, frames_ring_->high_water(),
+               frames_ring_->capacity(), poses_ring_->high_water(), poses_ring_->capacity(),
+               synced_ring_->high_water(), synced_ring_->capacity(), echoes_ring_->high_water(),
+               echoes_ring_->capacity(), points_ring_->high_water(), points_ring_->capacity());
+}
+
+namespace {
+
+void write_histogram(JsonWriter& j, const char* key, const LatencyHistogram& h) {
+  j.begin_object(key);
+  j.value("count", h.count());
+  j.value("p50_ns", h.percentile_ns(0.5));
+  j.value("p99_ns", h.percentile_ns(0.99));
+  j.value("max_ns", h.max_ns());
+  j.value("mean_ns", h.mean_ns());
+  j.end_object();
+}
+
+}  // namespace
+
+std::string Pipeline::summary_json(double wall_s, const std::string& config_path) const {
+  JsonWriter j;
+  j.begin_object();
+  j.value("schema", "echosight.summary/1");
+  j.value("config", config_path.empty() ? std::string("<built-in defaults>") : config_path);
+  j.value("frame_source", frames_->name());
+  j.value("pose_source", poses_->name());
+  j.value("wall_time_s", wall_s);
+  j.value("stopped_early", stop_.load());
+
+  const FrameTotals t = frame_totals();
+  j.begin_object("frames");
+  j.value("in", t.in);
+  j.value("used", t.used);
+  j.value("dropped_total", t.dropped);
+  j.value("source_gaps", grabber_->source_gaps());
+  j.begin_object("dropped");
+  for (const Stage* s :
+       {static_cast<const Stage*>(grabber_.get()), static_cast<const Stage*>(synchronizer_.get()),
+        static_cast<const Stage*>(echo_stage_.get())}) {
+    const StageCounters& c = s->counters();
+    for (int i = 0; i < c.reason_count(); ++i) j.value(c.reason_name(i), c.drops(i));
+  }
+  j.end_object();
+  j.value("in_flight", t.in - t.used - t.dropped);
+  j.begin_object("source_counters");
+  for (const auto& [name, value] : frames_->source_counters()) j.value(name.c_str(), value);
+  j.end_object();
+  j.end_object();
+
+  const StageCounters& pc = pose_reader_->counters();
+  j.begin_object("poses");
+  j.value("in", pc.in());
+  j.value("accepted", pc.out());
+  j.value("rejected_total", pc.total_drops());
+  j.begin_object("rejected");
+  for (int i = 0; i < pc.reason_count(); ++i) j.value(pc.reason_name(i), pc.drops(i));
+  j.end_object();
+  j.begin_object("source_counters");
+  for (const auto& [name, value] : poses_->source_counters()) j.value(name.c_str(), value);
+  j.end_object();
+  j.end_object();
+
+  j.value("points", hash_stage_->points_inserted());
+  j.begin_object("voxels");
+  j.value("count", static_cast<std::uint64_t>(hash_->size()));
+  j.value("size_m", hash_->voxel_size());
+  j.value("capacity", static_cast<std::uint64_t>(hash_->capacity()));
+  j.value("max_voxels", static_cast<std::uint64_t>(hash_->max_voxels()));
+  j.value("points_refused_full", hash_->refused_full());
+  j.value("points_out_of_range", hash_->out_of_range());
+  j.end_object();
+
+  j.begin_object("stages");
+  for (const Stage* s : stages()) {
+    const StageCounters& c = s->counters();
+    j.begin_object(c.name());
+    j.value("in", c.in());
+    j.value("out", c.out());
+    j.begin_object("drops");
+    for (int i = 0; i < c.reason_count(); ++i) j.value(c.reason_name(i), c.drops(i));
+    j.end_object();
+    write_histogram(j, "service_latency", c.service);
+    j.end_object();
+  }
+  j.end_object();
+
+  j.begin_object("rings");
+  auto ring = [&j](const char* name, std::uint64_t hw, std::size_t cap) {
+    j.begin_object(name);
+    j.value("capacity", static_cast<std::uint64_t>(cap));
+    j.value("high_water", hw);
+    j.end_object();
+  };
+  ring("frames", frames_ring_->high_water(), frames_ring_->capacity());
+  ring("poses", poses_ring_->high_water(), poses_ring_->capacity());
+  ring("synced", synced_ring_->high_water(), synced_ring_->capacity());
+  ring("echoes", echoes_ring_->high_water(), echoes_ring_->capacity());
+  ring("points", points_ring_->high_water(), points_ring_->capacity());
+  j.end_object();
+
+  write_histogram(j, "end_to_end_latency", hash_stage_->end_to_end);
+
+  j.begin_array("threads");
+  for (const auto& r : runners_) {
+    j.begin_object();
+    j.value("stage", r->stage()->name());
+    j.value("name", r->spec().name);
+    j.value("core", r->spec().core);
+    j.value("pinned", r->applied().pinned);
+    j.value("realtime", r->applied().realtime);
+    j.value("priority", r->spec().priority);
+    j.end_object();
+  }
+  j.end_array();
+  for (const auto& [key, json] : summary_sections_) j.raw(key.c_str(), json());
+  j.end_object();
+  return j.str();
+}
+
+}  // namespace echosight

@@ -1,0 +1,144 @@
+#pragma once
+// Pipeline: builds the stages, rings, pool and voxel map of one run from a Config and runs them
+// on the table of pinned threads.
+//
+//   FrameSource -> grabber --frames--> synchronizer --synced--> echo_filter --echoes-->
+//   PoseSource -> pose_reader --poses--^                 |        back_projector --points-->
+//   voxel_hash
+//                 pool free ring <------------------------'
+//
+// Contract: constructed on the main thread (allocates everything a run needs, throws
+// std::runtime_error on a bad source or geometry); start() launches the stage threads;
+// request_stop() makes the sources stop so the rest drains; join() waits for all stages.
+// Counters may be read at any time; the voxel map directly only after join().
+#include <atomic>
+#include <cstdio>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pipeline/config/config.h"
+#include "pipeline/echo/back_projector.h"
+#include "pipeline/echo/echo_filter.h"
+#include "pipeline/runtime/counter_board.h"
+#include "pipeline/runtime/frame_pool.h"
+#include "pipeline/runtime/stage_runner.h"
+#include "pipeline/stages/back_projector_stage.h"
+#include "pipeline/stages/echo_filter_stage.h"
+#include "pipeline/stages/grabber_stage.h"
+#include "pipeline/stages/pose_reader_stage.h"
+#include "pipeline/stages/synchronizer_stage.h"
+#include "pipeline/stages/voxel_hash_stage.h"
+#include "pipeline/voxel/voxel_hash.h"
+
+namespace echosight {
+
+class Pipeline {
+ public:
+  // pace: play replays at their recorded rate; realtime: SCHED_FIFO threads.
+  Pipeline(const Config& config, std::unique_ptr<FrameSource> frames,
+           std::unique_ptr<PoseSource> poses, bool pace, bool realtime);
+  ~Pipeline();
+
+  void start();
+  void request_stop() noexcept { stop_.store(true, std::memory_order_release); }
+  bool finished() const noexcept;
+  void join();
+
+  // Frames accounting: in = used + dropped (by reason) + in flight.
+  struct FrameTotals {
+    std::uint64_t in = 0, used = 0, dropped = 0;
+  };
+  FrameTotals frame_totals() const;
+  std::uint64_t frames_expected() const;  // 0 if unknown
+  std::vector<std::string> thread_warnings() const;
+  void print_stats(std::FILE* f) const;
+  // summary.json (documented in docs/file-formats.md); after join().
+  std::string summary_json(double wall_s, const std::string& config_path) const;
+
+  const VoxelHash& hash() const { return *hash_; }
+  VoxelHashStage& hash_stage() { return *hash_stage_; }
+  const FrameSource& frame_source() const { return *frames_; }
+  const PoseSource& pose_source() const { return *poses_; }
+  std::vector<const Stage*> stages() const;
+  const Config& config() const { return config_; }
+
+  // --- extra consumers (the DDS publisher, dds/); all before start() ---
+  // A ring receiving a copy of every batch the voxel hash stage inserted (closed when it ends).
+  SpscRing<PointBatchMsg>* add_points_tap(std::size_t depth);
+  // A snapshot exchange served by the voxel hash stage.
+  VoxelSnapshotExchange* add_snapshot_exchange();
+  // A stage run on its own thread (spec), started before and joined after the pipeline's own.
+  void add_stage(Stage* stage, const ThreadSpec& spec);
+  // A top-level summary.json object written by an extra consumer (the segmentation worker's
+  // counters): json() returns the object's JSON text; called by summary_json().
+  void add_summary_section(std::string key, std::function<std::string()> json);
+
+  // Every named counter (stage drops by reason as "<stage>.<reason>", source counters as
+  // "frames.<name>" / "poses.<name>"), registered at start(); sample_counters() refreshes the
+  // values (main thread, may allocate), any thread reads them (the status topic).
+  const CounterBoard& counter_board() const noexcept { return board_; }
+  void sample_counters();
+  // Only the stages' drop counters (any thread, no allocation: the status publisher calls it
+  // so that they and the frame totals of one status sample are read together).
+  void sample_stage_counters() noexcept;
+
+  // Ring depths for status reports; any thread, any time, no allocation.
+  static constexpr int kRingCount = 5;
+  struct RingStat {
+    const char* name;
+    std::uint64_t capacity, depth, high_water;
+  };
+  void ring_stats(RingStat out[kRingCount]) const noexcept;
+  // Watchdog: the first running stage (own or extra) whose heartbeat is older than max_age_ns,
+  // or nullptr when every stage is making progress. Finished stages count as healthy.
+  const Stage* stalled_stage(TimeNs now, TimeNs max_age_ns) const noexcept;
+  // The stage named `name` (own or extra), or nullptr (test hooks).
+  Stage* find_stage(const std::string& name);
+
+ private:
+  Config config_;
+  std::unique_ptr<FrameSource> frames_;
+  std::unique_ptr<PoseSource> poses_;
+  std::atomic<bool> stop_{false};
+  bool realtime_;
+
+  std::unique_ptr<EchoFilter> echo_filter_;
+  std::unique_ptr<BackProjector> back_projector_;
+  std::unique_ptr<VoxelHash> hash_;
+  std::unique_ptr<std::uint8_t[]> scratch_;
+
+  std::unique_ptr<GrabberStage> grabber_;
+  std::unique_ptr<PoseReaderStage> pose_reader_;
+  std::unique_ptr<SynchronizerStage> synchronizer_;
+  std::unique_ptr<EchoFilterStage> echo_stage_;
+  std::unique_ptr<BackProjectorStage> back_stage_;
+  std::unique_ptr<VoxelHashStage> hash_stage_;
+
+  std::unique_ptr<FramePool> pool_;
+  std::unique_ptr<SpscRing<FrameMsg>> frames_ring_;
+  std::unique_ptr<SpscRing<PoseSample>> poses_ring_;
+  std::unique_ptr<SpscRing<SyncedFrameMsg>> synced_ring_;
+  std::unique_ptr<SpscRing<EchoBatchMsg>> echoes_ring_;
+  std::unique_ptr<SpscRing<PointBatchMsg>> points_ring_;
+
+  std::vector<std::unique_ptr<StageRunner>> runners_;
+
+  std::vector<std::unique_ptr<SpscRing<PointBatchMsg>>> taps_;
+  std::vector<std::unique_ptr<VoxelSnapshotExchange>> exchanges_;
+  std::vector<std::pair<Stage*, ThreadSpec>> extra_stages_;
+  CounterBoard board_;
+  struct BoardStage {
+    const Stage* stage;
+    int first;  // board index of its first reason
+  };
+  std::vector<BoardStage> board_stages_;
+  int board_frames_first_ = 0, board_frames_n_ = 0, board_poses_first_ = 0, board_poses_n_ = 0;
+  int board_memory_first_ = -1;  // process.rss_kib, heap_in_use_kib, heap_free_kib
+  TimeNs next_memory_ns_ = 0;
+  std::vector<std::unique_ptr<StageRunner>> extra_runners_;
+  std::vector<std::pair<std::string, std::function<std::string()>>> summary_sections_;
+};
+
+}  // namespace echosight
