@@ -1,6 +1,6 @@
 // echosight_bench_e2e: end-to-end latency of the real pipeline on the simulator at 60 frames/s.
-// Runs Pipeline (daemon/pipeline.h) with the daemon's default config and the simulator as both
-// sources (make_sources), a short scan (quick_sim_config) rendered at 60 frames/s with
+// Runs Pipeline (pipeline/graph/pipeline.h) with the daemon's default config and the simulator as
+// both sources (make_sources), a short scan (quick_sim_config) rendered at 60 frames/s with
 // real-time pacing, the daemon's table of pinned SCHED_FIFO threads (with the daemon's fallback
 // when not permitted), for --duration seconds or to the end of the scan. Reads the voxel hash
 // stage's end-to-end histogram: from the moment a frame and its bracketing poses were both

@@ -29,6 +29,9 @@ add_subdirectory(service)  # sd_notify READY / WATCHDOG (docs/operations.md)
 # The applications' shared composition: the sources a config names, the run's output files.
 echosight_layer_library(compose)
 
+# What echosightd adds to the graph (DDS publisher, budgeted worker); needs inference/'s worker.
+echosight_layer_library(outputs)
+
 # What the tests and benchmarks link: every acquisition-side layer.
 add_library(echosight_core INTERFACE)
 target_link_libraries(echosight_core INTERFACE echosight_compose echosight_tools echosight_eval
@@ -36,8 +39,8 @@ target_link_libraries(echosight_core INTERFACE echosight_compose echosight_tools
 
 # --- applications (pipeline/apps) ---
 add_executable(echosightd apps/echosightd_main.cpp)
-target_link_libraries(echosightd PRIVATE echosight_compose echosight_tools echosight_dds
-                                         echosight_service echosight_worker CLI11::CLI11)
+target_link_libraries(echosightd PRIVATE echosight_compose echosight_outputs echosight_tools
+                                         echosight_service CLI11::CLI11)
 # The UR RTDE robot simulator (docs/ur-rtde.md).
 add_executable(echosight-ur-sim apps/ur_sim_main.cpp)
 target_link_libraries(echosight-ur-sim PRIVATE echosight_compose CLI11::CLI11)

@@ -32,7 +32,7 @@ if(NOT ECHOSIGHT_SANITIZE)
   add_executable(echosight_alloc_test alloc/no_allocation_test.cpp alloc/counting_allocator.cpp
                  alloc/dds_no_allocation_test.cpp)
   target_include_directories(echosight_alloc_test PRIVATE ${CMAKE_SOURCE_DIR})
-  target_link_libraries(echosight_alloc_test PRIVATE echosight_core echosight_worker echosight_dds
+  target_link_libraries(echosight_alloc_test PRIVATE echosight_core echosight_outputs
                                                       GTest::gtest GTest::gtest_main)
   target_compile_definitions(echosight_alloc_test PRIVATE ${ECHOSIGHT_TEST_DEFS}
                              ECHOSIGHT_DDS_PROFILE="${ECHOSIGHT_DDS_LOOPBACK_PROFILE}")

@@ -117,8 +117,35 @@ void SegmentationWorker::count_miss(TimeNs elapsed) noexcept {
                      std::memory_order_relaxed);
 }
 
+void SegmentationWorker::report() noexcept {
+  if (!sink_) return;
+  WorkerCycleMsg m;
+  m.cycles = counters_.in();
+  m.published = counters_.out();
+  m.budget_misses = counters_.drops(budget_miss_);
+  m.budget_s = budget_s();
+  m.budget_used = budget_used_.load(std::memory_order_relaxed);
+  sink_->report_cycle(m);
+}
+
+void SegmentationWorker::run_commands() noexcept {
+  if (!commands_) return;
+  while (const WorkerCommand* c = commands_->front()) {
+    if (c->kind == WorkerCommand::Kind::kSetBudget && c->value > 0)
+      budget_ns_.store(ns_from_seconds(c->value), std::memory_order_relaxed);
+    commands_->pop();
+  }
+}
+
 bool SegmentationWorker::run_cycle(const Voxel* voxels, const VoxelHash* map, std::size_t n,
                                    std::uint64_t epoch, TimeNs t_ns) noexcept {
+  const bool published = run_cycle_inner(voxels, map, n, epoch, t_ns);
+  report();
+  return published;
+}
+
+bool SegmentationWorker::run_cycle_inner(const Voxel* voxels, const VoxelHash* map, std::size_t n,
+                                         std::uint64_t epoch, TimeNs t_ns) noexcept {
   const TimeNs t0 = monotonic_ns();
   counters_.count_in();
   const std::size_t m = crop(voxels, map, n);
@@ -192,6 +219,7 @@ void SegmentationWorker::complete(std::uint64_t cycle, std::uint64_t epoch, Time
 }
 
 Stage::Step SegmentationWorker::step() noexcept {
+  run_commands();
   if (upstream_->finished.load(std::memory_order_acquire)) return Step::kFinished;
   const TimeNs now = monotonic_ns();
   if (!requested_) {
@@ -215,6 +243,7 @@ Stage::Step SegmentationWorker::step() noexcept {
 void SegmentationWorker::finish() noexcept {
   if (final_map_ && upstream_->finished.load(std::memory_order_acquire))
     run_cycle(nullptr, final_map_, final_map_->size(), last_epoch_ + 1, monotonic_ns());
+  if (sink_) sink_->close();
 }
 
 }  // namespace echosight::seg

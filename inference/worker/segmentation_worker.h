@@ -16,6 +16,10 @@
 //   pass while a cycle runs are not made up. A region with fewer than min_region_points points
 //   is skipped (region_too_small); points beyond max_region_points are left out (counted).
 // - Acquisition never waits: the only link to the pipeline is the snapshot exchange.
+// - Results go to the sink on this thread (in echosightd an InferenceResults: a copy into a
+//   preallocated slot; the DDS writes happen on the publisher's thread); every cycle, published
+//   or not, is reported (SegmentationSink::report_cycle), and close() follows the last result.
+//   Commands (a new budget on SIGHUP) arrive on an SpscRing drained at the start of each step.
 // - Completion (issue #7; optional, a completer given): after a published cycle whose object
 //   has at least completion_min_points points, the object's points go through the multi-view
 //   completion network (ObjectCompleter) and the completed cloud goes to the sink. It runs
@@ -33,6 +37,7 @@
 #include "inference/completion/object_completer.h"
 #include "inference/region_segmenter.h"
 #include "pipeline/messages/segmentation_msg.h"
+#include "pipeline/runtime/spsc_ring.h"
 #include "pipeline/runtime/stage.h"
 #include "pipeline/voxel/voxel_snapshot.h"
 
@@ -73,17 +78,15 @@ class SegmentationWorker final : public Stage {
   std::uint64_t object_points() const noexcept {
     return object_points_.load(std::memory_order_relaxed);
   }
-  // A new budget, from any thread (echosightd applies inference.budget_s on SIGHUP); the next
-  // cycle is judged by it.
-  void set_budget_s(double s) noexcept {
-    budget_ns_.store(ns_from_seconds(s), std::memory_order_relaxed);
-  }
+  // Before start: the ring the main thread sends commands on (WorkerCommand::kSetBudget: the
+  // next cycle is judged by the new budget).
+  void attach_commands(SpscRing<WorkerCommand>* commands) noexcept { commands_ = commands; }
+  // The budget in force (any thread; only the worker's thread changes it).
   double budget_s() const noexcept {
     return seconds_from_ns(budget_ns_.load(std::memory_order_relaxed));
   }
   // The last cycle's compute time over the budget (1.0: all of it).
   double budget_used() const noexcept { return budget_used_.load(std::memory_order_relaxed); }
-  const std::atomic<double>* budget_used_source() const noexcept { return &budget_used_; }
   const SegmentationWorkerParams& params() const noexcept { return params_; }
 
   // Completion counters (any thread); all 0 without a completer.
@@ -102,10 +105,14 @@ class SegmentationWorker final : public Stage {
   // map in finish()). Returns true if published.
   bool run_cycle(const Voxel* voxels, const VoxelHash* map, std::size_t n, std::uint64_t epoch,
                  TimeNs t_ns) noexcept;
+  bool run_cycle_inner(const Voxel* voxels, const VoxelHash* map, std::size_t n,
+                       std::uint64_t epoch, TimeNs t_ns) noexcept;
   std::size_t crop(const Voxel* voxels, const VoxelHash* map, std::size_t n) noexcept;
   void cut_out(std::size_t n) noexcept;
   bool in_roi(const float* p) const noexcept;
   void count_miss(TimeNs elapsed) noexcept;
+  void report() noexcept;
+  void run_commands() noexcept;
   void complete(std::uint64_t cycle, std::uint64_t epoch, TimeNs t_ns, bool last) noexcept;
   static std::uint64_t load(const std::atomic<std::uint64_t>& a) noexcept {
     return a.load(std::memory_order_relaxed);
@@ -120,9 +127,10 @@ class SegmentationWorker final : public Stage {
   const Stage* upstream_;
   const VoxelHash* final_map_;
   SegmentationSink* sink_;
+  SpscRing<WorkerCommand>* commands_ = nullptr;
   bool use_roi_ = false;
   TimeNs period_ns_;
-  std::atomic<TimeNs> budget_ns_;  // set_budget_s may change it while running
+  std::atomic<TimeNs> budget_ns_;  // written by this thread only (a kSetBudget command)
   TimeNs next_cycle_ns_ = 0;
   bool requested_ = false;
   std::uint64_t last_epoch_ = 0, published_cycles_ = 0;

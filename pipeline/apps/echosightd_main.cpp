@@ -13,11 +13,11 @@
 #include <fstream>
 #include <iostream>
 
-#include "inference/worker/segmentation_output.h"
+#include "pipeline/apps/dds_output.h"
 #include "pipeline/apps/run_outputs.h"
+#include "pipeline/apps/segmentation_output.h"
 #include "pipeline/apps/source_factory.h"
 #include "pipeline/config/config.h"
-#include "pipeline/dds/dds_output.h"
 #include "pipeline/graph/pipeline.h"
 #include "pipeline/runtime/signal_routing.h"
 #include "pipeline/runtime/thread_spec.h"
@@ -28,19 +28,17 @@ using namespace echosight;
 
 namespace {
 
-void progress_line(const Pipeline& p, double elapsed_s, bool tty) {
-  const auto t = p.frame_totals();
-  const std::uint64_t expected = p.frames_expected();
-  const LatencyHistogram& e2e = const_cast<Pipeline&>(p).hash_stage().end_to_end;
+void progress_line(const PipelineStatusMsg& s, double elapsed_s, bool tty) {
   char pct[32] = "";
-  if (expected)
-    std::snprintf(pct, sizeof pct, "/%" PRIu64 " (%3.0f%%)", expected, 100.0 * t.in / expected);
+  if (s.frames_expected)
+    std::snprintf(
+        pct, sizeof pct, "/%" PRIu64 " (%3.0f%%)", s.frames_expected,
+        100.0 * static_cast<double>(s.frames_in) / static_cast<double>(s.frames_expected));
   std::fprintf(stderr,
                "%s[%6.1f s] frames %" PRIu64 "%s used %" PRIu64 " dropped %" PRIu64
                " | points %" PRIu64 " | e2e p99 %.2f ms%s",
-               tty ? "\r" : "", elapsed_s, t.in, pct, t.used, t.dropped,
-               const_cast<Pipeline&>(p).hash_stage().points_inserted(),
-               e2e.percentile_ns(0.99) / 1e6, tty ? "   " : "\n");
+               tty ? "\r" : "", elapsed_s, s.frames_in, pct, s.frames_used, s.frames_dropped,
+               s.points_inserted, s.end_to_end_p99_us / 1e3, tty ? "   " : "\n");
   std::fflush(stderr);
 }
 
@@ -59,7 +57,13 @@ void reload_config(const std::string& path, seg::SegmentationOutput* seg) {
   }
   if (seg) {
     const double before = seg->worker().budget_s();
-    seg->worker().set_budget_s(r.config.inference.budget_s);
+    if (!seg->set_budget_s(r.config.inference.budget_s)) {
+      std::fprintf(stderr,
+                   "echosightd: SIGHUP: %s: the worker has not taken the last budgets "
+                   "yet; not applied\n",
+                   path.c_str());
+      return;
+    }
     const StageCounters& c = seg->worker().counters();
     std::fprintf(stderr,
                  "echosightd: SIGHUP: %s: inference.budget_s %g -> %g (after %llu cycles, %llu "
@@ -178,10 +182,9 @@ int main(int argc, char** argv) {
                                           cfg.run.realtime_playback, realtime);
     if (cfg.dds.enabled) dds_output = std::make_unique<dds::DdsOutput>(cfg, pipeline.get());
     if (cfg.inference.enabled) {
-      seg_output = std::make_unique<seg::SegmentationOutput>(
-          cfg, pipeline.get(), dds_output ? &dds_output->publisher() : nullptr);
-      if (dds_output)
-        dds_output->publisher().set_budget_source(seg_output->worker().budget_used_source());
+      seg_output =
+          std::make_unique<seg::SegmentationOutput>(cfg, pipeline.get(), dds_output != nullptr);
+      if (dds_output) dds_output->publisher().attach_inference(seg_output->results());
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "echosightd: %s\n", e.what());
@@ -231,14 +234,13 @@ int main(int argc, char** argv) {
       hang_stage->test_hang.store(true);
       hang_stage = nullptr;
     }
-    notifier.tick(*pipeline, now);
-    pipeline->sample_counters();  // for the status topic
+    // One status sample a turn: the DDS status topic, the watchdog and the progress line all
+    // read this one.
+    const PipelineStatusMsg& status = pipeline->publish_status();
+    notifier.tick(status, now);
     if (!warned) {
       const auto w = pipeline->thread_warnings();
-      bool all_started = true;
-      for (const Stage* s : pipeline->stages())
-        all_started = all_started && s->last_step_ns.load() != 0;
-      if (all_started) {
+      if (status.all_started()) {
         warned = true;
         if (!w.empty()) {
           std::fprintf(
@@ -252,16 +254,18 @@ int main(int argc, char** argv) {
     if (cfg.run.duration_s > 0 && seconds_from_ns(now - t_start) >= cfg.run.duration_s)
       pipeline->request_stop();
     if (cfg.run.progress && now >= next_progress) {
-      progress_line(*pipeline, seconds_from_ns(now - t_start), tty);
+      progress_line(status, seconds_from_ns(now - t_start), tty);
       next_progress = now + (tty ? 1 : 5) * kNsPerSecond;
     }
   }
+  // The map is final: this sample carries the run's totals (the DDS publisher's last status).
+  pipeline->publish_status();
   // A live pose source never ends by itself: once the frames are done, stop it.
   if (pipeline->pose_source().is_live()) pipeline->request_stop();
   pipeline->join();
   const double wall = seconds_from_ns(monotonic_ns() - t_start);
   if (cfg.run.progress) {
-    progress_line(*pipeline, wall, tty);
+    progress_line(pipeline->publish_status(), wall, tty);
     if (tty) std::fprintf(stderr, "\n");
   }
   try {

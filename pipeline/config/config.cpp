@@ -16,13 +16,19 @@ namespace echosight {
 
 const std::vector<std::string> kStageThreadNames = {"grabber",     "pose_reader",    "synchronizer",
                                                     "echo_filter", "back_projector", "voxel_hash"};
+const std::vector<std::string> kThreadNames = {"grabber",       "pose_reader",    "synchronizer",
+                                               "echo_filter",   "back_projector", "voxel_hash",
+                                               "dds_publisher", "segmentation"};
 
 namespace {
 
-// The default table of pinned threads. Acquisition stages share core 0; core 1 belongs to the
-// inference worker once it lands, and until then to the grabber, which in the default run
-// executes the simulator's renderer. Downstream stages get the higher priorities so a burst
-// drains instead of piling up; the pose reader is highest because a late pose stalls a frame.
+// The default table of every thread the daemon starts (2 cores; docs/config.md gives the
+// placement for 4 and more). The acquisition stages share core 0, alone. Core 1 holds the
+// grabber (in the default run it executes the simulator's renderer), the DDS publisher and the
+// budgeted inference worker. Downstream stages get the higher priorities so a burst drains
+// instead of piling up; the pose reader is highest because a late pose stalls a frame. The
+// publisher is SCHED_FIFO below every acquisition stage, so the per-frame stream preempts the
+// worker (SCHED_OTHER) the moment a batch arrives instead of waiting out its time slice.
 std::map<std::string, ThreadSpec> default_threads() {
   std::map<std::string, ThreadSpec> t;
   t["grabber"] = {"es-grabber", 1, true, 50};
@@ -31,6 +37,8 @@ std::map<std::string, ThreadSpec> default_threads() {
   t["echo_filter"] = {"es-echo", 0, true, 55};
   t["back_projector"] = {"es-backproj", 0, true, 56};
   t["voxel_hash"] = {"es-hash", 0, true, 57};
+  t["dds_publisher"] = {"es-dds", 1, true, 20};
+  t["segmentation"] = {"es-seg", 1, false, 10};
   return t;
 }
 
@@ -156,9 +164,7 @@ void read_thread(ConfigReader& r, const std::string& name, ThreadSpec* t) {
 }
 
 void read_threads(ConfigReader& r, Config* c) {
-  for (const std::string& name : kStageThreadNames) read_thread(r, name, &c->threads[name]);
-  read_thread(r, "dds_publisher", &c->dds.thread);
-  read_thread(r, "segmentation", &c->inference.thread);
+  for (const std::string& name : kThreadNames) read_thread(r, name, &c->threads[name]);
 }
 
 void read_inference(ConfigReader& r, Config* c, const std::string& dir) {

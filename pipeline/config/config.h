@@ -16,8 +16,11 @@
 
 namespace echosight {
 
-// The stage threads, in pipeline order; each has a [threads.<name>] table.
+// The acquisition stages' threads, in pipeline order.
 extern const std::vector<std::string> kStageThreadNames;
+// Every thread the daemon starts, each a row of Config::threads and a [threads.<name>] table:
+// the acquisition stages, then dds_publisher and segmentation (docs/config.md, [threads]).
+extern const std::vector<std::string> kThreadNames;
 
 struct Config {
   struct Run {
@@ -78,7 +81,9 @@ struct Config {
     int points = 16;
   } rings;
 
-  std::map<std::string, ThreadSpec> threads;  // by stage name
+  std::map<std::string, ThreadSpec> threads;  // the thread table, by name (kThreadNames)
+  // The row for `name`; throws std::out_of_range for a name not in kThreadNames.
+  const ThreadSpec& thread(const std::string& name) const { return threads.at(name); }
 
   // DDS output to the glasses (dds/, docs/dds.md). Off in the built-in defaults so an offline
   // run needs no network; the installed service config turns it on.
@@ -94,8 +99,6 @@ struct Config {
     bool security = false;     // require DDS Security (docs/dds-security.md)
     std::string security_dir;  // identity folder made by scripts/dds-security-setup
     std::string security_identity = "daemon";
-    // Not in the thread table (that lists the pipeline's own stages): [threads.dds_publisher].
-    ThreadSpec thread{"es-dds", 1, false, 20};
   } dds;
 
   // The budgeted segmentation worker (inference/worker/, docs/config.md [inference]). Off by
@@ -126,8 +129,6 @@ struct Config {
       bool symmetry = true;          // confirmed reflections; network points only in the gaps
       double symmetry_gap = 0.1;     // ... farther than this (object frame, diagonal 1)
     } completion;
-    // Not in the thread table (that lists the pipeline's own stages): [threads.segmentation].
-    ThreadSpec thread{"es-seg", 1, false, 10};
   } inference;
 
   // Running under systemd (docs/operations.md).

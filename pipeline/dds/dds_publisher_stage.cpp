@@ -10,6 +10,16 @@ namespace echosight::dds {
 
 namespace {
 
+// Polls `ready` every millisecond for up to a second; whether it became true.
+template <class Ready>
+bool wait_for(Ready&& ready) noexcept {
+  for (int i = 0; i < 1000; ++i) {
+    if (ready()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return ready();
+}
+
 void set_header(std_msgs_msg_dds__Header_* h, TimeNs wall_ns) noexcept {
   set_ros_time(wall_ns, &h->stamp);
   h->frame_id = const_cast<char*>(kBaseFrameId);
@@ -43,13 +53,15 @@ Participant make_participant(const DdsPublisherParams& params) {
   return Participant(domain, &q);
 }
 
-DdsPublisherStage::DdsPublisherStage(const DdsPublisherParams& params, Pipeline* pipeline)
+DdsPublisherStage::DdsPublisherStage(const DdsPublisherParams& params, const DdsPublisherInputs& in)
     : Stage("dds_publisher"),
       params_(params),
-      pipeline_(pipeline),
-      tap_(pipeline->add_points_tap(static_cast<std::size_t>(params.tap_depth))),
-      exchange_(pipeline->add_snapshot_exchange()),
-      probe_to_flange_(pipeline->config().probe_to_flange),
+      tap_(in.tap),
+      exchange_(in.exchange),
+      status_(in.status),
+      upstream_(in.upstream),
+      final_map_(in.final_map),
+      probe_to_flange_(in.probe_to_flange),
       participant_(make_participant(params)),
       frame_topic_(participant_, &sensor_msgs_msg_dds__PointCloud2__desc, kFramePointsTopic),
       scene_topic_(participant_, &sensor_msgs_msg_dds__PointCloud2__desc, kSceneTopic),
@@ -79,7 +91,7 @@ DdsPublisherStage::DdsPublisherStage(const DdsPublisherParams& params, Pipeline*
   write_failed_ = counters_.add_reason("write_failed");
   init_cloud(&frame_msg_, kFramePointFields, frame_fields_, kFramePointStep);
   init_cloud(&scene_msg_, kScenePointFields, scene_fields_, kScenePointStep);
-  scene_capacity_ = pipeline->hash().max_voxels();
+  scene_capacity_ = final_map_ ? final_map_->max_voxels() : 0;
   scene_points_.reset(new ScenePoint[scene_capacity_]);
   scene_msg_.data._buffer = reinterpret_cast<std::uint8_t*>(scene_points_.get());
   scene_msg_.data._maximum = static_cast<std::uint32_t>(scene_capacity_ * sizeof(ScenePoint));
@@ -99,15 +111,12 @@ DdsPublisherStage::DdsPublisherStage(const DdsPublisherParams& params, Pipeline*
   pose_msg_.header.frame_id = const_cast<char*>(kBaseFrameId);
   status_msg_.header.frame_id = const_cast<char*>(kBaseFrameId);
 
-  for (const Stage* s : pipeline->stages())
-    if (n_stages_ < kMaxStages - 1) stages_[n_stages_++] = s;
-  stages_[n_stages_++] = this;
-  for (int i = 0; i < n_stages_; ++i) stage_status_[i].name = const_cast<char*>(stages_[i]->name());
   status_msg_.stages._buffer = stage_status_.data();
-  status_msg_.stages._length = status_msg_.stages._maximum = static_cast<std::uint32_t>(n_stages_);
+  status_msg_.stages._maximum = static_cast<std::uint32_t>(stage_status_.size());
+  status_msg_.stages._length = 0;
   status_msg_.rings._buffer = ring_status_.data();
-  status_msg_.rings._length = status_msg_.rings._maximum =
-      static_cast<std::uint32_t>(ring_status_.size());
+  status_msg_.rings._maximum = static_cast<std::uint32_t>(ring_status_.size());
+  status_msg_.rings._length = 0;
   status_msg_.counters._buffer = counter_status_.data();
   status_msg_.counters._maximum = static_cast<std::uint32_t>(counter_status_.size());
   status_msg_.counters._length = 0;
@@ -175,55 +184,56 @@ void DdsPublisherStage::publish_scene_points(std::size_t n, TimeNs t_ns) noexcep
 }
 
 void DdsPublisherStage::publish_status(TimeNs now) noexcept {
-  // Drops by reason first, then the totals: a frame dropped in between shows in the total
-  // only, so in - used - (sum of the reasons) >= 0 at every sample.
-  pipeline_->sample_stage_counters();
-  const Pipeline::FrameTotals t = pipeline_->frame_totals();
-  VoxelHashStage& h = pipeline_->hash_stage();
+  // The graph's newest status sample (sampled on the main thread, drops by reason before the
+  // totals); nothing is published before the first.
+  const PipelineStatusMsg* p = status_ ? status_->read() : nullptr;
+  if (!p) return;
   set_header(&status_msg_.header, wall_.to_wall(now));
-  status_msg_.frames_in = t.in;
-  status_msg_.frames_used = t.used;
-  status_msg_.frames_dropped = t.dropped;
-  status_msg_.points_inserted = h.points_inserted();
+  status_msg_.frames_in = p->frames_in;
+  status_msg_.frames_used = p->frames_used;
+  status_msg_.frames_dropped = p->frames_dropped;
+  status_msg_.points_inserted = p->points_inserted;
   status_msg_.voxels = last_voxels_;
   status_msg_.batches_published = batches_published();
-  status_msg_.batches_not_published = h.tap_full();
+  status_msg_.batches_not_published = p->batches_not_published;
   status_msg_.scenes_published = scenes_published();
-  status_msg_.end_to_end_p50_us = h.end_to_end.percentile_ns(0.5) / 1e3;
-  status_msg_.end_to_end_p99_us = h.end_to_end.percentile_ns(0.99) / 1e3;
-  status_msg_.end_to_end_max_us = h.end_to_end.max_ns() / 1e3;
-  status_msg_.inference_budget_used =
-      budget_used_ ? budget_used_->load(std::memory_order_relaxed) : 0.0;
+  status_msg_.end_to_end_p50_us = p->end_to_end_p50_us;
+  status_msg_.end_to_end_p99_us = p->end_to_end_p99_us;
+  status_msg_.end_to_end_max_us = p->end_to_end_max_us;
+  status_msg_.inference_budget_used = results_ ? results_->last_cycle().budget_used : 0.0;
   const double dt = prev_status_ns_ ? seconds_from_ns(now - prev_status_ns_) : 0.0;
-  for (int i = 0; i < n_stages_; ++i) {
-    const StageCounters& c = stages_[i]->counters();
-    auto& st = stage_status_[i];
-    const std::uint64_t in = c.in();
-    st.frames_in = in;
-    st.frames_out = c.out();
-    st.dropped = c.total_drops();
-    st.rate_hz = dt > 0 ? static_cast<double>(in - prev_in_[i]) / dt : 0.0;
-    prev_in_[i] = in;
-    st.service_p50_us = c.service.percentile_ns(0.5) / 1e3;
-    st.service_p99_us = c.service.percentile_ns(0.99) / 1e3;
-    st.service_max_us = c.service.max_ns() / 1e3;
-    st.idle_s = seconds_from_ns(now - stages_[i]->last_step_ns.load(std::memory_order_relaxed));
+  const int ns = std::min<int>(p->stage_count, static_cast<int>(stage_status_.size()));
+  for (int i = 0; i < ns; ++i) {
+    const StageStatusRow& r = p->stages[i];
+    auto& st = stage_status_[static_cast<std::size_t>(i)];
+    st.name = const_cast<char*>(r.name);
+    st.frames_in = r.in;
+    st.frames_out = r.out;
+    st.dropped = r.dropped;
+    const std::uint64_t prev = prev_in_[static_cast<std::size_t>(i)];
+    st.rate_hz = dt > 0 && r.in >= prev ? static_cast<double>(r.in - prev) / dt : 0.0;
+    prev_in_[static_cast<std::size_t>(i)] = r.in;
+    st.service_p50_us = r.service_p50_us;
+    st.service_p99_us = r.service_p99_us;
+    st.service_max_us = r.service_max_us;
+    st.idle_s = r.last_step_ns ? seconds_from_ns(now - r.last_step_ns) : 0.0;
   }
-  Pipeline::RingStat rs[Pipeline::kRingCount];
-  pipeline_->ring_stats(rs);
-  for (int i = 0; i < Pipeline::kRingCount; ++i)
-    ring_status_[i] = {const_cast<char*>(rs[i].name), static_cast<std::uint32_t>(rs[i].capacity),
-                       static_cast<std::uint32_t>(rs[i].depth),
-                       static_cast<std::uint32_t>(rs[i].high_water)};
-  ring_status_[Pipeline::kRingCount] = {
+  status_msg_.stages._length = static_cast<std::uint32_t>(ns);
+  const int nr = std::min<int>(p->ring_count, PipelineStatusMsg::kMaxRings);
+  for (int i = 0; i < nr; ++i) {
+    const RingStatusRow& r = p->rings[i];
+    ring_status_[static_cast<std::size_t>(i)] = {
+        const_cast<char*>(r.name), static_cast<std::uint32_t>(r.capacity),
+        static_cast<std::uint32_t>(r.depth), static_cast<std::uint32_t>(r.high_water)};
+  }
+  ring_status_[static_cast<std::size_t>(nr)] = {
       const_cast<char*>("dds_tap"), static_cast<std::uint32_t>(tap_->capacity()),
       static_cast<std::uint32_t>(tap_->size()), static_cast<std::uint32_t>(tap_->high_water())};
-  // The board is filled at Pipeline::start (after this stage was built); names never change.
-  const CounterBoard& board = pipeline_->counter_board();
-  const int nc = board.size();
+  status_msg_.rings._length = static_cast<std::uint32_t>(nr + 1);
+  const int nc = std::min<int>(p->counter_count, static_cast<int>(counter_status_.size()));
   for (int i = 0; i < nc; ++i)
-    counter_status_[static_cast<std::size_t>(i)] = {const_cast<char*>(board.name(i)),
-                                                    board.value(i)};
+    counter_status_[static_cast<std::size_t>(i)] = {const_cast<char*>(p->counters[i].name),
+                                                    p->counters[i].value};
   status_msg_.counters._length = static_cast<std::uint32_t>(nc);
   count_write(status_writer_.write(status_msg_));
   statuses_.store(statuses_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
@@ -239,7 +249,6 @@ void DdsPublisherStage::publish_segmentation(const SegmentationMsg& m) noexcept 
   seg_msg_.width = static_cast<std::uint32_t>(n);
   seg_msg_.row_step = static_cast<std::uint32_t>(n * kLabelPointStep);
   seg_msg_.data._length = static_cast<std::uint32_t>(n * kLabelPointStep);
-  // Counted apart from write_failed: that counter has one writer, the publisher's thread.
   const dds_return_t rc = segmentation_writer_.write(seg_msg_);
   set_header(&detected_msg_.header, wall);
   detected_msg_.objects._length = m.object_count > 0 ? 1 : 0;
@@ -252,9 +261,11 @@ void DdsPublisherStage::publish_segmentation(const SegmentationMsg& m) noexcept 
     detected_object_.extent = {o.extent[0], o.extent[1], o.extent[2]};
   }
   const dds_return_t rc2 = detected_writer_.write(detected_msg_);
-  std::atomic<std::uint64_t>& c =
-      rc == DDS_RETCODE_OK && rc2 == DDS_RETCODE_OK ? segmentations_ : seg_write_errors_;
-  c.store(c.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+  count_write(rc);
+  count_write(rc2);
+  if (rc == DDS_RETCODE_OK && rc2 == DDS_RETCODE_OK)
+    segmentations_.store(segmentations_.load(std::memory_order_relaxed) + 1,
+                         std::memory_order_relaxed);
 }
 
 void DdsPublisherStage::publish_completion(const CompletedObjectMsg& m) noexcept {
@@ -272,8 +283,29 @@ void DdsPublisherStage::publish_completion(const CompletedObjectMsg& m) noexcept
   c.data._length = c.data._maximum = n * kXyzPointStep;
   completed_msg_.objects._length = 1;
   const dds_return_t rc = completed_writer_.write(completed_msg_);
-  std::atomic<std::uint64_t>& k = rc == DDS_RETCODE_OK ? completions_ : seg_write_errors_;
-  k.store(k.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+  count_write(rc);
+  if (rc == DDS_RETCODE_OK)
+    completions_.store(completions_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+}
+
+void DdsPublisherStage::attach_inference(InferenceResults* results) noexcept {
+  results_ = results;
+  if (results_) results_->attach_consumer(&doorbell());
+}
+
+bool DdsPublisherStage::publish_inference() noexcept {
+  if (!results_) return false;
+  if (const SegmentationMsg* m = results_->next_segmentation()) {
+    publish_segmentation(*m);
+    results_->done_segmentation();
+    return true;
+  }
+  if (const CompletedObjectMsg* m = results_->next_completion()) {
+    publish_completion(*m);
+    results_->done_completion();
+    return true;
+  }
+  return false;
 }
 
 Stage::Step DdsPublisherStage::step() noexcept {
@@ -286,6 +318,7 @@ Stage::Step DdsPublisherStage::step() noexcept {
     counters_.service.record(monotonic_ns() - t0);
     return Step::kWorked;
   }
+  if (publish_inference()) return Step::kWorked;
   const TimeNs now = monotonic_ns();
   if (scene_period_ns_ > 0) {
     if (!scene_requested_ && now >= next_scene_ns_) {
@@ -307,21 +340,26 @@ Stage::Step DdsPublisherStage::step() noexcept {
     publish_status(now);
     return Step::kWorked;
   }
-  return tap_->drained() ? Step::kFinished : Step::kIdle;
+  return tap_->drained() && (!results_ || results_->drained()) ? Step::kFinished : Step::kIdle;
 }
 
 void DdsPublisherStage::finish() noexcept {
   // The tap closes in the hash stage's finish(), just before it marks itself finished; once it
   // has, the map is final and may be read directly: publish it, so the last scene is complete.
-  const VoxelHashStage& h = pipeline_->hash_stage();
-  for (int i = 0; i < 1000 && !h.finished.load(std::memory_order_acquire); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  if (h.finished.load(std::memory_order_acquire)) {
-    const VoxelHash& map = pipeline_->hash();
-    const std::size_t n = std::min(map.size(), scene_capacity_);
-    for (std::size_t i = 0; i < n; ++i) scene_points_[i] = scene_point(map.occupied(i));
+  const bool done =
+      upstream_ && wait_for([this] { return upstream_->finished.load(std::memory_order_acquire); });
+  if (done && final_map_) {
+    const std::size_t n = std::min(final_map_->size(), scene_capacity_);
+    for (std::size_t i = 0; i < n; ++i) scene_points_[i] = scene_point(final_map_->occupied(i));
     publish_scene_points(n, monotonic_ns());
   }
+  // The last status: the graph's first sample taken after acquisition finished (the main
+  // thread takes one as soon as it sees the map is final), so its counts are the run's totals.
+  if (status_)
+    (void)wait_for([this] {
+      const PipelineStatusMsg* p = status_->read();
+      return p && p->acquisition_finished;
+    });
   publish_status(monotonic_ns());
 }
 

@@ -6,13 +6,16 @@
 // exchange it asks for a copy of the map at dds.scene_rate_hz.
 // Per step, in order: one per-frame batch (PointCloud2 rt/echosight/frame_points, published
 // straight from the ring slot, plus the probe pose and, with dds.frame_trace, its stage stamps),
-// else a due scene, else a due status (1 Hz).
+// else one inference result (segmentation, then completed object: taken from the worker's
+// InferenceResults slots, attach_inference), else a due scene, else a due status (1 Hz).
+// Finishes when the tap and the inference link are both closed and drained.
 //
 // Allocation: our side allocates nothing after construction (every sample points into buffers
 // sized here from the config: the ring slot, the scene buffer for max_voxels, fixed stage/ring
 // tables). Cyclone's dds_write itself allocates a serialised copy of each sample (serdata) and
 // its history entry; the C API has no way to serialise into caller memory for sequence types
 // (loans exist only for fixed-size types over shared memory), so those allocations remain.
+#include <Eigen/Geometry>
 #include <array>
 #include <memory>
 
@@ -21,8 +24,13 @@
 #include "pipeline/dds/point_layout.h"
 #include "pipeline/dds/topics.h"
 #include "pipeline/dds/wall_clock.h"
-#include "pipeline/graph/pipeline.h"
-#include "pipeline/messages/segmentation_msg.h"
+#include "pipeline/messages/inference_results.h"
+#include "pipeline/messages/pipeline_status_msg.h"
+#include "pipeline/messages/point_batch_msg.h"
+#include "pipeline/runtime/latest_value.h"
+#include "pipeline/runtime/stage.h"
+#include "pipeline/voxel/voxel_hash.h"
+#include "pipeline/voxel/voxel_snapshot.h"
 
 namespace echosight::dds {
 
@@ -38,18 +46,24 @@ struct DdsPublisherParams {
   std::size_t segmentation_points = 0;  // room of the segmentation topic's sample (0: none)
 };
 
+// What the publisher reads, all made for it by the stage graph before start (DdsOutput wires
+// them: pipeline/apps/dds_output.h); it never sees the graph itself.
+struct DdsPublisherInputs {
+  SpscRing<PointBatchMsg>* tap = nullptr;            // every batch the voxel hash stage inserted
+  VoxelSnapshotExchange* exchange = nullptr;         // map snapshots on request
+  LatestValue<PipelineStatusMsg>* status = nullptr;  // the graph's status samples
+  const Stage* upstream = nullptr;                   // the voxel hash stage (finished flag)
+  const VoxelHash* final_map = nullptr;              // read in finish() once upstream finished
+  Eigen::Isometry3d probe_to_flange = Eigen::Isometry3d::Identity();
+};
+
 // The participant for params: plain, or secured (throws when the identity is incomplete).
 Participant make_participant(const DdsPublisherParams& params);
 
-// Also the segmentation worker's sink: publish_segmentation() runs on the worker's thread and
-// uses only its own sample buffers and writers (Cyclone writers are thread-safe).
-class DdsPublisherStage final : public Stage, public SegmentationSink {
+class DdsPublisherStage final : public Stage {
  public:
-  static constexpr int kMaxStages = 12;
-
-  // Creates the participant, topics and writers (throws std::runtime_error on a DDS error) and
-  // attaches its tap and exchange to the pipeline; then pipeline->add_stage(this, spec).
-  DdsPublisherStage(const DdsPublisherParams& params, Pipeline* pipeline);
+  // Creates the participant, topics and writers (throws std::runtime_error on a DDS error).
+  DdsPublisherStage(const DdsPublisherParams& params, const DdsPublisherInputs& inputs);
   Step step() noexcept override;
   void finish() noexcept override;
   TimeNs idle_wait_ns() const noexcept override { return 10'000'000; }
@@ -63,21 +77,18 @@ class DdsPublisherStage final : public Stage, public SegmentationSink {
   std::uint64_t status_published() const noexcept {
     return statuses_.load(std::memory_order_relaxed);
   }
-  std::uint64_t write_errors() const noexcept {
-    return counters_.drops(write_failed_) + seg_write_errors_.load(std::memory_order_relaxed);
-  }
+  std::uint64_t write_errors() const noexcept { return counters_.drops(write_failed_); }
   std::uint32_t frame_readers() const noexcept { return frame_writer_.matched(); }
   std::uint64_t segmentations_published() const noexcept {
     return segmentations_.load(std::memory_order_relaxed);
   }
 
-  void publish_segmentation(const SegmentationMsg& msg) noexcept override;
-  void publish_completion(const CompletedObjectMsg& msg) noexcept override;
   std::uint64_t completions_published() const noexcept {
     return completions_.load(std::memory_order_relaxed);
   }
-  // The worker's last budget fraction for the status topic (the worker sets it; may be null).
-  void set_budget_source(const std::atomic<double>* used) noexcept { budget_used_ = used; }
+  // Before start: the segmentation worker's results, written from this stage's thread (the
+  // status topic's inference_budget_used comes from its cycle reports).
+  void attach_inference(InferenceResults* results) noexcept;
 
  private:
   void publish_batch(const PointBatchMsg& b) noexcept;
@@ -85,12 +96,17 @@ class DdsPublisherStage final : public Stage, public SegmentationSink {
   void publish_scene(const VoxelSnapshot& s) noexcept;
   void publish_scene_points(std::size_t n, TimeNs t_ns) noexcept;  // scene_points_[0, n)
   void publish_status(TimeNs now) noexcept;
+  bool publish_inference() noexcept;  // one result, if one is waiting
+  void publish_segmentation(const SegmentationMsg& msg) noexcept;
+  void publish_completion(const CompletedObjectMsg& msg) noexcept;
   void count_write(dds_return_t rc) noexcept;
 
   DdsPublisherParams params_;
-  Pipeline* pipeline_;
   SpscRing<PointBatchMsg>* tap_;
   VoxelSnapshotExchange* exchange_;
+  LatestValue<PipelineStatusMsg>* status_;
+  const Stage* upstream_;
+  const VoxelHash* final_map_;
   Eigen::Isometry3d probe_to_flange_;
   WallClock wall_;
   int write_failed_ = 0;
@@ -102,12 +118,11 @@ class DdsPublisherStage final : public Stage, public SegmentationSink {
   Writer<geometry_msgs_msg_dds__PoseStamped_> pose_writer_;
   Writer<echosight_msg_dds__PipelineStatus_> status_writer_;
   Writer<echosight_msg_dds__FrameTrace_> trace_writer_;  // only with params.frame_trace
-  // detected_objects, segmentation and completed_objects: written by the segmentation worker
-  // (publish_segmentation, publish_completion).
+  // detected_objects, segmentation and completed_objects: the worker's results.
   Writer<echosight_msg_dds__DetectedObjects_> detected_writer_;
   Writer<echosight_msg_dds__CompletedObjects_> completed_writer_;
   Writer<sensor_msgs_msg_dds__PointCloud2_> segmentation_writer_;
-  // The worker thread's sample buffers.
+  // The inference results' sample buffers.
   sensor_msgs_msg_dds__PointField_ label_fields_[4];
   sensor_msgs_msg_dds__PointCloud2_ seg_msg_{};
   std::unique_ptr<LabelPoint[]> label_points_;
@@ -116,8 +131,8 @@ class DdsPublisherStage final : public Stage, public SegmentationSink {
   sensor_msgs_msg_dds__PointField_ xyz_fields_[3];
   echosight_msg_dds__CompletedObject_ completed_object_{};
   echosight_msg_dds__CompletedObjects_ completed_msg_{};
-  std::atomic<std::uint64_t> segmentations_{0}, seg_write_errors_{0}, completions_{0};
-  const std::atomic<double>* budget_used_ = nullptr;
+  std::atomic<std::uint64_t> segmentations_{0}, completions_{0};
+  InferenceResults* results_ = nullptr;
 
   sensor_msgs_msg_dds__PointField_ frame_fields_[4];
   sensor_msgs_msg_dds__PointField_ scene_fields_[6];
@@ -129,12 +144,10 @@ class DdsPublisherStage final : public Stage, public SegmentationSink {
   std::unique_ptr<ScenePoint[]> scene_points_;
   std::size_t scene_capacity_ = 0;
 
-  std::array<const Stage*, kMaxStages> stages_{};
-  int n_stages_ = 0;
-  std::array<echosight_msg_dds__StageStatus_, kMaxStages> stage_status_{};
-  std::array<std::uint64_t, kMaxStages> prev_in_{};
-  std::array<echosight_msg_dds__RingStatus_, Pipeline::kRingCount + 1> ring_status_{};
-  std::array<echosight_msg_dds__Counter_, CounterBoard::kMax> counter_status_{};
+  std::array<echosight_msg_dds__StageStatus_, PipelineStatusMsg::kMaxStages> stage_status_{};
+  std::array<std::uint64_t, PipelineStatusMsg::kMaxStages> prev_in_{};
+  std::array<echosight_msg_dds__RingStatus_, PipelineStatusMsg::kMaxRings + 1> ring_status_{};
+  std::array<echosight_msg_dds__Counter_, PipelineStatusMsg::kMaxCounters> counter_status_{};
 
   TimeNs scene_period_ns_, status_period_ns_;
   TimeNs next_scene_ns_ = 0, next_status_ns_ = 0, prev_status_ns_ = 0;

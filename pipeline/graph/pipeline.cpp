@@ -8,6 +8,14 @@
 
 namespace echosight {
 
+template <class T>
+Pipeline::RingNode Pipeline::ring_node(const char* name, const SpscRing<T>* ring) noexcept {
+  return {name, ring, [](const char* n, const void* r) noexcept {
+            const auto* q = static_cast<const SpscRing<T>*>(r);
+            return RingStatusRow{n, q->capacity(), q->size(), q->high_water()};
+          }};
+}
+
 Pipeline::Pipeline(const Config& config, std::unique_ptr<FrameSource> frames,
                    std::unique_ptr<PoseSource> poses, bool pace, bool realtime)
     : config_(config), frames_(std::move(frames)), poses_(std::move(poses)), realtime_(realtime) {
@@ -62,6 +70,15 @@ Pipeline::Pipeline(const Config& config, std::unique_ptr<FrameSource> frames,
   synced_ring_->attach(&echo_stage_->doorbell(), &synchronizer_->doorbell());
   echoes_ring_->attach(&back_stage_->doorbell(), &echo_stage_->doorbell());
   points_ring_->attach(&hash_stage_->doorbell(), &back_stage_->doorbell());
+
+  Stage* own[] = {grabber_.get(),    pose_reader_.get(), synchronizer_.get(),
+                  echo_stage_.get(), back_stage_.get(),  hash_stage_.get()};
+  static_assert(std::size(own) == 6);
+  for (std::size_t i = 0; i < std::size(own); ++i)
+    nodes_.push_back({own[i], config_.thread(kStageThreadNames[i]), true});
+  ring_nodes_ = {ring_node("frames", frames_ring_.get()), ring_node("poses", poses_ring_.get()),
+                 ring_node("synced", synced_ring_.get()), ring_node("echoes", echoes_ring_.get()),
+                 ring_node("points", points_ring_.get())};
 }
 
 Pipeline::~Pipeline() {
@@ -70,17 +87,17 @@ Pipeline::~Pipeline() {
 }
 
 std::vector<const Stage*> Pipeline::stages() const {
-  return {grabber_.get(),    pose_reader_.get(), synchronizer_.get(),
-          echo_stage_.get(), back_stage_.get(),  hash_stage_.get()};
+  std::vector<const Stage*> out;
+  for (const StageNode& n : nodes_)
+    if (n.own) out.push_back(n.stage);
+  return out;
 }
 
 void Pipeline::start() {
   // The counter board first: the extra stages (the DDS publisher reads it) start below.
-  std::vector<const Stage*> all = this->stages();
-  for (const auto& e : extra_stages_) all.push_back(e.first);
-  for (const Stage* st : all) {
-    const StageCounters& c = st->counters();
-    board_stages_.push_back({st, board_.size()});
+  for (const StageNode& n : nodes_) {
+    const StageCounters& c = n.stage->counters();
+    board_stages_.push_back({n.stage, board_.size()});
     for (int i = 0; i < c.reason_count(); ++i)
       board_.add(std::string(c.name()) + "." + c.reason_name(i));
   }
@@ -94,32 +111,24 @@ void Pipeline::start() {
   board_.add("process.heap_in_use_kib");
   board_.add("process.heap_free_kib");
   sample_counters();
-  Stage* stages[] = {grabber_.get(),    pose_reader_.get(), synchronizer_.get(),
-                     echo_stage_.get(), back_stage_.get(),  hash_stage_.get()};
-  for (std::size_t i = 0; i < std::size(stages); ++i) {
-    ThreadSpec spec = config_.threads.at(kStageThreadNames[i]);
+  for (const StageNode& n : nodes_) {
+    ThreadSpec spec = n.thread;
     spec.realtime = spec.realtime && realtime_;
-    runners_.push_back(std::make_unique<StageRunner>(stages[i], spec));
+    runners_.push_back(std::make_unique<StageRunner>(n.stage, spec));
   }
-  // Consumers first, so nothing is produced before its reader runs.
-  for (auto& [stage, spec] : extra_stages_) {
-    ThreadSpec s = spec;
-    s.realtime = s.realtime && realtime_;
-    extra_runners_.push_back(std::make_unique<StageRunner>(stage, s));
-    extra_runners_.back()->start();
-  }
-  for (auto it = runners_.rbegin(); it != runners_.rend(); ++it) (*it)->start();
+  // Consumers first (the extra stages, then the pipeline backwards), so nothing is produced
+  // before its reader runs.
+  for (std::size_t i = 0; i < nodes_.size(); ++i)
+    if (!nodes_[i].own) runners_[i]->start();
+  for (std::size_t i = nodes_.size(); i-- > 0;)
+    if (nodes_[i].own) runners_[i]->start();
 }
 
-void Pipeline::sample_stage_counters() noexcept {
+void Pipeline::sample_counters() {
   for (const BoardStage& b : board_stages_) {
     const StageCounters& c = b.stage->counters();
     for (int i = 0; i < c.reason_count(); ++i) board_.set(b.first + i, c.drops(i));
   }
-}
-
-void Pipeline::sample_counters() {
-  sample_stage_counters();
   const auto fc = frames_->source_counters();
   for (int i = 0; i < board_frames_n_ && i < static_cast<int>(fc.size()); ++i)
     board_.set(board_frames_first_ + i, fc[static_cast<std::size_t>(i)].second);
@@ -150,45 +159,68 @@ VoxelSnapshotExchange* Pipeline::add_snapshot_exchange() {
 }
 
 void Pipeline::add_stage(Stage* stage, const ThreadSpec& spec) {
-  extra_stages_.emplace_back(stage, spec);
+  nodes_.push_back({stage, spec, false});
 }
 
 void Pipeline::add_summary_section(std::string key, std::function<std::string()> json) {
   summary_sections_.emplace_back(std::move(key), std::move(json));
 }
 
-void Pipeline::ring_stats(RingStat out[kRingCount]) const noexcept {
-  out[0] = {"frames", frames_ring_->capacity(), frames_ring_->size(), frames_ring_->high_water()};
-  out[1] = {"poses", poses_ring_->capacity(), poses_ring_->size(), poses_ring_->high_water()};
-  out[2] = {"synced", synced_ring_->capacity(), synced_ring_->size(), synced_ring_->high_water()};
-  out[3] = {"echoes", echoes_ring_->capacity(), echoes_ring_->size(), echoes_ring_->high_water()};
-  out[4] = {"points", points_ring_->capacity(), points_ring_->size(), points_ring_->high_water()};
+LatestValue<PipelineStatusMsg>* Pipeline::add_status_feed() {
+  status_feeds_.push_back(std::make_unique<LatestValue<PipelineStatusMsg>>());
+  return status_feeds_.back().get();
 }
 
-const Stage* Pipeline::stalled_stage(TimeNs now, TimeNs max_age_ns) const noexcept {
-  auto stalled = [&](const Stage* s) {
-    if (s->finished.load(std::memory_order_acquire)) return false;
-    const TimeNs last = s->last_step_ns.load(std::memory_order_relaxed);
-    return last != 0 && now - last > max_age_ns;
-  };
-  for (const Stage* s :
-       {static_cast<const Stage*>(grabber_.get()), static_cast<const Stage*>(pose_reader_.get()),
-        static_cast<const Stage*>(synchronizer_.get()),
-        static_cast<const Stage*>(echo_stage_.get()), static_cast<const Stage*>(back_stage_.get()),
-        static_cast<const Stage*>(hash_stage_.get())})
-    if (stalled(s)) return s;
-  for (const auto& e : extra_stages_)
-    if (stalled(e.first)) return e.first;
-  return nullptr;
+const PipelineStatusMsg& Pipeline::publish_status() {
+  PipelineStatusMsg& m = status_;
+  // Drops by reason first (the counter board), then the totals: a frame dropped in between
+  // shows in the total only, so in - used - (sum of the reasons) >= 0 in every sample.
+  sample_counters();
+  const FrameTotals t = frame_totals();
+  m.t_ns = monotonic_ns();
+  ++m.sample;
+  m.frames_in = t.in;
+  m.frames_used = t.used;
+  m.frames_dropped = t.dropped;
+  m.frames_expected = frames_expected();
+  m.points_inserted = hash_stage_->points_inserted();
+  m.batches_not_published = hash_stage_->tap_full();
+  const LatencyHistogram& e = hash_stage_->end_to_end;
+  m.end_to_end_p50_us = e.percentile_ns(0.5) / 1e3;
+  m.end_to_end_p99_us = e.percentile_ns(0.99) / 1e3;
+  m.end_to_end_max_us = e.max_ns() / 1e3;
+  m.acquisition_finished = hash_stage_->finished.load(std::memory_order_acquire);
+  m.stage_count = 0;
+  for (const StageNode& n : nodes_) {
+    if (m.stage_count == PipelineStatusMsg::kMaxStages) break;
+    const StageCounters& c = n.stage->counters();
+    StageStatusRow& r = m.stages[m.stage_count++];
+    r.name = n.stage->name();
+    r.in = c.in();
+    r.out = c.out();
+    r.dropped = c.total_drops();
+    r.service_p50_us = c.service.percentile_ns(0.5) / 1e3;
+    r.service_p99_us = c.service.percentile_ns(0.99) / 1e3;
+    r.service_max_us = c.service.max_ns() / 1e3;
+    r.finished = n.stage->finished.load(std::memory_order_acquire);
+    r.last_step_ns = n.stage->last_step_ns.load(std::memory_order_relaxed);
+  }
+  m.ring_count = 0;
+  for (const RingNode& n : ring_nodes_)
+    if (m.ring_count < PipelineStatusMsg::kMaxRings)
+      m.rings[m.ring_count++] = n.stat(n.name, n.ring);
+  m.counter_count = std::min(board_.size(), PipelineStatusMsg::kMaxCounters);
+  for (int i = 0; i < m.counter_count; ++i) m.counters[i] = {board_.name(i), board_.value(i)};
+  for (auto& f : status_feeds_) {
+    f->buffer() = m;
+    f->publish();
+  }
+  return m;
 }
 
 Stage* Pipeline::find_stage(const std::string& name) {
-  Stage* own[] = {grabber_.get(),    pose_reader_.get(), synchronizer_.get(),
-                  echo_stage_.get(), back_stage_.get(),  hash_stage_.get()};
-  for (Stage* s : own)
-    if (name == s->name()) return s;
-  for (auto& e : extra_stages_)
-    if (name == e.first->name()) return e.first;
+  for (const StageNode& n : nodes_)
+    if (name == n.stage->name()) return n.stage;
   return nullptr;
 }
 
@@ -197,8 +229,11 @@ bool Pipeline::finished() const noexcept {
 }
 
 void Pipeline::join() {
-  for (auto& r : runners_) r->join();
-  for (auto& r : extra_runners_) r->join();
+  // The pipeline's own stages first (they finish on their own), then the consumers.
+  for (std::size_t i = 0; i < runners_.size(); ++i)
+    if (nodes_[i].own) runners_[i]->join();
+  for (std::size_t i = 0; i < runners_.size(); ++i)
+    if (!nodes_[i].own) runners_[i]->join();
 }
 
 std::vector<std::string> Pipeline::thread_warnings() const {
@@ -238,15 +273,14 @@ void Pipeline::print_stats(std::FILE* f) const {
       "end-to-end (frame+pose ready -> in hash): p50 %.1f us, p99 %.1f us, max %.1f us, n=%" PRIu64
       "\n",
       e.percentile_ns(0.5) / 1e3, e.percentile_ns(0.99) / 1e3, e.max_ns() / 1e3, e.count());
-  std::fprintf(f,
-               "voxels %zu (refused full %" PRIu64 "), rings high water: frames %" PRIu64
-               "/%zu poses %" PRIu64 "/%zu synced %" PRIu64 "/%zu echoes %" PRIu64
-               "/%zu points %" PRIu64 "/%zu\n",
+  std::fprintf(f, "voxels %zu (refused full %" PRIu64 "), rings high water:",
                hash_stage_->finished ? hash_->size() : 0,
-               hash_stage_->finished ? hash_->refused_full() : 0, frames_ring_->high_water(),
-               frames_ring_->capacity(), poses_ring_->high_water(), poses_ring_->capacity(),
-               synced_ring_->high_water(), synced_ring_->capacity(), echoes_ring_->high_water(),
-               echoes_ring_->capacity(), points_ring_->high_water(), points_ring_->capacity());
+               hash_stage_->finished ? hash_->refused_full() : 0);
+  for (const RingNode& n : ring_nodes_) {
+    const RingStatusRow r = n.stat(n.name, n.ring);
+    std::fprintf(f, " %s %" PRIu64 "/%" PRIu64, r.name, r.high_water, r.capacity);
+  }
+  std::fprintf(f, "\n");
 }
 
 namespace {
@@ -331,17 +365,13 @@ std::string Pipeline::summary_json(double wall_s, const std::string& config_path
   j.end_object();
 
   j.begin_object("rings");
-  auto ring = [&j](const char* name, std::uint64_t hw, std::size_t cap) {
-    j.begin_object(name);
-    j.value("capacity", static_cast<std::uint64_t>(cap));
-    j.value("high_water", hw);
+  for (const RingNode& n : ring_nodes_) {
+    const RingStatusRow r = n.stat(n.name, n.ring);
+    j.begin_object(r.name);
+    j.value("capacity", r.capacity);
+    j.value("high_water", r.high_water);
     j.end_object();
-  };
-  ring("frames", frames_ring_->high_water(), frames_ring_->capacity());
-  ring("poses", poses_ring_->high_water(), poses_ring_->capacity());
-  ring("synced", synced_ring_->high_water(), synced_ring_->capacity());
-  ring("echoes", echoes_ring_->high_water(), echoes_ring_->capacity());
-  ring("points", points_ring_->high_water(), points_ring_->capacity());
+  }
   j.end_object();
 
   write_histogram(j, "end_to_end_latency", hash_stage_->end_to_end);

@@ -7,6 +7,11 @@
 //   voxel_hash
 //                 pool free ring <------------------------'
 //
+// The graph is two tables built by the constructor: the stages (each with its row of the thread
+// table, Config::threads) and the rings between them. start, stall detection, lookup, the
+// counter board, the status accessors and summary.json all iterate them; extra consumers
+// (add_stage) join the stage table.
+//
 // Contract: constructed on the main thread (allocates everything a run needs, throws
 // std::runtime_error on a bad source or geometry); start() launches the stage threads;
 // request_stop() makes the sources stop so the rest drains; join() waits for all stages.
@@ -21,8 +26,10 @@
 #include "pipeline/config/config.h"
 #include "pipeline/echo/back_projector.h"
 #include "pipeline/echo/echo_filter.h"
+#include "pipeline/messages/pipeline_status_msg.h"
 #include "pipeline/runtime/counter_board.h"
 #include "pipeline/runtime/frame_pool.h"
+#include "pipeline/runtime/latest_value.h"
 #include "pipeline/runtime/stage_runner.h"
 #include "pipeline/stages/back_projector_stage.h"
 #include "pipeline/stages/echo_filter_stage.h"
@@ -74,26 +81,17 @@ class Pipeline {
   // A top-level summary.json object written by an extra consumer (the segmentation worker's
   // counters): json() returns the object's JSON text; called by summary_json().
   void add_summary_section(std::string key, std::function<std::string()> json);
+  // A feed of status samples for one reader thread (the DDS publisher); before start().
+  LatestValue<PipelineStatusMsg>* add_status_feed();
 
-  // Every named counter (stage drops by reason as "<stage>.<reason>", source counters as
-  // "frames.<name>" / "poses.<name>"), registered at start(); sample_counters() refreshes the
-  // values (main thread, may allocate), any thread reads them (the status topic).
-  const CounterBoard& counter_board() const noexcept { return board_; }
-  void sample_counters();
-  // Only the stages' drop counters (any thread, no allocation: the status publisher calls it
-  // so that they and the frame totals of one status sample are read together).
-  void sample_stage_counters() noexcept;
-
-  // Ring depths for status reports; any thread, any time, no allocation.
-  static constexpr int kRingCount = 5;
-  struct RingStat {
-    const char* name;
-    std::uint64_t capacity, depth, high_water;
-  };
-  void ring_stats(RingStat out[kRingCount]) const noexcept;
-  // Watchdog: the first running stage (own or extra) whose heartbeat is older than max_age_ns,
-  // or nullptr when every stage is making progress. Finished stages count as healthy.
-  const Stage* stalled_stage(TimeNs now, TimeNs max_age_ns) const noexcept;
+  // The status message (pipeline_status_msg.h), the graph's one report of its counters and
+  // health: samples every stage, ring and named counter (stage drops by reason as
+  // "<stage>.<reason>", source counters as "frames.<name>" / "poses.<name>", process memory),
+  // publishes the sample on every status feed and returns it. Main thread only (the source
+  // counters may allocate), after start().
+  const PipelineStatusMsg& publish_status();
+  // The last sample publish_status() took (main thread).
+  const PipelineStatusMsg& status() const noexcept { return status_; }
   // The stage named `name` (own or extra), or nullptr (test hooks).
   Stage* find_stage(const std::string& name);
 
@@ -123,11 +121,26 @@ class Pipeline {
   std::unique_ptr<SpscRing<EchoBatchMsg>> echoes_ring_;
   std::unique_ptr<SpscRing<PointBatchMsg>> points_ring_;
 
-  std::vector<std::unique_ptr<StageRunner>> runners_;
+  // The stage table: the six acquisition stages in pipeline order, then the extra consumers.
+  struct StageNode {
+    Stage* stage;
+    ThreadSpec thread;
+    bool own;  // one of the pipeline's own stages (false: added by add_stage)
+  };
+  std::vector<StageNode> nodes_;
+  // The ring table, in pipeline order.
+  struct RingNode {
+    const char* name;
+    const void* ring;
+    RingStatusRow (*stat)(const char* name, const void* ring) noexcept;
+  };
+  template <class T>
+  static RingNode ring_node(const char* name, const SpscRing<T>* ring) noexcept;
+  std::vector<RingNode> ring_nodes_;
+  std::vector<std::unique_ptr<StageRunner>> runners_;  // one per stage node, in table order
 
   std::vector<std::unique_ptr<SpscRing<PointBatchMsg>>> taps_;
   std::vector<std::unique_ptr<VoxelSnapshotExchange>> exchanges_;
-  std::vector<std::pair<Stage*, ThreadSpec>> extra_stages_;
   CounterBoard board_;
   struct BoardStage {
     const Stage* stage;
@@ -137,8 +150,10 @@ class Pipeline {
   int board_frames_first_ = 0, board_frames_n_ = 0, board_poses_first_ = 0, board_poses_n_ = 0;
   int board_memory_first_ = -1;  // process.rss_kib, heap_in_use_kib, heap_free_kib
   TimeNs next_memory_ns_ = 0;
-  std::vector<std::unique_ptr<StageRunner>> extra_runners_;
   std::vector<std::pair<std::string, std::function<std::string()>>> summary_sections_;
+  std::vector<std::unique_ptr<LatestValue<PipelineStatusMsg>>> status_feeds_;
+  PipelineStatusMsg status_;
+  void sample_counters();
 };
 
 }  // namespace echosight

@@ -1,7 +1,9 @@
 #pragma once
 // SegmentationMsg: one segmentation cycle's result. Producer: the segmentation worker
-// (inference/worker/). Consumer: a SegmentationSink (the DDS publisher: rt/echosight/segmentation
-// and rt/echosight/detected_objects). The pointers stay valid only during the sink call.
+// (inference/worker/). Consumer: a SegmentationSink; in echosightd that is InferenceResults
+// (inference_results.h), which copies it into a preallocated slot for the DDS publisher's thread
+// (rt/echosight/segmentation and rt/echosight/detected_objects). The pointers stay valid only
+// during the sink call.
 #include <cstddef>
 #include <cstdint>
 
@@ -42,13 +44,33 @@ struct CompletedObjectMsg {
   const float* xyz = nullptr;    // count x 3, metres, base frame
 };
 
-// Called on the worker's thread; must not block for long, allocate as little as the transport
-// permits, and never throw.
+// One worker cycle's accounting, published or not (a budget miss is reported too): what the
+// status topic says of the worker.
+struct WorkerCycleMsg {
+  std::uint64_t cycles = 0;         // cycles run so far
+  std::uint64_t published = 0;      // of them published
+  std::uint64_t budget_misses = 0;  // of them over the budget
+  double budget_s = 0;              // the budget the cycle was judged by
+  double budget_used = 0;           // the cycle's compute time over that budget (1.0: all of it)
+};
+
+// A command to the worker from the main thread (SIGHUP's reload), carried by an SpscRing the
+// worker drains at the start of each step.
+struct WorkerCommand {
+  enum class Kind : std::uint8_t { kSetBudget };
+  Kind kind = Kind::kSetBudget;
+  double value = 0;  // kSetBudget: inference.budget_s, seconds
+};
+
+// Called on the worker's thread; must not block, allocate or throw. close() comes once, after
+// the worker's last result.
 class SegmentationSink {
  public:
   virtual ~SegmentationSink() = default;
   virtual void publish_segmentation(const SegmentationMsg& msg) noexcept = 0;
   virtual void publish_completion(const CompletedObjectMsg& msg) noexcept = 0;
+  virtual void report_cycle(const WorkerCycleMsg&) noexcept {}
+  virtual void close() noexcept {}
 };
 
 }  // namespace echosight

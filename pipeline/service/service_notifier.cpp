@@ -14,23 +14,22 @@ ServiceNotifier::ServiceNotifier(double stall_timeout_s)
     watchdog_period_ns_ = static_cast<TimeNs>(usec) * 500;
 }
 
-void ServiceNotifier::tick(const Pipeline& p, TimeNs now) {
+void ServiceNotifier::tick(const PipelineStatusMsg& p, TimeNs now) {
   if (!ready_) {
-    bool all_started = true;
-    for (const Stage* s : p.stages()) all_started = all_started && s->last_step_ns.load() != 0;
-    if (!all_started) return;
+    if (!p.all_started()) return;
     ready_ = true;
     sd_notify(0, "READY=1\nSTATUS=scanning");
     next_ping_ns_ = now;
   }
-  const Stage* stalled = p.stalled_stage(now, stall_ns_);
+  const StageStatusRow* row = p.stalled(now, stall_ns_);
+  const char* stalled = row ? row->name : nullptr;
   if (stalled != reported_stall_) {
     if (stalled) {
       std::fprintf(
           stderr,
           "echosightd: stage %s made no progress for %.1f s: withholding the watchdog ping\n",
-          stalled->name(), seconds_from_ns(stall_ns_));
-      sd_notifyf(0, "STATUS=stage %s stuck", stalled->name());
+          stalled, seconds_from_ns(stall_ns_));
+      sd_notifyf(0, "STATUS=stage %s stuck", stalled);
     } else {
       sd_notify(0, "STATUS=scanning");
     }

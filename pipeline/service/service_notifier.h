@@ -13,7 +13,7 @@
 // no pings are sent. Main thread only.
 #include <string>
 
-#include "pipeline/graph/pipeline.h"
+#include "pipeline/messages/pipeline_status_msg.h"
 
 namespace echosight {
 
@@ -23,8 +23,8 @@ class ServiceNotifier {
   bool watchdog_enabled() const { return watchdog_period_ns_ > 0; }
   TimeNs watchdog_period_ns() const { return watchdog_period_ns_; }
 
-  // Call from the main loop (every 100 ms or more often).
-  void tick(const Pipeline& p, TimeNs now);
+  // Call from the main loop (every 100 ms or more often) with the status just sampled.
+  void tick(const PipelineStatusMsg& status, TimeNs now);
   void stopping();
 
  private:
@@ -32,7 +32,7 @@ class ServiceNotifier {
   TimeNs watchdog_period_ns_ = 0;  // half of WATCHDOG_USEC
   TimeNs next_ping_ns_ = 0;
   bool ready_ = false;
-  const Stage* reported_stall_ = nullptr;
+  const char* reported_stall_ = nullptr;  // the stalled stage's name (stable while running)
 };
 
 }  // namespace echosight

@@ -9,10 +9,11 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <thread>
 
+#include "pipeline/apps/dds_output.h"
 #include "pipeline/apps/source_factory.h"
 #include "pipeline/config/config.h"
-#include "pipeline/dds/dds_output.h"
 #include "pipeline/graph/pipeline.h"
 #include "tests/alloc/counting_allocator.h"
 
@@ -39,6 +40,11 @@ TEST(NoAllocation, DdsPublisherOwnCodeAllocatesNothingInSteadyState) {
   const std::uint64_t all_before = g_steady_allocations.load();
   const std::uint64_t new_before = g_steady_cxx_new.load();
   p.start();
+  while (!p.finished()) {  // as echosightd's main loop: the status samples the publisher sends
+    p.publish_status();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  p.publish_status();
   p.join();
   const std::uint64_t cxx = g_steady_cxx_new.load() - new_before;
   const std::uint64_t all = g_steady_allocations.load() - all_before;

@@ -4,7 +4,7 @@
 file(GLOB ECHOSIGHT_DDS_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(echosight_dds_tests ${ECHOSIGHT_DDS_TESTS})
 target_include_directories(echosight_dds_tests PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(echosight_dds_tests PRIVATE echosight_core echosight_dds echosight_headset GTest::gtest GTest::gtest_main)
+target_link_libraries(echosight_dds_tests PRIVATE echosight_core echosight_outputs echosight_service echosight_headset GTest::gtest GTest::gtest_main)
 target_compile_definitions(echosight_dds_tests PRIVATE ${ECHOSIGHT_TEST_DEFS}
   ECHOSIGHT_HEADSET_PATH="$<TARGET_FILE:echosight-headset>"
   ECHOSIGHT_DDS_PROFILE="${ECHOSIGHT_DDS_LOOPBACK_PROFILE}"

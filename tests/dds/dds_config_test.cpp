@@ -40,9 +40,9 @@ TEST(DdsConfig, KeysParse) {
   EXPECT_EQ(c.dds.frame_points_history, 128);
   EXPECT_EQ(c.dds.tap_depth, 32);
   EXPECT_DOUBLE_EQ(c.dds.match_wait_s, 1.5);
-  EXPECT_EQ(c.dds.thread.core, 0);
-  EXPECT_TRUE(c.dds.thread.realtime);
-  EXPECT_EQ(c.dds.thread.priority, 10);
+  EXPECT_EQ(c.thread("dds_publisher").core, 0);
+  EXPECT_TRUE(c.thread("dds_publisher").realtime);
+  EXPECT_EQ(c.thread("dds_publisher").priority, 10);
   EXPECT_DOUBLE_EQ(c.service.stall_timeout_s, 1.0);
 }
 

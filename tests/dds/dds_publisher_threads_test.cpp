@@ -8,9 +8,9 @@
 #include <chrono>
 #include <thread>
 
+#include "pipeline/apps/dds_output.h"
 #include "pipeline/apps/source_factory.h"
 #include "pipeline/config/config.h"
-#include "pipeline/dds/dds_output.h"
 #include "pipeline/dds/wall_clock.h"
 #include "pipeline/graph/pipeline.h"
 #include "tests/dds/child_process.h"
@@ -63,7 +63,7 @@ TEST(DdsPublisherThreads, EveryBatchIsPublishedOrCountedAndArrivesInOrder) {
   while (!pipeline.finished()) {
     drain();
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    (void)pipeline.frame_totals();  // the main thread reads counters while stages run
+    pipeline.publish_status();  // the main thread samples counters while stages run
     if (pipeline.frame_totals().used >= kFramesWanted ||
         seconds_from_ns(monotonic_ns() - t0) > cfg.run.duration_s)
       pipeline.request_stop();

@@ -5,7 +5,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB ECHOSIGHT_INFERENCE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(echosight_inference_tests ${ECHOSIGHT_INFERENCE_TESTS})
-target_link_libraries(echosight_inference_tests PRIVATE echosight_core echosight_worker echosight_dds
+target_link_libraries(echosight_inference_tests PRIVATE echosight_core echosight_outputs
                                                         GTest::gtest GTest::gtest_main)
 target_compile_definitions(echosight_inference_tests PRIVATE
                            ECHOSIGHT_DATASET_TOOL="$<TARGET_FILE:echosight-seg-dataset>"

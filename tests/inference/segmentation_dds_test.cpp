@@ -9,9 +9,9 @@
 #include <filesystem>
 #include <thread>
 
-#include "inference/worker/segmentation_output.h"
+#include "pipeline/apps/dds_output.h"
+#include "pipeline/apps/segmentation_output.h"
 #include "pipeline/apps/source_factory.h"
-#include "pipeline/dds/dds_output.h"
 #include "pipeline/dds/point_layout.h"
 #include "tests/completion/mvpcc_test_weights.h"
 #include "tests/inference/positional_weights.h"
@@ -45,6 +45,7 @@ Config worker_config(int domain, const fs::path& weights) {
 template <typename Drain, typename Received>
 void drain_until_done(Pipeline& pipeline, Drain&& drain, Received&& received) {
   while (!pipeline.finished()) {
+    pipeline.publish_status();
     drain();
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
@@ -73,7 +74,8 @@ TEST(SegmentationDds, LabelsAndObjectArriveOnTheirTopics) {
   Pipeline pipeline(cfg, std::move(s.frames), std::move(s.poses), /*pace=*/false,
                     /*realtime=*/false);
   DdsOutput out(cfg, &pipeline);
-  seg::SegmentationOutput so(cfg, &pipeline, &out.publisher());
+  seg::SegmentationOutput so(cfg, &pipeline, true);
+  out.publisher().attach_inference(so.results());
   pipeline.start();
   std::uint32_t last_width = 0, labelled = 0, objects = 0, last_object_label = 0;
   int label_offset = -1;
@@ -128,7 +130,8 @@ TEST(SegmentationDds, CompletedObjectArrivesOnItsTopic) {
   Pipeline pipeline(cfg, std::move(s.frames), std::move(s.poses), /*pace=*/false,
                     /*realtime=*/false);
   DdsOutput out(cfg, &pipeline);
-  seg::SegmentationOutput so(cfg, &pipeline, &out.publisher());
+  seg::SegmentationOutput so(cfg, &pipeline, true);
+  out.publisher().attach_inference(so.results());
   pipeline.start();
   std::uint32_t samples = 0, width = 0, label = 0, id = 0, detected_label = 0;
   int x_offset = -1, z_offset = -1;

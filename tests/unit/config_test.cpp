@@ -38,7 +38,7 @@ TEST(Config, DefaultsAreTheSimulatedScanAndValid) {
   EXPECT_EQ(r.config.frames.source, "sim");
   EXPECT_EQ(r.config.poses.source, "sim");
   EXPECT_NEAR(r.config.range_mm_per_px(), 0.22, 1e-9);
-  EXPECT_EQ(r.config.threads.size(), kStageThreadNames.size());
+  EXPECT_EQ(r.config.threads.size(), kThreadNames.size());
 }
 
 TEST(Config, ReadsKeysAndResolvesPathsRelativeToTheFile) {

@@ -1,4 +1,4 @@
-#include "inference/worker/segmentation_output.h"
+#include "pipeline/apps/segmentation_output.h"
 
 #include <cinttypes>
 #include <cstdio>
@@ -31,8 +31,7 @@ std::unique_ptr<completion::ObjectCompleter> SegmentationOutput::make_completer(
       std::move(kernel), static_cast<std::size_t>(c.max_input_points), b, s);
 }
 
-SegmentationOutput::SegmentationOutput(const Config& config, Pipeline* pipeline,
-                                       SegmentationSink* sink)
+SegmentationOutput::SegmentationOutput(const Config& config, Pipeline* pipeline, bool publish)
     : weights_(config.inference.weights), rotations_(static_cast<int>(config.inference.rotations)) {
   const Config::Inference& c = config.inference;
   const WeightLoad w = read_weight_file(c.weights);
@@ -49,11 +48,20 @@ SegmentationOutput::SegmentationOutput(const Config& config, Pipeline* pipeline,
   p.min_region_points = static_cast<std::size_t>(c.min_region_points);
   p.completion_budget_s = c.completion.budget_s;
   p.completion_min_points = static_cast<std::size_t>(c.completion.min_points);
+  std::unique_ptr<completion::ObjectCompleter> completer = make_completer(c.completion);
+  if (publish)
+    results_ = std::make_unique<InferenceResults>(p.max_region_points,
+                                                  completer ? completer->max_output() : 0);
   worker_ = std::make_unique<SegmentationWorker>(
       p, std::move(kernel), pipeline->add_snapshot_exchange(), &pipeline->hash_stage(),
-      &pipeline->hash(), sink, make_completer(c.completion));
-  pipeline->add_stage(worker_.get(), c.thread);
+      &pipeline->hash(), results_.get(), std::move(completer));
+  worker_->attach_commands(&commands_);
+  pipeline->add_stage(worker_.get(), config.thread("segmentation"));
   pipeline->add_summary_section("inference", [this] { return summary_json_fields(); });
+}
+
+bool SegmentationOutput::set_budget_s(double s) {
+  return commands_.try_push(WorkerCommand{WorkerCommand::Kind::kSetBudget, s});
 }
 
 std::string SegmentationOutput::summary_json_fields() const {

@@ -1,10 +1,12 @@
 #pragma once
 // DdsOutput: what echosightd adds to a Pipeline when dds.enabled: the publisher stage on its
-// own thread ([threads.dds_publisher]). Construct after the Pipeline and before start(); keep it
-// alive until the pipeline is joined.
+// own thread ([threads.dds_publisher]), wired to the graph through a points tap, a snapshot
+// exchange and a status feed (the publisher itself never sees the Pipeline). Construct after
+// the Pipeline and before start(); keep it alive until the pipeline is joined.
 #include <memory>
 
 #include "pipeline/dds/dds_publisher_stage.h"
+#include "pipeline/graph/pipeline.h"
 
 namespace echosight::dds {
 

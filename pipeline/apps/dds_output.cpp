@@ -1,4 +1,4 @@
-#include "pipeline/dds/dds_output.h"
+#include "pipeline/apps/dds_output.h"
 
 #include <chrono>
 #include <cinttypes>
@@ -20,8 +20,15 @@ DdsOutput::DdsOutput(const Config& config, Pipeline* pipeline) : pipeline_(pipel
   p.security_identity = config.dds.security_identity;
   if (config.inference.enabled)
     p.segmentation_points = static_cast<std::size_t>(config.inference.max_region_points);
-  publisher_ = std::make_unique<DdsPublisherStage>(p, pipeline);
-  pipeline->add_stage(publisher_.get(), config.dds.thread);
+  DdsPublisherInputs in;
+  in.tap = pipeline->add_points_tap(static_cast<std::size_t>(p.tap_depth));
+  in.exchange = pipeline->add_snapshot_exchange();
+  in.status = pipeline->add_status_feed();
+  in.upstream = &pipeline->hash_stage();
+  in.final_map = &pipeline->hash();
+  in.probe_to_flange = config.probe_to_flange;
+  publisher_ = std::make_unique<DdsPublisherStage>(p, in);
+  pipeline->add_stage(publisher_.get(), config.thread("dds_publisher"));
   // Before the pipeline starts, so nothing is published yet: a scan that must reach the
   // glasses from its first frame can wait for them here (volatile topics keep no history).
   const TimeNs deadline = monotonic_ns() + ns_from_seconds(config.dds.match_wait_s);
