@@ -19,6 +19,7 @@
 #include "inference/region_segmenter.h"
 #include "inference/seg_classes.h"
 #include "inference/worker/segmentation_worker.h"
+#include "pipeline/messages/inference_results.h"
 #include "pipeline/runtime/alloc_probe.h"
 // Multi-view completion (issue #7).
 #include <chrono>
@@ -125,7 +126,9 @@ TEST(NoAllocation, PointNetKernelFpsAndRegionSegmenterAllocateNothingPerCall) {
 }
 
 // The segmentation worker's step (request, then a whole cycle on the snapshot: crop, segment,
-// cut-out, counters) on a 20 000-voxel map. No sink: DDS's own serialisation allocates.
+// cut-out, counters, the hand-over of its result and cycle report to the publisher's slots, a
+// budget command taken) on a 20 000-voxel map: everything the worker's thread does in echosightd
+// (DDS's own serialisation runs on the publisher's thread).
 TEST(NoAllocation, SegmentationWorkerStepAllocatesNothing) {
   using namespace echosight::seg;
   const PointNetSpec spec = PointNetSpec::cpu(kSegClassCount);
@@ -152,17 +155,25 @@ TEST(NoAllocation, SegmentationWorkerStepAllocatesNothing) {
   SegmentationWorkerParams p;
   p.cycle_period_s = 1e-6;
   p.budget_s = 3600;
-  SegmentationWorker worker(p, PointNetKernel::load(w, &error), &exchange, &up, &hash, nullptr);
+  InferenceResults results(p.max_region_points, 0);
+  SpscRing<WorkerCommand> commands(4);
+  SegmentationWorker worker(p, PointNetKernel::load(w, &error), &exchange, &up, &hash, &results);
+  worker.attach_commands(&commands);
+  ASSERT_TRUE(commands.try_push({WorkerCommand::Kind::kSetBudget, 1800}));
   const std::uint64_t before = g_steady_allocations.load();
   echosight::alloc_probe::tls_steady_stage = true;
   for (std::uint64_t i = 1; i <= 3; ++i) {
     (void)worker.step();
     (void)exchange.serve(hash, i);
     (void)worker.step();
+    if (results.next_segmentation()) results.done_segmentation();  // the publisher's side
   }
   echosight::alloc_probe::tls_steady_stage = false;
   EXPECT_EQ(g_steady_allocations.load() - before, 0u);
   EXPECT_EQ(worker.published(), 3u);
+  EXPECT_EQ(results.dropped_segmentations(), 0u);
+  EXPECT_EQ(results.last_cycle().published, 3u);
+  EXPECT_DOUBLE_EQ(worker.budget_s(), 1800) << "the command was taken";
 }
 
 // The worker with the completer on (test weights, 32 x 32 views; positional PointNet weights so
@@ -188,9 +199,11 @@ TEST(NoAllocation, SegmentationWorkerStepWithCompletionAllocatesNothing) {
   auto kernel = echosight::completion::MvpccKernel::load(
       echosight::completion::test_support::mvpcc_test_weights({32, 8, 3, 4}), &error);
   ASSERT_TRUE(kernel) << error;
-  SegmentationWorker worker(
-      p, PointNetKernel::load(test_support::positional_weights(), &error), &exchange, &up, &hash,
-      nullptr, std::make_unique<echosight::completion::ObjectCompleter>(std::move(kernel), 2500));
+  auto completer =
+      std::make_unique<echosight::completion::ObjectCompleter>(std::move(kernel), 2500);
+  InferenceResults results(p.max_region_points, completer->max_output());
+  SegmentationWorker worker(p, PointNetKernel::load(test_support::positional_weights(), &error),
+                            &exchange, &up, &hash, &results, std::move(completer));
   const std::uint64_t before = g_steady_allocations.load();
   for (std::uint64_t i = 1; i <= 3; ++i) {
     echosight::alloc_probe::tls_steady_stage = true;
@@ -198,11 +211,14 @@ TEST(NoAllocation, SegmentationWorkerStepWithCompletionAllocatesNothing) {
     (void)exchange.serve(hash, i);
     (void)worker.step();
     echosight::alloc_probe::tls_steady_stage = false;
+    if (results.next_segmentation()) results.done_segmentation();
+    if (results.next_completion()) results.done_completion();
     std::this_thread::sleep_for(std::chrono::milliseconds(1010));
   }
   EXPECT_EQ(g_steady_allocations.load() - before, 0u);
   EXPECT_EQ(worker.published(), 3u);
   EXPECT_EQ(worker.completions(), 3u) << "skipped " << worker.completions_skipped();
+  EXPECT_EQ(results.dropped_completions(), 0u);
   EXPECT_GT(worker.completed_points(), 0u);
 }
 
