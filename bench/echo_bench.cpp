@@ -1,7 +1,9 @@
 // echosight_bench_echo: the per-frame kernels on one core.
 //   echo filter alone (frames/s; anchor: the same filter with its scalar beam walk, where the
 //   default walks eight beams at a time in AVX2), back-projection alone (points/s), echo filter +
-//   back-projection together (frames/s, target: at least 3000 frames/s on one core).
+//   back-projection together (frames/s, target: at least 3000 frames/s on one core), and the
+//   simulator's own render of one frame (ms; no anchor: the paced tests and the simulated
+//   source need it well under the 16.7 ms frame period at 60 frames/s).
 // Inputs: 820 x 616 fan frames rendered by the simulator once at start-up (or synthesized with
 // --frames-from synthetic, or when the simulator is not available), cycled through so each
 // iteration reads a frame that is not hot in cache, as the pipeline's echo filter does.
@@ -22,6 +24,8 @@
 #include "pipeline/echo/echo_filter.h"
 #include "pipeline/geometry/rigid.h"
 #include "pipeline/runtime/clock.h"
+#include "pipeline/sim/fan_renderer.h"
+#include "pipeline/sim/simulation.h"
 
 using namespace echosight;
 using namespace echosight::bench;
@@ -92,9 +96,32 @@ void bm_echo_plus_back_projection(benchmark::State& state, Inputs* in) {
   state.SetLabel("frames");
 }
 
+// The full image model of the default scan (every beam, three elevation rays, speckle and
+// noise) on frames spread over the whole scan, so ray casts over the bed and the objects both
+// count; no state is carried between frames, so the order does not matter.
+struct RenderInputs {
+  std::shared_ptr<const Simulation> sim;
+  std::unique_ptr<FanRenderer> renderer;
+  std::vector<std::uint8_t> image;
+  std::vector<std::uint64_t> frames;
+};
+
+void bm_sim_render(benchmark::State& state, RenderInputs* in) {
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const std::uint64_t k = in->frames[i];
+    in->renderer->render(seconds_from_ns(in->sim->frame_time_ns(k)), k, in->image.data());
+    benchmark::ClobberMemory();
+    if (++i == in->frames.size()) i = 0;
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.SetLabel("frames");
+}
+
 void usage() {
   std::printf(
-      "echosight_bench_echo: echo filter and back-projection throughput on one core.\n"
+      "echosight_bench_echo: echo filter, back-projection and simulator render throughput on "
+      "one core.\n"
       "usage: echosight_bench_echo [options] [Google Benchmark flags]\n%s"
       "  --frames N          input frames, cycled through (default 48)\n"
       "  --frames-from SRC   sim (default; falls back to synthetic if the simulator fails) or "
@@ -165,11 +192,27 @@ int main(int argc, char** argv) {
                  "echosight_bench_echo: warning: fewer than 10%% of the beams have an echo; "
                  "the figures would not be representative\n");
 
+  RenderInputs render;
+  try {
+    render.sim = Simulation::create(default_sim_config());
+    render.renderer = std::make_unique<FanRenderer>(render.sim);
+    render.image.resize(static_cast<std::size_t>(render.renderer->width()) *
+                        static_cast<std::size_t>(render.renderer->height()));
+    const std::uint64_t count = render.sim->frame_count(), spread = 60;
+    for (std::uint64_t i = 0; i < spread && i < count; ++i)
+      render.frames.push_back(i * (count / spread));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "echosight_bench_echo: no sim_render (%s)\n", e.what());
+    render.renderer.reset();
+  }
+
   benchmark::RegisterBenchmark("echo_filter", bm_echo_filter, &in, in.filter.get());
   benchmark::RegisterBenchmark("echo_filter_scalar", bm_echo_filter, &in, in.scalar_filter.get());
   benchmark::RegisterBenchmark("back_projection", bm_back_projection, &in);
   benchmark::RegisterBenchmark("echo_filter_plus_back_projection", bm_echo_plus_back_projection,
                                &in);
+  if (render.renderer && !render.frames.empty())
+    benchmark::RegisterBenchmark("sim_render", bm_sim_render, &render);
   CollectingReporter rep;
   benchmark::RunSpecifiedBenchmarks(&rep);
   benchmark::Shutdown();
@@ -221,6 +264,23 @@ int main(int argc, char** argv) {
       c.details.emplace_back(
           "points_per_second",
           json_number(rep.counter("echo_filter_plus_back_projection", "points_per_second")));
+      write_comparison(args.out_dir, c);
+    }
+    if (rep.ran("sim_render") && rep.items_per_second("sim_render") > 0) {
+      Comparison c = make_comparison("sim_render_frame", "ms", "lower",
+                                     1e3 / rep.items_per_second("sim_render"));
+      c.description =
+          "FanRenderer::render of one frame of the default scan (the full image model), one core";
+      c.details.emplace_back("beams", std::to_string(render.renderer->beams()));
+      c.details.emplace_back("elevation_rays",
+                             std::to_string(render.sim->config().render.elevation_rays));
+      c.details.emplace_back("image_size",
+                             json_string(std::to_string(render.renderer->width()) + "x" +
+                                         std::to_string(render.renderer->height())));
+      c.details.emplace_back("frames", std::to_string(render.frames.size()));
+      c.details.emplace_back("pinned_cpu", std::to_string(core));
+      c.details.emplace_back("timing",
+                             json_string("Google Benchmark, CPU time of the pinned thread"));
       write_comparison(args.out_dir, c);
     }
   } catch (const std::exception& e) {

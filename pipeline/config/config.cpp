@@ -38,7 +38,9 @@ std::map<std::string, ThreadSpec> default_threads() {
   t["back_projector"] = {"es-backproj", 0, true, 56};
   t["voxel_hash"] = {"es-hash", 0, true, 57};
   t["dds_publisher"] = {"es-dds", 1, true, 20};
-  t["segmentation"] = {"es-seg", 1, false, 10};
+  // Nice 19: on a busy core the worker takes what the rest leaves (a cycle that then runs over
+  // its budget is counted), and anything that wakes preempts it at once.
+  t["segmentation"] = {"es-seg", 1, false, 10, 19};
   return t;
 }
 
@@ -161,6 +163,7 @@ void read_thread(ConfigReader& r, const std::string& name, ThreadSpec* t) {
   r.get(k + "core", &t->core, -1, 1023);
   r.get(k + "realtime", &t->realtime);
   r.get(k + "priority", &t->priority, 1, 99);
+  r.get(k + "nice", &t->nice, -20, 19);
 }
 
 void read_threads(ConfigReader& r, Config* c) {

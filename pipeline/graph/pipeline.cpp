@@ -385,6 +385,7 @@ std::string Pipeline::summary_json(double wall_s, const std::string& config_path
     j.value("pinned", r->applied().pinned);
     j.value("realtime", r->applied().realtime);
     j.value("priority", r->spec().priority);
+    j.value("nice", r->spec().nice);
     j.end_object();
   }
   j.end_array();

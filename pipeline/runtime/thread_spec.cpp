@@ -4,6 +4,8 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -47,6 +49,13 @@ ThreadApplyResult apply_to_current_thread(const ThreadSpec& spec) {
       r.warning += std::string("SCHED_FIFO priority ") + std::to_string(spec.priority) + ": " +
                    std::strerror(rc) + " (needs CAP_SYS_NICE or LimitRTPRIO); ";
     }
+  }
+  // setpriority on a thread id sets that thread's nice value alone (Linux: nice is per thread).
+  if (!r.realtime && spec.nice != 0) {
+    const auto tid = static_cast<id_t>(syscall(SYS_gettid));
+    if (setpriority(PRIO_PROCESS, tid, spec.nice) != 0)
+      r.warning += std::string("nice ") + std::to_string(spec.nice) + ": " + std::strerror(errno) +
+                   " (a negative nice needs CAP_SYS_NICE); ";
   }
   if (!r.warning.empty()) r.warning.resize(r.warning.size() - 2);
   return r;

@@ -12,6 +12,7 @@ struct ThreadSpec {
   int core = -1;         // CPU to pin to; -1 = any
   bool realtime = true;  // SCHED_FIFO when permitted, else SCHED_OTHER
   int priority = 50;     // SCHED_FIFO priority 1..99 (higher runs first)
+  int nice = 0;          // SCHED_OTHER threads (or a refused SCHED_FIFO): -20..19, 19 yields most
 };
 
 struct ThreadApplyResult {

@@ -5,7 +5,7 @@ add_executable(echosight_completion_tests ${ECHOSIGHT_COMPLETION_TESTS})
 target_link_libraries(echosight_completion_tests PRIVATE echosight_core echosight_completion GTest::gtest
                                                          GTest::gtest_main)
 target_compile_definitions(
-  echosight_completion_tests PRIVATE
+  echosight_completion_tests PRIVATE ECHOSIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   ECHOSIGHT_COMPLETION_DATASET_TOOL="$<TARGET_FILE:echosight-completion-dataset>"
   ECHOSIGHT_EVAL_COMPLETION_TOOL="$<TARGET_FILE:echosight-eval-completion>")
 add_dependencies(echosight_completion_tests echosight-completion-dataset echosight-eval-completion)

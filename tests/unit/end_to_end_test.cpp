@@ -96,7 +96,9 @@ TEST(EndToEnd, NoiseFreeScanLiesOnTheTrueSurface) {
   const double frac = static_cast<double>(within) / r.voxels.size();
   std::printf("noise off: %zu voxels, %.4f within 1 mm of the true surface\n", r.voxels.size(),
               frac);
-  EXPECT_GE(frac, 0.99);
+  // README.md's figure: 0.9967 measured (2026-12-23), deterministic by seed; the sanitizer
+  // builds run the same scan.
+  EXPECT_GE(frac, 0.995);
 }
 
 TEST(EndToEnd, DefaultNoiseMeetsAccuracyAndCoverage) {
@@ -110,10 +112,12 @@ TEST(EndToEnd, DefaultNoiseMeetsAccuracyAndCoverage) {
   ASSERT_GT(visible.size(), 1000u);
   const double cov = coverage(visible, r.voxels, 2e-3);
   std::printf(
-      "noise on: %zu voxels, mean distance %.3f mm, coverage of the visible surface at 2 mm %.3f\n",
+      "noise on: %zu voxels, mean distance %.4f mm, coverage of the visible surface at 2 mm %.4f\n",
       r.voxels.size(), mean_mm, cov);
-  EXPECT_LE(mean_mm, 1.0);
-  EXPECT_GE(cov, 0.85);
+  // README.md's figures: 0.160 mm and 0.979 measured (2026-12-23), deterministic by seed; the
+  // sanitizer builds run the same scan. The bounds sit just beyond them.
+  EXPECT_LE(mean_mm, 0.17);
+  EXPECT_GE(cov, 0.97);
 }
 
 TEST(EndToEnd, DeterministicBySeed) {

@@ -113,8 +113,10 @@ TEST(PlusNwireRealData, WireEchoesLieOnThePhantomsWires) {
       static_cast<unsigned long long>(f.used), f.voxels, f.median_mm, 100 * f.within_3mm);
   EXPECT_EQ(f.used, 97u) << "every frame of the recording has wire echoes";
   EXPECT_GT(f.voxels, 300u);
-  EXPECT_LT(f.median_mm, 1.5);
-  EXPECT_GT(f.within_3mm, 0.8);
+  // README.md's figures: median 0.72 mm, 89.6 % within 3 mm (2026-12-23); the pipeline is
+  // deterministic on a recording, so the bounds sit just beyond them.
+  EXPECT_LT(f.median_mm, 0.8);
+  EXPECT_GT(f.within_3mm, 0.88);
 }
 
 TEST(PlusNwireRealData, NegativeControlAWrongCalibrationMissesTheWires) {

@@ -1,11 +1,9 @@
 // Simulator image formation: echoes where the ray geometry puts them, the shadow behind the
 // object, reverberation, nothing outside the fan but the overlay, speckle only with noise on,
-// determinism by seed, and the render time (printed, not asserted).
+// determinism by seed. The render time is a benchmark: `sim_render` in bench/echo_bench.cpp.
 #include <gtest/gtest.h>
-#include <time.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -75,12 +73,6 @@ std::vector<std::uint8_t> render(FanRenderer& r, const Simulation& sim, std::uin
   std::vector<std::uint8_t> img(static_cast<std::size_t>(r.width()) * r.height());
   r.render(seconds_from_ns(sim.frame_time_ns(k)), k, img.data());
   return img;
-}
-
-double thread_cpu_s() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
 }  // namespace
@@ -225,27 +217,4 @@ TEST(SimRenderer, DeterministicBySeed) {
   std::size_t differ = 0;
   for (std::size_t i = 0; i < a1.size(); ++i) differ += a1[i] != c1[i];
   EXPECT_GT(differ, a1.size() / 10);  // a new seed: new speckle (and a new gravel bed)
-}
-
-TEST(SimRenderer, RenderTime) {
-  const auto sim = Simulation::create(default_sim_config());
-  FanRenderer r(sim);
-  std::vector<std::uint8_t> img(static_cast<std::size_t>(r.width()) * r.height());
-  const int n = 60;
-  std::vector<double> cpu;
-  const auto w0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < n; ++i) {
-    const std::uint64_t k = static_cast<std::uint64_t>(i) * (sim->frame_count() / n);
-    const double c0 = thread_cpu_s();
-    r.render(seconds_from_ns(sim->frame_time_ns(k)), k, img.data());
-    cpu.push_back(thread_cpu_s() - c0);
-  }
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-  std::sort(cpu.begin(), cpu.end());
-  std::printf(
-      "[ render ] %d beams x %d elevation rays, %dx%d: wall %.2f ms/frame, thread CPU "
-      "median %.2f ms, min %.2f ms, max %.2f ms\n",
-      r.beams(), sim->config().render.elevation_rays, r.width(), r.height(), 1e3 * wall / n,
-      1e3 * cpu[n / 2], 1e3 * cpu.front(), 1e3 * cpu.back());
-  SUCCEED();
 }

@@ -1,0 +1,112 @@
+// The shipped completion generator (inference/weights/mvpcc_cpu.esw) through the kernel's load
+// path and the worker's completer, scored as echosight-eval-completion scores it on the first
+// held-out objects of the dataset it was trained on: a retrained or broken file, or a change to
+// the kernel, the back-projection or the symmetry fusion that costs accuracy, fails here.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "inference/completion/completion_dataset.h"
+#include "inference/completion/completion_eval.h"
+#include "inference/completion/mirror_symmetry.h"
+#include "inference/completion/mvpcc_kernel.h"
+#include "inference/completion/object_completer.h"
+#include "inference/dataset/dataset_file.h"
+#include "inference/dataset/dataset_generator.h"
+#include "inference/weights_file.h"
+
+namespace echosight::completion {
+
+namespace {
+
+std::string shipped_completion_source_dir() { return ECHOSIGHT_SOURCE_DIR; }
+
+// The samples echosight-eval-completion scores first on the shipped weights' dataset
+// (`echosight-completion-dataset --seed 1 --count 1000`, inference/weights/README.md): its
+// test split's first `objects` objects, each at every input size, drawn by the generator's own
+// per-object steps so that they are those very samples, not objects the network was trained on.
+std::vector<CompletionSample> shipped_completion_held_out(std::size_t objects) {
+  CompletionDatasetOptions opt;
+  opt.seed = 1;
+  opt.objects = 1000;
+  const std::vector<std::uint8_t> split = seg::split_objects(opt.objects, opt.seed);
+  const ViewRig rig(opt.image_size, opt.image_size, opt.camera_distance);
+  std::vector<CompletionSample> out;
+  for (std::size_t id = 0; id < opt.objects && objects > 0; ++id) {
+    if (split[id] != static_cast<std::uint8_t>(seg::Split::kTest)) continue;
+    --objects;
+    seg::DatasetRng rng(completion_object_seed(opt.seed, id));
+    std::uint8_t family = 0;
+    const seg::LabelledMesh mesh = dataset_object(opt, id, rng, &family);
+    for (std::size_t n : opt.input_sizes) {
+      PairResult p = make_training_pair(mesh, n, rig, opt.pair, rng);
+      EXPECT_TRUE(p.error.empty()) << "object " << id << ": " << p.error;
+      CompletionSample s;
+      s.object_id = static_cast<std::uint32_t>(id);
+      s.family = family;
+      for (const Eigen::Vector3f& q : p.pair.input)
+        s.input.insert(s.input.end(), {q.x(), q.y(), q.z()});
+      for (int a = 0; a < 3; ++a) s.centre[a] = p.pair.centre[a];
+      s.scale = p.pair.scale;
+      s.truth = std::move(p.pair.truth);
+      out.push_back(std::move(s));
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(ShippedCompletionWeights, LoadAndBeatTheBaselinesOnHeldOutSamples) {
+  const std::string path = shipped_completion_source_dir() + "/inference/weights/mvpcc_cpu.esw";
+  const seg::WeightLoad w = seg::read_weight_file(path);
+  ASSERT_TRUE(w.error.empty()) << w.error;
+  std::string error;
+  std::unique_ptr<MvpccKernel> kernel = MvpccKernel::load(w.file, &error);
+  ASSERT_TRUE(kernel) << path << ": " << error;
+  EXPECT_EQ(kernel->spec().architecture(), "mvpcc_v1 size=128 base=16 depth=4 views=4");
+
+  const std::vector<CompletionSample> samples = shipped_completion_held_out(12);
+  ASSERT_EQ(samples.size(), 24u);
+  // The evaluation tool's methods with its defaults (the worker's): 2500 input points at most,
+  // the default back-projection and symmetry fusion.
+  ObjectCompleter completer(std::move(kernel), 2500);
+  const CompletionEvaluation e = evaluate_completion(
+      samples,
+      {{"input",
+        [](const CompletionSample&, const std::vector<Eigen::Vector3f>& in) { return in; }},
+       {"mirror_symmetry",
+        [](const CompletionSample&, const std::vector<Eigen::Vector3f>& in) {
+          return mirror_complete(in);
+        }},
+       {"network", [&completer](const CompletionSample&, const std::vector<Eigen::Vector3f>& in) {
+          const std::size_t n = completer.complete_normalised(in.data(), in.size());
+          return std::vector<Eigen::Vector3f>(completer.points(), completer.points() + n);
+        }}});
+  ASSERT_EQ(e.methods.size(), 3u);
+  for (const auto& [name, m] : e.methods)
+    std::printf("[ completion ] %-16s CD-L1 %.2f  CD-L2 %.2f  F@1%% %.4f  points %.0f\n",
+                name.c_str(), m.mean.cd_l1, m.mean.cd_l2, m.mean.fscore, m.mean_points);
+  const CompletionScore& input = e.methods[0].second.mean;
+  const CompletionScore& mirror = e.methods[1].second.mean;
+  const CompletionScore& net = e.methods[2].second.mean;
+  // Measured 2026-12-23 on these 24 samples (the same figures as `echosight-eval-completion
+  // --weights inference/weights/mvpcc_cpu.esw --count 1000 --limit 24`): input 48.7 / 0.501,
+  // mirror 45.0 / 0.530, network 29.8 / 0.534 (CD-L1 x1000 / F-score at 1 %). The run is
+  // deterministic, so the bounds sit just beyond today's figures.
+  EXPECT_LT(net.cd_l1, 31.0);
+  EXPECT_GT(net.fscore, 0.52);
+  EXPECT_LT(net.cd_l1, 0.75 * std::min(input.cd_l1, mirror.cd_l1));
+  EXPECT_GT(net.fscore, input.fscore + 0.02);
+  // Not asserted: the network's F-score above the mirror's. On the whole split it leads by
+  // 0.006 (README.md), on these 24 samples by 0.004, on the first 40 it trails by 0.002: too
+  // thin a margin for a subset to hold.
+}
+
+}  // namespace echosight::completion

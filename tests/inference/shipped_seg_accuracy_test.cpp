@@ -1,0 +1,92 @@
+// The shipped PointNet weights (inference/weights/pointnet_seg_cpu.esw, the balanced model)
+// scored as echosight-eval-seg scores them (inference/eval/seg_eval.h, the worker's test-time
+// rotations) on the first held-out objects of the dataset they were trained on: a retrained or
+// broken file, or a kernel or dataset change that costs accuracy, fails here.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "inference/dataset/dataset_file.h"
+#include "inference/dataset/dataset_generator.h"
+#include "inference/dataset/scene.h"
+#include "inference/eval/seg_eval.h"
+#include "pipeline/config/config.h"
+
+namespace {
+
+// The shipped weights' dataset (`echosight-seg-dataset --seed 1 --count 1000`,
+// inference/weights/README.md) and how many of its test objects are scored.
+constexpr std::uint64_t kShippedSegDatasetSeed = 1;
+constexpr std::size_t kShippedSegDatasetObjects = 1000;
+constexpr std::size_t kShippedSegHeldOutObjects = 12;
+
+// The partial clouds (sliced, one-side, buried: Table 1's protocol) of the first `objects`
+// test objects of the shipped weights' dataset, in the order its test.esseg holds them. Every
+// object draws from its own generator seeded by (seed, id), so generating only the first ids
+// gives those very clouds; they are picked by the 1000-object split so that none of them was
+// trained on.
+std::vector<echosight::seg::DatasetSample> shipped_seg_held_out_clouds(
+    const std::filesystem::path& dir, std::size_t objects) {
+  using namespace echosight::seg;
+  const std::vector<std::uint8_t> split =
+      split_objects(kShippedSegDatasetObjects, kShippedSegDatasetSeed);
+  std::size_t last = 0;
+  for (std::size_t id = 0, n = 0; id < split.size() && n < objects; ++id)
+    if (split[id] == static_cast<std::uint8_t>(Split::kTest)) {
+      last = id;
+      ++n;
+    }
+  DatasetOptions o;
+  o.out_dir = dir.string();
+  o.seed = kShippedSegDatasetSeed;
+  o.objects = last + 1;
+  const DatasetSummary s = generate_dataset(o, nullptr);
+  EXPECT_TRUE(s.error.empty()) << s.error;
+  std::vector<DatasetSample> out;
+  for (Split f : {Split::kTrain, Split::kVal, Split::kTest}) {
+    DatasetRead r = read_dataset((dir / split_file_name(f)).string());
+    EXPECT_TRUE(r.error.empty()) << r.error;
+    for (DatasetSample& c : r.samples)
+      if (split[c.object_id] == static_cast<std::uint8_t>(Split::kTest) &&
+          c.variant != static_cast<std::uint8_t>(SceneVariant::kComplete))
+        out.push_back(std::move(c));
+  }
+  std::stable_sort(out.begin(), out.end(), [](const DatasetSample& a, const DatasetSample& b) {
+    return a.object_id < b.object_id;
+  });
+  return out;
+}
+
+}  // namespace
+
+TEST(ShippedSegWeights, AccuracyOnHeldOutPartialClouds) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("es_shipped_seg_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::vector<echosight::seg::DatasetSample> clouds =
+      shipped_seg_held_out_clouds(dir, kShippedSegHeldOutObjects);
+  fs::remove_all(dir);
+  ASSERT_EQ(clouds.size(), 3 * kShippedSegHeldOutObjects);
+  // The worker's turns (the [inference] rotations default, also echosight-eval-seg's).
+  const int rotations = static_cast<int>(echosight::Config{}.inference.rotations);
+  const std::string weights =
+      std::string(ECHOSIGHT_SOURCE_DIR) + "/inference/weights/pointnet_seg_cpu.esw";
+  const echosight::seg::SegEvaluation e =
+      echosight::seg::evaluate_weights(weights, clouds, nullptr, rotations);
+  ASSERT_TRUE(e.error.empty()) << e.error;
+  ASSERT_EQ(e.clouds, clouds.size());
+  const auto& m = e.confusion;
+  std::printf("[ seg ] %zu clouds, %d rotations: class mean %.4f, overall %.4f, mIoU %.4f\n",
+              e.clouds, rotations, m.class_mean(), m.overall(), m.mean_iou());
+  // Measured 2026-12-23 on these 36 clouds (the first 36 partial clouds of the full test split,
+  // whose 900 give README.md's 0.853 / 0.852 / 0.664): class mean 0.8725, overall 0.8616, mIoU
+  // 0.6755. The run is deterministic; the floors sit 0.02-0.03 under those figures.
+  EXPECT_GE(m.class_mean(), 0.85);
+  EXPECT_GE(m.overall(), 0.84);
+  EXPECT_GE(m.mean_iou(), 0.65);
+}
