@@ -26,15 +26,6 @@ Pipeline::Pipeline(const Config& config, std::unique_ptr<FrameSource> frames,
                              std::to_string(fan.image_width) + "x" +
                              std::to_string(fan.image_height));
 
-  // One time base: shift every replayed timeline so its first sample lands just after start.
-  std::optional<TimeNs> first;
-  for (auto t : {frames_->first_timestamp_ns(), poses_->first_timestamp_ns()})
-    if (t && (!first || *t < *first)) first = t;
-  const TimeNs lead = 200'000'000;  // lets the threads come up before the first paced sample
-  const TimeNs shift = monotonic_ns() + lead - first.value_or(0);
-  frames_->set_time_shift(shift);
-  poses_->set_time_shift(shift);
-
   echo_filter_ = std::make_unique<EchoFilter>(fan, config_.echo);
   back_projector_ = std::make_unique<BackProjector>(fan, config_.echo.beams, config_.image_to_probe,
                                                     config_.probe_to_flange);
@@ -94,6 +85,17 @@ std::vector<const Stage*> Pipeline::stages() const {
 }
 
 void Pipeline::start() {
+  // One time base: shift every replayed timeline so its first sample lands just after start.
+  // Here, not at construction: what is set up in between (DDS matching, the worker's weights
+  // and warm-up) would otherwise eat the lead and make a paced replay's first frames late.
+  std::optional<TimeNs> first;
+  for (auto t : {frames_->first_timestamp_ns(), poses_->first_timestamp_ns()})
+    if (t && (!first || *t < *first)) first = t;
+  const TimeNs lead = 200'000'000;  // lets the threads come up before the first paced sample
+  const TimeNs shift = monotonic_ns() + lead - first.value_or(0);
+  frames_->set_time_shift(shift);
+  poses_->set_time_shift(shift);
+
   // The counter board first: the extra stages (the DDS publisher reads it) start below.
   for (const StageNode& n : nodes_) {
     const StageCounters& c = n.stage->counters();

@@ -13,7 +13,8 @@
 // (add_stage) join the stage table.
 //
 // Contract: constructed on the main thread (allocates everything a run needs, throws
-// std::runtime_error on a bad source or geometry); start() launches the stage threads;
+// std::runtime_error on a bad source or geometry); start() fixes the replays' time base (their
+// first sample 200 ms ahead) and launches the stage threads;
 // request_stop() makes the sources stop so the rest drains; join() waits for all stages.
 // Counters may be read at any time; the voxel map directly only after join().
 #include <atomic>
