@@ -156,7 +156,7 @@ int main(int argc, char** argv) {
   po.fd = sv[1];
   po.send_start = false;
   CanPoseSource src(po);
-  SpscRing<PoseSample> ring(PoseSample::kRingDepth);
+  SpscRing<PoseSample> ring(1024);  // rings.poses' default
   std::vector<double> lat_us;
   lat_us.reserve(static_cast<std::size_t>(seconds * 600) + 1000);
   PoseSample p;

@@ -8,16 +8,7 @@
 namespace echosight::dds {
 
 DdsOutput::DdsOutput(const Config& config, Pipeline* pipeline) : pipeline_(pipeline) {
-  DdsPublisherParams p;
-  p.domain_id = config.dds.domain_id;
-  p.scene_rate_hz = config.dds.scene_rate_hz;
-  p.status_rate_hz = config.dds.status_rate_hz;
-  p.frame_points_history = config.dds.frame_points_history;
-  p.frame_trace = config.dds.frame_trace;
-  p.tap_depth = config.dds.tap_depth;
-  p.security = config.dds.security;
-  p.security_dir = config.dds.security_dir;
-  p.security_identity = config.dds.security_identity;
+  DdsPublisherParams p = config.dds;  // the [dds] table is the publisher's params
   if (config.inference.enabled)
     p.segmentation_points = static_cast<std::size_t>(config.inference.max_region_points);
   DdsPublisherInputs in;

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/dds/dds_params.h"
 #include "pipeline/echo/echo_filter_params.h"
 #include "pipeline/geometry/fan_geometry.h"
 #include "pipeline/runtime/thread_spec.h"
@@ -87,18 +88,12 @@ struct Config {
 
   // DDS output to the glasses (dds/, docs/dds.md). Off in the built-in defaults so an offline
   // run needs no network; the installed service config turns it on.
-  struct Dds {
+  // The publisher's own settings are its params (dds/dds_params.h: domain_id, scene_rate_hz,
+  // status_rate_hz, frame_points_history, tap_depth, frame_trace, security, security_dir,
+  // security_identity); the application's two are here.
+  struct Dds : dds::DdsPublisherParams {
     bool enabled = false;
-    int domain_id = 0;
-    double scene_rate_hz = 1.0;   // full voxel-map snapshots per second (0: only the final one)
-    double status_rate_hz = 1.0;  // rt/echosight/status
-    int frame_points_history = 64;
-    int tap_depth = 64;        // batches between the voxel hash stage and the publisher
-    double match_wait_s = 0;   // at start-up, wait this long for a frame-points reader
-    bool frame_trace = false;  // also publish rt/echosight/frame_trace (stage stamps per frame)
-    bool security = false;     // require DDS Security (docs/dds-security.md)
-    std::string security_dir;  // identity folder made by scripts/dds-security-setup
-    std::string security_identity = "daemon";
+    double match_wait_s = 0;  // at start-up, wait this long for a frame-points reader
   } dds;
 
   // The budgeted segmentation worker (inference/worker/, docs/config.md [inference]). Off by

@@ -20,6 +20,7 @@
 #include <memory>
 
 #include "pipeline/dds/dds_entity.h"
+#include "pipeline/dds/dds_params.h"
 #include "pipeline/dds/dds_security.h"
 #include "pipeline/dds/point_layout.h"
 #include "pipeline/dds/topics.h"
@@ -33,18 +34,6 @@
 #include "pipeline/voxel/voxel_snapshot.h"
 
 namespace echosight::dds {
-
-struct DdsPublisherParams {
-  int domain_id = 0;
-  double scene_rate_hz = 1.0;  // 0: no periodic scene (only the final one)
-  double status_rate_hz = 1.0;
-  int frame_points_history = 64;  // writer history (KEEP_LAST depth) of per-frame batches
-  int tap_depth = 64;             // ring from the voxel hash stage, batches
-  bool frame_trace = false;       // rt/echosight/frame_trace after each batch
-  bool security = false;          // DDS Security with the identity below (dds_security.h)
-  std::string security_dir, security_identity = "daemon";
-  std::size_t segmentation_points = 0;  // room of the segmentation topic's sample (0: none)
-};
 
 // What the publisher reads, all made for it by the stage graph before start (DdsOutput wires
 // them: pipeline/apps/dds_output.h); it never sees the graph itself.

@@ -18,7 +18,6 @@ struct Echo {
 };
 
 struct EchoBatchMsg {
-  static constexpr int kRingDepth = 16;  // default (config: rings.echoes)
   std::uint64_t frame_seq = 0;
   TimeNs t_capture_ns = 0;
   TimeNs t_ready_ns = 0;

@@ -9,7 +9,6 @@
 namespace echosight {
 
 struct FrameMsg {
-  static constexpr int kRingDepth = 8;  // default (config: rings.frames); also the pool size
   std::uint64_t seq = 0;           // grabber's running frame number (0-based, every frame read)
   std::uint64_t source_index = 0;  // frame index as the source numbers it
   TimeNs t_capture_ns = 0;         // capture time: the driver's stamp where the source has one

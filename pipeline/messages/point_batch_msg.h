@@ -14,7 +14,6 @@ struct PointXYZI {
 };
 
 struct PointBatchMsg {
-  static constexpr int kRingDepth = 16;  // default (config: rings.points)
   std::uint64_t frame_seq = 0;
   TimeNs t_capture_ns = 0;
   TimeNs t_ready_ns = 0;

@@ -9,7 +9,6 @@
 namespace echosight {
 
 struct PoseSample {
-  static constexpr int kRingDepth = 1024;     // default ring depth (config: rings.poses)
   TimeNs t_sample_ns = 0;                     // when the pose was true, host CLOCK_MONOTONIC
   TimeNs t_published_ns = 0;                  // when the pose source pushed it
   std::uint64_t seq = 0;                      // source's running number

@@ -19,7 +19,6 @@ enum class SyncDrop : std::uint8_t {
 const char* sync_drop_name(SyncDrop d);
 
 struct SyncedFrameMsg {
-  static constexpr int kRingDepth = 8;  // default (config: rings.synced)
   FrameMsg frame;
   TimeNs t_pose_ns = 0;    // frame time on the pose clock (t_capture + sync.time_offset_s)
   TimeNs t_ready_ns = 0;   // when the frame and both bracketing poses were available
