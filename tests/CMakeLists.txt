@@ -2,6 +2,11 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 option(ECHOSIGHT_SANITIZER_RUN "Sanitizer build: tests use shorter scans" OFF)
+# The files of tests/unit/ that hold the ThreadSanitizer suite's tests.
+set(ECHOSIGHT_TSAN_UNIT_TESTS spsc_ring_test.cpp synchronizer_test.cpp end_to_end_test.cpp
+    rtde_pose_source_test.cpp rtde_protocol_test.cpp can_faults_test.cpp
+    can_triggered_frames_test.cpp voxel_hash_test.cpp frame_render_ahead_test.cpp
+    status_channels_test.cpp)
 # Where the tests find the real recordings (PLUS test data) shared with this project.
 # A clone next to shared/ finds it there; a clone elsewhere on this rig uses /work/shared.
 set(_es_data "${CMAKE_SOURCE_DIR}/../shared/data")
@@ -19,11 +24,27 @@ set(ECHOSIGHT_TEST_DEFS
   ECHOSIGHT_SANITIZER_RUN=$<BOOL:${ECHOSIGHT_SANITIZER_RUN}>)
 
 file(GLOB ECHOSIGHT_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
+# ThreadSanitizer runs only the threaded tests (scripts/test's tsan_tests, which checks that
+# each of its names is found), so its build compiles only the files that hold them and none of
+# the programs the other tests start.
+set(ECHOSIGHT_TSAN_ONLY OFF)
+if(ECHOSIGHT_SANITIZE STREQUAL "thread")
+  set(ECHOSIGHT_TSAN_ONLY ON)
+  list(TRANSFORM ECHOSIGHT_TSAN_UNIT_TESTS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/unit/
+       OUTPUT_VARIABLE ECHOSIGHT_UNIT_TESTS)
+endif()
 add_executable(echosight_tests ${ECHOSIGHT_UNIT_TESTS})
 target_include_directories(echosight_tests PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(echosight_tests PRIVATE echosight_core GTest::gtest GTest::gtest_main)
 target_compile_definitions(echosight_tests PRIVATE ${ECHOSIGHT_TEST_DEFS})
-add_dependencies(echosight_tests echosightd echosight-bridge-sim echosight-sim-video)
+# The sanitizer suites build the test programs and the two long-running programs (the daemon,
+# the headset), not the offline tools and simulators: the tests that start those run in the
+# plain suite only (scripts/test).
+if(NOT ECHOSIGHT_SANITIZER_RUN)
+  add_dependencies(echosight_tests echosightd echosight-bridge-sim echosight-sim-video)
+elseif(NOT ECHOSIGHT_TSAN_ONLY)
+  add_dependencies(echosight_tests echosightd)
+endif()
 gtest_discover_tests(echosight_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
 
 # The no-allocation proof interposes malloc / operator new, which the sanitizers' own

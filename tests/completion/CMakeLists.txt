@@ -7,6 +7,9 @@ target_link_libraries(echosight_completion_tests PRIVATE echosight_core echosigh
 target_compile_definitions(
   echosight_completion_tests PRIVATE ECHOSIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   ECHOSIGHT_COMPLETION_DATASET_TOOL="$<TARGET_FILE:echosight-completion-dataset>"
-  ECHOSIGHT_EVAL_COMPLETION_TOOL="$<TARGET_FILE:echosight-eval-completion>")
-add_dependencies(echosight_completion_tests echosight-completion-dataset echosight-eval-completion)
+  ECHOSIGHT_EVAL_COMPLETION_TOOL="$<TARGET_FILE:echosight-eval-completion>"
+  ECHOSIGHT_SANITIZER_RUN=$<BOOL:${ECHOSIGHT_SANITIZER_RUN}>)
+if(NOT ECHOSIGHT_SANITIZER_RUN)  # tests/CMakeLists.txt: the sanitizers build no tools
+  add_dependencies(echosight_completion_tests echosight-completion-dataset echosight-eval-completion)
+endif()
 gtest_discover_tests(echosight_completion_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)

@@ -1,7 +1,9 @@
 // The shipped completion generator (inference/weights/mvpcc_cpu.esw) through the kernel's load
 // path and the worker's completer, scored as echosight-eval-completion scores it on the first
-// held-out objects of the dataset it was trained on: a retrained or broken file, or a change to
-// the kernel, the back-projection or the symmetry fusion that costs accuracy, fails here.
+// validation objects of the dataset it was trained on: a retrained or broken file, or a change
+// to the kernel, the back-projection or the symmetry fusion that costs accuracy, fails here.
+// Validation, not test: a test run every CI run would score the test split over and over (the
+// test split is scored once per shipped model, inference/weights/README.md).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -27,11 +29,11 @@ namespace {
 
 std::string shipped_completion_source_dir() { return ECHOSIGHT_SOURCE_DIR; }
 
-// The samples echosight-eval-completion scores first on the shipped weights' dataset
-// (`echosight-completion-dataset --seed 1 --count 1000`, inference/weights/README.md): its
-// test split's first `objects` objects, each at every input size, drawn by the generator's own
-// per-object steps so that they are those very samples, not objects the network was trained on.
-std::vector<CompletionSample> shipped_completion_held_out(std::size_t objects) {
+// The first validation samples of the shipped weights' dataset (`echosight-completion-dataset
+// --seed 1 --count 1000`, inference/weights/README.md): its validation split's first `objects`
+// objects, each at every input size, drawn by the generator's own per-object steps so that they
+// are those very samples, not objects the network was trained on.
+std::vector<CompletionSample> shipped_completion_validation(std::size_t objects) {
   CompletionDatasetOptions opt;
   opt.seed = 1;
   opt.objects = 1000;
@@ -39,7 +41,7 @@ std::vector<CompletionSample> shipped_completion_held_out(std::size_t objects) {
   const ViewRig rig(opt.image_size, opt.image_size, opt.camera_distance);
   std::vector<CompletionSample> out;
   for (std::size_t id = 0; id < opt.objects && objects > 0; ++id) {
-    if (split[id] != static_cast<std::uint8_t>(seg::Split::kTest)) continue;
+    if (split[id] != static_cast<std::uint8_t>(seg::Split::kVal)) continue;
     --objects;
     seg::DatasetRng rng(completion_object_seed(opt.seed, id));
     std::uint8_t family = 0;
@@ -63,7 +65,7 @@ std::vector<CompletionSample> shipped_completion_held_out(std::size_t objects) {
 
 }  // namespace
 
-TEST(ShippedCompletionWeights, LoadAndBeatTheBaselinesOnHeldOutSamples) {
+TEST(ShippedCompletionWeights, LoadAndBeatTheBaselinesOnValidationSamples) {
   const std::string path = shipped_completion_source_dir() + "/inference/weights/mvpcc_cpu.esw";
   const seg::WeightLoad w = seg::read_weight_file(path);
   ASSERT_TRUE(w.error.empty()) << w.error;
@@ -72,8 +74,11 @@ TEST(ShippedCompletionWeights, LoadAndBeatTheBaselinesOnHeldOutSamples) {
   ASSERT_TRUE(kernel) << path << ": " << error;
   EXPECT_EQ(kernel->spec().architecture(), "mvpcc_v1 size=128 base=16 depth=4 views=4");
 
-  const std::vector<CompletionSample> samples = shipped_completion_held_out(12);
-  ASSERT_EQ(samples.size(), 24u);
+  // The sanitizer builds, where the kernel runs about 10x slower, score 2 objects: the load
+  // path and the completer run, the figures are held in the plain build.
+  const std::size_t objects = ECHOSIGHT_SANITIZER_RUN ? 2 : 12;
+  const std::vector<CompletionSample> samples = shipped_completion_validation(objects);
+  ASSERT_EQ(samples.size(), 2 * objects);
   // The evaluation tool's methods with its defaults (the worker's): 2500 input points at most,
   // the default back-projection and symmetry fusion.
   ObjectCompleter completer(std::move(kernel), 2500);
@@ -96,17 +101,16 @@ TEST(ShippedCompletionWeights, LoadAndBeatTheBaselinesOnHeldOutSamples) {
   const CompletionScore& input = e.methods[0].second.mean;
   const CompletionScore& mirror = e.methods[1].second.mean;
   const CompletionScore& net = e.methods[2].second.mean;
-  // Measured 2026-12-23 on these 24 samples (the same figures as `echosight-eval-completion
-  // --weights inference/weights/mvpcc_cpu.esw --count 1000 --limit 24`): input 48.7 / 0.501,
-  // mirror 45.0 / 0.530, network 29.8 / 0.534 (CD-L1 x1000 / F-score at 1 %). The run is
-  // deterministic, so the bounds sit just beyond today's figures.
-  EXPECT_LT(net.cd_l1, 31.0);
+  // Measured 2026-12-23 on these 24 samples (the validation split's first 12 objects, each at
+  // both input sizes): input 53.3 / 0.494, mirror 52.2 / 0.525, network 31.8 / 0.533 (CD-L1
+  // x1000 / F-score at 1 %). The run is deterministic, so the bounds sit just beyond those.
+  if (ECHOSIGHT_SANITIZER_RUN) return;
+  EXPECT_LT(net.cd_l1, 33.0);
   EXPECT_GT(net.fscore, 0.52);
   EXPECT_LT(net.cd_l1, 0.75 * std::min(input.cd_l1, mirror.cd_l1));
   EXPECT_GT(net.fscore, input.fscore + 0.02);
-  // Not asserted: the network's F-score above the mirror's. On the whole split it leads by
-  // 0.006 (README.md), on these 24 samples by 0.004, on the first 40 it trails by 0.002: too
-  // thin a margin for a subset to hold.
+  // Not asserted: the network's F-score above the mirror's. On the test split it leads by
+  // 0.006 (README.md), on these 24 samples by 0.008: too thin a margin for a subset to hold.
 }
 
 }  // namespace echosight::completion

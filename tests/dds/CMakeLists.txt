@@ -2,6 +2,10 @@
 # render check, DDS Security, the watchdog and the systemd unit. Every test process points
 # CYCLONEDDS_URI at pipeline/dds/profiles/loopback.xml itself and uses its own domain id.
 file(GLOB ECHOSIGHT_DDS_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(ECHOSIGHT_TSAN_ONLY)  # tests/CMakeLists.txt: only the threaded publisher's tests
+  set(ECHOSIGHT_DDS_TESTS ${CMAKE_CURRENT_SOURCE_DIR}/dds_publisher_threads_test.cpp
+      ${CMAKE_CURRENT_SOURCE_DIR}/child_process.cpp)
+endif()
 add_executable(echosight_dds_tests ${ECHOSIGHT_DDS_TESTS})
 target_include_directories(echosight_dds_tests PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(echosight_dds_tests PRIVATE echosight_core echosight_outputs echosight_service echosight_headset GTest::gtest GTest::gtest_main)
@@ -10,5 +14,9 @@ target_compile_definitions(echosight_dds_tests PRIVATE ${ECHOSIGHT_TEST_DEFS}
   ECHOSIGHT_DDS_PROFILE="${ECHOSIGHT_DDS_LOOPBACK_PROFILE}"
   ECHOSIGHT_BINARY_DIR="${CMAKE_BINARY_DIR}")
 # The install test installs every installable target.
-add_dependencies(echosight_dds_tests echosightd echosight-headset echosight-ur-sim)
+if(NOT ECHOSIGHT_SANITIZER_RUN)
+  add_dependencies(echosight_dds_tests echosightd echosight-headset echosight-ur-sim)
+elseif(NOT ECHOSIGHT_TSAN_ONLY)  # tests/CMakeLists.txt: the sanitizers build no tools
+  add_dependencies(echosight_dds_tests echosightd echosight-headset)
+endif()
 gtest_discover_tests(echosight_dds_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 300)

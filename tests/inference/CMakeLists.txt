@@ -14,7 +14,11 @@ target_compile_definitions(echosight_inference_tests PRIVATE
                            ECHOSIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                            ECHOSIGHT_DDS_PROFILE="${ECHOSIGHT_DDS_LOOPBACK_PROFILE}"
                            ECHOSIGHT_SANITIZER_RUN=$<BOOL:${ECHOSIGHT_SANITIZER_RUN}>)
-add_dependencies(echosight_inference_tests echosight-seg-dataset echosight-eval-seg echosightd)
+if(NOT ECHOSIGHT_SANITIZER_RUN)
+  add_dependencies(echosight_inference_tests echosight-seg-dataset echosight-eval-seg echosightd)
+else()  # tests/CMakeLists.txt: the sanitizers build no tools
+  add_dependencies(echosight_inference_tests echosightd)
+endif()
 target_include_directories(echosight_inference_tests PRIVATE ${CMAKE_SOURCE_DIR})
 gtest_discover_tests(echosight_inference_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 if(ECHOSIGHT_TORCH_ON)

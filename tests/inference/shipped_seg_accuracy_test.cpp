@@ -1,7 +1,9 @@
 // The shipped PointNet weights (inference/weights/pointnet_seg_cpu.esw, the balanced model)
 // scored as echosight-eval-seg scores them (inference/eval/seg_eval.h, the worker's test-time
-// rotations) on the first held-out objects of the dataset they were trained on: a retrained or
-// broken file, or a kernel or dataset change that costs accuracy, fails here.
+// rotations) on the first validation objects of the dataset they were trained on: a retrained
+// or broken file, or a kernel or dataset change that costs accuracy, fails here. Validation, not
+// test: a test run every CI run would score the test split over and over (the test split is
+// scored once per shipped model, inference/weights/README.md).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -20,24 +22,24 @@
 namespace {
 
 // The shipped weights' dataset (`echosight-seg-dataset --seed 1 --count 1000`,
-// inference/weights/README.md) and how many of its test objects are scored.
+// inference/weights/README.md) and how many of its validation objects are scored.
 constexpr std::uint64_t kShippedSegDatasetSeed = 1;
 constexpr std::size_t kShippedSegDatasetObjects = 1000;
-constexpr std::size_t kShippedSegHeldOutObjects = 12;
+constexpr std::size_t kShippedSegValidationObjects = 12;
 
 // The partial clouds (sliced, one-side, buried: Table 1's protocol) of the first `objects`
-// test objects of the shipped weights' dataset, in the order its test.esseg holds them. Every
+// validation objects of the shipped weights' dataset, in the order its val.esseg holds them. Every
 // object draws from its own generator seeded by (seed, id), so generating only the first ids
 // gives those very clouds; they are picked by the 1000-object split so that none of them was
 // trained on.
-std::vector<echosight::seg::DatasetSample> shipped_seg_held_out_clouds(
+std::vector<echosight::seg::DatasetSample> shipped_seg_validation_clouds(
     const std::filesystem::path& dir, std::size_t objects) {
   using namespace echosight::seg;
   const std::vector<std::uint8_t> split =
       split_objects(kShippedSegDatasetObjects, kShippedSegDatasetSeed);
   std::size_t last = 0;
   for (std::size_t id = 0, n = 0; id < split.size() && n < objects; ++id)
-    if (split[id] == static_cast<std::uint8_t>(Split::kTest)) {
+    if (split[id] == static_cast<std::uint8_t>(Split::kVal)) {
       last = id;
       ++n;
     }
@@ -52,7 +54,7 @@ std::vector<echosight::seg::DatasetSample> shipped_seg_held_out_clouds(
     DatasetRead r = read_dataset((dir / split_file_name(f)).string());
     EXPECT_TRUE(r.error.empty()) << r.error;
     for (DatasetSample& c : r.samples)
-      if (split[c.object_id] == static_cast<std::uint8_t>(Split::kTest) &&
+      if (split[c.object_id] == static_cast<std::uint8_t>(Split::kVal) &&
           c.variant != static_cast<std::uint8_t>(SceneVariant::kComplete))
         out.push_back(std::move(c));
   }
@@ -64,14 +66,14 @@ std::vector<echosight::seg::DatasetSample> shipped_seg_held_out_clouds(
 
 }  // namespace
 
-TEST(ShippedSegWeights, AccuracyOnHeldOutPartialClouds) {
+TEST(ShippedSegWeights, AccuracyOnValidationPartialClouds) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / ("es_shipped_seg_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const std::vector<echosight::seg::DatasetSample> clouds =
-      shipped_seg_held_out_clouds(dir, kShippedSegHeldOutObjects);
+      shipped_seg_validation_clouds(dir, kShippedSegValidationObjects);
   fs::remove_all(dir);
-  ASSERT_EQ(clouds.size(), 3 * kShippedSegHeldOutObjects);
+  ASSERT_EQ(clouds.size(), 3 * kShippedSegValidationObjects);
   // The worker's turns (the [inference] rotations default, also echosight-eval-seg's).
   const int rotations = static_cast<int>(echosight::Config{}.inference.rotations);
   const std::string weights =
@@ -83,10 +85,10 @@ TEST(ShippedSegWeights, AccuracyOnHeldOutPartialClouds) {
   const auto& m = e.confusion;
   std::printf("[ seg ] %zu clouds, %d rotations: class mean %.4f, overall %.4f, mIoU %.4f\n",
               e.clouds, rotations, m.class_mean(), m.overall(), m.mean_iou());
-  // Measured 2026-12-23 on these 36 clouds (the first 36 partial clouds of the full test split,
-  // whose 900 give README.md's 0.853 / 0.852 / 0.664): class mean 0.8725, overall 0.8616, mIoU
-  // 0.6755. The run is deterministic; the floors sit 0.02-0.03 under those figures.
-  EXPECT_GE(m.class_mean(), 0.85);
-  EXPECT_GE(m.overall(), 0.84);
-  EXPECT_GE(m.mean_iou(), 0.65);
+  // Measured 2026-12-23 on these 36 clouds (the first 36 partial clouds of the validation
+  // split; the test split's 900 give README.md's 0.853 / 0.852 / 0.664): class mean 0.8440,
+  // overall 0.8509, mIoU 0.6665. The run is deterministic; the floors sit 0.02-0.03 under.
+  EXPECT_GE(m.class_mean(), 0.82);
+  EXPECT_GE(m.overall(), 0.83);
+  EXPECT_GE(m.mean_iou(), 0.64);
 }

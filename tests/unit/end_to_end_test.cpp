@@ -87,6 +87,9 @@ double coverage(const std::vector<TruthPoint>& truth, const std::vector<Voxel>& 
 }  // namespace
 
 TEST(EndToEnd, NoiseFreeScanLiesOnTheTrueSurface) {
+  if (ECHOSIGHT_SANITIZER_RUN)
+    GTEST_SKIP() << "a figure of the full scan, held in the plain build; the sanitizers run the "
+                    "same stages through DeterministicBySeed and PipelineThreads";
   const RunResult r = run(test_sim(false));
   ASSERT_GT(r.voxels.size(), 10000u);
   EXPECT_EQ(r.totals.in, r.totals.used + r.totals.dropped);
@@ -96,12 +99,14 @@ TEST(EndToEnd, NoiseFreeScanLiesOnTheTrueSurface) {
   const double frac = static_cast<double>(within) / r.voxels.size();
   std::printf("noise off: %zu voxels, %.4f within 1 mm of the true surface\n", r.voxels.size(),
               frac);
-  // README.md's figure: 0.9967 measured (2026-12-23), deterministic by seed; the sanitizer
-  // builds run the same scan.
+  // README.md's figure: 0.9967 measured (2026-12-23), deterministic by seed.
   EXPECT_GE(frac, 0.995);
 }
 
 TEST(EndToEnd, DefaultNoiseMeetsAccuracyAndCoverage) {
+  if (ECHOSIGHT_SANITIZER_RUN)
+    GTEST_SKIP() << "a figure of the full scan, held in the plain build; the sanitizers run the "
+                    "same stages through DeterministicBySeed and PipelineThreads";
   const RunResult r = run(test_sim(true));
   ASSERT_GT(r.voxels.size(), 10000u);
   double sum = 0;
@@ -114,17 +119,18 @@ TEST(EndToEnd, DefaultNoiseMeetsAccuracyAndCoverage) {
   std::printf(
       "noise on: %zu voxels, mean distance %.4f mm, coverage of the visible surface at 2 mm %.4f\n",
       r.voxels.size(), mean_mm, cov);
-  // README.md's figures: 0.160 mm and 0.979 measured (2026-12-23), deterministic by seed; the
-  // sanitizer builds run the same scan. The bounds sit just beyond them.
+  // README.md's figures: 0.160 mm and 0.979 measured (2026-12-23), deterministic by seed. The
+  // bounds sit just beyond them.
   EXPECT_LE(mean_mm, 0.17);
   EXPECT_GE(cov, 0.97);
 }
 
 TEST(EndToEnd, DeterministicBySeed) {
   // One grid pass of a third of the length: every noise source and stage runs, at a third of
-  // the cost (three runs; the sanitizer builds run this too).
+  // the cost (three runs). The sanitizer builds, where the simulator's renderer runs about 8x
+  // slower, take a seventh of the length.
   SimConfig same = test_sim(true);
-  same.trajectory.pass_length_scale = 0.35;
+  same.trajectory.pass_length_scale = ECHOSIGHT_SANITIZER_RUN ? 0.15 : 0.35;
   same.trajectory.grid_passes = 1;
   const RunResult a = run(same);
   const RunResult b = run(same);
