@@ -62,6 +62,9 @@ endif()
 add_subdirectory(dds)  # DDS, headset, watchdog, systemd unit tests (issue #5)
 add_subdirectory(hil)  # the hardware-in-loop soak harness, tests/hil/soak (issue #9)
 add_subdirectory(completion)  # multi-view completion (issue #7)
+if(NOT ECHOSIGHT_TSAN_ONLY)
+  add_subdirectory(fuzz)  # a fuzz target per reader, and the corpus regression pass (issue #27)
+endif()
 
 # The layer table (cmake/layers.txt): every quoted include follows it, and the picture in
 # docs/architecture.md is the one the table draws.

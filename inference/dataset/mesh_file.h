@@ -13,7 +13,11 @@ struct MeshFileLoad {
   std::string error;  // empty on success; else mesh_io's located message ("path:LINE: ...")
 };
 
-// Faces whose group / material / solid name names no part get 'none'.
+// The largest object a dataset scene holds, in metres (its bed is sampled every 4 mm).
+inline constexpr float kMaxDatasetObjectM = 5.0f;
+
+// Faces whose group / material / solid name names no part get 'none'. A mesh larger than
+// kMaxDatasetObjectM is an error that says so (usually a file in millimetres).
 MeshFileLoad load_labelled_mesh_file(const std::string& path);
 
 }  // namespace echosight::seg

@@ -63,6 +63,9 @@ LabelledCloud make_scene(const LabelledMesh& object, SceneVariant variant, Datas
   const float amp = rng.uniform(0.001f, 0.005f);
   const float k1 = rng.uniform(20, 80), k2 = rng.uniform(20, 80), ph = rng.uniform(0, 6.28f);
   LabelledCloud scene;
+  // Bounded and always moving: objects are at most kMaxDatasetObjectM across (mesh_file.h;
+  // the procedural ones far less), where a float still advances by 4 mm. Kept as float steps:
+  // the shipped weights' datasets are these very points.
   for (float x = lo[0] - margin; x <= hi[0] + margin; x += spacing)
     for (float y = lo[1] - margin; y <= hi[1] + margin; y += spacing) {
       const float jx = x + rng.uniform(-0.4f, 0.4f) * spacing;

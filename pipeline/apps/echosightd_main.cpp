@@ -5,13 +5,16 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <cinttypes>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <thread>
 
 #include "pipeline/apps/dds_output.h"
 #include "pipeline/apps/run_outputs.h"
@@ -84,9 +87,9 @@ int main(int argc, char** argv) {
 
   // Signals go to this thread only (sigtimedwait below); stage threads inherit the mask, and
   // threads that libraries started before main forward them here (runtime/signal_routing.h).
-  // Routed first thing, so that a SIGINT / SIGTERM / SIGUSR1 that arrives while the sources and
-  // the pipeline are still being built (seconds for a large mesh scene) waits for the run loop
-  // instead of killing the process with no outputs written.
+  // Routed first thing, so that no signal that arrives while the sources and the pipeline are
+  // still being built (seconds for a large mesh scene) takes its default action: a SIGINT /
+  // SIGTERM then ends the start-up at once (below), a SIGUSR1 / SIGHUP waits for the run loop.
   sigset_t sigs;
   sigemptyset(&sigs);
   sigaddset(&sigs, SIGINT);
@@ -176,18 +179,56 @@ int main(int argc, char** argv) {
   std::unique_ptr<dds::DdsOutput> dds_output;           // destroyed first, after pipeline->join()
   std::unique_ptr<seg::SegmentationOutput> seg_output;  // destroyed before the DDS output
   Sources sources;
-  try {
-    sources = make_sources(cfg);
-    pipeline = std::make_unique<Pipeline>(cfg, std::move(sources.frames), std::move(sources.poses),
-                                          cfg.run.realtime_playback, realtime);
-    if (cfg.dds.enabled) dds_output = std::make_unique<dds::DdsOutput>(cfg, pipeline.get());
-    if (cfg.inference.enabled) {
-      seg_output =
-          std::make_unique<seg::SegmentationOutput>(cfg, pipeline.get(), dds_output != nullptr);
-      if (dds_output) dds_output->publisher().attach_inference(seg_output->results());
+  // Start-up (a large mesh scene, the weights, DDS discovery) runs on a builder thread while
+  // this thread keeps taking signals: a SIGINT / SIGTERM before the scan has begun ends the
+  // process at once (nothing was scanned, so there is nothing to write), however long the
+  // start-up would have taken. The builder inherits the blocked signal set.
+  std::string startup_error;
+  std::atomic<bool> built{false};
+  std::thread builder([&] {
+    try {
+      sources = make_sources(cfg);
+      pipeline =
+          std::make_unique<Pipeline>(cfg, std::move(sources.frames), std::move(sources.poses),
+                                     cfg.run.realtime_playback, realtime);
+      if (cfg.dds.enabled) dds_output = std::make_unique<dds::DdsOutput>(cfg, pipeline.get());
+      if (cfg.inference.enabled) {
+        seg_output =
+            std::make_unique<seg::SegmentationOutput>(cfg, pipeline.get(), dds_output != nullptr);
+        if (dds_output) dds_output->publisher().attach_inference(seg_output->results());
+      }
+    } catch (const std::exception& e) {
+      startup_error = e.what();
     }
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "echosightd: %s\n", e.what());
+    built.store(true, std::memory_order_release);
+  });
+  // Only the two stop signals are taken here; a SIGUSR1 or SIGHUP stays pending (blocked) until
+  // the run loop takes it.
+  sigset_t stop_sigs;
+  sigemptyset(&stop_sigs);
+  sigaddset(&stop_sigs, SIGINT);
+  sigaddset(&stop_sigs, SIGTERM);
+  while (!built.load(std::memory_order_acquire)) {
+    timespec to{0, 50'000'000};
+    const int sig = sigtimedwait(&stop_sigs, nullptr, &to);
+    if (sig == SIGINT || sig == SIGTERM) {
+      std::fprintf(stderr, "echosightd: %s during start-up: exiting before the scan began\n",
+                   strsignal(sig));
+      std::fflush(stderr);
+      // Ended by the signal itself (its default action), as if start-up had not blocked it:
+      // systemd counts that a clean stop, a shell sees 128 + the signal.
+      std::signal(sig, SIG_DFL);
+      sigset_t one;
+      sigemptyset(&one);
+      sigaddset(&one, sig);
+      pthread_sigmask(SIG_UNBLOCK, &one, nullptr);
+      std::raise(sig);
+      std::_Exit(128 + sig);
+    }
+  }
+  builder.join();
+  if (!startup_error.empty()) {
+    std::fprintf(stderr, "echosightd: %s\n", startup_error.c_str());
     return 2;
   }
   if (realtime && cfg.run.lock_memory) {

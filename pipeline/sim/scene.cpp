@@ -1,7 +1,9 @@
 #include "pipeline/sim/scene.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <stdexcept>
@@ -129,6 +131,30 @@ void Scene::place_procedural(const SimSceneConfig& cfg) {
   }
 }
 
+namespace {
+
+// A mesh larger than the tank is almost always a file in other units (CAD exports in
+// millimetres): scanning it would put the probe inside the object, and the renderer would
+// crawl through every frame. Refused here, by name, with the key that fixes it.
+void check_mesh_fits_tank(const TriangleMesh& mesh, const SimMeshObject& mo, std::size_t index,
+                          const SimSceneConfig& cfg) {
+  Eigen::AlignedBox3d box;
+  for (const Eigen::Vector3d& v : mesh.vertices) box.extend(v);
+  const Eigen::Vector3d size = box.sizes();
+  const double largest = size.maxCoeff();
+  const double room = std::max(cfg.tank_length_m, cfg.tank_width_m);
+  if (std::isfinite(largest) && largest <= room) return;
+  char what[512];
+  std::snprintf(what, sizeof what,
+                "sim.scene.mesh_%zu (%s): %.3g x %.3g x %.3g m after scale %g, larger than the "
+                "%.3g x %.3g m tank; a file in millimetres needs sim.scene.mesh_%zu.scale = 0.001",
+                index, mo.path.c_str(), size.x(), size.y(), size.z(), mo.scale, cfg.tank_length_m,
+                cfg.tank_width_m, index);
+  throw MeshError(what);
+}
+
+}  // namespace
+
 void Scene::load_user_meshes(const SimSceneConfig& cfg, const std::string& base_dir) {
   for (std::size_t i = 0; i < cfg.meshes.size(); ++i) {
     const SimMeshObject& mo = cfg.meshes[i];
@@ -142,6 +168,7 @@ void Scene::load_user_meshes(const SimSceneConfig& cfg, const std::string& base_
       std::fill(sm.mesh.labels.begin(), sm.mesh.labels.end(), static_cast<std::uint8_t>(mo.label));
     const Eigen::Matrix3d rot = tilt_yaw(mo.yaw_deg, mo.pitch_deg, mo.roll_deg);
     sm.mesh.transform(placement(rot, Eigen::Vector3d::Zero()), mo.scale);
+    check_mesh_fits_tank(sm.mesh, mo, i, cfg);
     double z = mo.z_m;
     if (std::isnan(z)) {  // rest on the bed
       double low = kInf;

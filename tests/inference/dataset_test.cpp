@@ -185,5 +185,10 @@ TEST(MeshFile, LoadsGroupsAsLabelsAndNamesBadLines) {
   const MeshFileLoad p = load_labelled_mesh_file((dir / "m.ply").string());
   ASSERT_EQ(p.error, "");
   EXPECT_EQ(p.mesh.face_labels[0], int(SegClass::kSuperstructure));
+  // A part in millimetres (20 units across) would be laid on a 20 m bed of 4 mm cells: refused.
+  std::ofstream(dir / "mm.obj") << "v 0 0 0\nv 20 0 0\nv 0 20 0\ng wing\nf 1 2 3\n";
+  const std::string e = load_labelled_mesh_file((dir / "mm.obj").string()).error;
+  EXPECT_NE(e.find("mm.obj: 20 m across"), std::string::npos) << e;
+  EXPECT_NE(e.find("scale a file in millimetres by 0.001"), std::string::npos) << e;
   fs::remove_all(dir);
 }

@@ -166,8 +166,9 @@ class AccuracyScenes : public ::testing::TestWithParam<std::string> {};
 TEST_P(AccuracyScenes, QuickRunMeetsItsThresholds) {
   const AccuracyScene* s = find_accuracy_scene(GetParam());
   ASSERT_NE(s, nullptr);
-  if (ECHOSIGHT_SANITIZER_RUN && s->name != "turbid")
-    GTEST_SKIP() << "sanitizer build: only the turbid scene runs (the others take minutes there)";
+  if (ECHOSIGHT_SANITIZER_RUN)
+    GTEST_SKIP() << "figures of whole scans, held in the plain build; under the sanitizers the "
+                    "metrics run in AccuracyMetrics.*";
   AccuracyRunOptions o;
   o.out_dir = tmp("es_acc_" + s->name);
   o.scenes_dir = std::string(ECHOSIGHT_SOURCE_DIR) + "/pipeline/eval/scenes";

@@ -94,12 +94,17 @@ const std::string kWaitUntilSignalsBlocked =
     "for i in $(seq 600); do m=$(awk '/^SigBlk/{print $2}' /proc/$pid/status 2>/dev/null); "
     "[ -n \"$m\" ] && [ $(( 0x$m & 0x200 )) -ne 0 ] && break; sleep 0.1; done; ";
 
+// Until the stage threads run (the scan has begun: start-up is over).
+const std::string kWaitUntilScanning =
+    "for i in $(seq 600); do grep -qs es-grabber /proc/$pid/task/*/comm && break; sleep 0.1; "
+    "done; ";
+
 TEST(DaemonCli, SigintDrainsWritesOutputsAndExitsZero) {
   const fs::path dir = fs::temp_directory_path() / "es_cli_sigint";
   fs::remove_all(dir);
-  // Real-rate default scan, interrupted 3 s after it has reached main.
+  // Real-rate default scan, interrupted 2 s into the scan.
   const Result r = sh("(" + kDaemon + " --no-realtime -q --out " + dir.string() + " & pid=$!; " +
-                      kWaitUntilSignalsBlocked + "sleep 3; kill -INT $pid; wait $pid; echo rc=$?)");
+                      kWaitUntilScanning + "sleep 2; kill -INT $pid; wait $pid; echo rc=$?)");
   EXPECT_NE(r.output.find("rc=0"), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(dir / "cloud.ply"));
   const std::string js = slurp(dir / "summary.json");
@@ -108,10 +113,9 @@ TEST(DaemonCli, SigintDrainsWritesOutputsAndExitsZero) {
 
 TEST(DaemonCli, Sigusr1PrintsTheStageTableWhileRunning) {
   const fs::path dir = fs::temp_directory_path() / "es_cli_usr1";
-  const Result r =
-      sh("(" + kDaemon + " --no-realtime -q --out " + dir.string() + " & pid=$!; " +
-         kWaitUntilSignalsBlocked + "sleep 1; kill -USR1 $pid; sleep 1; kill -INT $pid; " +
-         "wait $pid; echo rc=$?)");
+  const Result r = sh("(" + kDaemon + " --no-realtime -q --out " + dir.string() + " & pid=$!; " +
+                      kWaitUntilScanning + "sleep 1; kill -USR1 $pid; sleep 1; kill -INT $pid; " +
+                      "wait $pid; echo rc=$?)");
   EXPECT_NE(r.output.find("rc=0"), std::string::npos) << r.output;
   // Printed once on SIGUSR1 (and once more at exit unless -q): the header and every stage.
   EXPECT_NE(r.output.find("stage "), std::string::npos) << r.output;
@@ -128,4 +132,71 @@ TEST(DaemonCli, UnreadableSourceIsAClearErrorNotACrash) {
                       (fs::temp_directory_path() / "es_x").string());
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("/nonexistent/scan.mha"), std::string::npos) << r.output;
+}
+
+// Issue #27's file: a binary STL as CAD exporters write it, its 80-byte header beginning with
+// "solid", 12 triangles of a 20 mm cube in millimetres (684 bytes, the binary layout's size).
+// It is read as binary; unscaled, the cube is 20 m across, larger than the tank, and the daemon
+// refuses it naming the key that fixes it (it used to render at a crawl and ignore SIGTERM).
+TEST(DaemonCli, MillimetreStlWithASolidHeaderIsRefusedWithTheKeyThatFixesIt) {
+  const fs::path dir = fs::temp_directory_path() / "es_cli_cad_stl";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::string stl = "solid part1 exported by a CAD program";
+  stl.resize(80, ' ');
+  const auto put = [&stl](auto v) { stl.append(reinterpret_cast<const char*>(&v), sizeof v); };
+  const float c[8][3] = {{0, 0, 0},  {20, 0, 0},  {20, 20, 0},  {0, 20, 0},
+                         {0, 0, 20}, {20, 0, 20}, {20, 20, 20}, {0, 20, 20}};
+  const int f[12][3] = {{0, 2, 1}, {0, 3, 2}, {4, 5, 6}, {4, 6, 7}, {0, 1, 5}, {0, 5, 4},
+                        {1, 2, 6}, {1, 6, 5}, {2, 3, 7}, {2, 7, 6}, {3, 0, 4}, {3, 4, 7}};
+  put(std::uint32_t{12});
+  for (const auto& t : f) {
+    put(0.0f), put(0.0f), put(0.0f);
+    for (int v : t) put(c[v][0]), put(c[v][1]), put(c[v][2]);
+    put(std::uint16_t{0});
+  }
+  ASSERT_EQ(stl.size(), 684u);
+  std::ofstream(dir / "part.stl", std::ios::binary) << stl;
+  std::ofstream(dir / "unscaled.toml") << "[sim]\npreset = \"quick\"\n[sim.scene]\n"
+                                          "mesh_0.path = \"part.stl\"\n";
+  const Result bad = sh("timeout 60 " + kDaemon + " --config " + (dir / "unscaled.toml").string() +
+                        " --fast -q --out " + (dir / "out").string());
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("part.stl): 20 x 20 x 20 m after scale 1, larger than the 0.6 x "
+                            "0.4 m tank"),
+            std::string::npos)
+      << bad.output;
+  EXPECT_NE(bad.output.find("sim.scene.mesh_0.scale = 0.001"), std::string::npos) << bad.output;
+  // Scaled to metres, the same file is a 20 mm cube on the bed and the scan runs.
+  std::ofstream(dir / "scaled.toml") << "[sim]\npreset = \"quick\"\n[sim.scene]\n"
+                                        "mesh_0.path = \"part.stl\"\nmesh_0.scale = 0.001\n";
+  const Result good = sh("timeout 300 " + kDaemon + " --config " + (dir / "scaled.toml").string() +
+                         " --fast -q --duration 0.5 --out " + (dir / "out").string());
+  EXPECT_EQ(good.code, 0) << good.output;
+  EXPECT_TRUE(fs::exists(dir / "out" / "cloud.ply"));
+  fs::remove_all(dir);
+}
+
+// SIGTERM while the daemon is still building its scene (here procedural objects tessellated to
+// a chord error of 0.1 um: millions of triangles, seconds to minutes of start-up) ends it at
+// once, with the reason, instead of waiting for a scan loop that has not begun.
+TEST(DaemonCli, SigtermDuringASlowStartUpEndsIt) {
+  const fs::path dir = fs::temp_directory_path() / "es_cli_slow_start";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "slow.toml") << "[sim]\npreset = \"quick\"\n[sim.scene]\n"
+                                      "mesh_tolerance_m = 1e-7\n";
+  const Result r =
+      sh("(" + kDaemon + " --config " + (dir / "slow.toml").string() + " --no-realtime -q --out " +
+         (dir / "out").string() + " & pid=$!; " + kWaitUntilSignalsBlocked + "sleep 0.5; " +
+         "grep -qs es-grabber /proc/$pid/task/*/comm && echo scanning; " +
+         "kill -TERM $pid; wait $pid; echo rc=$?)");
+  ASSERT_EQ(r.output.find("scanning"), std::string::npos)
+      << "start-up was over before the signal: the test proves nothing\n"
+      << r.output;
+  EXPECT_NE(r.output.find("rc=143"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("during start-up: exiting before the scan began"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out" / "cloud.ply"));
+  fs::remove_all(dir);
 }

@@ -89,7 +89,7 @@ double coverage(const std::vector<TruthPoint>& truth, const std::vector<Voxel>& 
 TEST(EndToEnd, NoiseFreeScanLiesOnTheTrueSurface) {
   if (ECHOSIGHT_SANITIZER_RUN)
     GTEST_SKIP() << "a figure of the full scan, held in the plain build; the sanitizers run the "
-                    "same stages through DeterministicBySeed and PipelineThreads";
+                    "same stages through PipelineThreads and DaemonCli";
   const RunResult r = run(test_sim(false));
   ASSERT_GT(r.voxels.size(), 10000u);
   EXPECT_EQ(r.totals.in, r.totals.used + r.totals.dropped);
@@ -106,7 +106,7 @@ TEST(EndToEnd, NoiseFreeScanLiesOnTheTrueSurface) {
 TEST(EndToEnd, DefaultNoiseMeetsAccuracyAndCoverage) {
   if (ECHOSIGHT_SANITIZER_RUN)
     GTEST_SKIP() << "a figure of the full scan, held in the plain build; the sanitizers run the "
-                    "same stages through DeterministicBySeed and PipelineThreads";
+                    "same stages through PipelineThreads and DaemonCli";
   const RunResult r = run(test_sim(true));
   ASSERT_GT(r.voxels.size(), 10000u);
   double sum = 0;
@@ -126,11 +126,13 @@ TEST(EndToEnd, DefaultNoiseMeetsAccuracyAndCoverage) {
 }
 
 TEST(EndToEnd, DeterministicBySeed) {
+  // Determinism is a property of the build that ships; under the sanitizers (three runs of the
+  // simulator at about 8x the cost) every stage runs in PipelineThreads and DaemonCli.
+  if (ECHOSIGHT_SANITIZER_RUN) GTEST_SKIP() << "checked in the plain build";
   // One grid pass of a third of the length: every noise source and stage runs, at a third of
-  // the cost (three runs). The sanitizer builds, where the simulator's renderer runs about 8x
-  // slower, take a seventh of the length.
+  // the cost (three runs).
   SimConfig same = test_sim(true);
-  same.trajectory.pass_length_scale = ECHOSIGHT_SANITIZER_RUN ? 0.15 : 0.35;
+  same.trajectory.pass_length_scale = 0.35;
   same.trajectory.grid_passes = 1;
   const RunResult a = run(same);
   const RunResult b = run(same);

@@ -25,7 +25,8 @@ namespace {
 
 SimConfig short_scan() {
   SimConfig s = quick_sim_config();
-  s.trajectory.pass_length_scale = 0.4;
+  // Half that under the sanitizers, where the simulator renders about 8x slower.
+  s.trajectory.pass_length_scale = ECHOSIGHT_SANITIZER_RUN ? 0.2 : 0.4;
   s.trajectory.tilt_angles_deg.clear();
   return s;
 }

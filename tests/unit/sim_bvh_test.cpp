@@ -262,6 +262,16 @@ TEST(SimBvh, UserMeshRestsOnTheBedWithItsLabelsAndTruth) {
   // A broken path is a MeshError naming it.
   cfg.meshes[0].path = temp_dir() + "/missing.stl";
   EXPECT_THROW(Scene bad(cfg, 1), MeshError);
+  // The millimetre cube without its scale is 20 m across: refused, naming the key to set.
+  cfg.meshes[0].path = mo.path;
+  cfg.meshes[0].scale = 1;
+  try {
+    const Scene big(cfg, 1);
+    ADD_FAILURE() << "a 20 m mesh in a 0.6 m tank was accepted";
+  } catch (const MeshError& e) {
+    EXPECT_NE(std::string(e.what()).find("sim.scene.mesh_0.scale = 0.001"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(SimBvh, TiltedAndBuriedAirplaneRestsOnTheBed) {
