@@ -563,6 +563,9 @@ TriangleMesh load_ply(const std::string& path, const MeshLoadOptions& opt) {
       if (idx_prop < 0) fail(path, "element face lacks a vertex_indices list");
       have_faces = true;
     }
+    // An element without properties occupies no bytes: skipping it keeps a huge count from
+    // spinning through records that read nothing.
+    if (e.props.empty()) continue;
     for (std::uint64_t i = 0; i < e.count; ++i) {
       const std::size_t rec_pos = body.where_pos();
       const std::size_t rec_line = body.where_line();
@@ -574,7 +577,9 @@ TriangleMesh load_ply(const std::string& path, const MeshLoadOptions& opt) {
         const PlyProperty& p = e.props[k];
         if (p.list) {
           const double n = body.read(p.count_type, what + " list count");
-          if (!(n >= 0) || n != std::floor(n))
+          // A count beyond the file's size cannot be honest (each entry takes a byte at least),
+          // and one beyond long long's range would not even convert (found by tests/fuzz).
+          if (!(n >= 0) || n != std::floor(n) || n > static_cast<double>(s.size()))
             body.fail_here(what + ": bad list count", rec_pos, rec_line);
           for (long long j = 0; j < static_cast<long long>(n); ++j) {
             const double x = body.read(p.type, what + " index " + std::to_string(j));
