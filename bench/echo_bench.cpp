@@ -43,7 +43,7 @@ struct Inputs {
 };
 
 void set_pose(EchoBatchMsg* b, const Eigen::Isometry3d& pose) {
-  to_arrays(pose, b->tracked_to_base_position_m, b->tracked_to_base_xyzw);
+  to_arrays(pose, b->header.tracked_to_base_position_m, b->header.tracked_to_base_xyzw);
 }
 
 void bm_echo_filter(benchmark::State& state, Inputs* in, EchoFilter* filter) {
@@ -84,7 +84,7 @@ void bm_echo_plus_back_projection(benchmark::State& state, Inputs* in) {
   std::int64_t points = 0;
   for (auto _ : state) {
     // What the echo filter and back-projector stages do per frame, minus the rings.
-    batch.count = in->filter->process(in->set.frames[i].data(), batch.echoes, &stats);
+    batch.header.count = in->filter->process(in->set.frames[i].data(), batch.echoes, &stats);
     set_pose(&batch, in->set.poses[i]);
     points += in->projector->project(batch, in->points.get());
     benchmark::ClobberMemory();
@@ -178,10 +178,10 @@ int main(int argc, char** argv) {
   for (std::size_t i = 0; i < in.set.frames.size(); ++i) {
     auto b = std::make_unique<EchoBatchMsg>();
     EchoFrameStats stats;
-    b->count = in.filter->process(in.set.frames[i].data(), b->echoes, &stats);
-    b->frame_seq = i;
+    b->header.count = in.filter->process(in.set.frames[i].data(), b->echoes, &stats);
+    b->header.frame_seq = i;
     set_pose(b.get(), in.set.poses[i]);
-    echoes += b->count;
+    echoes += b->header.count;
     in.batches.push_back(std::move(b));
   }
   in.echoes_per_frame = static_cast<double>(echoes) / static_cast<double>(in.set.frames.size());

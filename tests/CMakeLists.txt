@@ -2,6 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 option(ECHOSIGHT_SANITIZER_RUN "Sanitizer build: tests use shorter scans" OFF)
+include(${CMAKE_SOURCE_DIR}/cmake/EchosightTests.cmake)  # echosight_discover_tests
 # The files of tests/unit/ that hold the ThreadSanitizer suite's tests.
 set(ECHOSIGHT_TSAN_UNIT_TESTS spsc_ring_test.cpp synchronizer_test.cpp end_to_end_test.cpp
     rtde_pose_source_test.cpp rtde_protocol_test.cpp can_faults_test.cpp
@@ -45,19 +46,19 @@ if(NOT ECHOSIGHT_SANITIZER_RUN)
 elseif(NOT ECHOSIGHT_TSAN_ONLY)
   add_dependencies(echosight_tests echosightd)
 endif()
-gtest_discover_tests(echosight_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
+echosight_discover_tests(echosight_tests TIMEOUT 900)
 
 # The no-allocation proof interposes malloc / operator new, which the sanitizers' own
 # allocators forbid, so it is built only in plain builds.
 if(NOT ECHOSIGHT_SANITIZE)
   add_executable(echosight_alloc_test alloc/no_allocation_test.cpp alloc/counting_allocator.cpp
-                 alloc/dds_no_allocation_test.cpp)
+                 alloc/dds_no_allocation_test.cpp alloc/bounded_reads_test.cpp)
   target_include_directories(echosight_alloc_test PRIVATE ${CMAKE_SOURCE_DIR})
   target_link_libraries(echosight_alloc_test PRIVATE echosight_core echosight_outputs
                                                       GTest::gtest GTest::gtest_main)
   target_compile_definitions(echosight_alloc_test PRIVATE ${ECHOSIGHT_TEST_DEFS}
                              ECHOSIGHT_DDS_PROFILE="${ECHOSIGHT_DDS_LOOPBACK_PROFILE}")
-  gtest_discover_tests(echosight_alloc_test DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
+  echosight_discover_tests(echosight_alloc_test TIMEOUT 900)
 endif()
 add_subdirectory(dds)  # DDS, headset, watchdog, systemd unit tests (issue #5)
 add_subdirectory(hil)  # the hardware-in-loop soak harness, tests/hil/soak (issue #9)

@@ -93,7 +93,10 @@ CompletionRead read_completion_dataset(const std::string& path) {
   const std::size_t pixels = static_cast<std::size_t>(h.views) * h.height * h.width;
   const std::size_t end = buf.size() - 4;
   std::size_t at = kHeaderBytes;
-  std::vector<std::uint16_t> q(pixels * 3);
+  // Sized at the first record whose compressed views could fill it: a header's size alone
+  // (up to 4 x 4096 x 4096 x 3 x 2 bytes) must not buy an allocation.
+  std::vector<std::uint16_t> q;
+  const std::size_t view_bytes = pixels * 3 * 2;
   for (std::uint64_t k = 0; k < h.sample_count; ++k) {
     const std::string where = path + ": record " + std::to_string(k) + ": ";
     if (end - at < 28) {
@@ -129,6 +132,15 @@ CompletionRead read_completion_dataset(const std::string& path) {
       r.error = where + "truncated in its views";
       return r;
     }
+    // Deflate cannot beat 1032:1 (RFC 1951: a 258-byte match in at most 2 bits, plus the
+    // stream's own bytes): fewer compressed bytes than that cannot hold the views.
+    constexpr std::size_t kMaxDeflateRatio = 1032;
+    if (view_bytes > kMaxDeflateRatio * std::size_t{packed} + 64) {
+      r.error = where + "views of " + std::to_string(view_bytes) + " bytes cannot come from " +
+                std::to_string(packed) + " compressed bytes";
+      return r;
+    }
+    if (q.empty()) q.resize(pixels * 3);
     uLongf out_size = static_cast<uLongf>(q.size() * 2);
     if (uncompress(reinterpret_cast<Bytef*>(q.data()), &out_size, &buf[at], packed) != Z_OK ||
         out_size != q.size() * 2) {

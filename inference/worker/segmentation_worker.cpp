@@ -20,15 +20,15 @@ SegmentationWorker::SegmentationWorker(const SegmentationWorkerParams& params,
                                        std::unique_ptr<completion::ObjectCompleter> completer)
     : Stage("segmentation"),
       params_(params),
-      segmenter_(std::move(kernel), params.max_region_points),
+      segmenter_(std::move(kernel), static_cast<std::size_t>(params.max_region_points)),
       exchange_(exchange),
       upstream_(upstream),
       final_map_(final_map),
       sink_(sink),
       period_ns_(ns_from_seconds(params.cycle_period_s)),
       budget_ns_(ns_from_seconds(params.budget_s)),
-      region_xyz_(3 * params.max_region_points),
-      labels_(params.max_region_points),
+      region_xyz_(3 * static_cast<std::size_t>(params.max_region_points)),
+      labels_(static_cast<std::size_t>(params.max_region_points)),
       completer_(std::move(completer)) {
   budget_miss_ = counters_.add_reason("budget_miss");
   too_small_ = counters_.add_reason("region_too_small");
@@ -37,10 +37,11 @@ SegmentationWorker::SegmentationWorker(const SegmentationWorkerParams& params,
     for (int a = 0; a < 3; ++a)
       if (!(params.roi_max_m[a] > params.roi_min_m[a])) use_roi_ = false;
   if (completer_) {
-    object_xyz_.resize(3 * params.max_region_points);
+    object_xyz_.resize(3 * static_cast<std::size_t>(params.max_region_points));
     // Warm-up: pages every buffer in and gives the first expected completion time.
     const std::size_t n =
-        std::clamp<std::size_t>(params.completion_min_points, 1, params.max_region_points);
+        std::clamp<std::size_t>(static_cast<std::size_t>(params.completion.min_points), 1,
+                                static_cast<std::size_t>(params.max_region_points));
     for (std::size_t i = 0; i < 3 * n; ++i)
       object_xyz_[i] = 0.01f * static_cast<float>((i * 7919) % 101);
     const TimeNs t0 = monotonic_ns();
@@ -62,7 +63,7 @@ std::size_t SegmentationWorker::crop(const Voxel* voxels, const VoxelHash* map,
   for (std::size_t i = 0; i < n; ++i) {
     const float* p = voxels ? voxels[i].mean : map->occupied(i).mean;
     if (use_roi_ && !in_roi(p)) continue;
-    if (m == params_.max_region_points) {
+    if (m == static_cast<std::size_t>(params_.max_region_points)) {
       truncated = true;
       break;
     }
@@ -149,7 +150,7 @@ bool SegmentationWorker::run_cycle_inner(const Voxel* voxels, const VoxelHash* m
   const TimeNs t0 = monotonic_ns();
   counters_.count_in();
   const std::size_t m = crop(voxels, map, n);
-  if (m < params_.min_region_points) {
+  if (m < static_cast<std::size_t>(params_.min_region_points)) {
     counters_.count_drop(too_small_);
     return false;
   }
@@ -181,14 +182,14 @@ bool SegmentationWorker::run_cycle_inner(const Voxel* voxels, const VoxelHash* m
     sink_->publish_segmentation(msg);
   }
   counters_.count_out();
-  if (completer_ && object_.points >= params_.completion_min_points)
+  if (completer_ && object_.points >= static_cast<std::size_t>(params_.completion.min_points))
     complete(published_cycles_, epoch, t_ns, map != nullptr);
   return true;
 }
 
 void SegmentationWorker::complete(std::uint64_t cycle, std::uint64_t epoch, TimeNs t_ns,
                                   bool last) noexcept {
-  const TimeNs budget = ns_from_seconds(params_.completion_budget_s);
+  const TimeNs budget = ns_from_seconds(params_.completion.budget_s);
   const TimeNs expected = completion_ns_.load(std::memory_order_relaxed);
   const TimeNs t0 = monotonic_ns();
   // The last cycle has no next one to make room for.

@@ -21,11 +21,11 @@
 //   or not, is reported (SegmentationSink::report_cycle), and close() follows the last result.
 //   Commands (a new budget on SIGHUP) arrive on an SpscRing drained at the start of each step.
 // - Completion (issue #7; optional, a completer given): after a published cycle whose object
-//   has at least completion_min_points points, the object's points go through the multi-view
+//   has at least completion.min_points points, the object's points go through the multi-view
 //   completion network (ObjectCompleter) and the completed cloud goes to the sink. It runs
 //   only when its expected time (the last completion's, first measured at construction) fits
-//   both completion_budget_s and the time left before the next cycle is due (else counted
-//   completion_skipped); one that took longer than completion_budget_s is counted
+//   both completion.budget_s and the time left before the next cycle is due (else counted
+//   completion_skipped); one that took longer than completion.budget_s is counted
 //   (completion_budget_miss) and not published. Segmentation keeps its own budget and period.
 // - Finishes when the upstream stage has finished; finish() then runs one last cycle on the
 //   final map (read directly: the hash stage no longer writes it), so a short run still
@@ -36,23 +36,13 @@
 
 #include "inference/completion/object_completer.h"
 #include "inference/region_segmenter.h"
+#include "inference/worker/segmentation_worker_params.h"
 #include "pipeline/messages/segmentation_msg.h"
 #include "pipeline/runtime/spsc_ring.h"
 #include "pipeline/runtime/stage.h"
 #include "pipeline/voxel/voxel_snapshot.h"
 
 namespace echosight::seg {
-
-struct SegmentationWorkerParams {
-  double cycle_period_s = 0.5;
-  double budget_s = 0.25;
-  double roi_min_m[3] = {0, 0, 0};
-  double roi_max_m[3] = {0, 0, 0};  // min == max on any axis: no ROI (the whole map)
-  std::size_t max_region_points = 50000;
-  std::size_t min_region_points = 64;
-  double completion_budget_s = 0.5;
-  std::size_t completion_min_points = 64;
-};
 
 class SegmentationWorker final : public Stage {
  public:

@@ -20,6 +20,7 @@
 #include "pipeline/dds/wall_clock.h"
 #include "pipeline/headset/frame_trace_join.h"
 #include "pipeline/headset/headset_render.h"
+#include "pipeline/headset/headset_samples.h"
 #include "pipeline/headset/headset_scene.h"
 #include "pipeline/headset/latency_stats.h"
 
@@ -35,39 +36,6 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
-
-Eigen::Isometry3d pose_from(const geometry_msgs_msg_dds__Pose_& p) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() =
-      Eigen::Quaterniond(p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z)
-          .normalized()
-          .toRotationMatrix();
-  t.translation() = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
-  return t;
-}
-
-// One status sample as a JSON line (docs/dds.md, "Status log").
-void write_status_line(std::FILE* f, const echosight_msg_dds__PipelineStatus_& s) {
-  std::fprintf(
-      f,
-      "{\"t_receive_ns\": %lld, \"stamp_ns\": %lld, \"frames_in\": %llu, "
-      "\"frames_used\": %llu, \"frames_dropped\": %llu, \"points_inserted\": %llu, "
-      "\"voxels\": %llu, \"batches_published\": %llu, \"batches_not_published\": %llu, "
-      "\"end_to_end_p99_us\": %.1f, "
-      "\"end_to_end_max_us\": %.1f, \"inference_budget_used\": %.4f, \"counters\": {",
-      static_cast<long long>(realtime_ns()), static_cast<long long>(from_ros_time(s.header.stamp)),
-      static_cast<unsigned long long>(s.frames_in), static_cast<unsigned long long>(s.frames_used),
-      static_cast<unsigned long long>(s.frames_dropped),
-      static_cast<unsigned long long>(s.points_inserted), static_cast<unsigned long long>(s.voxels),
-      static_cast<unsigned long long>(s.batches_published),
-      static_cast<unsigned long long>(s.batches_not_published), s.end_to_end_p99_us,
-      s.end_to_end_max_us, s.inference_budget_used);
-  for (std::uint32_t i = 0; i < s.counters._length; ++i)
-    std::fprintf(f, "%s\"%s\": %llu", i ? ", " : "", s.counters._buffer[i].name,
-                 static_cast<unsigned long long>(s.counters._buffer[i].value));
-  std::fprintf(f, "}}\n");
-  std::fflush(f);
-}
 
 // "x,y,z,qx,qy,qz,qw" -> camera_to_base.
 bool parse_pose(const std::string& s, Eigen::Isometry3d* out) {

@@ -40,20 +40,12 @@ SegmentationOutput::SegmentationOutput(const Config& config, Pipeline* pipeline,
   std::unique_ptr<PointNetKernel> kernel = PointNetKernel::load(w.file, &error);
   if (!kernel) throw std::runtime_error("inference.weights " + c.weights + ": " + error);
   kernel->set_rotations(static_cast<int>(c.rotations));
-  SegmentationWorkerParams p;
-  p.cycle_period_s = c.cycle_period_s;
-  p.budget_s = c.budget_s;
-  for (int a = 0; a < 3; ++a) p.roi_min_m[a] = c.roi_min_m[a], p.roi_max_m[a] = c.roi_max_m[a];
-  p.max_region_points = static_cast<std::size_t>(c.max_region_points);
-  p.min_region_points = static_cast<std::size_t>(c.min_region_points);
-  p.completion_budget_s = c.completion.budget_s;
-  p.completion_min_points = static_cast<std::size_t>(c.completion.min_points);
   std::unique_ptr<completion::ObjectCompleter> completer = make_completer(c.completion);
   if (publish)
-    results_ = std::make_unique<InferenceResults>(p.max_region_points,
+    results_ = std::make_unique<InferenceResults>(static_cast<std::size_t>(c.max_region_points),
                                                   completer ? completer->max_output() : 0);
   worker_ = std::make_unique<SegmentationWorker>(
-      p, std::move(kernel), pipeline->add_snapshot_exchange(), &pipeline->hash_stage(),
+      c, std::move(kernel), pipeline->add_snapshot_exchange(), &pipeline->hash_stage(),
       &pipeline->hash(), results_.get(), std::move(completer));
   worker_->attach_commands(&commands_);
   pipeline->add_stage(worker_.get(), config.thread("segmentation"));
@@ -74,7 +66,7 @@ std::string SegmentationOutput::summary_json_fields() const {
                   ", \"budget_misses\": %" PRIu64 ", \"last_points\": %" PRIu64
                   ", \"last_ms\": %.4f, \"budget_s\": %.6g}",
                   w.completions(), w.completions_skipped(), w.completion_budget_misses(),
-                  w.completed_points(), w.completion_s() * 1e3, w.params().completion_budget_s);
+                  w.completed_points(), w.completion_s() * 1e3, w.params().completion.budget_s);
   std::snprintf(buf, sizeof buf,
                 "{\"cycles\": %" PRIu64 ", \"published\": %" PRIu64 ", \"budget_misses\": %" PRIu64
                 ", \"regions_too_small\": %" PRIu64 ", \"regions_truncated\": %" PRIu64

@@ -117,8 +117,6 @@ int main(int argc, char** argv) {
     for (const auto& e : cr.errors) std::fprintf(stderr, "echosight-sim-video: %s\n", e.c_str());
     return 2;
   }
-  ::signal(SIGINT, on_signal);
-  ::signal(SIGTERM, on_signal);
   try {
     auto sim = Simulation::create(sim_config_for(cr.config));
     SimFrameSource frames(sim);
@@ -146,6 +144,11 @@ int main(int argc, char** argv) {
     };
     FrameRenderAhead ahead(frames, static_cast<std::size_t>(render_ahead), skip_late);
     ahead.start();
+    // Only now: a SIGINT / SIGTERM during the start-up above (building the simulation takes
+    // seconds) ends the program at once (the default action); from here the loop sees it and
+    // closes the stream and prints the summary.
+    ::signal(SIGINT, on_signal);
+    ::signal(SIGTERM, on_signal);
     const std::uint8_t* img = nullptr;
     while (!g_stop) {
       ahead.release();

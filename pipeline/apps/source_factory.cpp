@@ -1,5 +1,7 @@
 #include "pipeline/apps/source_factory.h"
 
+#include <sys/stat.h>
+
 #include <stdexcept>
 
 #include "firmware_bridge/host/can_pose_source.h"
@@ -13,6 +15,7 @@
 #include "pipeline/sources/mha_pose_source.h"
 #include "pipeline/sources/rtde/rtde_pose_source.h"
 #include "pipeline/sources/video_capture_source.h"
+#include "pipeline/sources/y4m_pipe_source.h"
 
 namespace echosight {
 
@@ -42,14 +45,18 @@ class RobotTimelineFrameSource final : public FrameSource {
   std::unique_ptr<FrameSource> inner_;
 };
 
+// A FIFO carries a live stream: YUV4MPEG2 through the own reader (no allocation per frame)
+// unless frames.stream_decoder asks for FFmpeg; devices and files go through OpenCV.
+std::unique_ptr<FrameSource> make_video_source(const Config& c, int w, int h) {
+  struct stat st {};
+  if (c.frames.stream_decoder == "y4m" && ::stat(c.frames.path.c_str(), &st) == 0 &&
+      S_ISFIFO(st.st_mode))
+    return std::make_unique<Y4mPipeSource>(c.frames.path, w, h, c.frames.stream_reconnect_s);
+  return std::make_unique<VideoCaptureSource>(c.frames.path, w, h, c.frames.stream_reconnect_s);
+}
+
 std::unique_ptr<RtdePoseSource> make_rtde(const Config& c) {
-  RtdeOptions o;
-  o.host = c.poses.rtde_host;
-  o.port = c.poses.rtde_port;
-  o.frequency_hz = c.poses.rtde_frequency_hz;
-  o.stall_timeout_s = c.poses.rtde_stall_timeout_s;
-  o.connect_timeout_s = c.poses.rtde_connect_timeout_s;
-  auto src = std::make_unique<RtdePoseSource>(o);
+  auto src = std::make_unique<RtdePoseSource>(c.poses.rtde);
   src->connect();  // a wrong address or a refused recipe fails here, with its reason
   return src;
 }
@@ -130,8 +137,7 @@ Sources make_sources(const Config& c) {
       throw std::runtime_error("poses can:" + src->address() +
                                ": no time sync from the bridge within " +
                                std::to_string(c.poses.can_startup_timeout_s) + " s");
-    s.frames =
-        std::make_unique<VideoCaptureSource>(c.frames.path, w, h, c.frames.stream_reconnect_s);
+    s.frames = make_video_source(c, w, h);
     if (s.frames->is_live())
       s.frames = std::make_unique<can::PulseMatchedFrameSource>(
           std::move(s.frames), src->triggers(), c.poses.can_capture_latency_s);
@@ -143,8 +149,7 @@ Sources make_sources(const Config& c) {
   else if (c.frames.source == "folder")
     s.frames = std::make_unique<ImageFolderSource>(c.frames.path, w, h);
   else if (c.frames.source == "video")
-    s.frames =
-        std::make_unique<VideoCaptureSource>(c.frames.path, w, h, c.frames.stream_reconnect_s);
+    s.frames = make_video_source(c, w, h);
   else
     throw std::runtime_error("frames.source: unknown source \"" + c.frames.source + "\"");
 

@@ -268,8 +268,8 @@ std::string set_rtde_pose_source(Config* c, const std::string& url) {
   if (!parse_rtde_address(url, &host, &port, &err)) return err;
   c->poses.source = "rtde";
   c->poses.path = url;
-  c->poses.rtde_host = host;
-  c->poses.rtde_port = port;
+  c->poses.rtde.host = host;
+  c->poses.rtde.port = port;
   return "";
 }
 
@@ -320,6 +320,7 @@ ConfigResult load_config(const std::string& path) {
   r.get("frames.source", &c.frames.source, {"sim", "mha", "folder", "video"});
   r.get("frames.path", &c.frames.path);
   r.get("frames.stream_reconnect_s", &c.frames.stream_reconnect_s, 0.01, 600);
+  r.get("frames.stream_decoder", &c.frames.stream_decoder, {"y4m", "ffmpeg"});
   c.frames.path = resolve(dir, c.frames.path);
   if (c.frames.source != "sim" && c.frames.path.empty())
     r.error("frames.path", "frames.source = \"" + c.frames.source + "\" needs a path");
@@ -328,9 +329,9 @@ ConfigResult load_config(const std::string& path) {
   r.get("poses.path", &c.poses.path);
   r.get("poses.mha_tool", &c.poses.mha_tool);
   r.get("poses.mha_reference", &c.poses.mha_reference);
-  r.get("poses.rtde_frequency_hz", &c.poses.rtde_frequency_hz, 0, 1000);
-  r.get("poses.rtde_stall_timeout_s", &c.poses.rtde_stall_timeout_s, 0.01, 60);
-  r.get("poses.rtde_connect_timeout_s", &c.poses.rtde_connect_timeout_s, 0.01, 60);
+  r.get("poses.rtde_frequency_hz", &c.poses.rtde.frequency_hz, 0, 1000);
+  r.get("poses.rtde_stall_timeout_s", &c.poses.rtde.stall_timeout_s, 0.01, 60);
+  r.get("poses.rtde_connect_timeout_s", &c.poses.rtde.connect_timeout_s, 0.01, 60);
   r.get("poses.can_stall_timeout_s", &c.poses.can_stall_timeout_s, 0.001, 60);
   r.get("poses.can_trigger_wait_s", &c.poses.can_trigger_wait_s, 0, 10);
   r.get("poses.can_startup_timeout_s", &c.poses.can_startup_timeout_s, 0.01, 60);

@@ -8,11 +8,13 @@
 #include <string>
 #include <vector>
 
+#include "inference/worker/segmentation_worker_params.h"
 #include "pipeline/dds/dds_params.h"
 #include "pipeline/echo/echo_filter_params.h"
 #include "pipeline/geometry/fan_geometry.h"
 #include "pipeline/runtime/thread_spec.h"
 #include "pipeline/sim/sim_config.h"
+#include "pipeline/sources/rtde/rtde_options.h"
 #include "pipeline/stages/sync_params.h"
 
 namespace echosight {
@@ -36,6 +38,7 @@ struct Config {
     std::string source = "sim";       // sim | mha | folder | video
     std::string path;                 // .mha file, image folder, video file, FIFO or /dev/videoN
     double stream_reconnect_s = 2.0;  // video on a FIFO: wait this long for a writer
+    std::string stream_decoder = "y4m";  // video on a FIFO: y4m (own reader) | ffmpeg (OpenCV)
   } frames;
 
   struct Poses {
@@ -44,12 +47,8 @@ struct Config {
                        // can: interface ("can0") or "fd:N"; candump: log file
     std::string mha_tool = "ProbeToTracker";
     std::string mha_reference = "ReferenceToTracker";  // "" = tool transform as is
-    // rtde (docs/ur-rtde.md): parsed from path.
-    std::string rtde_host;
-    int rtde_port = 30004;
-    double rtde_frequency_hz = 0;  // 0: 125 Hz on CB3, 500 Hz on e-Series
-    double rtde_stall_timeout_s = 1.0;
-    double rtde_connect_timeout_s = 2.0;
+    // rtde (docs/ur-rtde.md): the client's own options; host and port parsed from path.
+    RtdeOptions rtde;
     // can / candump (docs/can-protocol.md).
     double can_stall_timeout_s = 1.0;    // no frame for this long: counted as a silence
     double can_trigger_wait_s = 0.2;     // how long a frame waits for its frame-sync pulse
@@ -98,33 +97,9 @@ struct Config {
 
   // The budgeted segmentation worker (inference/worker/, docs/config.md [inference]). Off by
   // default: it needs a weight file.
-  struct Inference {
-    bool enabled = false;
-    std::string weights;              // .esw file (inference/weights/); relative to the config
-    double cycle_period_s = 0.5;      // one segmentation cycle started per period
-    double budget_s = 0.25;           // a cycle longer than this is a miss: counted, not published
-    double roi_min_m[3] = {0, 0, 0};  // region of interest, base frame; min == max: whole map
-    double roi_max_m[3] = {0, 0, 0};
-    long long max_region_points = 50000;  // voxels beyond this are left out (counted)
-    long long min_region_points = 64;     // fewer: the cycle is skipped (counted)
-    long long rotations = 4;  // test-time turns about z averaged per cycle (kernel work x this)
-    // Completion of the cut-out object (issue #7; docs/completion.md), after segmentation.
-    struct Completion {
-      bool enabled = false;
-      std::string weights;                // generator .esw; relative to the config
-      double budget_s = 0.5;              // a longer completion is a miss: counted, not published
-      long long min_points = 64;          // a smaller object is not completed
-      long long max_input_points = 2500;  // an even stride down to this (trained on 800, 2500)
-      long long erosion = 1;              // mask erosion passes of the inpainted views
-      long long sor_k = 8;                // statistical outlier removal neighbours (0: off)
-      double sor_sigma = 2.0;             // ... and its threshold in standard deviations
-      bool on_ray = true;            // a pixel's point on its camera ray at the predicted depth
-      bool view_consistency = true;  // points inside the 4 silhouettes' visual hull
-      bool keep_input = true;        // the measured points join the completed cloud
-      bool symmetry = true;          // confirmed reflections; network points only in the gaps
-      double symmetry_gap = 0.1;     // ... farther than this (object frame, diagonal 1)
-    } completion;
-  } inference;
+  // [inference]: the segmentation worker's own params (inference/worker/).
+  using Inference = seg::SegmentationWorkerParams;
+  Inference inference;
 
   // Running under systemd (docs/operations.md).
   struct Service {

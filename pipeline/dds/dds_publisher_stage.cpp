@@ -127,13 +127,14 @@ void DdsPublisherStage::count_write(dds_return_t rc) noexcept {
 }
 
 void DdsPublisherStage::publish_batch(const PointBatchMsg& b) noexcept {
-  const TimeNs wall = wall_.to_wall(b.t_capture_ns);
+  const FrameHeader& h = b.header;
+  const TimeNs wall = wall_.to_wall(h.t_capture_ns);
   set_ros_time(wall, &frame_msg_.header.stamp);
-  frame_msg_.width = b.count;
-  frame_msg_.row_step = b.count * kFramePointStep;
+  frame_msg_.width = h.count;
+  frame_msg_.row_step = h.count * kFramePointStep;
   // PointXYZI is the frame layout: the ring slot is the sample's data, no copy.
   frame_msg_.data._buffer = reinterpret_cast<std::uint8_t*>(const_cast<PointXYZI*>(b.points));
-  frame_msg_.data._length = frame_msg_.data._maximum = b.count * kFramePointStep;
+  frame_msg_.data._length = frame_msg_.data._maximum = h.count * kFramePointStep;
   // Stamped before the write: the reader may take the sample before dds_write returns here.
   const TimeNs t_write = monotonic_ns();
   const dds_return_t rc = frame_writer_.write(frame_msg_);
@@ -143,7 +144,7 @@ void DdsPublisherStage::publish_batch(const PointBatchMsg& b) noexcept {
   if (trace_writer_) publish_trace(b, t_write);
 
   const Eigen::Isometry3d probe_to_base =
-      isometry_from(b.tracked_to_base_position_m, b.tracked_to_base_xyzw) * probe_to_flange_;
+      isometry_from(h.tracked_to_base_position_m, h.tracked_to_base_xyzw) * probe_to_flange_;
   const Eigen::Quaterniond q(probe_to_base.linear());
   set_header(&pose_msg_.header, wall);
   pose_msg_.pose.position = {probe_to_base.translation().x(), probe_to_base.translation().y(),
@@ -153,15 +154,16 @@ void DdsPublisherStage::publish_batch(const PointBatchMsg& b) noexcept {
 }
 
 void DdsPublisherStage::publish_trace(const PointBatchMsg& b, TimeNs t_write) noexcept {
-  trace_msg_.frame_seq = b.frame_seq;
-  trace_msg_.capture_ns = b.t_capture_ns;
-  trace_msg_.grabbed_ns = b.trace.grabbed_ns;
-  trace_msg_.synced_ns = b.trace.synced_ns;
-  trace_msg_.echoed_ns = b.trace.echoed_ns;
-  trace_msg_.projected_ns = b.trace.projected_ns;
-  trace_msg_.hashed_ns = b.trace.hashed_ns;
+  const FrameHeader& h = b.header;
+  trace_msg_.frame_seq = h.frame_seq;
+  trace_msg_.capture_ns = h.t_capture_ns;
+  trace_msg_.grabbed_ns = h.trace.grabbed_ns;
+  trace_msg_.synced_ns = h.trace.synced_ns;
+  trace_msg_.echoed_ns = h.trace.echoed_ns;
+  trace_msg_.projected_ns = h.trace.projected_ns;
+  trace_msg_.hashed_ns = h.trace.hashed_ns;
   trace_msg_.write_ns = t_write;
-  trace_msg_.points = b.count;
+  trace_msg_.points = h.count;
   count_write(trace_writer_.write(trace_msg_));
 }
 

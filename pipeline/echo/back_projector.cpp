@@ -42,17 +42,11 @@ std::uint32_t BackProjector::project(const Echo* echoes, std::uint32_t n,
 }
 
 std::uint32_t BackProjector::project(const EchoBatchMsg& batch, PointBatchMsg* out) noexcept {
-  const Eigen::Isometry3d pose =
-      isometry_from(batch.tracked_to_base_position_m, batch.tracked_to_base_xyzw);
-  out->count = project(batch.echoes, batch.count, pose, out->points);
-  out->frame_seq = batch.frame_seq;
-  out->t_capture_ns = batch.t_capture_ns;
-  out->t_ready_ns = batch.t_ready_ns;
-  out->trace = batch.trace;
-  for (int i = 0; i < 3; ++i)
-    out->tracked_to_base_position_m[i] = batch.tracked_to_base_position_m[i];
-  for (int i = 0; i < 4; ++i) out->tracked_to_base_xyzw[i] = batch.tracked_to_base_xyzw[i];
-  return out->count;
+  const FrameHeader& h = batch.header;
+  const Eigen::Isometry3d pose = isometry_from(h.tracked_to_base_position_m, h.tracked_to_base_xyzw);
+  out->header = h;
+  out->header.count = project(batch.echoes, h.count, pose, out->points);
+  return out->header.count;
 }
 
 }  // namespace echosight

@@ -33,10 +33,12 @@ bool layout_of(const sensor_msgs_msg_dds__PointCloud2_& c, Layout* l) {
         field_offset(c, "z", f32),     field_offset(c, "intensity", f32),
         field_offset(c, "count", u32), field_offset(c, "label", u32)};
   if (l->x < 0 || l->y < 0 || l->z < 0 || c.is_bigendian || c.point_step == 0) return false;
-  const std::uint64_t need = static_cast<std::uint64_t>(c.width) * c.height * c.point_step;
   for (int o : {l->x, l->y, l->z, l->intensity, l->count, l->label})
     if (o >= 0 && static_cast<std::uint32_t>(o) + 4 > c.point_step) return false;
-  return c.data._length >= need;
+  // width x height x point_step can pass 2^64 (a sample may claim anything): compare the point
+  // count against what the data holds instead.
+  const std::uint64_t points = static_cast<std::uint64_t>(c.width) * c.height;
+  return points <= c.data._length / c.point_step;
 }
 
 }  // namespace

@@ -3,8 +3,7 @@
 // Producer: echo filter. Consumer: back-projector.
 #include <cstdint>
 
-#include "pipeline/messages/frame_trace.h"
-#include "pipeline/runtime/clock.h"
+#include "pipeline/messages/frame_header.h"
 
 namespace echosight {
 
@@ -18,13 +17,7 @@ struct Echo {
 };
 
 struct EchoBatchMsg {
-  std::uint64_t frame_seq = 0;
-  TimeNs t_capture_ns = 0;
-  TimeNs t_ready_ns = 0;
-  FrameTrace trace;  // stage hand-over stamps so far
-  double tracked_to_base_position_m[3] = {0, 0, 0};
-  double tracked_to_base_xyzw[4] = {0, 0, 0, 1};
-  std::uint32_t count = 0;
+  FrameHeader header;  // header.count echoes follow
   Echo echoes[kMaxBeams];
 };
 

@@ -14,14 +14,7 @@ struct PointXYZI {
 };
 
 struct PointBatchMsg {
-  std::uint64_t frame_seq = 0;
-  TimeNs t_capture_ns = 0;
-  TimeNs t_ready_ns = 0;
-  FrameTrace trace;  // stage hand-over stamps so far
-  // The tracked (flange) pose the points were projected with: the probe pose for the glasses.
-  double tracked_to_base_position_m[3] = {0, 0, 0};
-  double tracked_to_base_xyzw[4] = {0, 0, 0, 1};
-  std::uint32_t count = 0;
+  FrameHeader header;  // the echo batch's, copied whole; header.count points follow
   PointXYZI points[kMaxBeams];
 };
 

@@ -4,6 +4,7 @@
 // the pool slot's last user, can hand the slot back; they carry no pose.
 #include <cstdint>
 
+#include "pipeline/messages/frame_header.h"
 #include "pipeline/messages/frame_msg.h"
 
 namespace echosight {
@@ -27,5 +28,19 @@ struct SyncedFrameMsg {
   double tracked_to_base_position_m[3] = {0, 0, 0};
   double tracked_to_base_xyzw[4] = {0, 0, 0, 1};
 };
+
+// The header the echo filter's batch starts from: the frame, its times, the stamps of the
+// grabber and the synchronizer, its pose; count 0.
+inline FrameHeader frame_header_of(const SyncedFrameMsg& s) noexcept {
+  FrameHeader h;
+  h.frame_seq = s.frame.seq;
+  h.t_capture_ns = s.frame.t_capture_ns;
+  h.t_ready_ns = s.t_ready_ns;
+  h.trace.grabbed_ns = s.frame.t_grabbed_ns;
+  h.trace.synced_ns = s.t_synced_ns;
+  for (int i = 0; i < 3; ++i) h.tracked_to_base_position_m[i] = s.tracked_to_base_position_m[i];
+  for (int i = 0; i < 4; ++i) h.tracked_to_base_xyzw[i] = s.tracked_to_base_xyzw[i];
+  return h;
+}
 
 }  // namespace echosight

@@ -4,8 +4,9 @@
 // Contract
 // - Constructed and opened on the main thread before the pipeline starts; may allocate and throw
 //   (std::runtime_error naming the file and what is wrong) there.
-// - read() is called only from the grabber thread. For the simulator and .mha sources it does not
-//   allocate; OpenCV-backed sources allocate inside OpenCV's decoders (documented in docs/).
+// - read() is called only from the grabber thread. The simulator, .mha and live YUV4MPEG2
+//   (Y4mPipeSource) sources do not allocate; OpenCV-backed sources (files, V4L2, a FIFO with
+//   frames.stream_decoder = "ffmpeg", image folders) allocate inside OpenCV's decoders.
 // - Timestamps are on the source's own timeline; the daemon calls set_time_shift() once before
 //   start so that every source of a run lands on one CLOCK_MONOTONIC base (live sources ignore it).
 #include <cstdint>

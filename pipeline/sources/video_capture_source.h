@@ -1,9 +1,9 @@
 #pragma once
 // VideoCaptureSource: frames through OpenCV's VideoCapture from
 // - a V4L2 capture device (`/dev/videoN`): live;
-// - a named pipe (FIFO) carrying a video stream FFmpeg can demux (e.g. YUV4MPEG2, as
-//   `echosight-sim-video` and `ffmpeg -f yuv4mpegpipe` write): live, the path of a capture
-//   process or a network receiver in front of the daemon;
+// - a named pipe (FIFO) carrying a video stream FFmpeg can demux, with
+//   frames.stream_decoder = "ffmpeg": live. A YUV4MPEG2 stream on a FIFO (the default
+//   decoder, "y4m") goes to Y4mPipeSource instead, which reads it without allocating;
 // - a video file: a replay.
 // Colour frames are converted to grey; frames of another size than the configured one are
 // rejected (bad_size), decode failures mid-stream as corrupt.

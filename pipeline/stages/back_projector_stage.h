@@ -21,7 +21,7 @@ class BackProjectorStage final : public Stage {
     counters_.count_in();
     projector_->project(*e, p);
     in_->pop();
-    p->trace.projected_ns = monotonic_ns();
+    p->header.trace.projected_ns = monotonic_ns();
     out_->publish();
     counters_.count_out();
     counters_.service.record(monotonic_ns() - t0);

@@ -21,15 +21,9 @@ namespace {
 bool copy_batch(const PointBatchMsg& p, TimeNs t_hashed, SpscRing<PointBatchMsg>* tap) noexcept {
   PointBatchMsg* d = tap->claim();
   if (d == nullptr) return false;
-  d->frame_seq = p.frame_seq;
-  d->t_capture_ns = p.t_capture_ns;
-  d->t_ready_ns = p.t_ready_ns;
-  d->trace = p.trace;
-  d->trace.hashed_ns = t_hashed;
-  for (int i = 0; i < 3; ++i) d->tracked_to_base_position_m[i] = p.tracked_to_base_position_m[i];
-  for (int i = 0; i < 4; ++i) d->tracked_to_base_xyzw[i] = p.tracked_to_base_xyzw[i];
-  d->count = p.count;
-  std::copy(p.points, p.points + p.count, d->points);
+  d->header = p.header;
+  d->header.trace.hashed_ns = t_hashed;
+  std::copy(p.points, p.points + p.header.count, d->points);
   tap->publish();
   return true;
 }
@@ -52,13 +46,13 @@ Stage::Step VoxelHashStage::step() noexcept {
   if (p == nullptr) return in_->drained() ? Step::kFinished : Step::kIdle;
   const TimeNs t0 = monotonic_ns();
   counters_.count_in();
-  const std::uint32_t frame = static_cast<std::uint32_t>(p->frame_seq);
-  const VoxelHash::BatchCounts c = hash_->insert_batch(p->points, p->count, frame);
+  const std::uint32_t frame = static_cast<std::uint32_t>(p->header.frame_seq);
+  const VoxelHash::BatchCounts c = hash_->insert_batch(p->points, p->header.count, frame);
   if (c.refused_full) counters_.count_drop(refused_full_, c.refused_full);
   if (c.out_of_range) counters_.count_drop(out_of_range_, c.out_of_range);
   points_.store(points_.load(std::memory_order_relaxed) + c.added + c.updated,
                 std::memory_order_relaxed);
-  const TimeNs t_ready = p->t_ready_ns;
+  const TimeNs t_ready = p->header.t_ready_ns;
   const TimeNs t_hashed = monotonic_ns();
   for (int i = 0; i < n_taps_; ++i) copy_to_tap(*p, t_hashed, taps_[i]);
   in_->pop();

@@ -21,10 +21,15 @@ namespace echosight::test {
 std::atomic<std::uint64_t> g_steady_allocations{0};
 std::atomic<std::uint64_t> g_all_allocations{0};
 std::atomic<std::uint64_t> g_steady_cxx_new{0};
+std::atomic<std::uint64_t> g_largest_allocation{0};
 }  // namespace echosight::test
 
 namespace {
-inline void note() noexcept {
+inline void note(std::size_t n) noexcept {
+  auto& largest = echosight::test::g_largest_allocation;
+  for (std::uint64_t seen = largest.load(std::memory_order_relaxed);
+       n > seen && !largest.compare_exchange_weak(seen, n, std::memory_order_relaxed);) {
+  }
   echosight::test::g_all_allocations.fetch_add(1, std::memory_order_relaxed);
   if (echosight::alloc_probe::tls_steady_stage)
     echosight::test::g_steady_allocations.fetch_add(1, std::memory_order_relaxed);
@@ -37,31 +42,31 @@ inline void note_new() noexcept {
 
 extern "C" {
 void* malloc(std::size_t n) {
-  note();
+  note(n);
   return __libc_malloc(n);
 }
 void* calloc(std::size_t a, std::size_t b) {
-  note();
+  note(a * b);
   return __libc_calloc(a, b);
 }
 void* realloc(void* p, std::size_t n) {
-  note();
+  note(n);
   return __libc_realloc(p, n);
 }
 void free(void* p) { __libc_free(p); }
 int posix_memalign(void** out, std::size_t align, std::size_t n) {
-  note();
+  note(n);
   void* p = __libc_memalign(align, n);
   if (!p) return ENOMEM;
   *out = p;
   return 0;
 }
 void* aligned_alloc(std::size_t align, std::size_t n) {
-  note();
+  note(n);
   return __libc_memalign(align, n);
 }
 void* memalign(std::size_t align, std::size_t n) {
-  note();
+  note(n);
   return __libc_memalign(align, n);
 }
 }

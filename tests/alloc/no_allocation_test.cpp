@@ -24,8 +24,16 @@
 // Multi-view completion (issue #7).
 #include <chrono>
 #include <thread>
+// The live video path (issue #27).
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <string>
 
 #include "inference/completion/mvpcc_kernel.h"
+#include "pipeline/sources/y4m_pipe_source.h"
 #include "tests/completion/mvpcc_test_weights.h"
 #include "tests/inference/positional_weights.h"
 
@@ -195,7 +203,7 @@ TEST(NoAllocation, SegmentationWorkerStepWithCompletionAllocatesNothing) {
   SegmentationWorkerParams p;
   p.cycle_period_s = 1.0;
   p.budget_s = 3600;
-  p.completion_budget_s = 3600;
+  p.completion.budget_s = 3600;
   auto kernel = echosight::completion::MvpccKernel::load(
       echosight::completion::test_support::mvpcc_test_weights({32, 8, 3, 4}), &error);
   ASSERT_TRUE(kernel) << error;
@@ -240,4 +248,67 @@ TEST(NoAllocation, CompletionKernelRunAllocatesNothing) {
     EXPECT_EQ(g_steady_allocations.load() - before, 0u) << spec.architecture();
     EXPECT_TRUE(std::isfinite(out[0]));
   }
+}
+
+// The live video path (issue #27): the own YUV4MPEG2 reader on a FIFO, as the grabber drives it,
+// allocates nothing per frame: frames read whole or in parts, frames of another size, a line
+// that is no header, a stream header in place, the writer going away and the end of the source.
+TEST(NoAllocation, Y4mPipeSourceReadAllocatesNothing) {
+  const std::string dir = testing::TempDir() + "/alloc_y4m";
+  std::filesystem::create_directories(dir);
+  const std::string fifo = dir + "/stream.y4m";
+  std::filesystem::remove(fifo);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  constexpr int kW = 820, kH = 616;  // the scanner's frame
+  constexpr std::size_t kLuma = std::size_t(kW) * kH, kChroma = 2 * std::size_t(410) * 308;
+  std::thread writer([&] {
+    const int fd = ::open(fifo.c_str(), O_WRONLY | O_CLOEXEC);
+    auto put = [fd](const void* p, std::size_t n) {
+      const char* c = static_cast<const char*>(p);
+      while (n > 0) {
+        const ssize_t w = ::write(fd, c, n);
+        if (w <= 0) return;
+        c += w;
+        n -= std::size_t(w);
+      }
+    };
+    const std::string header = "YUV4MPEG2 W820 H616 F30:1 Ip A1:1 C420jpeg\n";
+    put(header.data(), header.size());
+    std::vector<std::uint8_t> frame(kLuma + kChroma);
+    for (std::size_t i = 0; i < frame.size(); ++i) frame[i] = std::uint8_t(i * 13);
+    for (int k = 0; k < 60; ++k) {
+      if (k == 20) put("NOT A HEADER\n", 13);
+      if (k == 30) {
+        const std::string small = "YUV4MPEG2 W64 H48 Cmono\nFRAME\n" + std::string(64 * 48, 'x');
+        put(small.data(), small.size());
+        put(header.data(), header.size());
+      }
+      put("FRAME\n", 6);
+      put(frame.data(), frame.size() / 2);
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      put(frame.data() + frame.size() / 2, frame.size() - frame.size() / 2);
+    }
+    put("FRAME\n", 6);
+    put(frame.data(), 1000);  // torn by the writer's exit
+    ::close(fd);
+  });
+  Y4mPipeSource src(fifo, kW, kH, /*reconnect_s=*/0.2);
+  std::vector<std::uint8_t> img(kLuma);
+  FrameInfo info;
+  int results[4] = {0, 0, 0, 0};
+  const std::uint64_t before = g_steady_allocations.load();
+  echosight::alloc_probe::tls_steady_stage = true;
+  FrameSource::ReadResult r;
+  do {
+    r = src.read(img.data(), &info);
+    ++results[int(r)];
+  } while (r != FrameSource::ReadResult::kEnd);
+  echosight::alloc_probe::tls_steady_stage = false;
+  const std::uint64_t during = g_steady_allocations.load() - before;
+  writer.join();
+  EXPECT_EQ(results[int(FrameSource::ReadResult::kFrame)] +
+                results[int(FrameSource::ReadResult::kRejected)],
+            60 + 2)
+      << "60 frames (used or stale), the bad header, the small frame";
+  EXPECT_EQ(during, 0u) << "heap allocations in Y4mPipeSource::read";
 }

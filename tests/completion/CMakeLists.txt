@@ -12,4 +12,4 @@ target_compile_definitions(
 if(NOT ECHOSIGHT_SANITIZER_RUN)  # tests/CMakeLists.txt: the sanitizers build no tools
   add_dependencies(echosight_completion_tests echosight-completion-dataset echosight-eval-completion)
 endif()
-gtest_discover_tests(echosight_completion_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+echosight_discover_tests(echosight_completion_tests TIMEOUT 600)

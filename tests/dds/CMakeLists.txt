@@ -19,4 +19,4 @@ if(NOT ECHOSIGHT_SANITIZER_RUN)
 elseif(NOT ECHOSIGHT_TSAN_ONLY)  # tests/CMakeLists.txt: the sanitizers build no tools
   add_dependencies(echosight_dds_tests echosightd echosight-headset)
 endif()
-gtest_discover_tests(echosight_dds_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 300)
+echosight_discover_tests(echosight_dds_tests TIMEOUT 300)

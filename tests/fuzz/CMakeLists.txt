@@ -5,7 +5,7 @@
 # and ../shared/data where there are some (Fuzz.<name>Corpus). With ECHOSIGHT_FUZZ=ON (clang,
 # scripts/fuzz) each is a libFuzzer binary instead, and every library is built with coverage.
 set(ECHOSIGHT_FUZZ_TARGETS stl obj ply mha config_toml weights seg_dataset completion_dataset
-    poses_csv frames_csv candump plus_xml)
+    poses_csv frames_csv candump plus_xml rtde headset_dds)
 set(_es_extra_mha "")
 foreach(_f NwirePhantomFreehand.igs.mha UltrasonixCurvilinearScanConvertedData.igs.mha)
   if(EXISTS ${ECHOSIGHT_DATA_DIR}/plus/${_f})
@@ -27,7 +27,10 @@ if(ECHOSIGHT_FUZZ)
     add_executable(${_exe} ${_t}_fuzz.cpp)
     target_link_options(${_exe} PRIVATE -fsanitize=fuzzer)
     target_include_directories(${_exe} PRIVATE ${CMAKE_SOURCE_DIR})
-    target_link_libraries(${_exe} PRIVATE echosight_core echosight_inference echosight_completion)
+    target_link_libraries(${_exe} PRIVATE echosight_core echosight_inference echosight_completion
+                                          echosight_headset)
+    target_compile_definitions(${_exe} PRIVATE
+                               ECHOSIGHT_DDS_PROFILE="${ECHOSIGHT_DDS_LOOPBACK_PROFILE}")
     add_dependencies(echosight_fuzz_all ${_exe})
   endforeach()
   return()
@@ -52,7 +55,9 @@ set_target_properties(echosight_fuzz_regress PROPERTIES UNITY_BUILD OFF)
 target_include_directories(echosight_fuzz_regress PRIVATE ${CMAKE_SOURCE_DIR}
                            ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(echosight_fuzz_regress PRIVATE echosight_core echosight_inference
-                                                     echosight_completion)
+                                                     echosight_completion echosight_headset)
+target_compile_definitions(echosight_fuzz_regress PRIVATE
+                           ECHOSIGHT_DDS_PROFILE="${ECHOSIGHT_DDS_LOOPBACK_PROFILE}")
 add_dependencies(echosight_fuzz_all echosight_fuzz_regress)
 foreach(_t IN LISTS ECHOSIGHT_FUZZ_TARGETS)
   add_test(NAME Fuzz.${_t}Corpus COMMAND echosight_fuzz_regress ${_t}

@@ -3,10 +3,13 @@
 // the simulated scanner's video on a FIFO that OpenCV reads (echosight-sim-video), echosightd
 // with inference and DDS under a NOTIFY_SOCKET watchdog, two echosight-headset subscribers on
 // loopback - injects faults on a schedule, and checks the pass criteria (docs/hil-soak.md).
+#include <fcntl.h>
 #include <linux/can.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -48,6 +51,36 @@ std::string fmt_s(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.3f", v);
   return b;
+}
+
+// A command's output, read until it ends or a stop is asked for (then it is sent SIGTERM):
+// cyclictest runs 10 s, and a SIGTERM to the soak must not wait for it.
+std::string run_capture_interruptible(const std::string& cmd) {
+  int p[2];
+  if (::pipe2(p, O_CLOEXEC) != 0) return "";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(p[1], 1);
+    ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  ::close(p[1]);
+  std::string out;
+  char buf[512];
+  while (pid > 0) {
+    if (g_stop) {
+      ::kill(pid, SIGTERM);
+      break;
+    }
+    pollfd pf{p[0], POLLIN, 0};
+    if (::poll(&pf, 1, 100) <= 0) continue;
+    const ssize_t n = ::read(p[0], buf, sizeof buf);
+    if (n <= 0) break;
+    out.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(p[0]);
+  if (pid > 0) ::waitpid(pid, nullptr, 0);
+  return out;
 }
 
 std::string run_capture(const std::string& cmd) {
@@ -116,8 +149,12 @@ int main(int argc, char** argv) {
     }
     ::close(probe);
   }
-  ::signal(SIGINT, on_signal);
-  ::signal(SIGTERM, on_signal);
+  // No SA_RESTART: a blocking wait returns (EINTR) and the loops see g_stop.
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
   ::signal(SIGPIPE, SIG_IGN);
 
   fs::remove_all(out);
@@ -202,9 +239,14 @@ int main(int argc, char** argv) {
   // The machine's scheduling-jitter floor, before anything else runs.
   SoakRecord rec;
   std::fprintf(stderr, "soak: cyclictest 10 s (scheduling-jitter floor)\n");
-  rec.cyclictest_output = run_capture("cyclictest -q -m -D 10 -i 1000 -t 1 -p 80 2>&1");
-  if (rec.cyclictest_output.find("Max:") == std::string::npos)
-    rec.cyclictest_output = run_capture("cyclictest -q -D 10 -i 1000 -t 1 2>&1");
+  rec.cyclictest_output =
+      run_capture_interruptible("cyclictest -q -m -D 10 -i 1000 -t 1 -p 80 2>&1");
+  if (rec.cyclictest_output.find("Max:") == std::string::npos && !g_stop)
+    rec.cyclictest_output = run_capture_interruptible("cyclictest -q -D 10 -i 1000 -t 1 2>&1");
+  if (g_stop) {
+    std::fprintf(stderr, "soak: stopped by a signal before the rig started\n");
+    return 130;
+  }
   std::ofstream(out + "/cyclictest.txt") << rec.cyclictest_output;
 
   // The bus: a socketpair relay that outlives daemon restarts, or a CAN interface.
@@ -392,6 +434,14 @@ int main(int argc, char** argv) {
     sleep_s(0.1);
   }
   std::fprintf(stderr, "soak: stopping the rig\n");
+  const bool interrupted = g_stop;
+  if (interrupted) {
+    // Asked to stop (SIGINT / SIGTERM): every process at once, not one after the other; the
+    // report is still written, from what the run got to.
+    std::fprintf(stderr, "soak: stopped by a signal at %.1f s: the report is partial\n",
+                 seconds_from_ns(monotonic_ns() - start));
+    for (RigProcess* p : {&daemon, &steady, &restarted, &video, &bridge}) p->signal(SIGTERM);
+  }
   daemon.signal(SIGTERM);
   rec.final_daemon_rc = daemon.wait(30);
   rec.final_stop_in_time = rec.final_daemon_rc >= 0;
@@ -402,7 +452,7 @@ int main(int argc, char** argv) {
     fs::remove_all(out + "/daemon");
     fs::rename(last_dir, out + "/daemon");
   }
-  sleep_s(1.0);
+  if (!interrupted) sleep_s(1.0);
   for (RigProcess* p : {&steady, &restarted}) p->signal(SIGTERM);
   rec.rig_exit_codes.push_back({"headset-steady", steady.wait(20)});
   rec.rig_exit_codes.push_back({"headset-restarted", restarted.wait(20)});
@@ -421,5 +471,6 @@ int main(int argc, char** argv) {
   std::string line;
   const bool pass = write_soak_report(rec, &line);
   std::fprintf(stderr, "soak: %s (%s/report.md)\n", line.c_str(), out.c_str());
+  if (interrupted) return 130;
   return pass ? 0 : 1;
 }

@@ -327,19 +327,23 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
   }
   std::uint64_t stage_allocs = 0;
   std::string alloc_detail;
+  // A thread that never allocated writes no line: show the stage threads' zeros too.
+  if (!allocs.empty())
+    for (const char* st : {"es-grabber", "es-pose", "es-sync", "es-echo", "es-backproj", "es-hash"})
+      allocs.try_emplace(st, 0);
   for (const auto& [name, n] : allocs) {
-    for (const char* st : {"es-pose", "es-sync", "es-echo", "es-backproj", "es-hash"})
+    for (const char* st : {"es-grabber", "es-pose", "es-sync", "es-echo", "es-backproj", "es-hash"})
       if (name == st) stage_allocs += n;
     alloc_detail += (alloc_detail.empty() ? "" : ", ") + name + " " + std::to_string(n);
   }
   // At least 10 s counted: an empty count of a run that ended in its warm-up proves nothing.
   if (r.alloc_counted && reports > 0)
-    c.push_back({"zero_heap_allocations_in_steady_state_stages",
-                 stage_allocs == 0 && counted_s >= 10,
-                 std::to_string(stage_allocs) + " in es-pose/sync/echo/backproj/hash over " +
-                     fmt(counted_s) + " s (" + std::to_string(reports) + " of " +
-                     std::to_string(r.alloc_reports.size()) + " runs reported)",
-                 "0 after 20 s, over >= 10 s", "every thread, all runs: " + alloc_detail});
+    c.push_back(
+        {"zero_heap_allocations_in_steady_state_stages", stage_allocs == 0 && counted_s >= 10,
+         std::to_string(stage_allocs) + " in es-grabber/pose/sync/echo/backproj/hash over " +
+             fmt(counted_s) + " s (" + std::to_string(reports) + " of " +
+             std::to_string(r.alloc_reports.size()) + " runs reported)",
+         "0 after 20 s, over >= 10 s", "every thread, all runs: " + alloc_detail});
   else
     c.push_back({"zero_heap_allocations_in_steady_state_stages", false, "not measured", "0",
                  r.alloc_counted ? "no run wrote an allocation report"

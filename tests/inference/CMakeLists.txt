@@ -20,19 +20,18 @@ else()  # tests/CMakeLists.txt: the sanitizers build no tools
   add_dependencies(echosight_inference_tests echosightd)
 endif()
 target_include_directories(echosight_inference_tests PRIVATE ${CMAKE_SOURCE_DIR})
-gtest_discover_tests(echosight_inference_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+echosight_discover_tests(echosight_inference_tests TIMEOUT 600)
 if(ECHOSIGHT_TORCH_ON)
   file(GLOB ECHOSIGHT_TORCH_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/torch/*_test.cpp)
   add_executable(echosight_torch_tests ${ECHOSIGHT_TORCH_TESTS})
   target_link_libraries(echosight_torch_tests PRIVATE echosight_training GTest::gtest
                                                       GTest::gtest_main)
-  gtest_discover_tests(echosight_torch_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+  echosight_discover_tests(echosight_torch_tests TIMEOUT 600)
   # The completion network (issue #7): tests/completion/torch/.
   file(GLOB ECHOSIGHT_COMPLETION_TORCH_TESTS CONFIGURE_DEPENDS
        ${CMAKE_SOURCE_DIR}/tests/completion/torch/*_test.cpp)
   add_executable(echosight_completion_torch_tests ${ECHOSIGHT_COMPLETION_TORCH_TESTS})
   target_link_libraries(echosight_completion_torch_tests PRIVATE echosight_training GTest::gtest
                                                                  GTest::gtest_main)
-  gtest_discover_tests(echosight_completion_torch_tests DISCOVERY_TIMEOUT 120
-                       PROPERTIES TIMEOUT 600)
+  echosight_discover_tests(echosight_completion_torch_tests TIMEOUT 600)
 endif()

@@ -27,6 +27,8 @@ const std::string kShippedWeights =
 // One simulated run serves every check (each run of the daemon costs seconds, more under
 // the sanitizers).
 TEST(ScanEval, SimulatedScanIsLabelledFromTruthSegmentedAndCropped) {
+  if (ECHOSIGHT_SANITIZER_RUN)
+    GTEST_SKIP() << "starts a tool, and the sanitizer builds build no tools (docs/testing.md)";
   const fs::path dir = fs::temp_directory_path() / ("es_scan_eval_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);

@@ -316,7 +316,7 @@ TEST(SegmentationWorker, CompletesTheCutOutObjectWithinItsFrame) {
   WorkerRig r;
   SegmentationWorkerParams p;
   p.budget_s = 60;
-  p.completion_budget_s = 60;
+  p.completion.budget_s = 60;
   p.cycle_period_s = 60;  // the next cycle is far off: room for the completion
   auto w = r.worker(p, completer());
   EXPECT_TRUE(w->completes());
@@ -357,7 +357,7 @@ TEST(SegmentationWorker, CompletionThatCannotFitIsSkippedAndSmallObjectsAreNotCo
     WorkerRig r;
     SegmentationWorkerParams p;
     p.budget_s = 60;
-    p.completion_budget_s = 1e-9;
+    p.completion.budget_s = 1e-9;
     p.cycle_period_s = 60;
     auto w = r.worker(p, completer());
     r.cycle(*w);
@@ -371,7 +371,7 @@ TEST(SegmentationWorker, CompletionThatCannotFitIsSkippedAndSmallObjectsAreNotCo
     WorkerRig r;
     SegmentationWorkerParams p;
     p.budget_s = 60;
-    p.completion_budget_s = 60;
+    p.completion.budget_s = 60;
     p.cycle_period_s = 1e-6;
     auto w = r.worker(p, completer());
     r.cycle(*w);
@@ -384,9 +384,9 @@ TEST(SegmentationWorker, CompletionThatCannotFitIsSkippedAndSmallObjectsAreNotCo
     WorkerRig r;
     SegmentationWorkerParams p;
     p.budget_s = 60;
-    p.completion_budget_s = 60;
+    p.completion.budget_s = 60;
     p.cycle_period_s = 60;
-    p.completion_min_points = 1u << 20;
+    p.completion.min_points = 1u << 20;
     auto w = r.worker(p, completer());
     r.cycle(*w);
     EXPECT_TRUE(r.sink.completions.empty());

@@ -116,6 +116,8 @@ TEST(CanCandump, MalformedLinesSayWhatIsWrong) {
 }
 
 TEST(CanCandump, BridgeSimLogReadsBackAndCanUtilsAcceptIt) {
+  if (ECHOSIGHT_SANITIZER_RUN)
+    GTEST_SKIP() << "starts a tool, and the sanitizer builds build no tools (docs/testing.md)";
   const std::string path = testing::TempDir() + "/bridge_sim.log";
   int rc = 0;
   const std::string out =

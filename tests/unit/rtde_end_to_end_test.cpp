@@ -32,7 +32,7 @@ TEST(RtdeConfig, SimFramesWithRtdePosesAndAddressForms) {
   Config c = load_config("").config;
   EXPECT_TRUE(set_rtde_pose_source(&c, "rtde://10.0.0.5:30004").empty());
   EXPECT_EQ(c.poses.source, "rtde");
-  EXPECT_EQ(c.poses.rtde_host, "10.0.0.5");
+  EXPECT_EQ(c.poses.rtde.host, "10.0.0.5");
   EXPECT_FALSE(set_rtde_pose_source(&c, "rtde://host:0").empty());
   const std::string path = testing::TempDir() + "/rtde_cfg.toml";
   {
@@ -45,8 +45,8 @@ TEST(RtdeConfig, SimFramesWithRtdePosesAndAddressForms) {
   }
   ConfigResult r = load_config(path);
   ASSERT_TRUE(r.errors.empty()) << r.errors[0];
-  EXPECT_EQ(r.config.poses.rtde_host, "ur.local");
-  EXPECT_EQ(r.config.poses.rtde_port, 31000);
+  EXPECT_EQ(r.config.poses.rtde.host, "ur.local");
+  EXPECT_EQ(r.config.poses.rtde.port, 31000);
   {
     std::FILE* f = std::fopen(path.c_str(), "w");
     std::fputs("[poses]\nsource = \"rtde\"\npath = \"ur.local:70000\"\n", f);

@@ -195,6 +195,8 @@ TEST(VideoCanEndToEnd, CaptureFaultsAreCountedAndTheCloudStaysClean) {
 }
 
 TEST(VideoCanEndToEnd, SimVideoRefusesABadFaultWithItsName) {
+  if (ECHOSIGHT_SANITIZER_RUN)
+    GTEST_SKIP() << "starts a tool, and the sanitizer builds build no tools (docs/testing.md)";
   const std::string log = testing::TempDir() + "/sim_video_bad_fault.log";
   for (const char* bad : {"nonsense@1", "stall@-1", "double@2:x", "torn"}) {
     const std::string cmd = std::string(ECHOSIGHT_SIM_VIDEO_PATH) + " --out " + testing::TempDir() +
@@ -212,6 +214,8 @@ TEST(VideoCanEndToEnd, SimVideoRefusesABadFaultWithItsName) {
 }
 
 TEST(VideoCanEndToEnd, SimVideoRefusesABadRenderAheadWithItsName) {
+  if (ECHOSIGHT_SANITIZER_RUN)
+    GTEST_SKIP() << "starts a tool, and the sanitizer builds build no tools (docs/testing.md)";
   const std::string log = testing::TempDir() + "/sim_video_bad_render_ahead.log";
   for (const char* bad : {"0", "-3", "2000", "abc"}) {
     const std::string cmd = std::string(ECHOSIGHT_SIM_VIDEO_PATH) + " --out " + testing::TempDir() +

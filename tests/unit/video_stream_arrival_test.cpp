@@ -14,12 +14,14 @@
 
 #include <atomic>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "pipeline/runtime/clock.h"
 #include "pipeline/sources/video_capture_source.h"
+#include "pipeline/sources/y4m_pipe_source.h"
 
 using namespace echosight;
 
@@ -43,10 +45,11 @@ void wait_for(const std::atomic<int>& stage, int at_least) {
   while (stage.load() < at_least) std::this_thread::sleep_for(std::chrono::microseconds(200));
 }
 
-}  // namespace
-
-TEST(VideoStreamArrival, AFrameIsStampedAtItsFirstBytesAndABacklogIsRefused) {
-  const std::string dir = testing::TempDir() + "/video_stream_arrival";
+// native: Y4mPipeSource (frames.stream_decoder = "y4m", the default); else VideoCaptureSource
+// (FFmpeg). The frame written before the reader's first read waited in the pipe: FFmpeg's probe
+// swallows it, the own reader reads it and refuses it as stale.
+void frame_is_stamped_at_its_first_bytes(bool native) {
+  const std::string dir = testing::TempDir() + "/video_stream_arrival" + (native ? "_y4m" : "");
   std::filesystem::create_directories(dir);
   const std::string fifo = dir + "/stream.y4m";
   std::filesystem::remove(fifo);
@@ -90,12 +93,24 @@ TEST(VideoStreamArrival, AFrameIsStampedAtItsFirstBytesAndABacklogIsRefused) {
     ::close(fd);
   });
 
-  VideoCaptureSource src(fifo, kW, kH);
+  std::unique_ptr<FrameSource> source;
+  if (native)
+    source = std::make_unique<Y4mPipeSource>(fifo, kW, kH);
+  else
+    source = std::make_unique<VideoCaptureSource>(fifo, kW, kH);
+  FrameSource& src = *source;
   ASSERT_STREQ(src.name(), "video_stream");
   std::vector<std::uint8_t> img(kFrame);
   FrameInfo info;
   FrameSource::ReadResult r;
   stage = 1;
+  if (native) {
+    do {
+      r = src.read(img.data(), &info);
+    } while (r == FrameSource::ReadResult::kRetry);
+    ASSERT_EQ(r, FrameSource::ReadResult::kRejected) << "the frame waiting at open";
+    EXPECT_EQ(info.reject, FrameReject::kStaleInPipe);
+  }
 
   // The stamp is the first bytes' arrival: within 15 ms of frame0_start (the hand-over, 40 ms
   // later at least, would fail).
@@ -131,6 +146,16 @@ TEST(VideoStreamArrival, AFrameIsStampedAtItsFirstBytesAndABacklogIsRefused) {
 
   bool counted = false;
   for (const auto& [name, value] : src.source_counters())
-    if (name == "stream_stale_frames") counted = value == 1;
-  EXPECT_TRUE(counted) << "the refused frame is counted as stream_stale_frames";
+    if (name == "stream_stale_frames") counted = value == (native ? 2u : 1u);
+  EXPECT_TRUE(counted) << "the refused frames are counted as stream_stale_frames";
+}
+
+}  // namespace
+
+TEST(VideoStreamArrival, AFrameIsStampedAtItsFirstBytesAndABacklogIsRefused) {
+  frame_is_stamped_at_its_first_bytes(/*native=*/true);
+}
+
+TEST(VideoStreamArrival, TheFfmpegDecoderStampsTheSameWay) {
+  frame_is_stamped_at_its_first_bytes(/*native=*/false);
 }

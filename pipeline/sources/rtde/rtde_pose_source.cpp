@@ -46,8 +46,9 @@ TimeNs realtime_ns() noexcept {
 
 }  // namespace
 
-RtdePoseSource::RtdePoseSource(const RtdeOptions& options)
-    : opt_(options), clock_(options.clock), backlog_(new Held[kBacklog]) {}
+RtdePoseSource::RtdePoseSource(const RtdeOptions& options,
+                               const ClockOffsetEstimator::Params& clock)
+    : opt_(options), clock_(clock), backlog_(new Held[kBacklog]) {}
 
 RtdePoseSource::~RtdePoseSource() {
   if (fd_ >= 0) {
@@ -133,8 +134,23 @@ bool RtdePoseSource::open_and_handshake(std::string* err) {
     *err = why;
     return false;
   }
+  return start_on(fd, err);
+}
+
+void RtdePoseSource::connect_fd(int fd) {
+  const int flags = ::fcntl(fd, F_GETFL);
+  if (flags >= 0) ::fcntl(fd, F_SETFL, flags | O_NONBLOCK);
+  std::string err;
+  if (!start_on(fd, &err)) {
+    counters_.connect_failures.fetch_add(1, std::memory_order_relaxed);
+    throw std::runtime_error("poses " + address() + ": " + err);
+  }
+  counters_.connects.fetch_add(1, std::memory_order_relaxed);
+}
+
+bool RtdePoseSource::start_on(int fd, std::string* err) {
   int one = 1;
-  ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+  ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);  // (fails harmlessly off TCP)
   // Kernel receive times: the moment the bytes arrived, not when the pose thread polled.
   ::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one);
   fd_ = fd;

@@ -25,21 +25,11 @@
 #include "pipeline/sources/clock_offset_estimator.h"
 #include "pipeline/sources/pose_source.h"
 #include "pipeline/sources/rtde/rtde_address.h"
+#include "pipeline/sources/rtde/rtde_options.h"
 #include "pipeline/sources/rtde/rtde_protocol.h"
 
 namespace echosight {
 
-struct RtdeOptions {
-  std::string host = "127.0.0.1";
-  int port = rtde::kDefaultPort;
-  double frequency_hz = 0;         // 0: from the controller version (125 CB3, 500 e-Series)
-  std::string extra_outputs;       // appended to the recipe (comma-separated), for diagnostics
-  double connect_timeout_s = 2.0;  // TCP connect + whole handshake
-  double stall_timeout_s = 1.0;    // no data for this long = the controller went away
-  double reconnect_min_s = 0.1, reconnect_max_s = 5.0;
-  double late_s = 0.05;  // received this long after the (mapped) sample time = a late packet
-  ClockOffsetEstimator::Params clock;
-};
 
 class RtdePoseSource final : public PoseSource {
  public:
@@ -57,12 +47,17 @@ class RtdePoseSource final : public PoseSource {
     std::atomic<std::uint64_t> clock_resets{0};
   };
 
-  explicit RtdePoseSource(const RtdeOptions& options);
+  explicit RtdePoseSource(const RtdeOptions& options,
+                          const ClockOffsetEstimator::Params& clock = {});
   ~RtdePoseSource() override;
 
   // Connects and runs the handshake now; throws std::runtime_error with the reason. The
   // factory calls it so a wrong address or recipe fails at start-up, not in the pose thread.
   void connect();
+  // The same handshake on a stream socket the caller has connected (a socketpair in tests and
+  // the RTDE fuzz target: tests/fuzz/rtde_fuzz.cpp); takes ownership of fd. A lost connection
+  // is then re-made to the configured host, as after connect().
+  void connect_fd(int fd);
   // Reads packages (kept for read()) until the clock estimator has min_samples or timeout;
   // the kept poses are then re-stamped with the settled estimate. True when it has them.
   bool wait_for_clock(int min_samples, double timeout_s);
@@ -86,6 +81,7 @@ class RtdePoseSource final : public PoseSource {
  private:
   enum class Poll { kPacket, kRejected, kNothing, kLost };
   bool open_and_handshake(std::string* error);
+  bool start_on(int fd, std::string* error);  // socket options, then the handshake
   bool handshake(std::string* error);  // on a connected fd_
   ReadResult read_live(PoseSample* out, PoseReject* why, std::uint64_t* where) noexcept;
   bool send_all(const std::uint8_t* p, std::size_t n) noexcept;
