@@ -1,21 +1,22 @@
 # echosight_discover_tests(TARGET TIMEOUT SECONDS): registers a GoogleTest program's tests with
-# ctest (docs/testing.md).
+# ctest (docs/testing.md): one ctest test per GoogleTest suite, named Suite.*, that runs the
+# program with --gtest_filter=Suite.*.
 #
-# Plain builds: one ctest test per GoogleTest test (gtest_discover_tests), named Suite.Test.
-# Sanitizer builds (ECHOSIGHT_SANITIZER_RUN): one ctest test per GoogleTest suite, named
-# Suite.*, that runs the program with --gtest_filter=Suite.*. Every test process maps ~250
-# shared libraries (OpenCV's image and video I/O bring GDAL, FFmpeg, GStreamer ...), which
-# under ASan costs about 0.4 s per process; per suite, the ~900 tests start ~150 processes
-# instead. The names still match the suites' regexes scripts/test gives ctest (-R / -E on
-# "^Suite\."); a test a sanitizer suite must leave out skips itself there (GTEST_SKIP).
-# The suites are listed when ctest starts (the program's --gtest_list_tests), so a test added
-# or removed needs no CMake run.
+# Why per suite: every test process maps ~250 shared libraries (OpenCV's image and video I/O
+# bring GDAL, FFmpeg, GStreamer ...), about 0.2 s per process in the plain build and 0.4 s
+# under ASan; per suite, the ~450 tests of a suite run start ~120 processes instead. The names
+# still match the suites' regexes scripts/test gives ctest (-R / -E on "^Suite\."); a test a
+# sanitizer suite must leave out skips itself there (GTEST_SKIP under ECHOSIGHT_SANITIZER_RUN).
+# One test: run its program with --gtest_filter=Suite.Test. The suites are listed when ctest
+# starts (the program's --gtest_list_tests), so a test added or removed needs no CMake run.
+# -DECHOSIGHT_CTEST_PER_TEST=ON registers every test on its own instead (gtest_discover_tests).
+option(ECHOSIGHT_CTEST_PER_TEST "one ctest test per GoogleTest test (default: per suite)" OFF)
 function(echosight_discover_tests target)
   cmake_parse_arguments(ARG "" "TIMEOUT" "" ${ARGN})
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 900)
   endif()
-  if(NOT ECHOSIGHT_SANITIZER_RUN)
+  if(ECHOSIGHT_CTEST_PER_TEST)
     gtest_discover_tests(${target} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT ${ARG_TIMEOUT})
     return()
   endif()
