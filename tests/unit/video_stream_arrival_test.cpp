@@ -1,12 +1,12 @@
-// A FIFO video stream's frames carry no capture time, so VideoCaptureSource stamps each with the
-// arrival of its first bytes, and drops (stale_in_pipe) a frame whose bytes were already waiting
-// for an unknown time. The writer here is this test, byte by byte, so each case is exact: a frame
-// that takes 40 ms to arrive in full is stamped at its start, not at its end (the hand-over stamp
-// that, on a loaded machine, had a frame take the next frame-sync pulse), and a frame begun while
-// the reader was busy is refused rather than stamped late.
-// It runs in the wall-clock group (scripts/test): it sleeps, and its one bound on a stamp
-// (within 15 ms of the first write, against 40 ms for a hand-over stamp) needs a reader that is
-// scheduled when its poll wakes.
+// A FIFO video stream's frames carry no capture time, so the stream readers (Y4mPipeSource, and
+// VideoCaptureSource with FFmpeg) stamp each with the arrival of its first bytes, and drop
+// (stale_in_pipe) a frame whose bytes were already waiting for an unknown time. The writer here
+// is this test, so each case is exact: a frame whose second half is written only after the
+// reader has taken the first is stamped before that second write (at its start, not at the
+// hand-over stamp that, on a loaded machine, had a frame take the next frame-sync pulse), and a
+// frame begun while the reader slept 20 ms is refused rather than stamped late. The writer
+// waits for the reader to block on the empty pipe (tests/unit/blocked_reader.h) instead of
+// sleeping, so the order of events holds however loaded the machine is.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/stat.h>
@@ -22,6 +22,7 @@
 #include "pipeline/runtime/clock.h"
 #include "pipeline/sources/video_capture_source.h"
 #include "pipeline/sources/y4m_pipe_source.h"
+#include "tests/unit/blocked_reader.h"
 
 using namespace echosight;
 
@@ -58,7 +59,9 @@ void frame_is_stamped_at_its_first_bytes(bool native) {
   std::vector<std::uint8_t> picture(kFrame);
   for (std::size_t i = 0; i < kFrame; ++i) picture[i] = static_cast<std::uint8_t>(i * 7);
   std::atomic<int> stage{0};
-  TimeNs frame0_start = 0, frame1_start = 0;
+  std::atomic<bool> probe_started{false};
+  TimeNs frame0_start = 0, frame0_rest = 0, frame1_start = 0;
+  const pid_t reader = test::this_thread_id();
   std::thread writer([&] {
     const int fd = ::open(fifo.c_str(), O_WRONLY | O_CLOEXEC);  // waits for the reader
     ASSERT_GE(fd, 0);
@@ -67,14 +70,18 @@ void frame_is_stamped_at_its_first_bytes(bool native) {
     write_all(fd, header.data(), header.size());
     // FFmpeg's stream probe at open needs a frame, and consumes it (OpenCV never returns it).
     write_all(fd, "FRAME\n", 6);
-    write_all(fd, picture.data(), kFrame);
-    wait_for(stage, 1);  // the reader is open and waiting in read()
-    std::this_thread::sleep_for(std::chrono::milliseconds(30));
-    // Frame 0 (the first the reader gets), slowly: its first half, then 40 ms later the rest.
+    write_all(fd, picture.data(), 16384);
+    probe_started = true;  // its first bytes are in the pipe before the reader's first read
+    write_all(fd, picture.data() + 16384, kFrame - 16384);
+    wait_for(stage, 1);  // the reader is open and reads
+    // Frame 0 (the first the reader gets), in two parts: the first once the reader waits for
+    // it, the rest only once the reader has taken the first part and waits again.
+    test::wait_until_reader_waits(reader, fd);
     frame0_start = monotonic_ns();
     write_all(fd, "FRAME\n", 6);
     write_all(fd, picture.data(), kFrame / 2);
-    std::this_thread::sleep_for(std::chrono::milliseconds(40));
+    test::wait_until_reader_waits(reader, fd);
+    frame0_rest = monotonic_ns();
     write_all(fd, picture.data() + kFrame / 2, kFrame - kFrame / 2);
     wait_for(stage, 2);  // frame 0 was read
     // Frame 1 begins at once, while the reader is busy for 20 ms; the rest comes after it asks.
@@ -86,7 +93,7 @@ void frame_is_stamped_at_its_first_bytes(bool native) {
     write_all(fd, picture.data() + kFrame / 10, kFrame - kFrame / 10);
     wait_for(stage, 4);
     // Frame 2 on time: it arrives while the reader waits for it.
-    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    test::wait_until_reader_waits(reader, fd);
     write_all(fd, "FRAME\n", 6);
     write_all(fd, picture.data(), kFrame);
     wait_for(stage, 5);
@@ -103,6 +110,7 @@ void frame_is_stamped_at_its_first_bytes(bool native) {
   std::vector<std::uint8_t> img(kFrame);
   FrameInfo info;
   FrameSource::ReadResult r;
+  while (!probe_started) std::this_thread::sleep_for(std::chrono::microseconds(200));
   stage = 1;
   if (native) {
     do {
@@ -112,8 +120,8 @@ void frame_is_stamped_at_its_first_bytes(bool native) {
     EXPECT_EQ(info.reject, FrameReject::kStaleInPipe);
   }
 
-  // The stamp is the first bytes' arrival: within 15 ms of frame0_start (the hand-over, 40 ms
-  // later at least, would fail).
+  // The stamp is the first bytes' arrival: before the second half was written (the hand-over
+  // would be after it).
   do {
     r = src.read(img.data(), &info);
   } while (r == FrameSource::ReadResult::kRetry);
@@ -121,8 +129,8 @@ void frame_is_stamped_at_its_first_bytes(bool native) {
   ASSERT_EQ(r, FrameSource::ReadResult::kFrame);
   EXPECT_EQ(img, picture);
   EXPECT_GE(info.t_capture_ns, frame0_start);
-  EXPECT_LT(info.t_capture_ns - frame0_start, 15'000'000) << "stamped late: at the hand-over?";
-  EXPECT_GE(returned0 - frame0_start, 40'000'000);
+  EXPECT_LT(info.t_capture_ns, frame0_rest) << "stamped late: at the hand-over?";
+  EXPECT_GT(returned0, frame0_rest);
   stage = 2;
 
   // Frame 1's first bytes waited while the reader was busy: arrival unknown, so refused.

@@ -1,7 +1,7 @@
 // Y4mPipeSource, the daemon's own YUV4MPEG2 reader for a live stream on a FIFO. The writer here
-// is the test, and it writes each frame only once the reader is blocked in poll() waiting for
-// it (read from /proc/self/task/TID/syscall), so every frame's arrival is seen and no case
-// depends on how fast the machine is.
+// is the test, and it writes each frame only once the reader is blocked waiting for it
+// (tests/unit/blocked_reader.h), so every frame's arrival is seen and no case depends on how
+// fast the machine is.
 #include "pipeline/sources/y4m_pipe_source.h"
 
 #include <fcntl.h>
@@ -18,6 +18,8 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "tests/unit/blocked_reader.h"
 
 using namespace echosight;
 
@@ -44,22 +46,6 @@ void write_all(int fd, const void* p, std::size_t n) {
   }
 }
 void write_all(int fd, const std::string& s) { write_all(fd, s.data(), s.size()); }
-
-// True when thread tid sits in poll / ppoll (x86-64 numbers 7 and 271).
-bool in_poll(pid_t tid) {
-  std::ifstream f("/proc/self/task/" + std::to_string(tid) + "/syscall");
-  long nr = -1;
-  return (f >> nr) && (nr == SYS_poll || nr == SYS_ppoll);
-}
-// Until the reader has taken every byte written on fd and then sits in poll: it waits for the
-// next ones (the order of the two checks makes the poll one begun after that read).
-void wait_until_polling(pid_t tid, int fd) {
-  for (int i = 0; i < 200000; ++i) {
-    int in_pipe = 1;
-    if (::ioctl(fd, FIONREAD, &in_pipe) == 0 && in_pipe == 0 && in_poll(tid)) return;
-    std::this_thread::sleep_for(std::chrono::microseconds(50));
-  }
-}
 
 std::vector<std::uint8_t> picture(std::size_t n, int seed) {
   std::vector<std::uint8_t> p(n);
@@ -136,7 +122,7 @@ TEST(Y4mPipeSource, ReadsTheLumaOfEveryLayoutAndResumesAFrameInParts) {
     SCOPED_TRACE(c.colour);
     const std::string fifo = make_fifo(std::string("layout_") + c.colour + ".y4m");
     const std::size_t luma = static_cast<std::size_t>(c.w) * c.h;
-    const pid_t reader = static_cast<pid_t>(::syscall(SYS_gettid));
+    const pid_t reader = test::this_thread_id();
     std::thread writer([&] {
       const int fd = ::open(fifo.c_str(), O_WRONLY | O_CLOEXEC);
       write_all(fd, "YUV4MPEG2 W" + std::to_string(c.w) + " H" + std::to_string(c.h) +
@@ -144,10 +130,10 @@ TEST(Y4mPipeSource, ReadsTheLumaOfEveryLayoutAndResumesAFrameInParts) {
       const std::vector<std::uint8_t> chroma(c.chroma, 0xEE);
       for (int k = 0; k < 3; ++k) {
         const auto y = picture(luma, k);
-        wait_until_polling(reader, fd);
+        test::wait_until_reader_waits(reader, fd);
         write_all(fd, "FRAME\n");
         write_all(fd, y.data(), luma / 2);
-        wait_until_polling(reader, fd);  // the reader waits in the middle of the frame
+        test::wait_until_reader_waits(reader, fd);  // the reader waits in the middle of the frame
         write_all(fd, y.data() + luma / 2, luma - luma / 2);
         write_all(fd, chroma.data(), chroma.size());
       }
@@ -180,12 +166,12 @@ TEST(Y4mPipeSource, ATornFrameABadHeaderAndAWrongSizeAreRefusedAndTheStreamGoesO
   constexpr int kW = 40, kH = 30;
   constexpr std::size_t kLuma = kW * kH;
   const std::string header = "YUV4MPEG2 W40 H30 F30:1 Cmono\n";
-  const pid_t reader = static_cast<pid_t>(::syscall(SYS_gettid));
+  const pid_t reader = test::this_thread_id();
   std::atomic<bool> first_gone{false};
   std::thread writer([&] {
     int fd = ::open(fifo.c_str(), O_WRONLY | O_CLOEXEC);
     write_all(fd, header);
-    wait_until_polling(reader, fd);
+    test::wait_until_reader_waits(reader, fd);
     write_all(fd, "FRAME\n");
     write_all(fd, picture(kLuma, 0).data(), kLuma / 3);  // torn
     ::close(fd);
@@ -194,23 +180,23 @@ TEST(Y4mPipeSource, ATornFrameABadHeaderAndAWrongSizeAreRefusedAndTheStreamGoesO
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     fd = ::open(fifo.c_str(), O_WRONLY | O_CLOEXEC);
     write_all(fd, header);
-    wait_until_polling(reader, fd);
+    test::wait_until_reader_waits(reader, fd);
     write_all(fd, "FRAME\n");
     write_all(fd, picture(kLuma, 1).data(), kLuma);
-    wait_until_polling(reader, fd);
+    test::wait_until_reader_waits(reader, fd);
     write_all(fd, "JUNK 1\n");
-    wait_until_polling(reader, fd);
+    test::wait_until_reader_waits(reader, fd);
     write_all(fd, "JUNK 2\n");
-    wait_until_polling(reader, fd);
+    test::wait_until_reader_waits(reader, fd);
     write_all(fd, "FRAME Ixyz\n");
     write_all(fd, picture(kLuma, 2).data(), kLuma);
-    wait_until_polling(reader, fd);
+    test::wait_until_reader_waits(reader, fd);
     // A new stream header of another size in place (a writer swapped unseen), one frame of it.
     write_all(fd, "YUV4MPEG2 W20 H10 Cmono\nFRAME\n");
     write_all(fd, picture(200, 3).data(), 200);
-    wait_until_polling(reader, fd);
+    test::wait_until_reader_waits(reader, fd);
     write_all(fd, header);
-    wait_until_polling(reader, fd);
+    test::wait_until_reader_waits(reader, fd);
     write_all(fd, "FRAME\n");
     write_all(fd, picture(kLuma, 4).data(), kLuma);
     ::close(fd);
