@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "pipeline/sources/fifo_stream.h"
 #include "pipeline/sources/image_folder_source.h"
 
 namespace echosight {
@@ -30,13 +31,13 @@ VideoCaptureSource::VideoCaptureSource(const std::string& uri, int width, int he
     hold_fd_ = ::open(uri.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
     if (hold_fd_ < 0) throw std::runtime_error(uri + ": cannot open the pipe for reading");
     const TimeNs deadline = monotonic_ns() + reconnect_ns_;
-    while (stream_writer() != Writer::kConnected) {
+    while (fifo_writer(hold_fd_) != FifoWriter::kConnected) {
       if (monotonic_ns() > deadline) {
         ::close(hold_fd_);
         throw std::runtime_error(uri + ": no video stream on the pipe within " +
                                  std::to_string(reconnect_s) + " s (is its writer running?)");
       }
-      drain_stream();
+      drain_dead_writer(hold_fd_);
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
   }
@@ -99,23 +100,6 @@ std::vector<std::pair<std::string, std::uint64_t>> VideoCaptureSource::source_co
           {"stream_reopens", reopens_.load(std::memory_order_relaxed)}};
 }
 
-// A FIFO read end reports POLLHUP once every writer has closed and until a new one opens;
-// POLLIN alone means a writer is there with data.
-VideoCaptureSource::Writer VideoCaptureSource::stream_writer() const noexcept {
-  pollfd p{hold_fd_, POLLIN, 0};
-  if (::poll(&p, 1, 0) <= 0) return Writer::kNone;
-  if (p.revents & POLLHUP) return Writer::kGone;
-  return (p.revents & POLLIN) ? Writer::kConnected : Writer::kNone;
-}
-
-// Bytes a dead writer left behind (the tail of a torn frame) belong to no stream.
-void VideoCaptureSource::drain_stream() noexcept {
-  if (stream_writer() != Writer::kGone) return;
-  char buf[4096];
-  while (::read(hold_fd_, buf, sizeof buf) > 0) {
-  }
-}
-
 bool VideoCaptureSource::open_stream() noexcept {
   try {
     cap_.release();
@@ -130,12 +114,11 @@ FrameSource::ReadResult VideoCaptureSource::read(std::uint8_t* dst, FrameInfo* i
   try {
     if (kind_ == Kind::kStream && broken_since_ns_ != 0) {
       // Reconnect only to a writer that is there now: open(2) on a FIFO blocks without one.
-      const Writer w = stream_writer();
-      if (w == Writer::kConnected && open_stream()) {
+      if (fifo_writer(hold_fd_) == FifoWriter::kConnected && open_stream()) {
         broken_since_ns_ = 0;
         reopens_.fetch_add(1, std::memory_order_relaxed);
       } else {
-        drain_stream();
+        drain_dead_writer(hold_fd_);
         if (monotonic_ns() - broken_since_ns_ > reconnect_ns_) return ReadResult::kEnd;
         std::this_thread::sleep_for(std::chrono::milliseconds(2));
         return ReadResult::kRetry;
@@ -147,7 +130,7 @@ FrameSource::ReadResult VideoCaptureSource::read(std::uint8_t* dst, FrameInfo* i
     // take a good part of a frame period, and a stamp that late could lie nearer the next
     // frame's frame-sync pulse than its own. Bytes already waiting arrived at some time since
     // the previous read() returned; the frame is used only if that window is short
-    // (kArrivalWindowNs), else it waited in a backlog (at open, or when the daemon fell
+    // (kStreamArrivalWindowNs), else it waited in a backlog (at open, or when the daemon fell
     // behind) and is dropped as stale_in_pipe, not mis-stamped.
     bool stale = false;
     TimeNs arrival_ns = -1;
@@ -164,8 +147,9 @@ FrameSource::ReadResult VideoCaptureSource::read(std::uint8_t* dst, FrameInfo* i
         if (ready == 0) return ReadResult::kRetry;
         if (ready > 0 && (p.revents & POLLIN)) arrival_ns = monotonic_ns();
       } else {
-        stale = 2L * pending >= static_cast<long>(width_) * height_ || last_read_ns_ < 0 ||
-                next_is_backlog_ || asked_ns - last_read_ns_ > kArrivalWindowNs;
+        stale = frame_waited_in_pipe(asked_ns, last_read_ns_, next_is_backlog_,
+                                     static_cast<std::size_t>(pending),
+                                     static_cast<std::size_t>(width_) * height_);
         arrival_ns = asked_ns;
       }
     }

@@ -53,10 +53,7 @@ class VideoCaptureSource final : public FrameSource {
 
  private:
   enum class Kind { kDevice, kStream, kFile };
-  enum class Writer { kNone, kConnected, kGone };
-  Writer stream_writer() const noexcept;  // kStream: what the held read end sees
   bool open_stream() noexcept;
-  void drain_stream() noexcept;
 
   std::string uri_;
   Kind kind_ = Kind::kFile;
@@ -67,11 +64,7 @@ class VideoCaptureSource final : public FrameSource {
   TimeNs reconnect_ns_ = 0;
   TimeNs broken_since_ns_ = 0;  // kStream: when the current break began (0: not broken)
   std::uint64_t index_ = 0;
-  // kStream: when the last frame was read. Bytes found waiting more than this window after it
-  // arrived at an unknown time (2 ms: half the frame-sync matcher's quarter-period tolerance
-  // at 60 frames/s).
-  static constexpr TimeNs kArrivalWindowNs = 2'000'000;
-  TimeNs last_read_ns_ = -1;
+  TimeNs last_read_ns_ = -1;      // kStream: when the last frame was read (fifo_stream.h)
   bool next_is_backlog_ = false;  // bytes were waiting when the last frame had been read
   // FFmpeg reads a stream through its own buffer (64 KB seen at open): a frame smaller than
   // that may already sit in it, whole, while the pipe is empty, and polling would then wait

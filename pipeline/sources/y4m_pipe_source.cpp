@@ -13,6 +13,8 @@
 #include <string_view>
 #include <thread>
 
+#include "pipeline/sources/fifo_stream.h"
+
 namespace echosight {
 
 namespace {
@@ -232,20 +234,6 @@ bool Y4mPipeSource::take_payload(std::uint8_t* dst, std::size_t need, TimeNs dea
   return true;
 }
 
-bool Y4mPipeSource::writer_connected() const noexcept {
-  pollfd p{fd_, POLLIN, 0};
-  if (::poll(&p, 1, 0) <= 0) return false;
-  return (p.revents & POLLIN) && !(p.revents & POLLHUP);
-}
-
-// Bytes a dead writer left behind (the tail of a torn frame) belong to no stream.
-void Y4mPipeSource::drain_dead_writer() noexcept {
-  pollfd p{fd_, POLLIN, 0};
-  if (::poll(&p, 1, 0) <= 0 || !(p.revents & POLLHUP)) return;
-  while (::read(fd_, skip_, sizeof skip_) > 0) {
-  }
-}
-
 void Y4mPipeSource::enter_broken() noexcept {
   state_ = State::kBroken;
   broken_since_ns_ = monotonic_ns();
@@ -276,11 +264,11 @@ FrameSource::ReadResult Y4mPipeSource::read(std::uint8_t* dst, FrameInfo* info) 
     switch (state_) {
       case State::kBroken: {
         // A new writer opens the pipe and starts with its own stream header.
-        if (writer_connected()) {
+        if (fifo_writer(fd_) == FifoWriter::kConnected) {
           state_ = State::kStreamHeader;
           continue;
         }
-        drain_dead_writer();
+        drain_dead_writer(fd_);
         if (monotonic_ns() - broken_since_ns_ > reconnect_ns_) return ReadResult::kEnd;
         std::this_thread::sleep_for(std::chrono::milliseconds(2));
         return ReadResult::kRetry;
@@ -323,8 +311,8 @@ FrameSource::ReadResult Y4mPipeSource::read(std::uint8_t* dst, FrameInfo* info) 
             frame_stale_ = false;
           } else {
             arrival_ns_ = asked;
-            frame_stale_ = last_read_ns_ < 0 || next_is_backlog_ ||
-                           asked - last_read_ns_ > kArrivalWindowNs || 2 * p >= stream_.luma_bytes;
+            frame_stale_ =
+                frame_waited_in_pipe(asked, last_read_ns_, next_is_backlog_, p, stream_.luma_bytes);
           }
           frame_started_ = true;
         }

@@ -17,8 +17,9 @@
 //   a stop request is seen in between.
 // Timestamps: a pipe carries no capture clock, so a frame is stamped when its first bytes
 // arrive (read() polls for them). A frame whose bytes were already waiting (since before the
-// previous frame had been read, for longer than kArrivalWindowNs, more than half a frame of
-// them, or at open) arrived at an unknown time: it is read and rejected as stale_in_pipe
+// previous frame had been read, for longer than 2 ms, more than half a frame of
+// them, or at open: fifo_stream.h) arrived at an unknown time: it is read and rejected as
+// stale_in_pipe
 // (`stream_stale_frames`) rather than mis-stamped. The writer must not block on a slow reader
 // (echosight-sim-video drops a frame the pipe has no room for).
 // Faults: a stream that breaks (every writer gone, possibly mid-frame: the torn frame is
@@ -63,10 +64,6 @@ class Y4mPipeSource final : public FrameSource {
   ReadResult read(std::uint8_t* dst, FrameInfo* info) noexcept override;
   std::vector<std::pair<std::string, std::uint64_t>> source_counters() const override;
 
-  // Bytes a stale window allows (video_capture_source.h has the reasoning: half the frame-sync
-  // matcher's quarter-period tolerance at 60 frames/s).
-  static constexpr TimeNs kArrivalWindowNs = 2'000'000;
-
  private:
   enum class State { kStreamHeader, kFrameHeader, kLuma, kChroma, kBroken };
   enum class Fill { kData, kNone, kEof };
@@ -78,8 +75,6 @@ class Y4mPipeSource final : public FrameSource {
   // Reads need bytes (into dst, or dropped when dst is null) until deadline; true when whole.
   bool take_payload(std::uint8_t* dst, std::size_t need, TimeNs deadline, bool* eof) noexcept;
   void enter_broken() noexcept;
-  bool writer_connected() const noexcept;
-  void drain_dead_writer() noexcept;
 
   std::string path_;
   int fd_ = -1;

@@ -53,9 +53,9 @@ std::string fmt_s(double v) {
   return b;
 }
 
-// A command's output, read until it ends or a stop is asked for (then it is sent SIGTERM):
+// A command's stdout, read until it ends or a stop is asked for (then it is sent SIGTERM):
 // cyclictest runs 10 s, and a SIGTERM to the soak must not wait for it.
-std::string run_capture_interruptible(const std::string& cmd) {
+std::string run_capture(const std::string& cmd) {
   int p[2];
   if (::pipe2(p, O_CLOEXEC) != 0) return "";
   const pid_t pid = ::fork();
@@ -80,16 +80,6 @@ std::string run_capture_interruptible(const std::string& cmd) {
   }
   ::close(p[0]);
   if (pid > 0) ::waitpid(pid, nullptr, 0);
-  return out;
-}
-
-std::string run_capture(const std::string& cmd) {
-  std::string out;
-  if (std::FILE* p = ::popen(cmd.c_str(), "r")) {
-    char buf[512];
-    while (std::fgets(buf, sizeof buf, p)) out += buf;
-    ::pclose(p);
-  }
   return out;
 }
 
@@ -230,7 +220,7 @@ int main(int argc, char** argv) {
   // A rig config the daemon refuses would only show as a restart loop: check it first.
   const std::string check =
       run_capture(build + "/echosightd --check-config " + cfg + " 2>&1; echo rc=$?");
-  if (check.find("rc=0") == std::string::npos) {
+  if (check.find("rc=0") == std::string::npos && !g_stop) {
     std::fprintf(stderr, "soak: echosightd refuses the rig config %s:\n%s", cfg.c_str(),
                  check.c_str());
     return 2;
@@ -239,10 +229,9 @@ int main(int argc, char** argv) {
   // The machine's scheduling-jitter floor, before anything else runs.
   SoakRecord rec;
   std::fprintf(stderr, "soak: cyclictest 10 s (scheduling-jitter floor)\n");
-  rec.cyclictest_output =
-      run_capture_interruptible("cyclictest -q -m -D 10 -i 1000 -t 1 -p 80 2>&1");
+  rec.cyclictest_output = run_capture("cyclictest -q -m -D 10 -i 1000 -t 1 -p 80 2>&1");
   if (rec.cyclictest_output.find("Max:") == std::string::npos && !g_stop)
-    rec.cyclictest_output = run_capture_interruptible("cyclictest -q -D 10 -i 1000 -t 1 2>&1");
+    rec.cyclictest_output = run_capture("cyclictest -q -D 10 -i 1000 -t 1 2>&1");
   if (g_stop) {
     std::fprintf(stderr, "soak: stopped by a signal before the rig started\n");
     return 130;
@@ -440,7 +429,7 @@ int main(int argc, char** argv) {
     // report is still written, from what the run got to.
     std::fprintf(stderr, "soak: stopped by a signal at %.1f s: the report is partial\n",
                  seconds_from_ns(monotonic_ns() - start));
-    for (RigProcess* p : {&daemon, &steady, &restarted, &video, &bridge}) p->signal(SIGTERM);
+    for (RigProcess* p : {&steady, &restarted, &video, &bridge}) p->signal(SIGTERM);
   }
   daemon.signal(SIGTERM);
   rec.final_daemon_rc = daemon.wait(30);

@@ -13,6 +13,7 @@
 
 #include "firmware_bridge/host/candump_log.h"
 #include "firmware_bridge/host/candump_pose_source.h"
+#include "tests/unit/shell.h"
 
 using namespace echosight;
 using namespace echosight::can;
@@ -22,13 +23,9 @@ namespace {
 std::string bridge_sim() { return ECHOSIGHT_BRIDGE_SIM_PATH; }
 
 std::string run(const std::string& cmd, int* rc) {
-  std::string out;
-  FILE* p = popen(cmd.c_str(), "r");
-  char buf[4096];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  *rc = pclose(p);
-  return out;
+  const echosight::test::ShellResult r = echosight::test::run_shell(cmd);
+  *rc = r.code;
+  return r.output;
 }
 
 }  // namespace

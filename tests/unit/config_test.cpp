@@ -144,14 +144,25 @@ TEST(Config, BrokenInferenceKeysNameTheKey) {
 
 // The live-capture keys: out of range or of the wrong type, each named with its file line.
 TEST(Config, CaptureKeysOutOfRangeAreNamed) {
-  const ConfigResult r = load_config(
-      write_temp("es_cfg_capture.toml",
-                 "[frames]\nstream_reconnect_s = 0\n[poses]\ncan_capture_latency_s = \"soon\"\n"));
+  const ConfigResult r =
+      load_config(write_temp("es_cfg_capture.toml",
+                             "[frames]\nstream_reconnect_s = 0\nstream_decoder = \"gstreamer\"\n"
+                             "[poses]\ncan_capture_latency_s = \"soon\"\n"));
   std::string all;
   for (const auto& e : r.errors) all += e + "\n";
   EXPECT_NE(all.find("frames.stream_reconnect_s"), std::string::npos) << all;
+  EXPECT_NE(all.find("frames.stream_decoder"), std::string::npos) << all;
+  EXPECT_NE(all.find("gstreamer"), std::string::npos) << all;
   EXPECT_NE(all.find("poses.can_capture_latency_s"), std::string::npos) << all;
   EXPECT_NE(all.find(":2:"), std::string::npos) << all;
+}
+
+TEST(Config, StreamDecoderDefaultsToTheOwnReader) {
+  EXPECT_EQ(Config().frames.stream_decoder, "y4m");
+  const ConfigResult r =
+      load_config(write_temp("es_cfg_decoder.toml", "[frames]\nstream_decoder = \"ffmpeg\"\n"));
+  ASSERT_TRUE(r.errors.empty()) << r.errors.front();
+  EXPECT_EQ(r.config.frames.stream_decoder, "ffmpeg");
 }
 
 TEST(Config, TraceAndHeapReserveKeys) {

@@ -7,12 +7,12 @@
 // status says how: 143 is the default action (no handler, nothing to flush), 0 / 130 a
 // program that stops cleanly. Plain suite only: it starts the tools (scripts/test).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
+#include <sys/stat.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <string>
+
+#include "tests/unit/shell.h"
 
 namespace tool_signals_test {
 namespace {
@@ -22,15 +22,7 @@ namespace fs = std::filesystem;
 const std::string kBuild = fs::path(ECHOSIGHTD_PATH).parent_path().string();
 const std::string kSource = ECHOSIGHT_SOURCE_DIR;
 
-std::string run(const std::string& cmd) {
-  std::string out;
-  if (FILE* p = ::popen((cmd + " 2>&1").c_str(), "r")) {
-    std::array<char, 4096> buf;
-    while (std::size_t n = std::fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-    ::pclose(p);
-  }
-  return out;
-}
+std::string run(const std::string& cmd) { return echosight::test::run_shell(cmd).output; }
 
 struct Case {
   const char* name;

@@ -88,7 +88,13 @@ bool RtdePoseSource::send_all(const std::uint8_t* p, std::size_t n) noexcept {
 
 void RtdePoseSource::connect() {
   std::string err;
-  if (!open_and_handshake(&err)) {
+  const bool ok = open_and_handshake(&err);
+  count_connect(ok, err);
+}
+
+// connect() / connect_fd(): counted either way, and a failure thrown with the address.
+void RtdePoseSource::count_connect(bool ok, const std::string& err) {
+  if (!ok) {
     counters_.connect_failures.fetch_add(1, std::memory_order_relaxed);
     throw std::runtime_error("poses " + address() + ": " + err);
   }
@@ -141,11 +147,8 @@ void RtdePoseSource::connect_fd(int fd) {
   const int flags = ::fcntl(fd, F_GETFL);
   if (flags >= 0) ::fcntl(fd, F_SETFL, flags | O_NONBLOCK);
   std::string err;
-  if (!start_on(fd, &err)) {
-    counters_.connect_failures.fetch_add(1, std::memory_order_relaxed);
-    throw std::runtime_error("poses " + address() + ": " + err);
-  }
-  counters_.connects.fetch_add(1, std::memory_order_relaxed);
+  const bool ok = start_on(fd, &err);
+  count_connect(ok, err);
 }
 
 bool RtdePoseSource::start_on(int fd, std::string* err) {

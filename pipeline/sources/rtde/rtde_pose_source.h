@@ -30,7 +30,6 @@
 
 namespace echosight {
 
-
 class RtdePoseSource final : public PoseSource {
  public:
   struct Counters {
@@ -82,6 +81,7 @@ class RtdePoseSource final : public PoseSource {
   enum class Poll { kPacket, kRejected, kNothing, kLost };
   bool open_and_handshake(std::string* error);
   bool start_on(int fd, std::string* error);  // socket options, then the handshake
+  void count_connect(bool ok, const std::string& error);
   bool handshake(std::string* error);  // on a connected fd_
   ReadResult read_live(PoseSample* out, PoseReject* why, std::uint64_t* where) noexcept;
   bool send_all(const std::uint8_t* p, std::size_t n) noexcept;
