@@ -61,7 +61,8 @@ std::size_t SegmentationWorker::crop(const Voxel* voxels, const VoxelHash* map,
   std::size_t m = 0;
   bool truncated = false;
   for (std::size_t i = 0; i < n; ++i) {
-    const float* p = voxels ? voxels[i].mean : map->occupied(i).mean;
+    if (!voxels && !map->is_output(map->stored(i))) continue;  // snapshots hold output only
+    const float* p = voxels ? voxels[i].mean : map->stored(i).mean;
     if (use_roi_ && !in_roi(p)) continue;
     if (m == static_cast<std::size_t>(params_.max_region_points)) {
       truncated = true;

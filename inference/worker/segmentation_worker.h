@@ -91,8 +91,8 @@ class SegmentationWorker final : public Stage {
   }
 
  private:
-  // One cycle on n voxels: voxels[0, n) of a snapshot, or else map's occupied(0, n) (the final
-  // map in finish()). Returns true if published.
+  // One cycle on n voxels: voxels[0, n) of a snapshot, or else the output voxels of map's
+  // stored(0, n) (the final map in finish()). Returns true if published.
   bool run_cycle(const Voxel* voxels, const VoxelHash* map, std::size_t n, std::uint64_t epoch,
                  TimeNs t_ns) noexcept;
   bool run_cycle_inner(const Voxel* voxels, const VoxelHash* map, std::size_t n,

@@ -323,7 +323,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (!quiet) pipeline->print_stats(stderr);
-  std::fprintf(stderr, "echosightd: wrote %s/cloud.ply, cloud.pcd, summary.json (%zu voxels)\n",
-               out_dir.c_str(), pipeline->hash().size());
+  std::fprintf(stderr,
+               "echosightd: wrote %s/cloud.ply, cloud.pcd, summary.json (%zu voxels of %zu in the "
+               "evidence map)\n",
+               out_dir.c_str(), pipeline->hash().output_size(), pipeline->hash().size());
   return 0;
 }

@@ -15,8 +15,8 @@ void write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
   std::unique_ptr<Voxel[]> v(new Voxel[h.size() + 1]);
   const std::size_t n = h.copy_to(v.get());
   write_cloud_ply(dir + "/cloud.ply", v.get(), n,
-                  "echosight voxel map: metres, base frame; intensity = mean grey level; count = "
-                  "points per voxel");
+                  "echosight evidence map: metres, base frame; intensity = mean grey level; count = "
+                  "points per voxel; confidence = occupancy probability (output voxels only)");
   write_cloud_pcd(dir + "/cloud.pcd", v.get(), n);
   std::ofstream s(dir + "/summary.json");
   s << p.summary_json(wall_s, config_path);

@@ -289,6 +289,31 @@ std::string set_pose_source_url(Config* c, const std::string& url) {
   return set_rtde_pose_source(c, url);
 }
 
+namespace {
+
+// [voxel.occupancy] (docs/config.md): the evidence map's log-odds model and carving.
+void read_occupancy(ConfigReader& r, OccupancyParams* o) {
+  const auto get_f = [&r](const char* key, float* out, double lo, double hi) {
+    double v = *out;
+    r.get(key, &v, lo, hi);
+    *out = static_cast<float>(v);
+  };
+  r.get("voxel.occupancy.enabled", &o->enabled);
+  get_f("voxel.occupancy.hit", &o->hit, 1e-3, 10);
+  get_f("voxel.occupancy.miss", &o->miss, -10, -1e-3);
+  get_f("voxel.occupancy.clamp_min", &o->clamp_min, -20, 0);
+  get_f("voxel.occupancy.clamp_max", &o->clamp_max, 1e-3, 20);
+  get_f("voxel.occupancy.threshold", &o->threshold, -20, 20);
+  r.get("voxel.occupancy.carve_margin_m", &o->carve_margin_m, 0, 0.1);
+  r.get("voxel.occupancy.carve_radius_m", &o->carve_radius_m, 1e-5, 0.05);
+  r.get("voxel.occupancy.max_ray_m", &o->max_ray_m, 1e-3, 100);
+  if (!(o->threshold > o->clamp_min && o->threshold <= o->clamp_max))
+    r.error("voxel.occupancy.threshold",
+            "must lie in (clamp_min, clamp_max]: otherwise every voxel or none is output");
+}
+
+}  // namespace
+
 ConfigResult load_config(const std::string& path) {
   ConfigResult out;
   Config& c = out.config;
@@ -386,6 +411,7 @@ ConfigResult load_config(const std::string& path) {
   r.get("voxel.size_m", &c.voxel.size_m, 1e-5, 1.0);
   r.get("voxel.capacity", &c.voxel.capacity, 16, 1LL << 31);
   r.get("voxel.max_load_factor", &c.voxel.max_load_factor, 0.01, 0.95);
+  read_occupancy(r, &c.voxel.occupancy);
 
   r.get("rings.frames", &c.rings.frames, 2, 4096);
   r.get("rings.poses", &c.rings.poses, 2, 1 << 20);

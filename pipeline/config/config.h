@@ -16,6 +16,7 @@
 #include "pipeline/sim/sim_config.h"
 #include "pipeline/sources/rtde/rtde_options.h"
 #include "pipeline/stages/sync_params.h"
+#include "pipeline/voxel/occupancy_params.h"
 
 namespace echosight {
 
@@ -71,6 +72,7 @@ struct Config {
     double size_m = 0.001;
     long long capacity = 1 << 21;  // slots (power of two); max voxels = capacity * load factor
     double max_load_factor = 0.75;
+    OccupancyParams occupancy;  // [voxel.occupancy]: the evidence map
   } voxel;
 
   struct Rings {

@@ -41,7 +41,9 @@ void init_cloud(sensor_msgs_msg_dds__PointCloud2_* c, const FieldSpec (&specs)[N
 }
 
 ScenePoint scene_point(const Voxel& v) noexcept {
-  return {v.mean[0], v.mean[1], v.mean[2], v.intensity_mean(), v.count, 0u};  // label: issue #6
+  return {v.mean[0], v.mean[1],        v.mean[2],
+          v.intensity_mean(), v.count, 0u,  // label: issue #6
+          v.confidence()};
 }
 
 }  // namespace
@@ -351,8 +353,10 @@ void DdsPublisherStage::finish() noexcept {
   const bool done =
       upstream_ && wait_for([this] { return upstream_->finished.load(std::memory_order_acquire); });
   if (done && final_map_) {
-    const std::size_t n = std::min(final_map_->size(), scene_capacity_);
-    for (std::size_t i = 0; i < n; ++i) scene_points_[i] = scene_point(final_map_->occupied(i));
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < final_map_->size() && n < scene_capacity_; ++i)
+      if (const Voxel& v = final_map_->stored(i); final_map_->is_output(v))
+        scene_points_[n++] = scene_point(v);
     publish_scene_points(n, monotonic_ns());
   }
   // The last status: the graph's first sample taken after acquisition finished (the main

@@ -1,12 +1,15 @@
 #pragma once
 // The point layouts of our PointCloud2 topics (little-endian, height 1, dense):
-//   frame points (rt/echosight/frame_points): x y z intensity, float32 each, 16 bytes; the
-//     layout of PointXYZI, so a batch is published straight from its ring slot.
-//   scene (rt/echosight/scene): x y z intensity (float32) count label (uint32), 24 bytes: one
-//     point per voxel at the mean of its points; intensity is the voxel's mean, label the
-//     segmentation label (0 until the PointNet issue fills it).
+//   frame points (rt/echosight/frame_points): x y z intensity confidence, float32 each, 20
+//     bytes; the layout of PointXYZI, so a batch is published straight from its ring slot.
+//     confidence: the occupancy probability of the point's voxel once the point is in the map.
+//   scene (rt/echosight/scene): x y z intensity (float32) count label (uint32) confidence
+//     (float32), 28 bytes: one point per output voxel of the evidence map at the mean of its
+//     points; intensity is the voxel's mean, label the segmentation label (0 until the PointNet
+//     issue fills it), confidence its occupancy probability (>= the map's threshold).
 #include <cstdint>
 
+#include "pipeline/messages/point_batch_msg.h"
 #include "ros2_types.h"
 
 namespace echosight::dds {
@@ -14,8 +17,9 @@ namespace echosight::dds {
 struct ScenePoint {
   float x, y, z, intensity;
   std::uint32_t count, label;
+  float confidence;
 };
-static_assert(sizeof(ScenePoint) == 24);
+static_assert(sizeof(ScenePoint) == 28);
 
 struct FieldSpec {
   const char* name;
@@ -26,16 +30,19 @@ inline constexpr FieldSpec kFramePointFields[] = {
     {"x", 0, sensor_msgs_msg_dds__PointField__FLOAT32},
     {"y", 4, sensor_msgs_msg_dds__PointField__FLOAT32},
     {"z", 8, sensor_msgs_msg_dds__PointField__FLOAT32},
-    {"intensity", 12, sensor_msgs_msg_dds__PointField__FLOAT32}};
-inline constexpr std::uint32_t kFramePointStep = 16;
+    {"intensity", 12, sensor_msgs_msg_dds__PointField__FLOAT32},
+    {"confidence", 16, sensor_msgs_msg_dds__PointField__FLOAT32}};
+inline constexpr std::uint32_t kFramePointStep = 20;
+static_assert(sizeof(PointXYZI) == kFramePointStep, "frame points are published from the ring");
 inline constexpr FieldSpec kScenePointFields[] = {
     {"x", 0, sensor_msgs_msg_dds__PointField__FLOAT32},
     {"y", 4, sensor_msgs_msg_dds__PointField__FLOAT32},
     {"z", 8, sensor_msgs_msg_dds__PointField__FLOAT32},
     {"intensity", 12, sensor_msgs_msg_dds__PointField__FLOAT32},
     {"count", 16, sensor_msgs_msg_dds__PointField__UINT32},
-    {"label", 20, sensor_msgs_msg_dds__PointField__UINT32}};
-inline constexpr std::uint32_t kScenePointStep = 24;
+    {"label", 20, sensor_msgs_msg_dds__PointField__UINT32},
+    {"confidence", 24, sensor_msgs_msg_dds__PointField__FLOAT32}};
+inline constexpr std::uint32_t kScenePointStep = 28;
 // Segmentation (rt/echosight/segmentation): x y z (float32) label (uint32), 16 bytes; one point
 // per voxel of the region of interest, label as inference/seg_classes.h (0 none).
 struct LabelPoint {

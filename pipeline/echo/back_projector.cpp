@@ -41,11 +41,59 @@ std::uint32_t BackProjector::project(const Echo* echoes, std::uint32_t n,
   return k;
 }
 
+void BackProjector::enable_rays(const float* start_px, const float* end_px) {
+  ray_start_px_.reset(new float[static_cast<std::size_t>(beams_)]);
+  ray_end_px_.reset(new float[static_cast<std::size_t>(beams_)]);
+  std::copy(start_px, start_px + beams_, ray_start_px_.get());
+  std::copy(end_px, end_px + beams_, ray_end_px_.get());
+}
+
+namespace {
+void store(const Eigen::Vector3d& p, float* dst) noexcept {
+  dst[0] = static_cast<float>(p.x());
+  dst[1] = static_cast<float>(p.y());
+  dst[2] = static_cast<float>(p.z());
+}
+}  // namespace
+
+std::uint32_t BackProjector::rays(const Echo* echoes, std::uint32_t n,
+                                  const Eigen::Affine3d& image_to_base, const PointXYZI* points,
+                                  BeamRay* out) const noexcept {
+  // Echoes come in beam order (EchoFilter::process), one per beam at most; points[k] is the
+  // k-th echo that project() kept (those of beams in this geometry), so they walk together.
+  std::uint32_t e = 0, k = 0, m = 0;
+  for (int b = 0; b < beams_; ++b) {
+    while (e < n && echoes[e].beam < b) {
+      if (echoes[e].beam < beams_) ++k;
+      ++e;
+    }
+    if (ray_start_px_[b] > ray_end_px_[b]) continue;
+    BeamRay& r = out[m++];
+    store(image_to_base * (start_image_[b] + static_cast<double>(ray_start_px_[b]) * dir_image_[b]),
+          r.start);
+    if (e < n && echoes[e].beam == b) {
+      const PointXYZI& p = points[k];
+      r.end[0] = p.x;
+      r.end[1] = p.y;
+      r.end[2] = p.z;
+      r.hit = 1;
+    } else {
+      store(image_to_base * (start_image_[b] + static_cast<double>(ray_end_px_[b]) * dir_image_[b]),
+            r.end);
+      r.hit = 0;
+    }
+  }
+  return m;
+}
+
 std::uint32_t BackProjector::project(const EchoBatchMsg& batch, PointBatchMsg* out) noexcept {
   const FrameHeader& h = batch.header;
   const Eigen::Isometry3d pose = isometry_from(h.tracked_to_base_position_m, h.tracked_to_base_xyzw);
   out->header = h;
   out->header.count = project(batch.echoes, h.count, pose, out->points);
+  out->ray_count =
+      rays_enabled() ? rays(batch.echoes, h.count, pose * image_to_flange_, out->points, out->rays)
+                     : 0;
   return out->header.count;
 }
 

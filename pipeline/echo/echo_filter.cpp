@@ -103,6 +103,22 @@ EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params, b
 
 EchoFilter::~EchoFilter() = default;
 
+bool EchoFilter::beam_search_range_px(int b, float* r_start, float* r_end) const {
+  if (b < 0 || b >= params_.beams) return false;
+  const int ns = params_.samples;
+  const std::uint32_t* row = taps_.get() + static_cast<std::size_t>(b) * ns;
+  int first = -1, last = -1;
+  for (int s = first_sample_; s < ns; ++s)
+    if (row[s] != kOutside) {
+      if (first < 0) first = s;
+      last = s;
+    }
+  if (first < 0) return false;
+  *r_start = static_cast<float>(range_px_of_sample(first));
+  *r_end = static_cast<float>(range_px_of_sample(last));
+  return true;
+}
+
 // A tap packs the top-left pixel of its bilinear block (24 bits) and 4-bit fractions: 4 bytes
 // per polar sample keeps the table half the size of the frame. The sample is grey * 256 in an
 // int32; box sums of up to 31 fit easily, so the loops carry no float dependency chain.

@@ -52,6 +52,10 @@ class EchoFilter {
   bool uses_simd() const { return use_avx2_; }
   const EchoFilterParams& params() const { return params_; }
   double range_px_of_sample(double s) const { return r0_ + s * dr_; }
+  // The part of beam b the walk searches, as ranges along the beam (pixels, as Echo::range_px):
+  // from the first sample after near-field blanking inside the fan to the last inside it.
+  // False when no sample of the beam lies inside (the beam measures nothing).
+  bool beam_search_range_px(int b, float* r_start, float* r_end) const;
 
   static constexpr std::uint32_t kOutside = ~0u;  // tap of a polar sample outside the fan
 

@@ -30,7 +30,17 @@ Pipeline::Pipeline(const Config& config, std::unique_ptr<FrameSource> frames,
   back_projector_ = std::make_unique<BackProjector>(fan, config_.echo.beams, config_.image_to_probe,
                                                     config_.probe_to_flange);
   hash_ = std::make_unique<VoxelHash>(static_cast<std::size_t>(config_.voxel.capacity),
-                                      config_.voxel.size_m, config_.voxel.max_load_factor);
+                                      config_.voxel.size_m, config_.voxel.max_load_factor,
+                                      config_.voxel.occupancy);
+  if (config_.voxel.occupancy.enabled) {
+    const auto beams = static_cast<std::size_t>(config_.echo.beams);
+    std::unique_ptr<float[]> r0(new float[beams]), r1(new float[beams]);
+    for (std::size_t b = 0; b < beams; ++b)
+      if (!echo_filter_->beam_search_range_px(static_cast<int>(b), &r0[b], &r1[b]))
+        r0[b] = 1, r1[b] = 0;  // searches nothing: no ray
+    back_projector_->enable_rays(r0.get(), r1.get());
+    carver_ = std::make_unique<RayCarver>(config_.voxel.occupancy, config_.voxel.size_m);
+  }
   scratch_.reset(new std::uint8_t[static_cast<std::size_t>(fan.image_width) * fan.image_height]);
 
   const auto slots = static_cast<std::uint32_t>(config_.rings.frames);
@@ -55,6 +65,7 @@ Pipeline::Pipeline(const Config& config, std::unique_ptr<FrameSource> frames,
   back_stage_ = std::make_unique<BackProjectorStage>(back_projector_.get(), echoes_ring_.get(),
                                                      points_ring_.get());
   hash_stage_ = std::make_unique<VoxelHashStage>(hash_.get(), points_ring_.get());
+  if (carver_) hash_stage_->set_carver(carver_.get());
 
   frames_ring_->attach(&synchronizer_->doorbell(), &grabber_->doorbell());
   poses_ring_->attach(&synchronizer_->doorbell(), &pose_reader_->doorbell());
@@ -344,12 +355,28 @@ std::string Pipeline::summary_json(double wall_s, const std::string& config_path
 
   j.value("points", hash_stage_->points_inserted());
   j.begin_object("voxels");
-  j.value("count", static_cast<std::uint64_t>(hash_->size()));
+  // count: the output (cloud.ply); stored: every voxel the map holds, output or not.
+  j.value("count", static_cast<std::uint64_t>(hash_->output_size()));
+  j.value("stored", static_cast<std::uint64_t>(hash_->size()));
+  j.value("created", static_cast<std::uint64_t>(hash_->size()));
+  j.value("confirmed", hash_->confirmed());
+  j.value("faded", hash_->faded());
   j.value("size_m", hash_->voxel_size());
   j.value("capacity", static_cast<std::uint64_t>(hash_->capacity()));
   j.value("max_voxels", static_cast<std::uint64_t>(hash_->max_voxels()));
   j.value("points_refused_full", hash_->refused_full());
   j.value("points_out_of_range", hash_->out_of_range());
+  j.end_object();
+
+  const CarveCounts cc = hash_stage_->carve_counts();
+  j.begin_object("carving");
+  j.value("enabled", config_.voxel.occupancy.enabled);
+  j.value("rays", cc.rays);
+  j.value("rays_non_finite", cc.rays_non_finite);
+  j.value("rays_clipped", cc.rays_clipped);
+  j.value("voxels_visited", cc.voxels_visited);
+  j.value("voxel_updates", cc.voxel_updates);
+  write_histogram(j, "carve_time", hash_stage_->carve_time);
   j.end_object();
 
   j.begin_object("stages");

@@ -106,6 +106,7 @@ class Pipeline {
   std::unique_ptr<EchoFilter> echo_filter_;
   std::unique_ptr<BackProjector> back_projector_;
   std::unique_ptr<VoxelHash> hash_;
+  std::unique_ptr<RayCarver> carver_;  // with voxel.occupancy.enabled
   std::unique_ptr<std::uint8_t[]> scratch_;
 
   std::unique_ptr<GrabberStage> grabber_;

@@ -21,9 +21,10 @@ std::uint32_t read_u32(const std::uint8_t* p) {
   return v;
 }
 
-// Offsets of x y z (required) and intensity, count, label (optional) in a cloud, or false.
+// Offsets of x y z (required) and intensity, count, label, confidence (optional) in a cloud,
+// or false.
 struct Layout {
-  int x, y, z, intensity, count, label;
+  int x, y, z, intensity, count, label, confidence;
 };
 bool layout_of(const sensor_msgs_msg_dds__PointCloud2_& c, Layout* l) {
   using dds::field_offset;
@@ -31,9 +32,10 @@ bool layout_of(const sensor_msgs_msg_dds__PointCloud2_& c, Layout* l) {
   constexpr std::uint8_t u32 = sensor_msgs_msg_dds__PointField__UINT32;
   *l = {field_offset(c, "x", f32),     field_offset(c, "y", f32),
         field_offset(c, "z", f32),     field_offset(c, "intensity", f32),
-        field_offset(c, "count", u32), field_offset(c, "label", u32)};
+        field_offset(c, "count", u32), field_offset(c, "label", u32),
+        field_offset(c, "confidence", f32)};
   if (l->x < 0 || l->y < 0 || l->z < 0 || c.is_bigendian || c.point_step == 0) return false;
-  for (int o : {l->x, l->y, l->z, l->intensity, l->count, l->label})
+  for (int o : {l->x, l->y, l->z, l->intensity, l->count, l->label, l->confidence})
     if (o >= 0 && static_cast<std::uint32_t>(o) + 4 > c.point_step) return false;
   // width x height x point_step can pass 2^64 (a sample may claim anything): compare the point
   // count against what the data holds instead.
@@ -58,7 +60,8 @@ void HeadsetScene::on_scene(const sensor_msgs_msg_dds__PointCloud2_& c) {
                  read_f32(p + l.z),
                  l.intensity >= 0 ? read_f32(p + l.intensity) : 0.f,
                  l.count >= 0 ? read_u32(p + l.count) : 1u,
-                 l.label >= 0 ? read_u32(p + l.label) : 0u};
+                 l.label >= 0 ? read_u32(p + l.label) : 0u,
+                 l.confidence >= 0 ? read_f32(p + l.confidence) : 1.f};
   }
   scene_stamp_ = dds::from_ros_time(c.header.stamp);
   // Frames captured before the snapshot are in it now.
@@ -84,7 +87,8 @@ void HeadsetScene::on_frame(const sensor_msgs_msg_dds__PointCloud2_& c) {
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint8_t* p = c.data._buffer + i * c.point_step;
     f.pts[i] = {read_f32(p + l.x), read_f32(p + l.y), read_f32(p + l.z),
-                l.intensity >= 0 ? read_f32(p + l.intensity) : 0.f};
+                l.intensity >= 0 ? read_f32(p + l.intensity) : 0.f,
+                l.confidence >= 0 ? read_f32(p + l.confidence) : 1.f};
   }
   since_scene_.push_back(std::move(f));
 }
@@ -106,7 +110,7 @@ void HeadsetScene::write_ply(const std::string& path) const {
     << scene_.size()
     << "\nproperty float x\nproperty float y\nproperty float z\nproperty float intensity\nproperty "
        "uint "
-       "count\nproperty uint label\nend_header\n";
+       "count\nproperty uint label\nproperty float confidence\nend_header\n";
   f.write(reinterpret_cast<const char*>(scene_.data()),
           static_cast<std::streamsize>(scene_.size() * sizeof(dds::ScenePoint)));
   if (!f) throw std::runtime_error(path + ": write failed");

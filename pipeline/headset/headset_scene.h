@@ -37,7 +37,8 @@ class HeadsetScene {
   std::uint64_t malformed() const { return malformed_; }
   TimeNs first_frame_stamp() const { return first_stamp_; }
   TimeNs last_frame_stamp() const { return last_stamp_; }
-  // scene.ply: binary little-endian, float x y z intensity, uint count label (the scene layout).
+  // scene.ply: binary little-endian, float x y z intensity, uint count label, float confidence
+  // (the scene layout).
   void write_ply(const std::string& path) const;
 
  private:

@@ -2,8 +2,10 @@
 // Writes the voxel map as a point cloud other tools open (CloudCompare, MeshLab, Open3D, PCL):
 // one point per voxel at the mean position of its points, metres, base frame.
 //   PLY: binary_little_endian 1.0, vertex properties float x y z, float intensity (mean grey
-//        level, 0..255 scale), uint count (points binned into the voxel).
-//   PCD: v0.7, FIELDS x y z intensity count, SIZE 4 4 4 4 4, TYPE F F F F U, DATA binary.
+//        level, 0..255 scale), uint count (points binned into the voxel), float confidence
+//        (the voxel's occupancy probability, Voxel::confidence).
+//   PCD: v0.7, FIELDS x y z intensity count confidence, SIZE 4 4 4 4 4 4, TYPE F F F F U F,
+//        DATA binary.
 // Both throw std::runtime_error naming the file on I/O errors. Main thread only (allocates).
 #include <cstddef>
 #include <string>

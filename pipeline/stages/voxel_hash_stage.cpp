@@ -36,6 +36,16 @@ void VoxelHashStage::copy_to_tap(const PointBatchMsg& p, TimeNs t_hashed,
     tap_full_.store(tap_full_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
 }
 
+CarveCounts VoxelHashStage::carve_counts() const noexcept {
+  CarveCounts c;
+  c.rays = rays_.load(std::memory_order_relaxed);
+  c.rays_non_finite = rays_non_finite_.load(std::memory_order_relaxed);
+  c.rays_clipped = rays_clipped_.load(std::memory_order_relaxed);
+  c.voxels_visited = visited_.load(std::memory_order_relaxed);
+  c.voxel_updates = updates_.load(std::memory_order_relaxed);
+  return c;
+}
+
 void VoxelHashStage::finish() noexcept {
   for (int i = 0; i < n_taps_; ++i) taps_[i]->close();
 }
@@ -55,10 +65,22 @@ Stage::Step VoxelHashStage::step() noexcept {
   const TimeNs t_ready = p->header.t_ready_ns;
   const TimeNs t_hashed = monotonic_ns();
   for (int i = 0; i < n_taps_; ++i) copy_to_tap(*p, t_hashed, taps_[i]);
-  in_->pop();
   const TimeNs t1 = monotonic_ns();
   end_to_end.record(t1 - t_ready);
-  counters_.service.record(t1 - t0);
+  if (carver_ != nullptr && p->ray_count > 0) {
+    const CarveCounts k = carver_->carve(hash_, p->rays, p->ray_count, frame);
+    const auto bump = [](std::atomic<std::uint64_t>& a, std::uint64_t v) {
+      a.store(a.load(std::memory_order_relaxed) + v, std::memory_order_relaxed);
+    };
+    bump(rays_, k.rays);
+    bump(rays_non_finite_, k.rays_non_finite);
+    bump(rays_clipped_, k.rays_clipped);
+    bump(visited_, k.voxels_visited);
+    bump(updates_, k.voxel_updates);
+    carve_time.record(monotonic_ns() - t1);
+  }
+  in_->pop();
+  counters_.service.record(monotonic_ns() - t0);
   counters_.count_out();
   batches_.store(batches_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
   return Step::kWorked;

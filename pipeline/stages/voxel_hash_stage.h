@@ -7,12 +7,17 @@
 // Taps (the DDS publisher): after each insert the batch is copied into every tap ring with
 // try_push; a full tap skips that batch for that reader and counts it (tap_full), so a slow
 // consumer never holds the hash back. finish() closes the taps.
+// Evidence (with a carver attached): after the batch is in the map, stamped and copied to the
+// taps, its beams carve the free water they crossed (RayCarver). The end-to-end latency ends
+// before the carving: the frame's points are in the map by then; carving that ran longer than a
+// frame period would show as the next frame's wait.
 #include <atomic>
 
 #include "pipeline/messages/point_batch_msg.h"
 #include "pipeline/runtime/latency_histogram.h"
 #include "pipeline/runtime/spsc_ring.h"
 #include "pipeline/runtime/stage.h"
+#include "pipeline/voxel/ray_carver.h"
 #include "pipeline/voxel/voxel_hash.h"
 #include "pipeline/voxel/voxel_snapshot.h"
 
@@ -27,6 +32,11 @@ class VoxelHashStage final : public Stage {
   void add_exchange(VoxelSnapshotExchange* x) { exchanges_[n_exchanges_++] = x; }
   // Before start: a ring that receives a copy of every inserted batch.
   void add_tap(SpscRing<PointBatchMsg>* tap) { taps_[n_taps_++] = tap; }
+  // Before start: carve each batch's rays into the map.
+  void set_carver(RayCarver* carver) { carver_ = carver; }
+  // Carving totals so far (any thread; relaxed).
+  CarveCounts carve_counts() const noexcept;
+  LatencyHistogram carve_time;  // per batch with rays
   Step step() noexcept override;
   void finish() noexcept override;
   std::uint64_t tap_full() const noexcept { return tap_full_.load(std::memory_order_relaxed); }
@@ -49,6 +59,9 @@ class VoxelHashStage final : public Stage {
   int refused_full_ = 0, out_of_range_ = 0;
   std::atomic<std::uint64_t> points_{0};
   std::atomic<std::uint64_t> batches_{0};
+  RayCarver* carver_ = nullptr;
+  std::atomic<std::uint64_t> rays_{0}, rays_non_finite_{0}, rays_clipped_{0}, visited_{0},
+      updates_{0};
 };
 
 }  // namespace echosight

@@ -53,13 +53,21 @@ inline bool key_of(float x, float y, float z, float inv, std::uint64_t* key) noe
 
 }  // namespace
 
-VoxelHash::VoxelHash(std::size_t capacity, double voxel_size_m, double max_load_factor) {
+float Voxel::confidence() const { return 1.0f / (1.0f + std::exp(-log_odds)); }
+
+VoxelHash::VoxelHash(std::size_t capacity, double voxel_size_m, double max_load_factor,
+                     const OccupancyParams& occupancy)
+    : occ_(occupancy) {
   if (capacity < 16 || capacity > (std::size_t{1} << 31))
     throw std::invalid_argument("voxel.capacity must be in [16, 2^31]");
   if (!(voxel_size_m > 0) || !std::isfinite(voxel_size_m))
     throw std::invalid_argument("voxel.size_m must be positive");
   if (!(max_load_factor > 0 && max_load_factor <= 0.95))
     throw std::invalid_argument("voxel.max_load_factor must be in (0, 0.95]");
+  if (!(occ_.clamp_min < occ_.clamp_max) || !(occ_.hit > 0) || !(occ_.miss < 0) ||
+      !std::isfinite(occ_.clamp_min) || !std::isfinite(occ_.clamp_max))
+    throw std::invalid_argument(
+        "voxel.occupancy: needs hit > 0, miss < 0 and clamp_min < clamp_max (finite)");
   capacity_ = 1;
   while (capacity_ < capacity) capacity_ <<= 1;
   mask_ = capacity_ - 1;
@@ -107,12 +115,47 @@ VoxelHash::Insert VoxelHash::insert(float x, float y, float z, float intensity,
     ++out_of_range_;
     return Insert::kOutOfRange;
   }
-  return insert_at(key, home_slot(key, mask_), x, y, z, intensity, frame);
+  float log_odds;
+  return insert_at(key, home_slot(key, mask_), x, y, z, intensity, frame, &log_odds);
+}
+
+inline void VoxelHash::add_evidence(Voxel* v, float delta) noexcept {
+  const bool was = v->log_odds >= occ_.threshold;
+  float l = v->log_odds + delta;
+  l = l < occ_.clamp_min ? occ_.clamp_min : (l > occ_.clamp_max ? occ_.clamp_max : l);
+  v->log_odds = l;
+  const bool now = l >= occ_.threshold;
+  if (was == now) return;
+  if (now) {
+    ++output_;
+    ++confirmed_;
+  } else {
+    --output_;
+    ++faded_;
+  }
+}
+
+bool VoxelHash::apply_miss(Voxel* v, std::uint32_t frame) noexcept {
+  if (v->last_frame == frame || v->last_miss_frame == frame) return false;
+  v->last_miss_frame = frame;
+  add_evidence(v, occ_.miss);
+  return true;
+}
+
+Voxel* VoxelHash::lookup(std::uint64_t key) noexcept {
+  std::size_t i = home_slot(key, mask_);
+  for (;;) {
+    Voxel& v = slots_[i];
+    if (v.key == key) return &v;
+    if (v.key == kEmptyKey) return nullptr;
+    i = (i + 1) & mask_;
+  }
 }
 
 inline VoxelHash::Insert VoxelHash::insert_at(std::uint64_t key, std::size_t i, float x, float y,
                                               float z, float intensity,
-                                              std::uint32_t frame) noexcept {
+                                              std::uint32_t frame,
+                                              float* log_odds) noexcept {
   for (;;) {
     Voxel& v = slots_[i];
     ++probes_;
@@ -123,12 +166,15 @@ inline VoxelHash::Insert VoxelHash::insert_at(std::uint64_t key, std::size_t i, 
       v.mean[2] += (z - v.mean[2]) * inv_n;
       v.intensity_sum += intensity;
       if (intensity > v.intensity_max) v.intensity_max = intensity;
+      if (v.last_frame != frame) add_evidence(&v, occ_.hit);  // once per frame
       v.last_frame = frame;
+      *log_odds = v.log_odds;
       return Insert::kUpdated;
     }
     if (v.key == kEmptyKey) {
       if (size_ >= max_voxels_) {
         ++refused_full_;
+        *log_odds = occ_.clamp_min;
         return Insert::kRefusedFull;
       }
       v.key = key;
@@ -139,6 +185,13 @@ inline VoxelHash::Insert VoxelHash::insert_at(std::uint64_t key, std::size_t i, 
       v.intensity_sum = intensity;
       v.intensity_max = intensity;
       v.first_frame = v.last_frame = frame;
+      v.last_miss_frame = ~0u;
+      v.log_odds = occ_.hit < occ_.clamp_max ? occ_.hit : occ_.clamp_max;  // from p = 0.5
+      if (v.log_odds >= occ_.threshold) {
+        ++output_;
+        ++confirmed_;
+      }
+      *log_odds = v.log_odds;
       order_[size_++] = static_cast<std::uint32_t>(i);
       return Insert::kNew;
     }
@@ -146,7 +199,7 @@ inline VoxelHash::Insert VoxelHash::insert_at(std::uint64_t key, std::size_t i, 
   }
 }
 
-VoxelHash::BatchCounts VoxelHash::insert_batch(const PointXYZI* points, std::uint32_t n,
+VoxelHash::BatchCounts VoxelHash::insert_batch(PointXYZI* points, std::uint32_t n,
                                                std::uint32_t frame) noexcept {
   // Software pipeline: the key and home slot of point j + kAhead are computed and its slot
   // prefetched while point j is inserted, so a steady kAhead cache misses are in flight instead
@@ -172,13 +225,17 @@ VoxelHash::BatchCounts VoxelHash::insert_batch(const PointXYZI* points, std::uin
   for (std::uint32_t j = 0; j < n; ++j) {
     const Pending q = ahead[j & (kAhead - 1)];
     if (j + kAhead < n) prepare(j + kAhead);
+    PointXYZI& p = points[j];
     if (!q.ok) {
       ++out_of_range_;
       ++c.out_of_range;
+      p.confidence = 0;
       continue;
     }
-    const PointXYZI& p = points[j];
-    switch (insert_at(q.key, q.home, p.x, p.y, p.z, p.intensity, frame)) {
+    float log_odds;
+    const Insert r = insert_at(q.key, q.home, p.x, p.y, p.z, p.intensity, frame, &log_odds);
+    p.confidence = r == Insert::kRefusedFull ? 0.0f : 1.0f / (1.0f + std::exp(-log_odds));
+    switch (r) {
       case Insert::kNew:
         ++c.added;
         break;
@@ -209,8 +266,12 @@ const Voxel* VoxelHash::find(float x, float y, float z) const noexcept {
 }
 
 std::size_t VoxelHash::copy_to(Voxel* dst) const noexcept {
-  for (std::size_t i = 0; i < size_; ++i) dst[i] = slots_[order_[i]];
-  return size_;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < size_; ++i) {
+    const Voxel& v = slots_[order_[i]];
+    if (is_output(v)) dst[n++] = v;
+  }
+  return n;
 }
 
 }  // namespace echosight

@@ -10,6 +10,11 @@
 // (existing voxels still update): the table never grows, so insert() never allocates.
 // Keys pack 21 signed bits per axis: coordinates beyond +-2^20 voxels (+-1048 m at 1 mm) are
 // refused as out of range.
+// Evidence (occupancy_params.h): each voxel keeps a clamped log-odds of being occupied; a frame
+// with points in it adds `hit` once, a frame whose beams pass through it (RayCarver) adds
+// `miss` once. Only voxels at or above the threshold are output (copy_to, is_output); the
+// others stay in the map. The map counts voxels confirmed (crossed the threshold upwards) and
+// faded (crossed it downwards).
 //
 // Contract: one writer thread (the voxel hash stage) calls insert(); no reader touches the
 // live table while the pipeline runs: readers get a copy through VoxelSnapshotExchange, or
@@ -20,6 +25,7 @@
 #include <memory>
 
 #include "pipeline/messages/point_batch_msg.h"
+#include "pipeline/voxel/occupancy_params.h"
 
 namespace echosight {
 
@@ -31,9 +37,13 @@ struct Voxel {
   std::uint32_t count = 0;  // points binned here
   std::uint32_t first_frame = 0;
   std::uint32_t last_frame = 0;
+  float log_odds = 0;                    // occupancy evidence, clamped (OccupancyParams)
+  std::uint32_t last_miss_frame = ~0u;   // the last frame a beam carved it (one miss per frame)
   float intensity_mean() const { return count ? intensity_sum / static_cast<float>(count) : 0.f; }
+  // Occupancy probability of the log-odds: the confidence field of the outputs.
+  float confidence() const;
 };
-static_assert(sizeof(Voxel) == 40, "voxel layout: keep it dense, it is copied for snapshots");
+static_assert(sizeof(Voxel) == 48, "voxel layout: keep it dense, it is copied for snapshots");
 
 class VoxelHash {
  public:
@@ -41,7 +51,8 @@ class VoxelHash {
   enum class Insert { kNew, kUpdated, kRefusedFull, kOutOfRange };
 
   // capacity is rounded up to a power of two; max_load_factor in (0, 0.95].
-  VoxelHash(std::size_t capacity, double voxel_size_m, double max_load_factor);
+  VoxelHash(std::size_t capacity, double voxel_size_m, double max_load_factor,
+            const OccupancyParams& occupancy = {});
 
   Insert insert(float x, float y, float z, float intensity, std::uint32_t frame) noexcept;
   struct BatchCounts {
@@ -49,7 +60,22 @@ class VoxelHash {
   };
   // The same as insert() for each point, in order (identical result), faster: the slots of a
   // chunk of points are prefetched before they are touched.
-  BatchCounts insert_batch(const PointXYZI* points, std::uint32_t n, std::uint32_t frame) noexcept;
+  // Each point's confidence is set to its voxel's after the insert (0 where refused).
+  BatchCounts insert_batch(PointXYZI* points, std::uint32_t n, std::uint32_t frame) noexcept;
+
+  // --- evidence ---
+  const OccupancyParams& occupancy() const noexcept { return occ_; }
+  bool is_output(const Voxel& v) const noexcept {
+    return !occ_.enabled || v.log_odds >= occ_.threshold;
+  }
+  // A beam of `frame` passed through v: one miss per frame, never on a voxel hit in `frame`
+  // (its own echoes win, as in OctoMap). Returns true when v's evidence changed.
+  bool apply_miss(Voxel* v, std::uint32_t frame) noexcept;
+  // The live voxel with this key, or nullptr (the carver's lookup; the writer thread only).
+  Voxel* lookup(std::uint64_t key) noexcept;
+  std::size_t output_size() const noexcept { return occ_.enabled ? output_ : size_; }
+  std::uint64_t confirmed() const noexcept { return confirmed_; }
+  std::uint64_t faded() const noexcept { return faded_; }
 
   std::size_t size() const noexcept { return size_; }
   std::size_t capacity() const noexcept { return capacity_; }
@@ -59,9 +85,10 @@ class VoxelHash {
   std::uint64_t out_of_range() const noexcept { return out_of_range_; }
   std::uint64_t probes() const noexcept { return probes_; }
 
-  // Occupied voxels in insertion order (dense list of slot indices, for snapshots and output).
-  const Voxel& occupied(std::size_t i) const noexcept { return slots_[order_[i]]; }
-  // Copies the occupied voxels into dst (room for size() voxels); returns the count.
+  // Stored voxels (output or not) in insertion order (dense list of slot indices).
+  const Voxel& stored(std::size_t i) const noexcept { return slots_[order_[i]]; }
+  // Copies the output voxels (is_output) into dst (room for size() voxels), in insertion
+  // order; returns the count.
   std::size_t copy_to(Voxel* dst) const noexcept;
 
   static bool pack_key(std::int64_t ix, std::int64_t iy, std::int64_t iz,
@@ -72,7 +99,11 @@ class VoxelHash {
 
  private:
   Insert insert_at(std::uint64_t key, std::size_t home, float x, float y, float z, float intensity,
-                   std::uint32_t frame) noexcept;
+                   std::uint32_t frame, float* log_odds) noexcept;
+  void add_evidence(Voxel* v, float delta) noexcept;
+  OccupancyParams occ_;
+  std::size_t output_ = 0;
+  std::uint64_t confirmed_ = 0, faded_ = 0;
   std::size_t capacity_;
   std::size_t mask_;
   std::size_t max_voxels_;

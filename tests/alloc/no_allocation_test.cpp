@@ -85,6 +85,9 @@ TEST(NoAllocation, GrabberToHashStagesAllocateNothingInSteadyState) {
   const std::uint64_t during = g_steady_allocations.load() - before;
   const auto totals = p.frame_totals();
   ASSERT_GT(totals.used, 100u) << "the scan must run long enough to be in steady state";
+  // The evidence map's carving (issue #22) runs on the hash stage's thread: on by default.
+  ASSERT_TRUE(cfg.voxel.occupancy.enabled);
+  EXPECT_GT(p.hash_stage().carve_counts().voxel_updates, 0u) << "the beams carved";
   for (const Stage* s : p.stages())
     EXPECT_GT(s->counters().in(), static_cast<std::uint64_t>(StageRunner::kWarmupSteps))
         << s->name();

@@ -112,7 +112,7 @@ TEST(SegmentationWorker, CycleLabelsEveryRegionPointAndCutsOutTheObject) {
   // Positional weights: x > 0 is class 1, x < 0 class 2 (after centring; the patch is centred).
   std::size_t checked = 0, object = 0;
   for (std::size_t i = 0; i < r.h.size(); ++i) {
-    const float xm = r.h.occupied(i).mean[0];
+    const float xm = r.h.stored(i).mean[0];
     const std::uint8_t l = r.sink.labels[0][i];
     object += l != 0;
     if (xm > 0.01f) {
@@ -160,7 +160,7 @@ TEST(SegmentationWorker, RegionOfInterestAndTooSmallRegions) {
   auto w = r.worker(p);
   r.cycle(*w);
   std::size_t inside = 0;
-  for (std::size_t i = 0; i < r.h.size(); ++i) inside += r.h.occupied(i).mean[0] >= 0.0f;
+  for (std::size_t i = 0; i < r.h.size(); ++i) inside += r.h.stored(i).mean[0] >= 0.0f;
   ASSERT_EQ(r.sink.labels.size(), 1u);
   EXPECT_EQ(r.sink.labels[0].size(), inside);
 

@@ -64,7 +64,7 @@ TEST(DaemonCli, QuickSimulatedScanWritesCloudPcdAndSummary) {
       << "x y z intensity count = 20 bytes";
   EXPECT_NE(ply.find("property uint count"), std::string::npos);
   const std::string pcd = slurp(dir / "cloud.pcd");
-  EXPECT_NE(pcd.find("FIELDS x y z intensity count"), std::string::npos);
+  EXPECT_NE(pcd.find("FIELDS x y z intensity count confidence"), std::string::npos);
   EXPECT_NE(pcd.find("POINTS " + std::to_string(n)), std::string::npos);
   const std::string js = slurp(dir / "summary.json");
   for (const char* k : {"\"frames\"", "\"used\"", "\"dropped\"", "\"no_pose_in_time\"",

@@ -67,6 +67,7 @@ struct Fit {
   std::size_t voxels = 0;
   std::uint64_t used = 0;
   double median_mm = 0, within_3mm = 0;
+  std::vector<int> per_wire;  // output voxels within 3 mm of each wire (nearest wire)
 };
 
 Fit run(Config cfg, const std::vector<Wire>& wires) {
@@ -80,8 +81,13 @@ Fit run(Config cfg, const std::vector<Wire>& wires) {
   f.used = p.frame_totals().used;
   std::vector<double> d;
   for (std::size_t i = 0; i < p.hash().size(); ++i) {
-    const Voxel& v = p.hash().occupied(i);
-    d.push_back(distance_to_wires(1e3 * Eigen::Vector3d(v.mean[0], v.mean[1], v.mean[2]), wires));
+    const Voxel& v = p.hash().stored(i);
+    if (!p.hash().is_output(v)) continue;  // the evidence map's output, as cloud.ply
+    const Eigen::Vector3d q = 1e3 * Eigen::Vector3d(v.mean[0], v.mean[1], v.mean[2]);
+    d.push_back(distance_to_wires(q, wires));
+    f.per_wire.resize(wires.size());
+    for (std::size_t w = 0; w < wires.size(); ++w)
+      if (distance_to_wires(q, {wires[w]}) == d.back() && d.back() < 3.0) ++f.per_wire[w];
   }
   f.voxels = d.size();
   if (d.empty()) return f;
@@ -113,10 +119,34 @@ TEST(PlusNwireRealData, WireEchoesLieOnThePhantomsWires) {
       static_cast<unsigned long long>(f.used), f.voxels, f.median_mm, 100 * f.within_3mm);
   EXPECT_EQ(f.used, 97u) << "every frame of the recording has wire echoes";
   EXPECT_GT(f.voxels, 300u);
-  // README.md's figures: median 0.72 mm, 89.6 % within 3 mm (2026-12-23); the pipeline is
+  // README.md's figures: median 0.70 mm, 89.3 % within 3 mm (evidence map, 2026-12-24; 0.72 /
+  // 89.6 % with every voxel output); the pipeline is
   // deterministic on a recording, so the bounds sit just beyond them.
   EXPECT_LT(f.median_mm, 0.8);
   EXPECT_GT(f.within_3mm, 0.88);
+}
+
+// Issue #22: the evidence map's carving must not eat thin structures: every wire keeps its
+// voxels (against the same run with carving off), and the figures above hold either way.
+TEST(PlusNwireRealData, TheEvidenceMapKeepsEveryWire) {
+  const PlusConfigXml xml = PlusConfigXml::load(
+      kData + "PlusDeviceSet_NwirePhantomFreehand_vtkVolumeReconstructorTest2.xml");
+  const std::vector<Wire> wires = wires_in_reference(xml);
+  Config on = nwire_config();
+  ASSERT_TRUE(on.voxel.occupancy.enabled) << "the shipped example runs the evidence map";
+  Config off = on;
+  off.voxel.occupancy.enabled = false;
+  const Fit a = run(on, wires), b = run(off, wires);
+  ASSERT_EQ(a.per_wire.size(), wires.size());
+  ASSERT_EQ(b.per_wire.size(), wires.size());
+  for (std::size_t w = 0; w < wires.size(); ++w) {
+    std::printf("wire %zu: %d voxels within 3 mm with carving, %d without\n", w, a.per_wire[w],
+                b.per_wire[w]);
+    EXPECT_GT(b.per_wire[w], 5) << "wire " << w << " is seen at all";
+    EXPECT_GE(a.per_wire[w], 0.85 * b.per_wire[w]) << "wire " << w << " lost to carving";
+  }
+  EXPECT_LT(a.median_mm, 0.8);
+  EXPECT_GT(a.within_3mm, 0.88);
 }
 
 TEST(PlusNwireRealData, NegativeControlAWrongCalibrationMissesTheWires) {

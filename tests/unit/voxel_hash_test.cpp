@@ -78,7 +78,7 @@ TEST(VoxelHash, RandomPointsMatchAReferenceBinning) {
   }
   EXPECT_EQ(h.size(), ref.size());
   std::uint64_t total = 0;
-  for (std::size_t i = 0; i < h.size(); ++i) total += h.occupied(i).count;
+  for (std::size_t i = 0; i < h.size(); ++i) total += h.stored(i).count;
   EXPECT_EQ(total, 20000u);
 }
 
@@ -99,7 +99,7 @@ TEST(VoxelHash, KeysAtVoxelBoundariesMatchStdFloor) {
     VoxelHash h(64, 0.001, 0.75);
     ASSERT_EQ(h.insert(x, -x, 0.5f * x, 1, 0), VoxelHash::Insert::kNew) << "x = " << x;
     std::int64_t ix, iy, iz;
-    VoxelHash::unpack_key(h.occupied(0).key, &ix, &iy, &iz);
+    VoxelHash::unpack_key(h.stored(0).key, &ix, &iy, &iz);
     EXPECT_EQ(ix, static_cast<std::int64_t>(std::floor(x * inv))) << "x = " << x;
     EXPECT_EQ(iy, static_cast<std::int64_t>(std::floor(-x * inv))) << "y = " << -x;
     EXPECT_EQ(iz, static_cast<std::int64_t>(std::floor(0.5f * x * inv))) << "z = " << 0.5f * x;
@@ -142,5 +142,5 @@ TEST(VoxelHash, BatchInsertEqualsPointByPointInsert) {
   }
   ASSERT_EQ(a.size(), b.size());
   for (std::size_t i = 0; i < a.size(); ++i)
-    EXPECT_EQ(std::memcmp(&a.occupied(i), &b.occupied(i), sizeof(Voxel)), 0) << i;
+    EXPECT_EQ(std::memcmp(&a.stored(i), &b.stored(i), sizeof(Voxel)), 0) << i;
 }

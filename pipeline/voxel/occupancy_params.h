@@ -1,0 +1,31 @@
+#pragma once
+// OccupancyParams: the evidence map's settings ([voxel.occupancy], docs/config.md). Params only:
+// config/ fills them from TOML without seeing the map.
+//
+// Each voxel keeps a clamped log-odds of being occupied (as OctoMap does): a frame whose echoes
+// land in it adds `hit`, a frame whose beams pass through it adds `miss` (at most once each per
+// frame, so the evidence counts frames, not beams). Voxels at or above `threshold` are the
+// output (cloud.ply / cloud.pcd, the DDS scene, the worker's input); the others stay in the map
+// and may still be confirmed.
+namespace echosight {
+
+struct OccupancyParams {
+  bool enabled = true;     // false: every voxel is output and nothing is carved
+  float hit = 0.85f;       // log-odds per frame with an echo in the voxel (p = 0.70)
+  float miss = -0.4f;      // log-odds per frame with a beam through it (p = 0.40)
+  float clamp_min = -2.0f;  // log-odds bounds: a voxel can always change its mind
+  float clamp_max = 3.5f;
+  float threshold = 0.0f;   // output voxels at or above (p = 0.5)
+  // A beam carves only up to this far before its echo: the echo's own surface (and the
+  // echo's axial extent) is never carved by the beam that found it.
+  double carve_margin_m = 0.003;
+  // A beam counts as passing through a voxel only when it passes this close to the mean of the
+  // voxel's points: a beam that cuts a voxel's corner says nothing about a surface point at the
+  // far side of it (grazing surfaces, thin wires). About half the beam width.
+  double carve_radius_m = 0.0005;
+  // Longer beams are clipped to this length (and counted): a ray beyond the map's extent or a
+  // broken pose never walks the whole key range.
+  double max_ray_m = 0.5;
+};
+
+}  // namespace echosight

@@ -1,0 +1,50 @@
+#pragma once
+// RayCarver: the evidence map's free-space half. Every beam of a frame is a measurement of
+// empty water from where its echo search starts to its echo (or to the end of its search when
+// it found none); the carver walks each beam's voxels (Amanatides & Woo's 3D DDA) and gives a
+// miss to every stored voxel the beam really passed through:
+//   - only up to carve_margin_m before the echo: the echo's own surface is never carved by the
+//     beam that found it;
+//   - only where the beam passes within carve_radius_m of the voxel's mean point, before that
+//     point: a beam cutting a voxel's corner, or ending just short of a grazing surface's
+//     points, says nothing about them;
+//   - once per voxel per frame, and never a voxel hit in the same frame (VoxelHash::apply_miss).
+// Voxels that were never hit are not stored: a miss on empty water changes nothing, so a beam
+// costs one hash probe per voxel it crosses and an update only where the map holds something.
+//
+// Bad input: a ray with a non-finite end never carves (counted); a ray longer than max_ray_m or
+// leaving the map's key range is clipped (counted) and carves what remains.
+// Contract: the map's writer thread only (the voxel hash stage); carve() allocates nothing and
+// is noexcept.
+#include <cstdint>
+
+#include "pipeline/messages/point_batch_msg.h"
+#include "pipeline/voxel/occupancy_params.h"
+#include "pipeline/voxel/voxel_hash.h"
+
+namespace echosight {
+
+struct CarveCounts {
+  std::uint64_t rays = 0;             // rays carved (hit or not)
+  std::uint64_t rays_non_finite = 0;  // refused: a non-finite start or end
+  std::uint64_t rays_clipped = 0;     // shortened to max_ray_m or to the map's key range
+  std::uint64_t voxels_visited = 0;   // voxels the rays crossed (hash probes)
+  std::uint64_t voxel_updates = 0;    // misses applied
+};
+
+class RayCarver {
+ public:
+  RayCarver(const OccupancyParams& params, double voxel_size_m);
+  // Carves rays[0, n) of `frame` into the map; returns this call's counts (also accumulated).
+  CarveCounts carve(VoxelHash* map, const BeamRay* rays, std::uint32_t n,
+                    std::uint32_t frame) noexcept;
+  const CarveCounts& totals() const noexcept { return totals_; }
+
+ private:
+  void carve_one(VoxelHash* map, const BeamRay& r, std::uint32_t frame, CarveCounts* c) noexcept;
+  double voxel_size_, inv_voxel_;
+  double margin_, radius2_, max_ray_;
+  CarveCounts totals_;
+};
+
+}  // namespace echosight
