@@ -6,7 +6,8 @@ if(NOT benchmark_FOUND)
   return()
 endif()
 
-add_library(echosight_bench_common STATIC bench_common.cpp fan_frames.cpp scan_points.cpp)
+add_library(echosight_bench_common STATIC bench_common.cpp fan_frames.cpp scan_points.cpp
+                                         scan_rays.cpp)
 target_link_libraries(echosight_bench_common PUBLIC echosight_core)
 target_include_directories(echosight_bench_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(echosight_bench_common PRIVATE ECHOSIGHT_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
@@ -16,6 +17,10 @@ target_link_libraries(echosight_bench_echo PRIVATE echosight_bench_common benchm
 
 add_executable(echosight_bench_voxel voxel_bench.cpp)
 target_link_libraries(echosight_bench_voxel PRIVATE echosight_bench_common benchmark::benchmark)
+
+# The evidence map's carving (issue #22); OctoMap, when found below, adds its anchors.
+add_executable(echosight_bench_carve carve_bench.cpp)
+target_link_libraries(echosight_bench_carve PRIVATE echosight_bench_common benchmark::benchmark)
 
 find_package(PCL 1.10 QUIET COMPONENTS common filters)
 if(PCL_FOUND)
@@ -41,8 +46,14 @@ if(octomap_FOUND)
   target_include_directories(echosight_bench_octomap PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(echosight_bench_voxel PRIVATE echosight_bench_octomap)
   target_compile_definitions(echosight_bench_voxel PRIVATE ECHOSIGHT_BENCH_HAVE_OCTOMAP)
+  add_library(echosight_bench_carve_octomap STATIC carve_anchor_octomap.cpp)
+  target_include_directories(echosight_bench_carve_octomap SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+  target_link_libraries(echosight_bench_carve_octomap PRIVATE echosight_bench_common
+                                                              ${OCTOMAP_LIBRARIES})
+  target_link_libraries(echosight_bench_carve PRIVATE echosight_bench_carve_octomap)
+  target_compile_definitions(echosight_bench_carve PRIVATE ECHOSIGHT_BENCH_HAVE_OCTOMAP)
 else()
-  message(STATUS "bench: OctoMap not found: no octomap anchor")
+  message(STATUS "bench: OctoMap not found: no octomap anchors (voxel, carve)")
 endif()
 
 add_executable(echosight_bench_e2e e2e_latency.cpp)
@@ -60,6 +71,7 @@ target_link_libraries(echosight_seg_tile_density PRIVATE echosight_inference)
 
 # `ninja echosight_bench` builds everything bench/run runs.
 add_custom_target(echosight_bench DEPENDS echosight_bench_echo echosight_bench_voxel
+                                          echosight_bench_carve
                                           echosight_bench_e2e echosight_bench_report
                                           echosight_bench_can echosight_seg_tile_density)
 

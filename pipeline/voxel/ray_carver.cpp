@@ -107,8 +107,8 @@ void RayCarver::carve_one(VoxelHash* map, const BeamRay& r, std::uint32_t frame,
   const double stop_m = t_end * voxel_size_;
   for (;;) {
     std::uint64_t key;
-    if (VoxelHash::pack_key(ix[0], ix[1], ix[2], &key)) {
-      ++c->voxels_visited;
+    ++c->voxels_visited;
+    if (map->block_may_hold(ix[0], ix[1], ix[2]) && VoxelHash::pack_key(ix[0], ix[1], ix[2], &key)) {
       if (Voxel* v = map->lookup(key)) {
         // Where the beam passes the voxel's points: before the carve stop, and close to them.
         double w[3], along = 0, w2 = 0;

@@ -10,7 +10,8 @@
 //     points, says nothing about them;
 //   - once per voxel per frame, and never a voxel hit in the same frame (VoxelHash::apply_miss).
 // Voxels that were never hit are not stored: a miss on empty water changes nothing, so a beam
-// costs one hash probe per voxel it crosses and an update only where the map holds something.
+// costs a block-bit test per voxel it crosses (VoxelHash::block_may_hold), a hash probe only
+// in 4x4x4 blocks that hold voxels, and an update only where the probe finds one.
 //
 // Bad input: a ray with a non-finite end never carves (counted); a ray longer than max_ray_m or
 // leaving the map's key range is clipped (counted) and carves what remains.
@@ -28,7 +29,8 @@ struct CarveCounts {
   std::uint64_t rays = 0;             // rays carved (hit or not)
   std::uint64_t rays_non_finite = 0;  // refused: a non-finite start or end
   std::uint64_t rays_clipped = 0;     // shortened to max_ray_m or to the map's key range
-  std::uint64_t voxels_visited = 0;   // voxels the rays crossed (hash probes)
+  std::uint64_t voxels_visited = 0;   // voxels the rays crossed (a block-bit test each, a
+                                      // hash probe where the block holds voxels)
   std::uint64_t voxel_updates = 0;    // misses applied
 };
 

@@ -85,6 +85,11 @@ VoxelHash::VoxelHash(std::size_t capacity, double voxel_size_m, double max_load_
   std::uninitialized_default_construct_n(slots_, capacity_);
   table_.reset(slots_);
   order_.reset(new std::uint32_t[max_voxels_ + 1]);
+  // Twice as many block bits as voxels fit: mostly one block per bit (64 KiB per 2^19 voxels).
+  std::size_t bits = 64;
+  while (bits < 2 * max_voxels_) bits <<= 1;
+  block_mask_ = bits - 1;
+  block_bits_.reset(new std::uint64_t[bits / 64]());
   for (std::size_t i = 0; i < capacity_; ++i) slots_[i].key = kEmptyKey;
 }
 
@@ -117,6 +122,15 @@ VoxelHash::Insert VoxelHash::insert(float x, float y, float z, float intensity,
   }
   float log_odds;
   return insert_at(key, home_slot(key, mask_), x, y, z, intensity, frame, &log_odds);
+}
+
+void VoxelHash::mark_block(std::uint64_t key) noexcept {
+  std::int64_t ix, iy, iz;
+  unpack_key(key, &ix, &iy, &iz);
+  const std::uint64_t b =
+      block_bit(static_cast<std::uint64_t>(ix >> 2), static_cast<std::uint64_t>(iy >> 2),
+                static_cast<std::uint64_t>(iz >> 2));
+  block_bits_[b >> 6] |= std::uint64_t{1} << (b & 63);
 }
 
 inline void VoxelHash::add_evidence(Voxel* v, float delta) noexcept {
@@ -193,6 +207,7 @@ inline VoxelHash::Insert VoxelHash::insert_at(std::uint64_t key, std::size_t i, 
       }
       *log_odds = v.log_odds;
       order_[size_++] = static_cast<std::uint32_t>(i);
+      mark_block(key);
       return Insert::kNew;
     }
     i = (i + 1) & mask_;

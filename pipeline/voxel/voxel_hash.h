@@ -73,6 +73,15 @@ class VoxelHash {
   bool apply_miss(Voxel* v, std::uint32_t frame) noexcept;
   // The live voxel with this key, or nullptr (the carver's lookup; the writer thread only).
   Voxel* lookup(std::uint64_t key) noexcept;
+  // False when no voxel of the 4x4x4 block holding voxel (ix, iy, iz) has ever been stored
+  // (a bit per hashed block, set on creation; true may be a collision): a beam through empty
+  // water skips the hash probe, which is most of what carving costs.
+  bool block_may_hold(std::int64_t ix, std::int64_t iy, std::int64_t iz) const noexcept {
+    const std::uint64_t b = block_bit(static_cast<std::uint64_t>(ix >> 2),
+                                      static_cast<std::uint64_t>(iy >> 2),
+                                      static_cast<std::uint64_t>(iz >> 2));
+    return (block_bits_[b >> 6] >> (b & 63)) & 1u;
+  }
   std::size_t output_size() const noexcept { return occ_.enabled ? output_ : size_; }
   std::uint64_t confirmed() const noexcept { return confirmed_; }
   std::uint64_t faded() const noexcept { return faded_; }
@@ -101,6 +110,15 @@ class VoxelHash {
   Insert insert_at(std::uint64_t key, std::size_t home, float x, float y, float z, float intensity,
                    std::uint32_t frame, float* log_odds) noexcept;
   void add_evidence(Voxel* v, float delta) noexcept;
+  std::uint64_t block_bit(std::uint64_t bx, std::uint64_t by, std::uint64_t bz) const noexcept {
+    std::uint64_t k = bx * 0x9E3779B97F4A7C15ULL ^ by * 0xC2B2AE3D27D4EB4FULL ^
+                      bz * 0x165667B19E3779F9ULL;
+    k ^= k >> 29;
+    return k & block_mask_;
+  }
+  void mark_block(std::uint64_t key) noexcept;
+  std::unique_ptr<std::uint64_t[]> block_bits_;
+  std::uint64_t block_mask_ = 0;
   OccupancyParams occ_;
   std::size_t output_ = 0;
   std::uint64_t confirmed_ = 0, faded_ = 0;

@@ -219,3 +219,19 @@ TEST(EvidenceMap, BackProjectorGivesEveryBeamARayEndingAtItsEchoOrItsSearchEnd) 
   EXPECT_FLOAT_EQ(p.rays[2].end[0], p.points[0].x);
   EXPECT_FLOAT_EQ(p.rays[5].end[2], p.points[1].z);
 }
+
+TEST(EvidenceMap, BlockBitsNeverHideAStoredVoxel) {
+  VoxelHash h(1 << 12, 0.001, 0.75);
+  std::uint32_t f = 0;
+  for (int i = -40; i < 40; i += 3)
+    for (int j = -40; j < 40; j += 7) hit(&h, 0.001f * i + 0.0002f, 0.001f * j, 0.0305f, ++f);
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    std::int64_t x, y, z;
+    VoxelHash::unpack_key(h.stored(i).key, &x, &y, &z);
+    EXPECT_TRUE(h.block_may_hold(x, y, z)) << i;
+  }
+  // Far from every point: (almost) every block says empty (a collision may say otherwise).
+  int claimed = 0;
+  for (int k = 0; k < 1000; ++k) claimed += h.block_may_hold(4 * k, 5000, -9000);
+  EXPECT_LT(claimed, 50);
+}
