@@ -152,17 +152,19 @@ Stats run_ours(const std::string& self, int domain, int idx, bool echo, const st
     while ((w.matched() == 0 || (echo && er.matched() == 0)) && monotonic_ns() < match_end)
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     std::this_thread::sleep_for(std::chrono::milliseconds(300));  // discovery settles
-    sensor_msgs_msg_dds__PointField_ fields[6];
+    sensor_msgs_msg_dds__PointField_ scene_fields[std::size(kScenePointFields)];
+    sensor_msgs_msg_dds__PointField_ frame_fields[std::size(kFramePointFields)];
     sensor_msgs_msg_dds__PointCloud2_ m{};
     std::vector<std::uint8_t> data(payload_bytes(c), 0x5a);
-    if (c.scene)
-      fill_fields(kScenePointFields, fields);
-    else
-      fill_fields(kFramePointFields, fields);
+    fill_fields(kScenePointFields, scene_fields);
+    fill_fields(kFramePointFields, frame_fields);
+    sensor_msgs_msg_dds__PointField_* fields = c.scene ? scene_fields : frame_fields;
+    const auto n_fields = static_cast<std::uint32_t>(c.scene ? std::size(kScenePointFields)
+                                                             : std::size(kFramePointFields));
     m.header.frame_id = const_cast<char*>(kBaseFrameId);
     m.height = 1;
     m.width = c.points;
-    m.fields = {c.scene ? 6u : 4u, c.scene ? 6u : 4u, fields, false};
+    m.fields = {n_fields, n_fields, fields, false};
     m.point_step = c.scene ? kScenePointStep : kFramePointStep;
     m.row_step = payload_bytes(c);
     m.data = {payload_bytes(c), payload_bytes(c), data.data(), false};

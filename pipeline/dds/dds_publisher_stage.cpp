@@ -25,9 +25,11 @@ void set_header(std_msgs_msg_dds__Header_* h, TimeNs wall_ns) noexcept {
   h->frame_id = const_cast<char*>(kBaseFrameId);
 }
 
+// `fields` has room for exactly N (its size is the spec table's: a field added to a layout
+// cannot overrun it).
 template <std::size_t N>
 void init_cloud(sensor_msgs_msg_dds__PointCloud2_* c, const FieldSpec (&specs)[N],
-                sensor_msgs_msg_dds__PointField_* fields, std::uint32_t step) noexcept {
+                sensor_msgs_msg_dds__PointField_ (&fields)[N], std::uint32_t step) noexcept {
   fill_fields(specs, fields);
   c->header.frame_id = const_cast<char*>(kBaseFrameId);
   c->height = 1;

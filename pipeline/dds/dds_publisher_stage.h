@@ -112,19 +112,19 @@ class DdsPublisherStage final : public Stage {
   Writer<echosight_msg_dds__CompletedObjects_> completed_writer_;
   Writer<sensor_msgs_msg_dds__PointCloud2_> segmentation_writer_;
   // The inference results' sample buffers.
-  sensor_msgs_msg_dds__PointField_ label_fields_[4];
+  sensor_msgs_msg_dds__PointField_ label_fields_[std::size(kLabelPointFields)];
   sensor_msgs_msg_dds__PointCloud2_ seg_msg_{};
   std::unique_ptr<LabelPoint[]> label_points_;
   echosight_msg_dds__DetectedObject_ detected_object_{};
   echosight_msg_dds__DetectedObjects_ detected_msg_{};
-  sensor_msgs_msg_dds__PointField_ xyz_fields_[3];
+  sensor_msgs_msg_dds__PointField_ xyz_fields_[std::size(kXyzPointFields)];
   echosight_msg_dds__CompletedObject_ completed_object_{};
   echosight_msg_dds__CompletedObjects_ completed_msg_{};
   std::atomic<std::uint64_t> segmentations_{0}, completions_{0};
   InferenceResults* results_ = nullptr;
 
-  sensor_msgs_msg_dds__PointField_ frame_fields_[4];
-  sensor_msgs_msg_dds__PointField_ scene_fields_[6];
+  sensor_msgs_msg_dds__PointField_ frame_fields_[std::size(kFramePointFields)];
+  sensor_msgs_msg_dds__PointField_ scene_fields_[std::size(kScenePointFields)];
   sensor_msgs_msg_dds__PointCloud2_ frame_msg_{};
   sensor_msgs_msg_dds__PointCloud2_ scene_msg_{};
   geometry_msgs_msg_dds__PoseStamped_ pose_msg_{};

@@ -63,9 +63,10 @@ inline constexpr FieldSpec kXyzPointFields[] = {{"x", 0, sensor_msgs_msg_dds__Po
                                                 {"z", 8, sensor_msgs_msg_dds__PointField__FLOAT32}};
 inline constexpr std::uint32_t kXyzPointStep = 12;
 
-// Fills dst[] (room for n) from specs; the names point at the static strings (no allocation).
+// Fills dst[] from specs; the names point at the static strings (no allocation). dst is an
+// array of the spec table's size, so a field added to a layout cannot overrun it.
 template <std::size_t N>
-void fill_fields(const FieldSpec (&specs)[N], sensor_msgs_msg_dds__PointField_* dst) noexcept {
+void fill_fields(const FieldSpec (&specs)[N], sensor_msgs_msg_dds__PointField_ (&dst)[N]) noexcept {
   for (std::size_t i = 0; i < N; ++i) {
     dst[i].name = const_cast<char*>(specs[i].name);
     dst[i].offset = specs[i].offset;

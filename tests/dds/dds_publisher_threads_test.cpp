@@ -6,11 +6,13 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstring>
 #include <thread>
 
 #include "pipeline/apps/dds_output.h"
 #include "pipeline/apps/source_factory.h"
 #include "pipeline/config/config.h"
+#include "pipeline/dds/point_layout.h"
 #include "pipeline/dds/wall_clock.h"
 #include "pipeline/graph/pipeline.h"
 #include "tests/dds/child_process.h"
@@ -47,6 +49,18 @@ TEST(DdsPublisherThreads, EveryBatchIsPublishedOrCountedAndArrivesInOrder) {
   DdsOutput out(cfg, &pipeline);
   pipeline.start();
   std::uint64_t received = 0, out_of_order = 0, last_scene_points = 0;
+  // The evidence map's confidence (issue #22): every frame point carries its voxel's, in
+  // (0, 1]; every scene voxel is an output voxel, at or above the threshold (p >= 0.5).
+  std::uint64_t frame_conf_bad = 0, scene_conf_bad = 0, frame_points = 0;
+  int frame_conf_offset = -2, scene_conf_offset = -2;
+  const auto confidences = [](const sensor_msgs_msg_dds__PointCloud2_& c, int offset, float lo,
+                              std::uint64_t* bad) {
+    for (std::uint32_t i = 0; offset >= 0 && i < c.width; ++i) {
+      float v;
+      std::memcpy(&v, c.data._buffer + i * c.point_step + offset, 4);
+      if (!(v >= lo && v <= 1.0f)) ++*bad;
+    }
+  };
   TimeNs last = 0;
   auto drain = [&] {
     frames.take_each([&](const sensor_msgs_msg_dds__PointCloud2_& c, const dds_sample_info_t&) {
@@ -54,9 +68,14 @@ TEST(DdsPublisherThreads, EveryBatchIsPublishedOrCountedAndArrivesInOrder) {
       if (received && t <= last) ++out_of_order;
       last = t;
       ++received;
+      frame_conf_offset = field_offset(c, "confidence", sensor_msgs_msg_dds__PointField__FLOAT32);
+      confidences(c, frame_conf_offset, 1e-6f, &frame_conf_bad);
+      frame_points += c.width;
     });
     scenes.take_each([&](const sensor_msgs_msg_dds__PointCloud2_& c, const dds_sample_info_t&) {
       last_scene_points = c.width;
+      scene_conf_offset = field_offset(c, "confidence", sensor_msgs_msg_dds__PointField__FLOAT32);
+      confidences(c, scene_conf_offset, 0.5f, &scene_conf_bad);
     });
   };
   const TimeNs t0 = monotonic_ns();
@@ -81,5 +100,11 @@ TEST(DdsPublisherThreads, EveryBatchIsPublishedOrCountedAndArrivesInOrder) {
   EXPECT_EQ(received, pub.batches_published());
   EXPECT_EQ(out_of_order, 0u);
   EXPECT_GE(pub.scenes_published(), 2u);
-  EXPECT_EQ(last_scene_points, pipeline.hash().size()) << "the final scene is the whole map";
+  EXPECT_EQ(last_scene_points, pipeline.hash().output_size())
+      << "the final scene is the whole map's output";
+  EXPECT_EQ(frame_conf_offset, 16);
+  EXPECT_EQ(scene_conf_offset, 24);
+  EXPECT_GT(frame_points, 1000u);
+  EXPECT_EQ(frame_conf_bad, 0u);
+  EXPECT_EQ(scene_conf_bad, 0u);
 }
