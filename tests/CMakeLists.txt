@@ -52,7 +52,8 @@ echosight_discover_tests(echosight_tests TIMEOUT 900)
 # allocators forbid, so it is built only in plain builds.
 if(NOT ECHOSIGHT_SANITIZE)
   add_executable(echosight_alloc_test alloc/no_allocation_test.cpp alloc/counting_allocator.cpp
-                 alloc/dds_no_allocation_test.cpp alloc/bounded_reads_test.cpp)
+                 alloc/dds_no_allocation_test.cpp alloc/bounded_reads_test.cpp
+                 alloc/sim_water_no_allocation_test.cpp)
   target_include_directories(echosight_alloc_test PRIVATE ${CMAKE_SOURCE_DIR})
   target_link_libraries(echosight_alloc_test PRIVATE echosight_core echosight_outputs
                                                       GTest::gtest GTest::gtest_main)

@@ -30,6 +30,9 @@ SegmentationWorker::SegmentationWorker(const SegmentationWorkerParams& params,
       region_xyz_(3 * static_cast<std::size_t>(params.max_region_points)),
       labels_(static_cast<std::size_t>(params.max_region_points)),
       completer_(std::move(completer)) {
+  clusters_ = std::make_unique<ClusterFilter>(
+      std::max(exchange ? exchange->capacity() : 0, final_map ? final_map->max_voxels() : 0),
+      params.min_cluster);
   budget_miss_ = counters_.add_reason("budget_miss");
   too_small_ = counters_.add_reason("region_too_small");
   for (int a = 0; a < 3; ++a) use_roi_ = use_roi_ || params.roi_max_m[a] > params.roi_min_m[a];
@@ -60,8 +63,11 @@ std::size_t SegmentationWorker::crop(const Voxel* voxels, const VoxelHash* map,
                                      std::size_t n) noexcept {
   std::size_t m = 0;
   bool truncated = false;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!voxels && !map->is_output(map->stored(i))) continue;  // snapshots hold output only
+  // What the glasses see: the output voxels in clusters of at least min_cluster (snapshots
+  // hold output voxels only; the final map is filtered by is_output in apply_map).
+  const std::size_t kept = voxels ? clusters_->apply(voxels, n) : clusters_->apply_map(*map);
+  for (std::size_t k = 0; k < kept; ++k) {
+    const std::size_t i = clusters_->kept()[k];
     const float* p = voxels ? voxels[i].mean : map->stored(i).mean;
     if (use_roi_ && !in_roi(p)) continue;
     if (m == static_cast<std::size_t>(params_.max_region_points)) {

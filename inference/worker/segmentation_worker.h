@@ -40,6 +40,7 @@
 #include "pipeline/messages/segmentation_msg.h"
 #include "pipeline/runtime/spsc_ring.h"
 #include "pipeline/runtime/stage.h"
+#include "pipeline/voxel/cluster_filter.h"
 #include "pipeline/voxel/voxel_snapshot.h"
 
 namespace echosight::seg {
@@ -135,6 +136,7 @@ class SegmentationWorker final : public Stage {
   std::atomic<TimeNs> completion_ns_{0};
   std::atomic<std::uint64_t> truncated_{0}, object_points_{0};
   std::atomic<double> budget_used_{0};
+  std::unique_ptr<ClusterFilter> clusters_;  // the spatial cue on what the worker labels
 };
 
 }  // namespace echosight::seg

@@ -36,6 +36,9 @@ struct SegmentationWorkerParams {
   long long min_region_points = 64;     // fewer: the cycle is skipped (counted)
   long long rotations = 4;  // test-time turns about z averaged per cycle (kernel work x this)
   CompletionParams completion;
+  // Not an [inference] key: the application sets it from voxel.occupancy.min_cluster, so the
+  // worker labels what the glasses see (cluster_filter.h; 1 = every output voxel).
+  int min_cluster = 1;
 };
 
 }  // namespace echosight::seg

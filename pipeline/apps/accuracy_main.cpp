@@ -71,8 +71,9 @@ int main(int argc, char** argv) {
     todo.push_back(s);
   }
   std::string table =
-      "| scene | mean mm | p95 mm | completeness % @2mm | Chamfer-L1 mm | F @2mm | points |\n"
-      "| --- | --- | --- | --- | --- | --- | --- |\n";
+      "| scene | mean mm | p95 mm | completeness % @2mm | Chamfer-L1 mm | F @2mm | outliers % >5mm "
+      "| points |\n"
+      "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
   for (const AccuracyScene* s : todo) {
     AccuracyRunOptions o;
     o.out_dir = all ? out + "/" + s->name : out;
@@ -86,18 +87,20 @@ int main(int argc, char** argv) {
       const AccuracyMetrics& m = r.report.all;
       std::printf(
           "%s: mean %.3f mm, p95 %.3f mm, completeness %.1f %%, Chamfer-L1 %.3f mm, "
-          "F %.3f (%llu points, daemon %.1f s) -> %s, %s\n",
+          "F %.3f, outliers %.2f %% > 5 mm (%llu points, daemon %.1f s) -> %s, %s\n",
           s->name.c_str(), m.accuracy_mean_mm, m.accuracy_p95_mm, 100 * m.completeness_tau,
-          m.chamfer_l1_mm, m.fscore_tau, static_cast<unsigned long long>(m.cloud_points),
-          r.daemon_wall_s, r.metrics_path.c_str(), r.figure_path.c_str());
+          m.chamfer_l1_mm, m.fscore_tau, 100 * m.outliers,
+          static_cast<unsigned long long>(m.cloud_points), r.daemon_wall_s, r.metrics_path.c_str(),
+          r.figure_path.c_str());
       for (const auto& [g, gm] : r.report.groups)
-        std::printf("  %-10s mean %.3f mm, p95 %.3f mm, completeness %.1f %%, F %.3f\n", g.c_str(),
-                    gm.accuracy_mean_mm, gm.accuracy_p95_mm, 100 * gm.completeness_tau,
-                    gm.fscore_tau);
+        std::printf(
+            "  %-10s mean %.3f mm, p95 %.3f mm, completeness %.1f %%, F %.3f, outliers %.2f %%\n",
+            g.c_str(), gm.accuracy_mean_mm, gm.accuracy_p95_mm, 100 * gm.completeness_tau,
+            gm.fscore_tau, 100 * gm.outliers);
       char row[256];
-      std::snprintf(row, sizeof row, "| %s | %.3f | %.3f | %.1f | %.3f | %.3f | %llu |\n",
+      std::snprintf(row, sizeof row, "| %s | %.3f | %.3f | %.1f | %.3f | %.3f | %.2f | %llu |\n",
                     s->name.c_str(), m.accuracy_mean_mm, m.accuracy_p95_mm,
-                    100 * m.completeness_tau, m.chamfer_l1_mm, m.fscore_tau,
+                    100 * m.completeness_tau, m.chamfer_l1_mm, m.fscore_tau, 100 * m.outliers,
                     static_cast<unsigned long long>(m.cloud_points));
       table += row;
     } catch (const std::exception& e) {

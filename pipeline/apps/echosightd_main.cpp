@@ -326,6 +326,6 @@ int main(int argc, char** argv) {
   std::fprintf(stderr,
                "echosightd: wrote %s/cloud.ply, cloud.pcd, summary.json (%zu voxels of %zu in the "
                "evidence map)\n",
-               out_dir.c_str(), pipeline->hash().output_size(), pipeline->hash().size());
+               out_dir.c_str(), pipeline->output_voxels().size(), pipeline->hash().size());
   return 0;
 }

@@ -44,8 +44,10 @@ SegmentationOutput::SegmentationOutput(const Config& config, Pipeline* pipeline,
   if (publish)
     results_ = std::make_unique<InferenceResults>(static_cast<std::size_t>(c.max_region_points),
                                                   completer ? completer->max_output() : 0);
+  Config::Inference params = c;
+  params.min_cluster = config.voxel.occupancy.enabled ? config.voxel.occupancy.min_cluster : 1;
   worker_ = std::make_unique<SegmentationWorker>(
-      c, std::move(kernel), pipeline->add_snapshot_exchange(), &pipeline->hash_stage(),
+      params, std::move(kernel), pipeline->add_snapshot_exchange(), &pipeline->hash_stage(),
       &pipeline->hash(), results_.get(), std::move(completer));
   worker_->attach_commands(&commands_);
   pipeline->add_stage(worker_.get(), config.thread("segmentation"));

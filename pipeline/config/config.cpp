@@ -307,6 +307,7 @@ void read_occupancy(ConfigReader& r, OccupancyParams* o) {
   r.get("voxel.occupancy.carve_margin_m", &o->carve_margin_m, 0, 0.1);
   r.get("voxel.occupancy.carve_radius_m", &o->carve_radius_m, 1e-5, 0.05);
   r.get("voxel.occupancy.max_ray_m", &o->max_ray_m, 1e-3, 100);
+  r.get("voxel.occupancy.min_cluster", &o->min_cluster, 1, 1000000);
   if (!(o->threshold > o->clamp_min && o->threshold <= o->clamp_max))
     r.error("voxel.occupancy.threshold",
             "must lie in (clamp_min, clamp_max]: otherwise every voxel or none is output");
@@ -406,6 +407,8 @@ ConfigResult load_config(const std::string& path) {
   r.get("echo.noise_k", &c.echo.noise_k, 0, 100);
   r.get("echo.min_run", &c.echo.min_run, 1, 8192);
   r.get("echo.blank_near_mm", &c.echo.blank_near_mm, 0, 1000);
+  r.get("echo.look_past_grey", &c.echo.look_past_grey, 0, 255);
+  r.get("echo.look_past_max", &c.echo.look_past_max, 1, 16);
   if (const std::string e = c.echo.validate(); !e.empty()) r.error("echo", e);
 
   r.get("voxel.size_m", &c.voxel.size_m, 1e-5, 1.0);

@@ -125,6 +125,30 @@ void read_sim_section(ConfigReader& r, SimConfig* s) {
   r.get("sim.grab.torn_probability", &s->grab.torn_probability, 0, 0.5);
   r.get("sim.grab.duplicate_probability", &s->grab.duplicate_probability, 0, 0.5);
 
+  // The water column (issue 22): particles, bubbles, fish (docs/simulator.md "Water column").
+  SimWaterConfig& w = s->water;
+  r.get("sim.water.particles_per_litre", &w.particles_per_litre, 0, 1e5);
+  r.get("sim.water.particle_diameter_m", &w.particle_diameter_m, 1e-6, 2e-3);
+  r.get("sim.water.particle_size_spread", &w.particle_size_spread, 0, 0.9);
+  r.get("sim.water.particle_reflectivity", &w.particle_reflectivity, 0, 10);
+  r.get("sim.water.particle_lifetime_s", &w.particle_lifetime_s, 1e-3, 3600);
+  r.get("sim.water.particle_drift_mps", &w.particle_drift_mps, 0, 0.5);
+  r.get("sim.water.particle_shadow", &w.particle_shadow, 0, 1);
+  r.get("sim.water.current_mps", &w.current_mps, 0, 1);
+  r.get("sim.water.current_heading_deg", &w.current_heading_deg, -360, 360);
+  r.get("sim.water.bubbles_per_litre", &w.bubbles_per_litre, 0, 1e4);
+  r.get("sim.water.bubble_diameter_m", &w.bubble_diameter_m, 1e-4, 0.02);
+  r.get("sim.water.bubble_rise_mps", &w.bubble_rise_mps, 0, 2);
+  r.get("sim.water.bubble_reflectivity", &w.bubble_reflectivity, 0, 10);
+  r.get("sim.water.bubble_shadow", &w.bubble_shadow, 0, 1);
+  r.get("sim.water.fish", &w.fish, 0, 8);
+  r.get("sim.water.fish_length_m", &w.fish_length_m, 1e-3, 0.3);
+  r.get("sim.water.fish_speed_mps", &w.fish_speed_mps, 0, 2);
+  r.get("sim.water.fish_height_m", &w.fish_height_m, 0, 1);
+  r.get("sim.water.fish_path_radius_m", &w.fish_path_radius_m, 0, 1);
+  r.get("sim.water.fish_reflectivity", &w.fish_reflectivity, 0, 10);
+  r.get("sim.water.fish_shadow", &w.fish_shadow, 0, 1);
+
   r.get("sim.pose_noise.position_sigma_m", &s->pose_noise.position_sigma_m, 0, 0.01);
   r.get("sim.pose_noise.rotation_sigma_rad", &s->pose_noise.rotation_sigma_rad, 0, 0.1);
   r.get("sim.pose_noise.stamp_jitter_s", &s->pose_noise.stamp_jitter_s, 0, 0.1);

@@ -99,6 +99,8 @@ DdsPublisherStage::DdsPublisherStage(const DdsPublisherParams& params, const Dds
   scene_points_.reset(new ScenePoint[scene_capacity_]);
   scene_msg_.data._buffer = reinterpret_cast<std::uint8_t*>(scene_points_.get());
   scene_msg_.data._maximum = static_cast<std::uint32_t>(scene_capacity_ * sizeof(ScenePoint));
+  clusters_ = std::make_unique<ClusterFilter>(
+      std::max(scene_capacity_, exchange_ ? exchange_->capacity() : 0), in.min_cluster);
   init_cloud(&seg_msg_, kLabelPointFields, label_fields_, kLabelPointStep);
   label_points_.reset(new LabelPoint[std::max<std::size_t>(params.segmentation_points, 1)]);
   seg_msg_.data._buffer = reinterpret_cast<std::uint8_t*>(label_points_.get());
@@ -172,8 +174,9 @@ void DdsPublisherStage::publish_trace(const PointBatchMsg& b, TimeNs t_write) no
 }
 
 void DdsPublisherStage::publish_scene(const VoxelSnapshot& s) noexcept {
-  const std::size_t n = std::min(s.count, scene_capacity_);
-  for (std::size_t i = 0; i < n; ++i) scene_points_[i] = scene_point(s.voxels[i]);
+  const std::size_t kept = clusters_->apply(s.voxels.get(), s.count);
+  const std::size_t n = std::min(kept, scene_capacity_);
+  for (std::size_t i = 0; i < n; ++i) scene_points_[i] = scene_point(s.voxels[clusters_->kept()[i]]);
   publish_scene_points(n, s.t_copied_ns);
 }
 
@@ -355,10 +358,9 @@ void DdsPublisherStage::finish() noexcept {
   const bool done =
       upstream_ && wait_for([this] { return upstream_->finished.load(std::memory_order_acquire); });
   if (done && final_map_) {
-    std::size_t n = 0;
-    for (std::size_t i = 0; i < final_map_->size() && n < scene_capacity_; ++i)
-      if (const Voxel& v = final_map_->stored(i); final_map_->is_output(v))
-        scene_points_[n++] = scene_point(v);
+    const std::size_t n = std::min(clusters_->apply_map(*final_map_), scene_capacity_);
+    for (std::size_t i = 0; i < n; ++i)
+      scene_points_[i] = scene_point(final_map_->stored(clusters_->kept()[i]));
     publish_scene_points(n, monotonic_ns());
   }
   // The last status: the graph's first sample taken after acquisition finished (the main

@@ -30,6 +30,7 @@
 #include "pipeline/messages/point_batch_msg.h"
 #include "pipeline/runtime/latest_value.h"
 #include "pipeline/runtime/stage.h"
+#include "pipeline/voxel/cluster_filter.h"
 #include "pipeline/voxel/voxel_hash.h"
 #include "pipeline/voxel/voxel_snapshot.h"
 
@@ -43,6 +44,7 @@ struct DdsPublisherInputs {
   LatestValue<PipelineStatusMsg>* status = nullptr;  // the graph's status samples
   const Stage* upstream = nullptr;                   // the voxel hash stage (finished flag)
   const VoxelHash* final_map = nullptr;              // read in finish() once upstream finished
+  int min_cluster = 1;  // the scene holds clusters of at least this many voxels (cluster_filter.h)
   Eigen::Isometry3d probe_to_flange = Eigen::Isometry3d::Identity();
 };
 
@@ -131,6 +133,7 @@ class DdsPublisherStage final : public Stage {
   echosight_msg_dds__FrameTrace_ trace_msg_{};
   echosight_msg_dds__PipelineStatus_ status_msg_{};
   std::unique_ptr<ScenePoint[]> scene_points_;
+  std::unique_ptr<ClusterFilter> clusters_;  // sized for the exchange's / the final map's voxels
   std::size_t scene_capacity_ = 0;
 
   std::array<echosight_msg_dds__StageStatus_, PipelineStatusMsg::kMaxStages> stage_status_{};

@@ -30,6 +30,7 @@ EchoFilter::EchoFilter(const FanGeometry& fan, const EchoFilterParams& params, b
   angles_.reset(new float[nb]);
   hist_.reset(new std::uint32_t[256]);
   line_.reset(new std::int32_t[ns]);
+  first_peak_.reset(new std::int32_t[nb]);
   has_tgc_ = params_.tgc_db_per_cm != 0.0;
 
   const double blank_px = params_.blank_near_mm / params_.mm_per_px;
@@ -202,6 +203,53 @@ int EchoFilter::first_echo_peak(const std::uint8_t* image, const std::uint32_t* 
   return peak;
 }
 
+int EchoFilter::next_echo_peak(const std::uint8_t* image, const std::uint32_t* row, int after,
+                               std::int32_t thr_sum) const noexcept {
+  const int ns = params_.samples, w = params_.smooth_window, min_run = params_.min_run;
+  std::int32_t* line = line_.get();
+  // The box at `after` again, from its w - 1 predecessors (a plain ring: off the hot path).
+  std::int32_t window[32] = {};
+  std::int32_t sum = 0;
+  int k = 0;
+  const int from = std::max(first_sample_, after - w + 1);
+  for (int s = from; s <= after; ++s) {
+    const std::int32_t v = value_q16(image, row, s, stride_);
+    sum += v - window[k];
+    window[k] = v;
+    if (++k == w) k = 0;
+    line[s] = sum;
+  }
+  bool in_first = true;  // still inside the run of the echo looked past
+  int run_start = -1;
+  for (int s = after + 1; s < ns; ++s) {
+    const std::int32_t v = value_q16(image, row, s, stride_);
+    sum += v - window[k];
+    window[k] = v;
+    if (++k == w) k = 0;
+    line[s] = sum;
+    if (in_first) {
+      in_first = sum > thr_sum;
+      continue;
+    }
+    if (sum > thr_sum) {
+      if (run_start < 0) run_start = s;
+    } else if (run_start >= 0) {
+      if (s - run_start >= min_run) {
+        int peak = run_start;
+        for (int j = run_start; j < s; ++j)
+          if (line[j] > line[peak]) peak = j;
+        return peak;
+      }
+      run_start = -1;
+    }
+  }
+  if (run_start < 0 || ns - run_start < min_run) return -1;
+  int peak = run_start;
+  for (int j = run_start; j < ns; ++j)
+    if (line[j] > line[peak]) peak = j;
+  return peak;
+}
+
 std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
                                   EchoFrameStats* stats) noexcept {
   const int nb = params_.beams, ns = params_.samples;
@@ -272,7 +320,7 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
     return first_echo_peak<false, 0>(image, row, thr_sum);
   };
   // The echo of beam b peaking at sample `peak`, whose box sums line(j) are at hand.
-  const auto emit = [&](int b, int peak, const auto& line) noexcept {
+  const auto emit_to = [&](Echo& o, int b, int peak, const auto& line) noexcept {
     float offset = 0;
     if (peak > first_sample_ && peak + 1 < ns) {
       const float a = static_cast<float>(line(peak - 1)), c = static_cast<float>(line(peak)),
@@ -280,11 +328,15 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
       const float den = a - 2 * c + e;
       if (den < 0) offset = std::clamp(0.5f * (a - e) / den, -0.5f, 0.5f);
     }
-    Echo& o = out[count++];
     o.beam = static_cast<std::uint16_t>(b);
     o.range_px = static_cast<float>(range_px_of_sample(peak + offset - lag));
     o.angle_rad = angles_[b];
     o.intensity = static_cast<float>(line(peak)) * to_grey;
+  };
+  std::int32_t* first_peak = first_peak_.get();
+  const auto emit = [&](int b, int peak, const auto& line) noexcept {
+    first_peak[count] = peak;
+    emit_to(out[count++], b, peak, line);
   };
   if (use_avx2_) {
     walk_.image = image;  // the rest of walk_ is fixed at construction
@@ -305,11 +357,29 @@ std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,
       if (peak >= 0) emit(b, peak, [&](int j) { return line[j]; });
     }
   }
+  std::uint32_t looked_past = 0;
+  if (params_.look_past_grey > 0) {
+    const float margin = static_cast<float>(params_.look_past_grey);
+    const std::int32_t* ln = line_.get();
+    for (std::uint32_t i = 0; i < count; ++i) {
+      Echo& e = out[i];
+      const std::uint32_t* row = &taps_[static_cast<std::size_t>(e.beam) * ns];
+      int peak = first_peak[i];
+      for (int step = 0; step < params_.look_past_max; ++step) {
+        const int next = next_echo_peak(image, row, peak, thr_sum);
+        if (next < 0 || static_cast<float>(ln[next]) * to_grey < e.intensity + margin) break;
+        emit_to(e, e.beam, next, [&](int j) { return ln[j]; });
+        peak = next;
+        ++looked_past;
+      }
+    }
+  }
   if (stats) {
     stats->median = median;
     stats->sigma = sigma;
     stats->threshold = thr;
     stats->echoes = count;
+    stats->looked_past = looked_past;
   }
   return count;
 }

@@ -33,6 +33,7 @@ struct EchoFrameStats {
   float sigma = 0;
   float threshold = 0;  // threshold actually used
   std::uint32_t echoes = 0;
+  std::uint32_t looked_past = 0;  // first echoes replaced by a brighter one behind (shadow cue)
 };
 
 class EchoFilter {
@@ -69,6 +70,10 @@ class EchoFilter {
   template <bool kTgc, int kW>
   int first_echo_peak(const std::uint8_t* image, const std::uint32_t* row,
                       std::int32_t thr_sum) const noexcept;
+  // The next echo on a beam after the run holding sample `after` has ended: its peak sample
+  // (line_ holds the box sums from `after` on), or -1.
+  int next_echo_peak(const std::uint8_t* image, const std::uint32_t* row, int after,
+                     std::int32_t thr_sum) const noexcept;
 
   FanGeometry fan_;
   EchoFilterParams params_;
@@ -81,6 +86,7 @@ class EchoFilter {
   std::unique_ptr<float[]> angles_;        // beams
   std::unique_ptr<std::uint32_t[]> hist_;  // 256 bins, noise estimate
   std::unique_ptr<std::int32_t[]> line_;   // samples, one beam's box sums (grey * 256 * w)
+  std::unique_ptr<std::int32_t[]> first_peak_;  // beams: each emitted echo's peak sample
   bool use_avx2_ = false;
   int padded_beams_ = 0;                             // beams rounded up to the lanes
   std::unique_ptr<std::uint32_t[]> taps_by_sample_;  // [sample][padded beam] (AVX2 walk)

@@ -19,6 +19,9 @@ std::string EchoFilterParams::validate() const {
   if (!(blank_near_mm >= 0)) return "echo.blank_near_mm must be >= 0";
   if (!std::isfinite(tgc_db_per_cm)) return "echo.tgc_db_per_cm must be finite";
   if (noise_stride_beams < 1 || noise_stride_samples < 1) return "echo noise strides must be >= 1";
+  if (!(look_past_grey >= 0 && look_past_grey <= 255))
+    return "echo.look_past_grey must be in [0, 255]";
+  if (look_past_max < 1 || look_past_max > 16) return "echo.look_past_max must be in [1, 16]";
   return {};
 }
 

@@ -17,6 +17,13 @@ struct EchoFilterParams {
   double blank_near_mm = 2.0;   // near-field blanking from radius_start (ring-down)
   int noise_stride_beams = 16;  // sparse grid for the per-frame noise estimate
   int noise_stride_samples = 4;
+  // The shadow cue (issue #22): a true surface shadows what lies behind it on its beam; a
+  // particle, a bubble's edge or a fish barely does. When the next echo behind a beam's first
+  // is brighter than it by at least this many grey levels (smoothed peaks, after TGC; the
+  // image is log-compressed, so this is a level difference in dB terms), the first is taken
+  // for something floating and the beam keeps the one behind. 0 = off (the paper's rule).
+  double look_past_grey = 0.0;
+  int look_past_max = 2;  // echoes a beam may look past (several particles on one beam)
 
   std::string validate() const;  // empty when usable, else names the bad field
 };

@@ -44,6 +44,17 @@ const std::vector<AccuracyScene>& accuracy_scenes() {
        true},
       {"tuning", "echo filter tuning scene: seed 11, airplane moved and turned, the ship added",
        0.30, 0.95, false},
+      // Issue 22: what floats in the water, scanned with the turbid-water profile (in the scene
+      // files). Quick figures 2026-12-24: particles mean 0.19 mm, completeness 0.972;
+      // particles_bubbles_fish 0.52 mm, 0.973 (the fish stay: they are there); tuning_water
+      // 0.62 mm, 0.981. Without the evidence map: 3.92 / 8.05 / 7.27 mm.
+      {"particles", "turbid water: a few dozen particle echoes per frame in front of the surfaces",
+       0.30, 0.95, true},
+      {"particles_bubbles_fish",
+       "particles, rising bubbles and two fish circling over the airplane", 0.80, 0.95, true},
+      {"tuning_water",
+       "evidence map tuning scene: 'tuning' in the water of particles_bubbles_fish", 0.90, 0.95,
+       false},
   };
   return scenes;
 }
@@ -118,6 +129,7 @@ void write_group(JsonWriter& j, const AccuracyMetrics& m) {
   j.value("precision_2mm", m.precision_tau);
   j.value("chamfer_l1_mm", m.chamfer_l1_mm);
   j.value("fscore_2mm", m.fscore_tau);
+  j.value("outliers_5mm", m.outliers);
   j.value("cloud_points", m.cloud_points);
   j.value("truth_points", m.truth_points);
 }

@@ -49,8 +49,9 @@ struct AccuracyRun {
 AccuracyRun run_accuracy_scene(const AccuracyScene& scene, const AccuracyRunOptions& options);
 
 // metrics.json (docs/file-formats.md): top-level accuracy_mean_mm, accuracy_p95_mm,
-// completeness_2mm, chamfer_l1_mm, fscore_2mm (tau = 2 mm), then "objects" with the same keys per
-// group. Keys are named for tau = 2 mm; another tau is written under "tau_mm".
+// completeness_2mm, chamfer_l1_mm, fscore_2mm (tau = 2 mm), outliers_5mm (share of cloud points
+// more than 5 mm from the true surface), then "objects" with the same keys per group. Keys are
+// named for tau = 2 mm; another tau is written under "tau_mm".
 std::string accuracy_json(const std::string& scene, bool quick, double tau_m,
                           const AccuracyReport& r);
 

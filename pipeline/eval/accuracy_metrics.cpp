@@ -38,15 +38,16 @@ namespace {
 
 // Metrics of one group from its cloud distances and its truth -> cloud distances.
 AccuracyMetrics metrics_of(const std::vector<double>& acc, const std::vector<double>& comp,
-                           double tau, double cap) {
+                           double tau, double cap, double outlier) {
   AccuracyMetrics m;
   m.cloud_points = acc.size();
   m.truth_points = comp.size();
   double sa = 0, sc = 0;
-  std::size_t pa = 0, pc = 0;
+  std::size_t pa = 0, pc = 0, po = 0;
   for (double d : acc) {
     sa += d;
     pa += d <= tau;
+    po += d > outlier;
   }
   for (double d : comp) {
     sc += std::min(d, cap);
@@ -56,6 +57,7 @@ AccuracyMetrics metrics_of(const std::vector<double>& acc, const std::vector<dou
   m.accuracy_p95_mm = 1e3 * quantile(acc, 0.95);
   m.accuracy_median_mm = 1e3 * quantile(acc, 0.5);
   m.precision_tau = acc.empty() ? 0 : static_cast<double>(pa) / acc.size();
+  m.outliers = acc.empty() ? 0 : static_cast<double>(po) / acc.size();
   m.completeness_tau = comp.empty() ? 0 : static_cast<double>(pc) / comp.size();
   m.completeness_mean_mm = comp.empty() ? 0 : 1e3 * sc / comp.size();
   m.chamfer_l1_mm = 0.5 * (m.accuracy_mean_mm + m.completeness_mean_mm);
@@ -76,7 +78,8 @@ AccuracyReport evaluate_accuracy(const EvalCloud& cloud, const std::vector<Truth
   rep.truth_to_cloud_m.resize(visible.size());
   for (std::size_t i = 0; i < visible.size(); ++i)
     rep.truth_to_cloud_m[i] = std::min(grid.nearest(visible[i].position, o.cap_m), o.cap_m);
-  rep.all = metrics_of(cloud.distance_to_truth_m, rep.truth_to_cloud_m, o.tau_m, o.cap_m);
+  rep.all =
+      metrics_of(cloud.distance_to_truth_m, rep.truth_to_cloud_m, o.tau_m, o.cap_m, o.outlier_m);
 
   std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> by;
   for (std::size_t i = 0; i < cloud.points.size(); ++i)
@@ -84,7 +87,7 @@ AccuracyReport evaluate_accuracy(const EvalCloud& cloud, const std::vector<Truth
   for (std::size_t i = 0; i < visible.size(); ++i)
     by[group_of_label(visible[i].label)].second.push_back(rep.truth_to_cloud_m[i]);
   for (const auto& [name, d] : by)
-    rep.groups[name] = metrics_of(d.first, d.second, o.tau_m, o.cap_m);
+    rep.groups[name] = metrics_of(d.first, d.second, o.tau_m, o.cap_m, o.outlier_m);
   return rep;
 }
 

@@ -8,7 +8,9 @@
 //  - F-score at tau: 2 P R / (P + R) (Knapitsch et al., Tanks and Temples 2017);
 //  - Chamfer-L1: mean of (accuracy mean, mean distance visible truth -> cloud), the truth -> cloud
 //    distances capped at `cap_m` (a hole costs at most that) (as the DTU / Occupancy Networks
-//    evaluations).
+//    evaluations);
+//  - outliers: share of reconstructed points more than `outlier_m` (5 mm) from the true surface
+//    (what floats in the water and was kept: issue 22).
 // Per label group too: a cloud point belongs to the label of the true surface nearest to it, a
 // truth sample to its own label; group completeness uses distances to the whole cloud.
 //
@@ -37,11 +39,13 @@ struct AccuracyMetrics {
   double completeness_mean_mm = 0;  // mean truth -> cloud distance (capped)
   double chamfer_l1_mm = 0;
   double fscore_tau = 0;
+  double outliers = 0;  // share of cloud points more than outlier_m from the true surface
 };
 
 struct AccuracyOptions {
   double tau_m = 2e-3;
-  double cap_m = 10e-3;  // truth -> cloud distances are capped here (holes)
+  double cap_m = 10e-3;     // truth -> cloud distances are capped here (holes)
+  double outlier_m = 5e-3;  // a cloud point farther than this from the surface is an outlier
 };
 
 struct AccuracyReport {

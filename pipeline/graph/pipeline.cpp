@@ -4,6 +4,7 @@
 #include <cinttypes>
 
 #include "pipeline/output/json_writer.h"
+#include "pipeline/voxel/cluster_filter.h"
 #include "pipeline/runtime/process_memory.h"
 
 namespace echosight {
@@ -310,6 +311,18 @@ void write_histogram(JsonWriter& j, const char* key, const LatencyHistogram& h) 
 
 }  // namespace
 
+std::vector<Voxel> Pipeline::output_voxels(std::size_t* left_out) const {
+  std::vector<Voxel> all(hash_->size() + 1);
+  const std::size_t n_output = hash_->copy_to(all.data());
+  const OccupancyParams& o = config_.voxel.occupancy;
+  ClusterFilter clusters(n_output, o.enabled ? o.min_cluster : 1);
+  const std::size_t n = clusters.apply(all.data(), n_output);
+  std::vector<Voxel> out(n);
+  for (std::size_t i = 0; i < n; ++i) out[i] = all[clusters.kept()[i]];
+  if (left_out) *left_out = clusters.left_out();
+  return out;
+}
+
 std::string Pipeline::summary_json(double wall_s, const std::string& config_path) const {
   JsonWriter j;
   j.begin_object();
@@ -355,8 +368,13 @@ std::string Pipeline::summary_json(double wall_s, const std::string& config_path
 
   j.value("points", hash_stage_->points_inserted());
   j.begin_object("voxels");
-  // count: the output (cloud.ply); stored: every voxel the map holds, output or not.
-  j.value("count", static_cast<std::uint64_t>(hash_->output_size()));
+  // count: what cloud.ply holds; above_threshold: the map's output before the cluster cue;
+  // stored: every voxel the map holds, output or not.
+  std::size_t small_clusters = 0;
+  const std::size_t written = output_voxels(&small_clusters).size();
+  j.value("count", static_cast<std::uint64_t>(written));
+  j.value("above_threshold", static_cast<std::uint64_t>(hash_->output_size()));
+  j.value("in_small_clusters", static_cast<std::uint64_t>(small_clusters));
   j.value("stored", static_cast<std::uint64_t>(hash_->size()));
   j.value("created", static_cast<std::uint64_t>(hash_->size()));
   j.value("confirmed", hash_->confirmed());
@@ -366,6 +384,11 @@ std::string Pipeline::summary_json(double wall_s, const std::string& config_path
   j.value("max_voxels", static_cast<std::uint64_t>(hash_->max_voxels()));
   j.value("points_refused_full", hash_->refused_full());
   j.value("points_out_of_range", hash_->out_of_range());
+  j.end_object();
+
+  j.begin_object("echo_cues");
+  j.value("look_past_grey", config_.echo.look_past_grey);
+  j.value("looked_past", echo_stage_->looked_past());
   j.end_object();
 
   const CarveCounts cc = hash_stage_->carve_counts();

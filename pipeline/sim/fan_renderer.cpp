@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 
 #include "pipeline/geometry/angles.h"
@@ -190,7 +191,33 @@ FanRenderer::FanRenderer(std::shared_ptr<const Simulation> sim, double display_s
     const double g = a > 0 ? 255.0 * (1.0 + 20.0 * std::log10(a) / rc_.dynamic_range_db) : 0.0;
     compress_lut_[i] = static_cast<std::uint8_t>(std::clamp(std::lround(g), 0L, 255L));
   }
+
+  // The water column: its particles are placed in the fan through the inverse of the rays'
+  // own mapping (probe metres -> in-plane pixel offsets from the apex).
+  if (c.water.enabled()) {
+    water_ = std::make_unique<WaterColumn>(c.water, c.scene, sim_->scene().objects_box(), c.seed,
+                                           rc_.speed_of_sound_mps / (rc_.frequency_mhz * 1e6));
+    water_echoes_.reset(new WaterEcho[WaterColumn::kMaxParticles]);
+    Eigen::Matrix<double, 3, 2> A;
+    A.col(0) = L.col(0);
+    A.col(1) = L.col(1);
+    probe_to_px_ = (A.transpose() * A).inverse() * A.transpose();
+    apex_p_ = image_to_probe * Eigen::Vector3d(fan.origin_x_px, fan.origin_y_px, 0);
+    normal_p_ = normal;
+    const double mid = 0.5 * (fan.angle_min_rad + fan.angle_max_rad);
+    centre_dir_p_ = (L * Eigen::Vector3d(std::sin(mid), std::cos(mid), 0)).normalized();
+    angle_min_ = fan.angle_min_rad;
+    angle_max_ = fan.angle_max_rad;
+    sigma_e_ = rc_.slice_thickness_m / 2.3548;
+    for (int b = 0; b < beams_; ++b) {
+      half_angle_m_ =
+          std::max(half_angle_m_, std::acos(std::clamp(dir_p_[b].dot(centre_dir_p_), -1.0, 1.0)));
+      range_m_ = std::max(range_m_, (r0_ + (r_stop_ - r0_) / depth_scale_) * m_per_px_[b]);
+    }
+  }
 }
+
+FanRenderer::~FanRenderer() = default;
 
 double FanRenderer::surface_amplitude(SurfaceKind kind, double c) const noexcept {
   c = std::clamp(c, 0.0, 1.0);
@@ -205,6 +232,9 @@ double FanRenderer::surface_amplitude(SurfaceKind kind, double c) const noexcept
       return refl_object_ *
              (rc_.object_specular * std::pow(c, rc_.object_specular_exp) + rc_.object_diffuse * c);
     case SurfaceKind::kNone:
+    case SurfaceKind::kParticle:  // the water column's echoes are drawn elsewhere
+    case SurfaceKind::kBubble:
+    case SurfaceKind::kFish:
       break;
   }
   return 0.0;
@@ -219,6 +249,9 @@ double FanRenderer::specular_reflectivity(SurfaceKind kind) const noexcept {
     case SurfaceKind::kObject:
       return refl_object_ * rc_.object_specular;
     case SurfaceKind::kNone:
+    case SurfaceKind::kParticle:  // the water column's echoes are drawn elsewhere
+    case SurfaceKind::kBubble:
+    case SurfaceKind::kFish:
       break;
   }
   return 0.0;
@@ -275,15 +308,13 @@ void FanRenderer::cast_rays(const Eigen::Isometry3d& T) noexcept {
   const double shadow = rc_.shadow;
   // Per beam: cast the elevation rays first, then write the A-line once (background with the
   // shadow cuts), then add the echoes. Fixed-size scratch: no allocation.
-  struct Echo {
-    double j, amp;
-    bool tail;
-  };
-  // Elevation rays x (hit, bed, bed tail, reverbs), plus the central ray's multipath echo.
-  constexpr int kMaxEchoes = 9 * (3 + 4) + 1;
+  // Elevation rays x (hit, bed, bed tail, reverbs, water body), plus the central ray's
+  // multipath echo.
+  constexpr int kMaxEchoes = 9 * (3 + 4 + 1) + 1;
   const int mid = elev_ / 2;  // the central ray (offset 0 for an odd count)
   Echo echoes[kMaxEchoes];
   double cut_j[9], cut_w[9];
+  const bool water_bodies = water_ && water_->body_count() > 0;
   for (int b = 0; b < beams_; ++b) {
     float* line = aline_.get() + static_cast<std::size_t>(b) * samples_;
     const Eigen::Vector3d ob = T * origin_p_[b];
@@ -297,11 +328,29 @@ void FanRenderer::cast_rays(const Eigen::Isometry3d& T) noexcept {
     };
     BeamTruth& tb = truth_[b];
     tb = BeamTruth{};
+    double body_j = -1, body_amp = 0;  // the central ray's bubble or fish, if any
+    SurfaceKind body_kind = SurfaceKind::kNone;
+    Eigen::Vector3d body_point = Eigen::Vector3d::Zero();
     for (int k = 0; k < elev_; ++k) {
       const double w = elev_weight_[k];
       RayCast rc;
       const Eigen::Vector3d o = ob + R * elev_offset_p_[k];
       scene.cast(o, d, t0, t1, &rc);
+      // A bubble or fish in front of the surface: its echo, and the ray's later echoes pass it.
+      WaterHit wh;
+      const bool body = water_bodies && water_->hit(o, d, t0, rc.first.hit ? rc.first.t : t1, &wh);
+      if (body) {
+        const double jw = (wh.t - t0) * to_sample;
+        const double aw = wh.reflectivity * WaterColumn::lobe(wh.kind, std::fabs(wh.normal.dot(d)));
+        echoes[n_echo++] = {jw, w * aw * att(jw), false};
+        if (k == mid) {
+          body_j = jw;
+          body_amp = aw * att(jw);
+          body_kind = wh.kind;
+          body_point = o + wh.t * d;
+        }
+      }
+      const int ray_first = n_echo;
       if (!rc.first.hit) continue;
       const double j = (rc.first.t - t0) * to_sample;
       const double a0 = surface_amplitude(rc.first.kind, std::fabs(rc.first.normal.dot(d)));
@@ -356,7 +405,19 @@ void FanRenderer::cast_rays(const Eigen::Isometry3d& T) noexcept {
         if (jm >= samples_ - 1) break;
         echoes[n_echo++] = {jm, w * am * att(jm), false};
       }
+      if (body)
+        for (int e = ray_first; e < n_echo; ++e) echoes[e].amp *= wh.transmission;
     }
+    if (body_j >= 0) {
+      tb.behind_range_px = tb.range_px;
+      tb.range_px = static_cast<float>(r0_ + body_j * dr_);
+      tb.amplitude = static_cast<float>(body_amp);
+      tb.kind = static_cast<std::uint8_t>(body_kind);
+      tb.label = body_kind == SurfaceKind::kBubble ? kLabelBubble : kLabelFish;
+      tb.object = kObjectWater;
+      tb.point = body_point.cast<float>();
+    }
+    const double hide_j = n_water_ > 0 ? particles_before(b, echoes, n_echo) : 0.0;
     // Background, cut step by step at each (sorted) hit.
     for (int i = 1; i < n_cut; ++i)
       for (int m = i; m > 0 && cut_j[m] < cut_j[m - 1]; --m) {
@@ -377,6 +438,100 @@ void FanRenderer::cast_rays(const Eigen::Isometry3d& T) noexcept {
       else
         splat(line, echoes[e].j, echoes[e].amp);
     }
+    if (n_water_ > 0) particles_splat(b, line, hide_j);
+  }
+}
+
+void FanRenderer::prepare_water(const Eigen::Isometry3d& T, std::uint64_t k) noexcept {
+  n_water_ = 0;
+  water_lo_ = 0;
+  WaterSlice s;
+  s.apex = T * apex_p_;
+  s.normal = T.linear() * normal_p_;
+  s.centre_dir = T.linear() * centre_dir_p_;
+  s.half_angle_rad = half_angle_m_ + 0.02;
+  s.range_m = range_m_;
+  s.particle_reach_m = 3.5 * sigma_e_;  // the elevation profile is down 44 dB there
+  s.body_reach_m = 0.5 * rc_.slice_thickness_m;
+  water_->prepare(seconds_from_ns(sim_->frame_time_ns(k)), s);
+  const Eigen::Isometry3d to_probe = T.inverse();
+  // The lateral blur spreads a splat on one beam over 2h + 1 with a peak of 1 / (2h + 1): the
+  // splat is scaled back so the particle's echo peaks at its amplitude.
+  const double blur_gain = 2 * blur_half_ + 1;
+  const double span = angle_max_ - angle_min_;
+  for (int i = 0; i < water_->particle_count(); ++i) {
+    const WaterParticle& p = water_->particles()[i];
+    const Eigen::Vector3d rel = to_probe * p.point - apex_p_;
+    const double e = rel.dot(normal_p_);
+    const double we = sigma_e_ > 0 ? std::exp(-0.5 * e * e / (sigma_e_ * sigma_e_))
+                                   : (std::fabs(e) <= 0.5 * p.diameter_m ? 1.0 : 0.0);
+    if (we < 1e-3) continue;
+    const Eigen::Vector2d px = probe_to_px_ * (rel - e * normal_p_);  // pixels from the apex
+    const double a = std::atan2(px.x(), px.y());
+    if (a < angle_min_ || a > angle_max_) continue;
+    const double j = (px.norm() - r0_) * depth_scale_ / dr_;
+    if (!(j >= 0 && j <= samples_ - 2)) continue;
+    const double amp = p.amplitude * we * attenuation_[static_cast<int>(std::lround(j))];
+    WaterEcho& w = water_echoes_[n_water_++];
+    w.beam = static_cast<float>((a - angle_min_) / span * (beams_ - 1));
+    w.j = static_cast<float>(j);
+    w.range_px = static_cast<float>(r0_ + j * dr_);
+    w.amplitude = static_cast<float>(amp);
+    w.splat = static_cast<float>(amp * blur_gain);
+    w.elevation_m = static_cast<float>(e);
+    w.elevation_weight = static_cast<float>(we);
+    w.in_front = false;
+    w.point = p.point.cast<float>();
+  }
+  std::sort(water_echoes_.get(), water_echoes_.get() + n_water_,
+            [](const WaterEcho& x, const WaterEcho& y) { return x.beam < y.beam; });
+}
+
+double FanRenderer::particles_before(int b, Echo* echoes, int n_echo) noexcept {
+  BeamTruth& tb = truth_[b];
+  const double hide_j =
+      tb.range_px > 0 ? (tb.range_px - r0_) / dr_ : std::numeric_limits<double>::infinity();
+  const double reach = blur_half_ + 1.0;
+  while (water_lo_ < n_water_ && water_echoes_[water_lo_].beam < b - reach) ++water_lo_;
+  const double keep_share = water_->config().particle_shadow;
+  const double half_fwhm = blur_half_ + 0.5;  // the lateral FWHM is about 2h + 1 beams
+  double truth_j = hide_j;
+  for (int i = water_lo_; i < n_water_ && water_echoes_[i].beam <= b + reach; ++i) {
+    WaterEcho& we = water_echoes_[i];
+    if (we.j >= hide_j) continue;
+    const double off = std::fabs(we.beam - b);
+    if (off <= 0.5) we.in_front = true;
+    if (off > half_fwhm) continue;
+    // The sound the particle intercepts (its elevation weight's share of the loss) is missing
+    // from everything behind it on the beams it lies on.
+    if (keep_share < 1) {
+      const double keep = 1.0 - (1.0 - keep_share) * we.elevation_weight;
+      for (int e = 0; e < n_echo; ++e)
+        if (echoes[e].j > we.j) echoes[e].amp *= keep;
+    }
+    if (we.elevation_weight >= 0.5 && we.j < truth_j) {
+      truth_j = we.j;
+      if (tb.kind < static_cast<std::uint8_t>(SurfaceKind::kParticle))
+        tb.behind_range_px = tb.range_px;
+      tb.range_px = we.range_px;
+      tb.amplitude = we.amplitude;
+      tb.kind = static_cast<std::uint8_t>(SurfaceKind::kParticle);
+      tb.label = kLabelParticle;
+      tb.object = kObjectWater;
+      tb.point = we.point;
+    }
+  }
+  return hide_j;
+}
+
+void FanRenderer::particles_splat(int b, float* line, double hide_j) const noexcept {
+  for (int i = water_lo_; i < n_water_ && water_echoes_[i].beam <= b + 1; ++i) {
+    const WaterEcho& we = water_echoes_[i];
+    if (we.j >= hide_j) continue;
+    const int b0 = static_cast<int>(std::floor(we.beam));
+    const double f = we.beam - b0;
+    const double share = b0 == b ? 1.0 - f : (b0 + 1 == b ? f : 0.0);
+    if (share > 0) splat(line, we.j, we.splat * share);
   }
 }
 
@@ -453,7 +608,9 @@ void FanRenderer::render(double t_s, std::uint64_t frame_index, std::uint8_t* ds
 void FanRenderer::render_pose(const Eigen::Isometry3d& flange_to_base, std::uint64_t frame_index,
                               std::uint8_t* dst) noexcept {
   std::memcpy(dst, overlay_.get(), static_cast<std::size_t>(w_) * h_);
-  cast_rays(flange_to_base * sim_->config().probe_to_flange);
+  const Eigen::Isometry3d probe_to_base = flange_to_base * sim_->config().probe_to_flange;
+  if (water_) prepare_water(probe_to_base, frame_index);
+  cast_rays(probe_to_base);
   blur_beams();
   const float* al = aline_.get();
   const std::size_t S = static_cast<std::size_t>(samples_);

@@ -20,10 +20,18 @@
 //     unit mean) and gets additive electronic noise, both drawn from a counter-based hash of
 //     (seed, frame index, pixel); then log compression to 0..255. Outside the fan: the static
 //     scanner overlay (scanner_overlay.h), black elsewhere.
+//  5. The water column (water_column.h, off by default): particles within reach of the slice
+//     are point echoes (the axial PSF at their range, the lateral blur across beams, the
+//     elevation profile's weight) in front of the beam's first surface, which still shows behind
+//     them (a particle shadows nearly nothing); bubbles and fish are bodies the rays enter: an
+//     echo at the entry, the ray's later echoes times the body's transmission.
 //
 // Ground truth of the last frame: per beam, the first echo of its central ray (range, surface
 // kind, part label, object id, base-frame point), and truth_image(): per fan pixel, the label /
 // object of the echo it shows (within 3 axial sigma of a beam's first echo), kNoEcho elsewhere.
+// A beam whose first echo is a particle, bubble or fish says so (kind kParticle / kBubble /
+// kFish, object kObjectWater) and where the surface behind it lies; water_echoes() lists the
+// frame's particle echoes.
 //
 // Contract: construction allocates every buffer (and may throw std::invalid_argument); render()
 // allocates nothing, is noexcept, and is called by one thread at a time (it owns its scratch).
@@ -34,6 +42,7 @@
 #include <vector>
 
 #include "pipeline/sim/simulation.h"
+#include "pipeline/sim/water_column.h"
 
 namespace echosight {
 
@@ -48,9 +57,11 @@ class FanRenderer {
   // pixel (scaled_fan / scaled_image_to_probe of the config's rig): width(), height(), the
   // truth and the overlay are then in display pixels (screen_grab.h resamples them).
   explicit FanRenderer(std::shared_ptr<const Simulation> sim, double display_scale = 1.0);
+  ~FanRenderer();
 
   // Renders the scene at scan time t_s (the probe at Trajectory::flange_to_base(t_s)) into dst
-  // (width() * height() bytes). frame_index keys the speckle and noise draws.
+  // (width() * height() bytes). frame_index keys the speckle and noise draws and the water
+  // column (its members are where they are at the frame's time, Simulation::frame_time_ns).
   void render(double t_s, std::uint64_t frame_index, std::uint8_t* dst) noexcept;
   // The same for an explicit pose (tests, tools).
   void render_pose(const Eigen::Isometry3d& flange_to_base, std::uint64_t frame_index,
@@ -75,12 +86,29 @@ class FanRenderer {
     float multipath_range_px = 0;  // pixel radius of the multipath echo; 0: none
     float multipath_amplitude = 0;
     Eigen::Vector3f point = Eigen::Vector3f::Zero();  // the first hit, base frame, metres
+    // kind kParticle / kBubble / kFish: the pixel radius of the surface behind it; 0: none.
+    float behind_range_px = 0;
   };
   static constexpr std::uint8_t kNoEcho = 255;
   // beams() entries for the last rendered frame.
   const BeamTruth* beam_truth() const { return truth_.get(); }
   // width() x height() label and / or object images of the last frame (either may be null).
   void truth_image(std::uint8_t* labels, std::uint8_t* objects) const noexcept;
+
+  // The last frame's particle echoes (within reach of the slice and inside the fan).
+  struct WaterEcho {
+    float beam = 0;              // fractional beam index (0 .. beams() - 1)
+    float range_px = 0;          // pixel radius (as the scanner shows it)
+    float amplitude = 0;         // peak echo (linear, elevation weight and attenuation included)
+    float elevation_m = 0;       // offset from the slice's centre plane
+    float elevation_weight = 0;  // the elevation profile there (1 in the centre, 0.5 at FWHM/2)
+    bool in_front = false;       // in front of the first surface (or body) on its nearest beam
+    Eigen::Vector3f point = Eigen::Vector3f::Zero();  // base frame, metres
+    float j = 0, splat = 0;  // A-line sample and the amplitude splatted (before the blur)
+  };
+  int water_echo_count() const { return n_water_; }
+  const WaterEcho* water_echoes() const { return water_echoes_.get(); }
+  const WaterColumn* water() const { return water_.get(); }
 
  private:
   struct PixelTap {
@@ -89,6 +117,16 @@ class FanRenderer {
     float wb, wr;          // weights of beam + 1, sample + 1
   };
   void cast_rays(const Eigen::Isometry3d& probe_to_base) noexcept;
+  void prepare_water(const Eigen::Isometry3d& probe_to_base, std::uint64_t frame_index) noexcept;
+  struct Echo {
+    double j, amp;  // A-line sample, amplitude
+    bool tail;      // the gravel's scatter tail (splat_tail) rather than a PSF
+  };
+  // The particles near beam b, before its A-line is written: their shadow on the beam's echoes
+  // and the beam's truth; returns the sample beyond which they are hidden (the first surface or
+  // body). After: their splats.
+  double particles_before(int b, Echo* echoes, int n_echo) noexcept;
+  void particles_splat(int b, float* line, double hide_j) const noexcept;
   void splat(float* line, double j, double amp) const noexcept;
   void splat_tail(float* line, double j, double amp) const noexcept;
   void blur_beams() noexcept;
@@ -128,6 +166,15 @@ class FanRenderer {
   std::unique_ptr<PixelTap[]> taps_;
   std::size_t tap_count_ = 0;
   std::unique_ptr<std::uint8_t[]> overlay_;  // the frame outside the fan
+
+  // The water column (null when off) and the geometry to place its particles in the fan.
+  std::unique_ptr<WaterColumn> water_;
+  std::unique_ptr<WaterEcho[]> water_echoes_;  // WaterColumn::kMaxParticles
+  int n_water_ = 0, water_lo_ = 0;
+  Eigen::Matrix<double, 2, 3> probe_to_px_ = Eigen::Matrix<double, 2, 3>::Zero();  // in-plane
+  Eigen::Vector3d apex_p_ = Eigen::Vector3d::Zero(), normal_p_ = Eigen::Vector3d::UnitY();
+  Eigen::Vector3d centre_dir_p_ = Eigen::Vector3d::UnitZ();
+  double angle_min_ = 0, angle_max_ = 0, half_angle_m_ = 0, range_m_ = 0, sigma_e_ = 0;
   float speckle_lut_[4096];
   float gauss_lut_[4096];
   static constexpr int kCompressSize = 16384;

@@ -39,7 +39,17 @@ struct TruthPoint {
   std::uint8_t object = 0;                             // object id (above)
 };
 
-enum class SurfaceKind : std::uint8_t { kNone = 0, kBed, kWall, kObject };
+// kParticle, kBubble, kFish: not scene surfaces but the water column's echoes (water_column.h),
+// named in the renderer's per-beam truth when one is a beam's first echo.
+enum class SurfaceKind : std::uint8_t {
+  kNone = 0,
+  kBed,
+  kWall,
+  kObject,
+  kParticle,
+  kBubble,
+  kFish
+};
 
 struct RayHit {
   bool hit = false;

@@ -31,6 +31,38 @@ SimConfig flat_bottom_sim_config() {
 namespace {
 bool pos(double v) { return std::isfinite(v) && v > 0; }
 bool nonneg(double v) { return std::isfinite(v) && v >= 0; }
+
+void validate_water(const SimWaterConfig& w, const SimSceneConfig& s, std::ostringstream& e) {
+  const auto in = [](double v, double lo, double hi) {
+    return std::isfinite(v) && v >= lo && v <= hi;
+  };
+  // Bounds keep the per-frame work bounded (WaterColumn's fixed capacities) and the model in
+  // its range: particles smaller than the PSF, bubbles and fish smaller than the fan.
+  if (!in(w.particles_per_litre, 0, 1e5)) e << "sim.water.particles_per_litre in [0, 1e5]; ";
+  if (!in(w.particle_diameter_m, 1e-6, 2e-3))
+    e << "sim.water.particle_diameter_m in [1e-6, 2e-3]; ";
+  if (!in(w.particle_size_spread, 0, 0.9)) e << "sim.water.particle_size_spread in [0, 0.9]; ";
+  if (!in(w.particle_reflectivity, 0, 10)) e << "sim.water.particle_reflectivity in [0, 10]; ";
+  if (!in(w.particle_lifetime_s, 1e-3, 3600))
+    e << "sim.water.particle_lifetime_s in [0.001, 3600]; ";
+  if (!in(w.particle_drift_mps, 0, 0.5)) e << "sim.water.particle_drift_mps in [0, 0.5]; ";
+  if (!in(w.particle_shadow, 0, 1)) e << "sim.water.particle_shadow in [0, 1]; ";
+  if (!in(w.current_mps, 0, 1)) e << "sim.water.current_mps in [0, 1]; ";
+  if (!in(w.current_heading_deg, -360, 360)) e << "sim.water.current_heading_deg in [-360, 360]; ";
+  if (!in(w.bubbles_per_litre, 0, 1e4)) e << "sim.water.bubbles_per_litre in [0, 1e4]; ";
+  if (!in(w.bubble_diameter_m, 1e-4, 0.02)) e << "sim.water.bubble_diameter_m in [1e-4, 0.02]; ";
+  if (!in(w.bubble_rise_mps, 0, 2)) e << "sim.water.bubble_rise_mps in [0, 2]; ";
+  if (!in(w.bubble_reflectivity, 0, 10)) e << "sim.water.bubble_reflectivity in [0, 10]; ";
+  if (!in(w.bubble_shadow, 0, 1)) e << "sim.water.bubble_shadow in [0, 1]; ";
+  if (w.fish < 0 || w.fish > 8) e << "sim.water.fish in [0, 8]; ";
+  if (!in(w.fish_length_m, 1e-3, 0.3)) e << "sim.water.fish_length_m in [0.001, 0.3]; ";
+  if (!in(w.fish_speed_mps, 0, 2)) e << "sim.water.fish_speed_mps in [0, 2]; ";
+  if (!in(w.fish_height_m, 0, s.water_level_m))
+    e << "sim.water.fish_height_m in [0, sim.scene.water_level_m]; ";
+  if (!in(w.fish_path_radius_m, 0, 1)) e << "sim.water.fish_path_radius_m in [0, 1]; ";
+  if (!in(w.fish_reflectivity, 0, 10)) e << "sim.water.fish_reflectivity in [0, 10]; ";
+  if (!in(w.fish_shadow, 0, 1)) e << "sim.water.fish_shadow in [0, 1]; ";
+}
 }  // namespace
 
 std::string SimConfig::validate() const {
@@ -166,6 +198,7 @@ std::string SimConfig::validate() const {
     e << "sim.frame_drops.burst_mean must be in [1, 1000]; ";
   if (pose_noise.stamp_jitter_s * 3.0 >= 0.5 / pose_rate_hz)
     e << "sim.pose_noise.stamp_jitter_s too large for the pose rate (stamps would reorder); ";
+  validate_water(water, scene, e);
 
   std::string out = e.str();
   if (!out.empty()) out.resize(out.size() - 2);

@@ -247,6 +247,41 @@ struct SimGrabConfig {
   double duplicate_probability = 0.002;  // chance that a frame repeats the previous one
 };
 
+// The water column (docs/simulator.md "Water column"): what floats between the probe and the
+// surfaces in dark, turbid water, each an echo in front of the surface on its beam. Off by
+// default (no particles, no bubbles, no fish): the frames are then exactly those without it.
+struct SimWaterConfig {
+  // Suspended particles (silt, sand grains, plankton): scatterers smaller than the PSF, so each
+  // shows as the PSF (axial sigma x lateral beam width x slice), brightness set by its size.
+  double particles_per_litre = 0.0;     // number density in the water (0: none)
+  double particle_diameter_m = 0.2e-3;  // nominal diameter
+  double particle_size_spread = 0.5;    // diameters uniform in nominal * [1 - spread, 1 + spread]
+  double particle_reflectivity = 0.05;  // peak echo of a nominal particle in the slice centre
+                                        // (linear, before attenuation; 1.0 = PLA head-on)
+  double particle_lifetime_s = 0.1;     // each lasts this long, then one appears elsewhere
+  double particle_drift_mps = 0.005;    // random velocity per particle (sigma per axis)
+  double particle_shadow = 0.97;        // amplitude transmitted past a particle (per beam)
+  // The current that carries particles and bubbles (horizontal, base frame).
+  double current_mps = 0.01;
+  double current_heading_deg = 0.0;  // from +x towards +y
+  // Rising gas bubbles: spheres, bright, shadowing what lies behind them on their rays.
+  double bubbles_per_litre = 0.0;     // number density (0: none)
+  double bubble_diameter_m = 2.0e-3;  // all the same size
+  double bubble_rise_mps = 0.25;      // rise speed along base +z
+  double bubble_reflectivity = 1.0;   // gas-water interface: as bright as PLA head-on
+  double bubble_shadow = 0.3;         // amplitude transmitted past a bubble
+  // Fish: ellipsoids swimming horizontal circles round the objects' box centre.
+  int fish = 0;                      // how many (0: none, at most 8)
+  double fish_length_m = 0.05;       // body 1 x 0.15 x 0.22 of this (length, width, height)
+  double fish_speed_mps = 0.05;      // along the path
+  double fish_height_m = 0.06;       // path height above the tank floor
+  double fish_path_radius_m = 0.04;  // mean radius of the circles (each fish 0.75..1.25 x)
+  double fish_reflectivity = 0.15;   // flesh is close to water: a weak, diffuse echo
+  double fish_shadow = 0.5;          // amplitude transmitted past a fish
+
+  bool enabled() const { return particles_per_litre > 0 || bubbles_per_litre > 0 || fish > 0; }
+};
+
 struct SimConfig {
   std::uint64_t seed = 1;  // one seed drives the bed, the speckle and every noise draw
   bool noise = true;       // false: exact poses and stamps, no speckle, no electronic noise
@@ -268,6 +303,7 @@ struct SimConfig {
   SimPoseNoiseConfig pose_noise;
   SimFrameDropConfig frame_drops;
   SimGrabConfig grab;
+  SimWaterConfig water;
 
   // Empty when usable, else what is wrong (names the field).
   std::string validate() const;

@@ -48,6 +48,9 @@ enum Stream : std::uint64_t {
   kSpeckle = 0x73706b6c,
   kPoseNoise = 0x706f7365,
   kStampJitter = 0x6a697474,
+  kParticles = 0x70617274,  // water column (water_column.h)
+  kBubbles = 0x62756262,
+  kFish = 0x66697368,
 };
 
 // Standard normal quantile by bisection on erfc: for look-up tables built at construction.

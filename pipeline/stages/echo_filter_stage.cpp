@@ -23,6 +23,9 @@ Stage::Step EchoFilterStage::step() noexcept {
   FrameHeader& h = m->header;
   h = frame_header_of(*s);
   h.count = filter_->process(pool_->slot(s->frame.slot), m->echoes, &stats_);
+  if (stats_.looked_past)
+    looked_past_.store(looked_past_.load(std::memory_order_relaxed) + stats_.looked_past,
+                       std::memory_order_relaxed);
   (void)pool_->free_ring().try_push(s->frame.slot);
   in_->pop();
   if (h.count == 0) {

@@ -5,6 +5,8 @@
 // Thread: "echo_filter". Input: synced ring. Outputs: echoes ring, the pool's free ring.
 // Frames the synchronizer dropped only have their slot returned (already counted there).
 // Drops: no_echo (a frame with no echo on any beam: probe out of the water, blank fan).
+#include <atomic>
+
 #include "pipeline/echo/echo_filter.h"
 #include "pipeline/messages/echo_batch_msg.h"
 #include "pipeline/messages/synced_frame_msg.h"
@@ -21,6 +23,8 @@ class EchoFilterStage final : public Stage {
   Step step() noexcept override;
   void finish() noexcept override { out_->close(); }
   const EchoFrameStats& last_stats() const noexcept { return stats_; }
+  // First echoes the shadow cue looked past so far (echo.look_past_grey; any thread).
+  std::uint64_t looked_past() const noexcept { return looked_past_.load(std::memory_order_relaxed); }
 
  private:
   EchoFilter* filter_;
@@ -29,6 +33,7 @@ class EchoFilterStage final : public Stage {
   SpscRing<EchoBatchMsg>* out_;
   int no_echo_ = 0;
   EchoFrameStats stats_;
+  std::atomic<std::uint64_t> looked_past_{0};
 };
 
 }  // namespace echosight

@@ -26,6 +26,9 @@ struct OccupancyParams {
   // Longer beams are clipped to this length (and counted): a ray beyond the map's extent or a
   // broken pose never walks the whole key range.
   double max_ray_m = 0.5;
+  // The spatial cue (cluster_filter.h): output voxels are published and written only when they
+  // belong to a 26-connected cluster of at least this many output voxels. 1 = off.
+  int min_cluster = 1;
 };
 
 }  // namespace echosight

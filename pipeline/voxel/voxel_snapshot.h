@@ -29,9 +29,10 @@ struct VoxelSnapshot {
 
 class VoxelSnapshotExchange {
  public:
-  explicit VoxelSnapshotExchange(std::size_t max_voxels) {
+  explicit VoxelSnapshotExchange(std::size_t max_voxels) : capacity_(max_voxels) {
     for (auto& b : buf_) b.voxels.reset(new Voxel[max_voxels]);
   }
+  std::size_t capacity() const noexcept { return capacity_; }
 
   // --- reader ---
   void request() noexcept { requested_.store(true, std::memory_order_release); }
@@ -61,6 +62,7 @@ class VoxelSnapshotExchange {
   std::atomic<int> published_{-1};
   std::atomic<bool> requested_{false};
   std::uint64_t epoch_ = 0;
+  std::size_t capacity_;
 };
 
 }  // namespace echosight

@@ -102,6 +102,38 @@ TEST(AccuracyMetrics, KnownOffsetsAndHolesGiveKnownFigures) {
             std::string::npos);
 }
 
+TEST(AccuracyMetrics, OutliersAreTheShareOfPointsBeyondFiveMillimetres) {
+  const std::vector<TruthPoint> truth = plane_truth();
+  // 1000 points on the surface (label 1 patch: 400 of them), 30 at exactly 5 mm (not outliers:
+  // the rule is "more than"), 20 at 5.01 mm and 50 at 40 mm (floating echoes, label 0).
+  EvalCloud c;
+  auto add = [&](double d, int label, int n) {
+    for (int k = 0; k < n; ++k) {
+      c.points.emplace_back(0.001 * (k % 100), 0.001 * (k / 100), d);
+      c.distance_to_truth_m.push_back(d);
+      c.label.push_back(label);
+    }
+  };
+  add(0.0, 1, 400);
+  add(0.0, 0, 600);
+  add(5e-3, 0, 30);
+  add(5.01e-3, 0, 20);
+  add(40e-3, 0, 50);
+  const AccuracyReport r = evaluate_accuracy(c, truth);
+  EXPECT_NEAR(r.all.outliers, 70.0 / 1100.0, 1e-12);
+  EXPECT_NEAR(r.groups.at("airplane").outliers, 0.0, 1e-12);
+  EXPECT_NEAR(r.groups.at("bed_walls").outliers, 70.0 / 700.0, 1e-12);
+  // Another distance, another share; an empty cloud has none.
+  AccuracyOptions o;
+  o.outlier_m = 10e-3;
+  EXPECT_NEAR(evaluate_accuracy(c, truth, o).all.outliers, 50.0 / 1100.0, 1e-12);
+  EXPECT_EQ(evaluate_accuracy(EvalCloud{}, truth).all.outliers, 0.0);
+  // metrics.json carries it overall and per group.
+  const std::string json = accuracy_json("x", true, 2e-3, r);
+  EXPECT_NE(json.find("\"outliers_5mm\": 0.0636"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"outliers_5mm\": 0.1"), std::string::npos) << json;
+}
+
 TEST(AccuracyMetrics, PlyReaderReadsTruthFilesAndRejectsBrokenOnes) {
   std::vector<TruthPoint> pts = plane_truth();
   pts.resize(50);
@@ -178,9 +210,9 @@ TEST_P(AccuracyScenes, QuickRunMeetsItsThresholds) {
   const AccuracyMetrics& m = r.report.all;
   std::printf(
       "[ %s quick ] mean %.3f mm, p95 %.3f mm, completeness %.3f, Chamfer %.3f mm, F %.3f, "
-      "%llu points\n",
+      "outliers %.4f, %llu points\n",
       s->name.c_str(), m.accuracy_mean_mm, m.accuracy_p95_mm, m.completeness_tau, m.chamfer_l1_mm,
-      m.fscore_tau, static_cast<unsigned long long>(m.cloud_points));
+      m.fscore_tau, m.outliers, static_cast<unsigned long long>(m.cloud_points));
   EXPECT_GT(m.cloud_points, 1000u);
   EXPECT_LE(m.accuracy_mean_mm, s->quick_max_mean_mm);
   EXPECT_GE(m.completeness_tau, s->quick_min_completeness);
@@ -189,12 +221,12 @@ TEST_P(AccuracyScenes, QuickRunMeetsItsThresholds) {
   std::ifstream f(r.metrics_path);
   const std::string json((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   for (const char* k : {"accuracy_mean_mm", "accuracy_p95_mm", "completeness_2mm", "chamfer_l1_mm",
-                        "fscore_2mm", "\"objects\"", "\"airplane\""})
+                        "fscore_2mm", "outliers_5mm", "\"objects\"", "\"airplane\""})
     EXPECT_NE(json.find(k), std::string::npos) << k;
 }
 
 INSTANTIATE_TEST_SUITE_P(Quick, AccuracyScenes,
                          ::testing::Values("clean", "turbid", "buried", "tilt_only", "fast_offset",
                                            "fast_offset_calibrated", "freehand", "eseries_drops",
-                                           "tuning"),
+                                           "tuning", "particles", "particles_bubbles_fish"),
                          [](const auto& info) { return info.param; });

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "pipeline/echo/back_projector.h"
+#include "pipeline/voxel/cluster_filter.h"
 #include "pipeline/voxel/ray_carver.h"
 #include "pipeline/voxel/voxel_hash.h"
 
@@ -30,13 +31,23 @@ void hit(VoxelHash* h, float x, float y, float z, std::uint32_t frame) {
   h->insert_batch(&p, 1, frame);
 }
 
+// The mechanism's figures below assume these (the defaults' turbid-water cues are tested on
+// scans: docs/accuracy.md).
+OccupancyParams mechanism() {
+  OccupancyParams o;
+  o.threshold = 0.0f;
+  o.carve_radius_m = 0.0005;
+  o.min_cluster = 1;
+  return o;
+}
+
 }  // namespace evidence_test
 
 using evidence_test::hit;
 using evidence_test::ray;
 
 TEST(EvidenceMap, ATransientEchoCrossedByLaterBeamsFadesButStaysStored) {
-  OccupancyParams o;  // hit 0.85, miss -0.4, threshold 0
+  OccupancyParams o = evidence_test::mechanism();  // hit 0.85, miss -0.4, threshold 0
   VoxelHash h(1024, 0.001, 0.75, o);
   RayCarver c(o, 0.001);
   hit(&h, 0.0105f, 0.0005f, 0.0505f, 1);  // a particle 50 mm below the probe
@@ -67,7 +78,7 @@ TEST(EvidenceMap, ATransientEchoCrossedByLaterBeamsFadesButStaysStored) {
 }
 
 TEST(EvidenceMap, HitsCountOncePerFrameAndClamp) {
-  OccupancyParams o;
+  OccupancyParams o = evidence_test::mechanism();
   VoxelHash h(1024, 0.001, 0.75, o);
   for (int i = 0; i < 5; ++i) hit(&h, 0.0005f, 0.0005f, 0.0005f, 7);
   EXPECT_FLOAT_EQ(h.stored(0).log_odds, o.hit);
@@ -81,7 +92,7 @@ TEST(EvidenceMap, HitsCountOncePerFrameAndClamp) {
 }
 
 TEST(EvidenceMap, TheBeamThatFoundASurfaceNeverCarvesIt) {
-  OccupancyParams o;
+  OccupancyParams o = evidence_test::mechanism();
   VoxelHash h(1024, 0.001, 0.75, o);
   RayCarver c(o, 0.001);
   // A surface point at 60 mm; beams of later frames end on it, or 2 mm beyond it (within the
@@ -102,7 +113,7 @@ TEST(EvidenceMap, TheBeamThatFoundASurfaceNeverCarvesIt) {
 }
 
 TEST(EvidenceMap, ABeamCuttingAVoxelsCornerOrGrazingASurfaceDoesNotCarveIt) {
-  OccupancyParams o;  // carve_radius_m 0.5 mm
+  OccupancyParams o = evidence_test::mechanism();  // carve_radius_m 0.5 mm
   VoxelHash h(1024, 0.001, 0.75, o);
   RayCarver c(o, 0.001);
   // A surface point near one face of its voxel; a grazing beam runs through the same voxel
@@ -119,7 +130,7 @@ TEST(EvidenceMap, ABeamCuttingAVoxelsCornerOrGrazingASurfaceDoesNotCarveIt) {
 }
 
 TEST(EvidenceMap, AVoxelHitInAFrameIsNotCarvedByThatFramesBeams) {
-  OccupancyParams o;
+  OccupancyParams o = evidence_test::mechanism();
   VoxelHash h(1024, 0.001, 0.75, o);
   RayCarver c(o, 0.001);
   hit(&h, 0.0005f, 0.0005f, 0.0305f, 4);
@@ -131,7 +142,7 @@ TEST(EvidenceMap, AVoxelHitInAFrameIsNotCarvedByThatFramesBeams) {
 }
 
 TEST(EvidenceMap, TheDdaVisitsExactlyTheVoxelsOnTheRay) {
-  OccupancyParams o;
+  OccupancyParams o = evidence_test::mechanism();
   VoxelHash h(1024, 0.001, 0.75, o);
   RayCarver c(o, 0.001);
   // 10.0 mm along +x from the middle of a voxel: voxels 0..10 (11), no echo.
@@ -148,7 +159,7 @@ TEST(EvidenceMap, TheDdaVisitsExactlyTheVoxelsOnTheRay) {
 }
 
 TEST(EvidenceMap, NonFiniteRaysNeverCarveAndLongOnesAreClipped) {
-  OccupancyParams o;
+  OccupancyParams o = evidence_test::mechanism();
   o.max_ray_m = 0.05;
   VoxelHash h(1024, 0.001, 0.75, o);
   RayCarver c(o, 0.001);
@@ -179,7 +190,7 @@ TEST(EvidenceMap, NonFiniteRaysNeverCarveAndLongOnesAreClipped) {
 }
 
 TEST(EvidenceMap, WithOccupancyOffEveryVoxelIsOutput) {
-  OccupancyParams o;
+  OccupancyParams o = evidence_test::mechanism();
   o.enabled = false;
   VoxelHash h(1024, 0.001, 0.75, o);
   hit(&h, 0.0005f, 0.0005f, 0.0005f, 1);
@@ -234,4 +245,39 @@ TEST(EvidenceMap, BlockBitsNeverHideAStoredVoxel) {
   int claimed = 0;
   for (int k = 0; k < 1000; ++k) claimed += h.block_may_hold(4 * k, 5000, -9000);
   EXPECT_LT(claimed, 50);
+}
+
+TEST(EvidenceMap, TheClusterCueKeepsClustersAndDropsStreaks) {
+  // A 10 x 10 patch of surface (one connected cluster), a 3-voxel streak (a particle seen in
+  // three frames) and a lone voxel, all output voxels.
+  std::vector<Voxel> v;
+  const auto add = [&v](std::int64_t x, std::int64_t y, std::int64_t z) {
+    Voxel a;
+    ASSERT_TRUE(VoxelHash::pack_key(x, y, z, &a.key));
+    v.push_back(a);
+  };
+  for (int x = 0; x < 10; ++x)
+    for (int y = 0; y < 10; ++y) add(x, y, (x + y) / 4);  // a sloped patch: diagonal links too
+  for (int k = 0; k < 3; ++k) add(40, 40 + k, 20);
+  add(-30, 5, 7);
+  ClusterFilter five(v.size(), 5);
+  ASSERT_EQ(five.apply(v.data(), v.size()), 100u);
+  EXPECT_EQ(five.left_out(), 4u);
+  for (std::size_t i = 0; i < 100; ++i) EXPECT_EQ(five.kept()[i], i) << "in order";
+  ClusterFilter three(v.size(), 3);
+  EXPECT_EQ(three.apply(v.data(), v.size()), 103u) << "the streak is a cluster of 3";
+  ClusterFilter off(v.size(), 1);
+  EXPECT_EQ(off.apply(v.data(), v.size()), v.size());
+  // Reused: the tables are cleared between calls.
+  EXPECT_EQ(five.apply(v.data() + 100, 4), 0u);
+  EXPECT_EQ(five.apply(v.data(), v.size()), 100u);
+  // On a map: only output voxels count (a faded voxel neither counts nor links).
+  OccupancyParams o = evidence_test::mechanism();
+  VoxelHash h(1024, 0.001, 0.75, o);
+  for (int x = 0; x < 6; ++x) hit(&h, 0.001f * x + 0.0005f, 0.0005f, 0.0005f, 1);
+  Voxel* middle = h.lookup(h.stored(2).key);
+  for (std::uint32_t f = 2; f < 6; ++f) h.apply_miss(middle, f);  // faded: splits 2 + 3
+  ClusterFilter map_filter(h.max_voxels(), 3);
+  ASSERT_EQ(map_filter.apply_map(h), 3u);
+  EXPECT_EQ(map_filter.kept()[0], 3u) << "indices into stored()";
 }

@@ -80,9 +80,7 @@ Fit run(Config cfg, const std::vector<Wire>& wires) {
   Fit f;
   f.used = p.frame_totals().used;
   std::vector<double> d;
-  for (std::size_t i = 0; i < p.hash().size(); ++i) {
-    const Voxel& v = p.hash().stored(i);
-    if (!p.hash().is_output(v)) continue;  // the evidence map's output, as cloud.ply
+  for (const Voxel& v : p.output_voxels()) {  // what cloud.ply holds
     const Eigen::Vector3d q = 1e3 * Eigen::Vector3d(v.mean[0], v.mean[1], v.mean[2]);
     d.push_back(distance_to_wires(q, wires));
     f.per_wire.resize(wires.size());
@@ -127,7 +125,10 @@ TEST(PlusNwireRealData, WireEchoesLieOnThePhantomsWires) {
 }
 
 // Issue #22: the evidence map's carving must not eat thin structures: every wire keeps its
-// voxels (against the same run with carving off), and the figures above hold either way.
+// voxels (against the same run with the map off), with the example's clear-water settings
+// (carving, no cues); with the turbid-water defaults (the shadow cue, threshold 0.5, clusters
+// of 5, 1 mm carve radius: systemd/examples/turbid-water.toml) every wire is still there, with
+// fewer voxels.
 TEST(PlusNwireRealData, TheEvidenceMapKeepsEveryWire) {
   const PlusConfigXml xml = PlusConfigXml::load(
       kData + "PlusDeviceSet_NwirePhantomFreehand_vtkVolumeReconstructorTest2.xml");
@@ -136,7 +137,24 @@ TEST(PlusNwireRealData, TheEvidenceMapKeepsEveryWire) {
   ASSERT_TRUE(on.voxel.occupancy.enabled) << "the shipped example runs the evidence map";
   Config off = on;
   off.voxel.occupancy.enabled = false;
-  const Fit a = run(on, wires), b = run(off, wires);
+  const ConfigResult profile =
+      load_config(ECHOSIGHT_SOURCE_DIR "/systemd/examples/turbid-water.toml");
+  ASSERT_TRUE(profile.errors.empty()) << profile.errors[0];
+  Config turbid = on;
+  turbid.echo.look_past_grey = profile.config.echo.look_past_grey;
+  turbid.voxel.occupancy = profile.config.voxel.occupancy;
+  ASSERT_GT(turbid.echo.look_past_grey, 0) << "the profile turns the cues on";
+  ASSERT_GT(turbid.voxel.occupancy.min_cluster, 1);
+  const Fit a = run(on, wires), b = run(off, wires), t = run(turbid, wires);
+  ASSERT_EQ(t.per_wire.size(), wires.size());
+  std::printf("turbid-water profile: %zu voxels, median %.2f mm, %.1f%% within 3 mm\n",
+              t.voxels, t.median_mm, 100 * t.within_3mm);
+  for (std::size_t w = 0; w < wires.size(); ++w) {
+    std::printf("wire %zu: %d voxels with the turbid-water profile\n", w, t.per_wire[w]);
+    EXPECT_GE(t.per_wire[w], 0.4 * b.per_wire[w]) << "wire " << w << " lost to the cues";
+  }
+  EXPECT_LT(t.median_mm, 0.8);
+  EXPECT_GT(t.within_3mm, 0.85);
   ASSERT_EQ(a.per_wire.size(), wires.size());
   ASSERT_EQ(b.per_wire.size(), wires.size());
   for (std::size_t w = 0; w < wires.size(); ++w) {
@@ -165,3 +183,4 @@ TEST(PlusNwireRealData, NegativeControlAWrongCalibrationMissesTheWires) {
   EXPECT_GT(f.voxels, 300u);
   EXPECT_LT(f.within_3mm, 0.3) << "the check must be able to fail";
 }
+

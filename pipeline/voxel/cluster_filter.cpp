@@ -1,0 +1,110 @@
+#include "pipeline/voxel/cluster_filter.h"
+
+#include <stdexcept>
+
+namespace echosight {
+namespace {
+
+constexpr std::uint64_t kFree = ~std::uint64_t{0};
+
+inline std::size_t slot_of(std::uint64_t key, std::size_t mask) noexcept {
+  key ^= key >> 33;
+  key *= 0xff51afd7ed558ccdULL;
+  key ^= key >> 33;
+  return static_cast<std::size_t>(key) & mask;
+}
+
+}  // namespace
+
+ClusterFilter::ClusterFilter(std::size_t max_voxels, int min_cluster)
+    : max_(max_voxels), min_cluster_(min_cluster) {
+  if (min_cluster < 1) throw std::invalid_argument("voxel.occupancy.min_cluster must be >= 1");
+  std::size_t slots = 16;
+  while (slots < 2 * max_voxels) slots <<= 1;  // load <= 0.5: short probes
+  mask_ = slots - 1;
+  table_keys_.reset(new std::uint64_t[slots]);
+  for (std::size_t i = 0; i < slots; ++i) table_keys_[i] = kFree;
+  table_idx_.reset(new std::uint32_t[slots]);
+  used_.reset(new std::uint32_t[max_voxels + 1]);
+  keys_.reset(new std::uint64_t[max_voxels + 1]);
+  source_.reset(new std::uint32_t[max_voxels + 1]);
+  parent_.reset(new std::uint32_t[max_voxels + 1]);
+  size_.reset(new std::uint32_t[max_voxels + 1]);
+  kept_.reset(new std::uint32_t[max_voxels + 1]);
+}
+
+std::uint32_t ClusterFilter::find(std::uint32_t a) noexcept {
+  while (parent_[a] != a) {
+    parent_[a] = parent_[parent_[a]];  // path halving
+    a = parent_[a];
+  }
+  return a;
+}
+
+template <class KeyAt>
+std::size_t ClusterFilter::run(std::size_t n, KeyAt key_at,
+                               const std::uint32_t* source_index) noexcept {
+  if (n > max_) n = max_;
+  left_out_ = 0;
+  if (min_cluster_ <= 1) {
+    for (std::size_t i = 0; i < n; ++i)
+      kept_[i] = source_index ? source_index[i] : static_cast<std::uint32_t>(i);
+    return n;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t k = key_at(i);
+    keys_[i] = k;
+    parent_[i] = static_cast<std::uint32_t>(i);
+    size_[i] = 1;
+    std::size_t s = slot_of(k, mask_);
+    while (table_keys_[s] != kFree && table_keys_[s] != k) s = (s + 1) & mask_;
+    if (table_keys_[s] == kFree) {
+      table_keys_[s] = k;
+      used_[i] = static_cast<std::uint32_t>(s);
+    } else {
+      used_[i] = static_cast<std::uint32_t>(s);  // a duplicate key: joins the first one's
+    }
+    table_idx_[s] = static_cast<std::uint32_t>(i);
+  }
+  // Union with the 13 neighbours that come "after" in (dz, dy, dx) order: each pair once.
+  for (std::size_t i = 0; i < n; ++i) {
+    std::int64_t x, y, z;
+    VoxelHash::unpack_key(keys_[i], &x, &y, &z);
+    for (int dz = 0; dz <= 1; ++dz)
+      for (int dy = dz ? -1 : 0; dy <= 1; ++dy)
+        for (int dx = (dz || dy) ? -1 : 1; dx <= 1; ++dx) {
+          std::uint64_t nk;
+          if (!VoxelHash::pack_key(x + dx, y + dy, z + dz, &nk)) continue;
+          std::size_t s = slot_of(nk, mask_);
+          while (table_keys_[s] != kFree && table_keys_[s] != nk) s = (s + 1) & mask_;
+          if (table_keys_[s] == kFree) continue;
+          const std::uint32_t a = find(static_cast<std::uint32_t>(i)), b = find(table_idx_[s]);
+          if (a == b) continue;
+          const bool a_big = size_[a] >= size_[b];
+          parent_[a_big ? b : a] = a_big ? a : b;
+          size_[a_big ? a : b] += size_[a_big ? b : a];
+        }
+  }
+  std::size_t m = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (size_[find(static_cast<std::uint32_t>(i))] >= static_cast<std::uint32_t>(min_cluster_))
+      kept_[m++] = source_index ? source_index[i] : static_cast<std::uint32_t>(i);
+    else
+      ++left_out_;
+  }
+  for (std::size_t i = 0; i < n; ++i) table_keys_[used_[i]] = kFree;
+  return m;
+}
+
+std::size_t ClusterFilter::apply(const Voxel* voxels, std::size_t n) noexcept {
+  return run(n, [voxels](std::size_t i) { return voxels[i].key; }, nullptr);
+}
+
+std::size_t ClusterFilter::apply_map(const VoxelHash& map) noexcept {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < map.size() && n < max_; ++i)
+    if (map.is_output(map.stored(i))) source_[n++] = static_cast<std::uint32_t>(i);
+  return run(n, [&map, this](std::size_t i) { return map.stored(source_[i]).key; }, source_.get());
+}
+
+}  // namespace echosight

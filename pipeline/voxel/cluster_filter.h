@@ -1,0 +1,54 @@
+#pragma once
+// ClusterFilter: the evidence map's spatial cue (issue #22). A surface, a wire or an object
+// seen by a sweep leaves a connected set of output voxels; an echo from something floating (a
+// particle alive for a frame or three while the slice moves a millimetre a frame) leaves a
+// streak of a few voxels with nothing around it. The filter keeps the voxels of 26-connected
+// clusters of at least min_cluster output voxels and leaves the rest out of what is published
+// and written; the map itself keeps them (a later frame may join them to a surface).
+//
+// It runs on the consumer's side (the output writer, the DDS publisher, the worker), on a
+// snapshot or on the final map, never on the voxel hash stage's thread: labelling a map costs
+// ~26 lookups per voxel, which would hold up the acquisition path.
+// Contract: construction allocates tables for max_voxels; apply() / apply_map() allocate
+// nothing and are noexcept; one thread at a time. kept() stays valid until the next call.
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+
+#include "pipeline/voxel/voxel_hash.h"
+
+namespace echosight {
+
+class ClusterFilter {
+ public:
+  ClusterFilter(std::size_t max_voxels, int min_cluster);
+
+  // voxels[0, n) (n <= max_voxels): fills kept() with the indices of those in large enough
+  // clusters, in order; returns how many.
+  std::size_t apply(const Voxel* voxels, std::size_t n) noexcept;
+  // The same over the output voxels of a map (is_output), indices into stored(i).
+  std::size_t apply_map(const VoxelHash& map) noexcept;
+  const std::uint32_t* kept() const noexcept { return kept_.get(); }
+  int min_cluster() const noexcept { return min_cluster_; }
+  std::size_t max_voxels() const noexcept { return max_; }
+  // Voxels left out by the last call (in clusters below min_cluster).
+  std::size_t left_out() const noexcept { return left_out_; }
+
+ private:
+  template <class KeyAt>
+  std::size_t run(std::size_t n, KeyAt key_at, const std::uint32_t* source_index) noexcept;
+  std::uint32_t find(std::uint32_t a) noexcept;
+  std::size_t max_;
+  int min_cluster_;
+  std::size_t mask_;
+  std::unique_ptr<std::uint64_t[]> table_keys_;  // open addressing, key -> compact index
+  std::unique_ptr<std::uint32_t[]> table_idx_;
+  std::unique_ptr<std::uint32_t[]> used_;        // slots filled by this call (to clear them)
+  std::unique_ptr<std::uint64_t[]> keys_;        // compact index -> key
+  std::unique_ptr<std::uint32_t[]> source_;      // compact index -> stored(i) (apply_map)
+  std::unique_ptr<std::uint32_t[]> parent_, size_;
+  std::unique_ptr<std::uint32_t[]> kept_;
+  std::size_t left_out_ = 0;
+};
+
+}  // namespace echosight
