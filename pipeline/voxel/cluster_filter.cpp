@@ -19,6 +19,9 @@ inline std::size_t slot_of(std::uint64_t key, std::size_t mask) noexcept {
 ClusterFilter::ClusterFilter(std::size_t max_voxels, int min_cluster)
     : max_(max_voxels), min_cluster_(min_cluster) {
   if (min_cluster < 1) throw std::invalid_argument("voxel.occupancy.min_cluster must be >= 1");
+  kept_.reset(new std::uint32_t[max_voxels + 1]);
+  source_.reset(new std::uint32_t[max_voxels + 1]);
+  if (min_cluster == 1) return;  // off: no tables (about 60 B per voxel of capacity)
   std::size_t slots = 16;
   while (slots < 2 * max_voxels) slots <<= 1;  // load <= 0.5: short probes
   mask_ = slots - 1;
@@ -27,10 +30,8 @@ ClusterFilter::ClusterFilter(std::size_t max_voxels, int min_cluster)
   table_idx_.reset(new std::uint32_t[slots]);
   used_.reset(new std::uint32_t[max_voxels + 1]);
   keys_.reset(new std::uint64_t[max_voxels + 1]);
-  source_.reset(new std::uint32_t[max_voxels + 1]);
   parent_.reset(new std::uint32_t[max_voxels + 1]);
   size_.reset(new std::uint32_t[max_voxels + 1]);
-  kept_.reset(new std::uint32_t[max_voxels + 1]);
 }
 
 std::uint32_t ClusterFilter::find(std::uint32_t a) noexcept {
@@ -46,7 +47,7 @@ std::size_t ClusterFilter::run(std::size_t n, KeyAt key_at,
                                const std::uint32_t* source_index) noexcept {
   if (n > max_) n = max_;
   left_out_ = 0;
-  if (min_cluster_ <= 1) {
+  if (min_cluster_ <= 1) {  // also: the tables were never allocated
     for (std::size_t i = 0; i < n; ++i)
       kept_[i] = source_index ? source_index[i] : static_cast<std::uint32_t>(i);
     return n;

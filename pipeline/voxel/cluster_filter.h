@@ -9,8 +9,9 @@
 // It runs on the consumer's side (the output writer, the DDS publisher, the worker), on a
 // snapshot or on the final map, never on the voxel hash stage's thread: labelling a map costs
 // ~26 lookups per voxel, which would hold up the acquisition path.
-// Contract: construction allocates tables for max_voxels; apply() / apply_map() allocate
-// nothing and are noexcept; one thread at a time. kept() stays valid until the next call.
+// Contract: construction allocates tables for max_voxels (only the index lists when
+// min_cluster is 1, i.e. off); apply() / apply_map() allocate nothing and are noexcept; one
+// thread at a time. kept() stays valid until the next call.
 #include <cstddef>
 #include <cstdint>
 #include <memory>
