@@ -79,8 +79,8 @@ void bm_ours(benchmark::State& state, Setup* s) {
     const std::size_t n = s->points.size();
     for (std::size_t i = 0; i < n; i += 256) {
       const std::uint32_t m = static_cast<std::uint32_t>(std::min<std::size_t>(256, n - i));
-      const VoxelHash::BatchCounts c =
-          hash->insert_batch(const_cast<PointXYZI*>(&s->points[i]), m, static_cast<std::uint32_t>(i >> 8));
+      const VoxelHash::BatchCounts c = hash->insert_batch(const_cast<PointXYZI*>(&s->points[i]), m,
+                                                          static_cast<std::uint32_t>(i >> 8));
       refused += c.refused_full + c.out_of_range;
     }
     benchmark::DoNotOptimize(refused);
@@ -107,8 +107,8 @@ void insert_stream(VoxelHash* hash, const std::vector<PointXYZI>& points, std::s
     const std::size_t at = cycle ? i % cycle : i;
     const std::uint32_t m =
         static_cast<std::uint32_t>(std::min<std::size_t>({256, n - i, (cycle ? cycle : n) - at}));
-    benchmark::DoNotOptimize(
-        hash->insert_batch(const_cast<PointXYZI*>(&points[at]), m, static_cast<std::uint32_t>(i >> 8)));
+    benchmark::DoNotOptimize(hash->insert_batch(const_cast<PointXYZI*>(&points[at]), m,
+                                                static_cast<std::uint32_t>(i >> 8)));
   }
 }
 

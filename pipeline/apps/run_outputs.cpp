@@ -13,9 +13,10 @@ void write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
                        const std::string& config_path) {
   const std::vector<Voxel> v = p.output_voxels();
   const std::size_t n = v.size();
-  write_cloud_ply(dir + "/cloud.ply", v.data(), n,
-                  "echosight evidence map: metres, base frame; intensity = mean grey level; count = "
-                  "points per voxel; confidence = occupancy probability (output voxels only)");
+  write_cloud_ply(
+      dir + "/cloud.ply", v.data(), n,
+      "echosight evidence map: metres, base frame; intensity = mean grey level; count = "
+      "points per voxel; confidence = occupancy probability (output voxels only)");
   write_cloud_pcd(dir + "/cloud.pcd", v.data(), n);
   std::ofstream s(dir + "/summary.json");
   s << p.summary_json(wall_s, config_path);

@@ -36,9 +36,9 @@ struct Config {
   } run;
 
   struct Frames {
-    std::string source = "sim";       // sim | mha | folder | video
-    std::string path;                 // .mha file, image folder, video file, FIFO or /dev/videoN
-    double stream_reconnect_s = 2.0;  // video on a FIFO: wait this long for a writer
+    std::string source = "sim";          // sim | mha | folder | video
+    std::string path;                    // .mha file, image folder, video file, FIFO or /dev/videoN
+    double stream_reconnect_s = 2.0;     // video on a FIFO: wait this long for a writer
     std::string stream_decoder = "y4m";  // video on a FIFO: y4m (own reader) | ffmpeg (OpenCV)
   } frames;
 

@@ -43,8 +43,7 @@ void init_cloud(sensor_msgs_msg_dds__PointCloud2_* c, const FieldSpec (&specs)[N
 }
 
 ScenePoint scene_point(const Voxel& v) noexcept {
-  return {v.mean[0], v.mean[1],        v.mean[2],
-          v.intensity_mean(), v.count, 0u,  // label: issue #6
+  return {v.mean[0],     v.mean[1], v.mean[2], v.intensity_mean(), v.count, 0u,  // label: issue #6
           v.confidence()};
 }
 
@@ -176,7 +175,8 @@ void DdsPublisherStage::publish_trace(const PointBatchMsg& b, TimeNs t_write) no
 void DdsPublisherStage::publish_scene(const VoxelSnapshot& s) noexcept {
   const std::size_t kept = clusters_->apply(s.voxels.get(), s.count);
   const std::size_t n = std::min(kept, scene_capacity_);
-  for (std::size_t i = 0; i < n; ++i) scene_points_[i] = scene_point(s.voxels[clusters_->kept()[i]]);
+  for (std::size_t i = 0; i < n; ++i)
+    scene_points_[i] = scene_point(s.voxels[clusters_->kept()[i]]);
   publish_scene_points(n, s.t_copied_ns);
 }
 

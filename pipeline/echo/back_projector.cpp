@@ -88,7 +88,8 @@ std::uint32_t BackProjector::rays(const Echo* echoes, std::uint32_t n,
 
 std::uint32_t BackProjector::project(const EchoBatchMsg& batch, PointBatchMsg* out) noexcept {
   const FrameHeader& h = batch.header;
-  const Eigen::Isometry3d pose = isometry_from(h.tracked_to_base_position_m, h.tracked_to_base_xyzw);
+  const Eigen::Isometry3d pose =
+      isometry_from(h.tracked_to_base_position_m, h.tracked_to_base_xyzw);
   out->header = h;
   out->header.count = project(batch.echoes, h.count, pose, out->points);
   out->ray_count =

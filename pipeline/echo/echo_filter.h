@@ -83,9 +83,9 @@ class EchoFilter {
   std::unique_ptr<std::uint32_t[]> taps_;     // beams * samples, packed (see echo_filter.cpp)
   std::unique_ptr<std::int32_t[]> gain_q12_;  // samples, linear TGC gain * 4096
   bool has_tgc_ = false;
-  std::unique_ptr<float[]> angles_;        // beams
-  std::unique_ptr<std::uint32_t[]> hist_;  // 256 bins, noise estimate
-  std::unique_ptr<std::int32_t[]> line_;   // samples, one beam's box sums (grey * 256 * w)
+  std::unique_ptr<float[]> angles_;             // beams
+  std::unique_ptr<std::uint32_t[]> hist_;       // 256 bins, noise estimate
+  std::unique_ptr<std::int32_t[]> line_;        // samples, one beam's box sums (grey * 256 * w)
   std::unique_ptr<std::int32_t[]> first_peak_;  // beams: each emitted echo's peak sample
   bool use_avx2_ = false;
   int padded_beams_ = 0;                             // beams rounded up to the lanes

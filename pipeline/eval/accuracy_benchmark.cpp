@@ -52,9 +52,8 @@ const std::vector<AccuracyScene>& accuracy_scenes() {
        0.30, 0.95, true},
       {"particles_bubbles_fish",
        "particles, rising bubbles and two fish circling over the airplane", 0.80, 0.95, true},
-      {"tuning_water",
-       "evidence map tuning scene: 'tuning' in the water of particles_bubbles_fish", 0.90, 0.95,
-       false},
+      {"tuning_water", "evidence map tuning scene: 'tuning' in the water of particles_bubbles_fish",
+       0.90, 0.95, false},
   };
   return scenes;
 }

@@ -4,8 +4,8 @@
 #include <cinttypes>
 
 #include "pipeline/output/json_writer.h"
-#include "pipeline/voxel/cluster_filter.h"
 #include "pipeline/runtime/process_memory.h"
+#include "pipeline/voxel/cluster_filter.h"
 
 namespace echosight {
 

@@ -30,9 +30,9 @@ bool layout_of(const sensor_msgs_msg_dds__PointCloud2_& c, Layout* l) {
   using dds::field_offset;
   constexpr std::uint8_t f32 = sensor_msgs_msg_dds__PointField__FLOAT32;
   constexpr std::uint8_t u32 = sensor_msgs_msg_dds__PointField__UINT32;
-  *l = {field_offset(c, "x", f32),     field_offset(c, "y", f32),
-        field_offset(c, "z", f32),     field_offset(c, "intensity", f32),
-        field_offset(c, "count", u32), field_offset(c, "label", u32),
+  *l = {field_offset(c, "x", f32),         field_offset(c, "y", f32),
+        field_offset(c, "z", f32),         field_offset(c, "intensity", f32),
+        field_offset(c, "count", u32),     field_offset(c, "label", u32),
         field_offset(c, "confidence", f32)};
   if (l->x < 0 || l->y < 0 || l->z < 0 || c.is_bigendian || c.point_step == 0) return false;
   for (int o : {l->x, l->y, l->z, l->intensity, l->count, l->label, l->confidence})

@@ -22,7 +22,7 @@ static_assert(std::endian::native == std::endian::little, "writers assume a litt
 std::vector<Record> records(const Voxel* v, std::size_t n) {
   std::vector<Record> r(n);
   for (std::size_t i = 0; i < n; ++i)
-    r[i] = {v[i].mean[0],         v[i].mean[1], v[i].mean[2],
+    r[i] = {v[i].mean[0],          v[i].mean[1], v[i].mean[2],
             v[i].intensity_mean(), v[i].count,   v[i].confidence()};
   return r;
 }
@@ -54,8 +54,8 @@ void write_cloud_pcd(const std::string& path, const Voxel* voxels, std::size_t n
   if (!f) throw std::runtime_error(path + ": cannot open for writing");
   f << "# .PCD v0.7 - Point Cloud Data file format\n"
     << "VERSION 0.7\nFIELDS x y z intensity count confidence\nSIZE 4 4 4 4 4 4\n"
-    << "TYPE F F F F U F\nCOUNT 1 1 1 1 1 1\nWIDTH " << n << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << n
-    << "\nDATA binary\n";
+    << "TYPE F F F F U F\nCOUNT 1 1 1 1 1 1\nWIDTH " << n
+    << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << n << "\nDATA binary\n";
   const std::vector<Record> r = records(voxels, n);
   f.write(reinterpret_cast<const char*>(r.data()),
           static_cast<std::streamsize>(r.size() * sizeof(Record)));

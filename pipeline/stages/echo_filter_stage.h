@@ -24,7 +24,9 @@ class EchoFilterStage final : public Stage {
   void finish() noexcept override { out_->close(); }
   const EchoFrameStats& last_stats() const noexcept { return stats_; }
   // First echoes the shadow cue looked past so far (echo.look_past_grey; any thread).
-  std::uint64_t looked_past() const noexcept { return looked_past_.load(std::memory_order_relaxed); }
+  std::uint64_t looked_past() const noexcept {
+    return looked_past_.load(std::memory_order_relaxed);
+  }
 
  private:
   EchoFilter* filter_;

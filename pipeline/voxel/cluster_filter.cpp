@@ -98,14 +98,16 @@ std::size_t ClusterFilter::run(std::size_t n, KeyAt key_at,
 }
 
 std::size_t ClusterFilter::apply(const Voxel* voxels, std::size_t n) noexcept {
-  return run(n, [voxels](std::size_t i) { return voxels[i].key; }, nullptr);
+  return run(
+      n, [voxels](std::size_t i) { return voxels[i].key; }, nullptr);
 }
 
 std::size_t ClusterFilter::apply_map(const VoxelHash& map) noexcept {
   std::size_t n = 0;
   for (std::size_t i = 0; i < map.size() && n < max_; ++i)
     if (map.is_output(map.stored(i))) source_[n++] = static_cast<std::uint32_t>(i);
-  return run(n, [&map, this](std::size_t i) { return map.stored(source_[i]).key; }, source_.get());
+  return run(
+      n, [&map, this](std::size_t i) { return map.stored(source_[i]).key; }, source_.get());
 }
 
 }  // namespace echosight

@@ -44,9 +44,9 @@ class ClusterFilter {
   std::size_t mask_;
   std::unique_ptr<std::uint64_t[]> table_keys_;  // open addressing, key -> compact index
   std::unique_ptr<std::uint32_t[]> table_idx_;
-  std::unique_ptr<std::uint32_t[]> used_;        // slots filled by this call (to clear them)
-  std::unique_ptr<std::uint64_t[]> keys_;        // compact index -> key
-  std::unique_ptr<std::uint32_t[]> source_;      // compact index -> stored(i) (apply_map)
+  std::unique_ptr<std::uint32_t[]> used_;    // slots filled by this call (to clear them)
+  std::unique_ptr<std::uint64_t[]> keys_;    // compact index -> key
+  std::unique_ptr<std::uint32_t[]> source_;  // compact index -> stored(i) (apply_map)
   std::unique_ptr<std::uint32_t[]> parent_, size_;
   std::unique_ptr<std::uint32_t[]> kept_;
   std::size_t left_out_ = 0;

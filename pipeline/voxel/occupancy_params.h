@@ -10,12 +10,12 @@
 namespace echosight {
 
 struct OccupancyParams {
-  bool enabled = true;     // false: every voxel is output and nothing is carved
-  float hit = 0.85f;       // log-odds per frame with an echo in the voxel (p = 0.70)
-  float miss = -0.4f;      // log-odds per frame with a beam through it (p = 0.40)
+  bool enabled = true;      // false: every voxel is output and nothing is carved
+  float hit = 0.85f;        // log-odds per frame with an echo in the voxel (p = 0.70)
+  float miss = -0.4f;       // log-odds per frame with a beam through it (p = 0.40)
   float clamp_min = -2.0f;  // log-odds bounds: a voxel can always change its mind
   float clamp_max = 3.5f;
-  float threshold = 0.0f;   // output voxels at or above (p = 0.5)
+  float threshold = 0.0f;  // output voxels at or above (p = 0.5)
   // A beam carves only up to this far before its echo: the echo's own surface (and the
   // echo's axial extent) is never carved by the beam that found it.
   double carve_margin_m = 0.003;

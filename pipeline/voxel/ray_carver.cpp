@@ -108,7 +108,8 @@ void RayCarver::carve_one(VoxelHash* map, const BeamRay& r, std::uint32_t frame,
   for (;;) {
     std::uint64_t key;
     ++c->voxels_visited;
-    if (map->block_may_hold(ix[0], ix[1], ix[2]) && VoxelHash::pack_key(ix[0], ix[1], ix[2], &key)) {
+    if (map->block_may_hold(ix[0], ix[1], ix[2]) &&
+        VoxelHash::pack_key(ix[0], ix[1], ix[2], &key)) {
       if (Voxel* v = map->lookup(key)) {
         // Where the beam passes the voxel's points: before the carve stop, and close to them.
         double w[3], along = 0, w2 = 0;
@@ -122,7 +123,8 @@ void RayCarver::carve_one(VoxelHash* map, const BeamRay& r, std::uint32_t frame,
           ++c->voxel_updates;
       }
     }
-    const int a = t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
+    const int a =
+        t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
     if (t_max[a] > t_end) break;
     ix[a] += step[a];
     t_max[a] += t_delta[a];

@@ -167,8 +167,7 @@ Voxel* VoxelHash::lookup(std::uint64_t key) noexcept {
 }
 
 inline VoxelHash::Insert VoxelHash::insert_at(std::uint64_t key, std::size_t i, float x, float y,
-                                              float z, float intensity,
-                                              std::uint32_t frame,
+                                              float z, float intensity, std::uint32_t frame,
                                               float* log_odds) noexcept {
   for (;;) {
     Voxel& v = slots_[i];

@@ -37,8 +37,8 @@ struct Voxel {
   std::uint32_t count = 0;  // points binned here
   std::uint32_t first_frame = 0;
   std::uint32_t last_frame = 0;
-  float log_odds = 0;                    // occupancy evidence, clamped (OccupancyParams)
-  std::uint32_t last_miss_frame = ~0u;   // the last frame a beam carved it (one miss per frame)
+  float log_odds = 0;                   // occupancy evidence, clamped (OccupancyParams)
+  std::uint32_t last_miss_frame = ~0u;  // the last frame a beam carved it (one miss per frame)
   float intensity_mean() const { return count ? intensity_sum / static_cast<float>(count) : 0.f; }
   // Occupancy probability of the log-odds: the confidence field of the outputs.
   float confidence() const;
@@ -77,9 +77,9 @@ class VoxelHash {
   // (a bit per hashed block, set on creation; true may be a collision): a beam through empty
   // water skips the hash probe, which is most of what carving costs.
   bool block_may_hold(std::int64_t ix, std::int64_t iy, std::int64_t iz) const noexcept {
-    const std::uint64_t b = block_bit(static_cast<std::uint64_t>(ix >> 2),
-                                      static_cast<std::uint64_t>(iy >> 2),
-                                      static_cast<std::uint64_t>(iz >> 2));
+    const std::uint64_t b =
+        block_bit(static_cast<std::uint64_t>(ix >> 2), static_cast<std::uint64_t>(iy >> 2),
+                  static_cast<std::uint64_t>(iz >> 2));
     return (block_bits_[b >> 6] >> (b & 63)) & 1u;
   }
   std::size_t output_size() const noexcept { return occ_.enabled ? output_ : size_; }
@@ -111,8 +111,8 @@ class VoxelHash {
                    std::uint32_t frame, float* log_odds) noexcept;
   void add_evidence(Voxel* v, float delta) noexcept;
   std::uint64_t block_bit(std::uint64_t bx, std::uint64_t by, std::uint64_t bz) const noexcept {
-    std::uint64_t k = bx * 0x9E3779B97F4A7C15ULL ^ by * 0xC2B2AE3D27D4EB4FULL ^
-                      bz * 0x165667B19E3779F9ULL;
+    std::uint64_t k =
+        bx * 0x9E3779B97F4A7C15ULL ^ by * 0xC2B2AE3D27D4EB4FULL ^ bz * 0x165667B19E3779F9ULL;
     k ^= k >> 29;
     return k & block_mask_;
   }

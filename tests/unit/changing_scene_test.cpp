@@ -96,9 +96,10 @@ TEST(ChangingScene, ABoxTakenAwayFadesOnceItsPlaceIsScannedAgain) {
   EXPECT_GE(after_one, 1);
   // Seen for long (its evidence at clamp_max): it takes longer, and still goes.
   const int after_ten = passes_to_forget(defaults(), 10, 30, &top, &bed);
-  std::printf("box seen in 10 passes: %zu top voxels, gone after %d passes without it; %zu bed "
-              "voxels under it then\n",
-              top, after_ten, bed);
+  std::printf(
+      "box seen in 10 passes: %zu top voxels, gone after %d passes without it; %zu bed "
+      "voxels under it then\n",
+      top, after_ten, bed);
   EXPECT_GT(after_ten, after_one) << "more evidence takes more passes to undo";
   EXPECT_LE(after_ten, 10) << "clamp_max 3.5 / miss 0.4: at most 9 frames of misses";
   EXPECT_GT(bed, 300u) << "the bed under the box appears";

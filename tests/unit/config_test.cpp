@@ -229,10 +229,10 @@ TEST(Config, EvidenceMapKeysAreReadAndBadOnesNamed) {
   EXPECT_DOUBLE_EQ(ok.config.voxel.occupancy.carve_radius_m, 0.001);
   EXPECT_EQ(ok.config.voxel.occupancy.min_cluster, 5);
   EXPECT_DOUBLE_EQ(ok.config.echo.look_past_grey, 20);
-  const ConfigResult bad = load_config(write_temp(
-      "es_cfg_occ_bad.toml",
-      "[echo]\nlook_past_grey = -1\n[voxel.occupancy]\nmiss = 0.4\nthreshold = 9\n"
-      "min_cluster = 0\n"));
+  const ConfigResult bad = load_config(
+      write_temp("es_cfg_occ_bad.toml",
+                 "[echo]\nlook_past_grey = -1\n[voxel.occupancy]\nmiss = 0.4\nthreshold = 9\n"
+                 "min_cluster = 0\n"));
   std::string all;
   for (const auto& e : bad.errors) all += e + "\n";
   for (const char* key : {"echo.look_past_grey", "voxel.occupancy.miss",

@@ -221,9 +221,9 @@ TEST(EvidenceMap, BackProjectorGivesEveryBeamARayEndingAtItsEchoOrItsSearchEnd) 
     const BeamRay& r = p.rays[i];
     const bool echo_beam = i == 2 || i == 5;
     EXPECT_EQ(r.hit, echo_beam ? 1u : 0u) << i;
-    const double len = std::sqrt(std::pow(r.end[0] - r.start[0], 2) +
-                                 std::pow(r.end[1] - r.start[1], 2) +
-                                 std::pow(r.end[2] - r.start[2], 2));
+    const double len =
+        std::sqrt(std::pow(r.end[0] - r.start[0], 2) + std::pow(r.end[1] - r.start[1], 2) +
+                  std::pow(r.end[2] - r.start[2], 2));
     const double want_px = (i == 2 ? 100.0 : i == 5 ? 300.0 : 500.0) - 10.0;
     EXPECT_NEAR(len, want_px * 0.0002, 1e-6) << i;
   }

@@ -147,8 +147,8 @@ TEST(PlusNwireRealData, TheEvidenceMapKeepsEveryWire) {
   ASSERT_GT(turbid.voxel.occupancy.min_cluster, 1);
   const Fit a = run(on, wires), b = run(off, wires), t = run(turbid, wires);
   ASSERT_EQ(t.per_wire.size(), wires.size());
-  std::printf("turbid-water profile: %zu voxels, median %.2f mm, %.1f%% within 3 mm\n",
-              t.voxels, t.median_mm, 100 * t.within_3mm);
+  std::printf("turbid-water profile: %zu voxels, median %.2f mm, %.1f%% within 3 mm\n", t.voxels,
+              t.median_mm, 100 * t.within_3mm);
   for (std::size_t w = 0; w < wires.size(); ++w) {
     std::printf("wire %zu: %d voxels with the turbid-water profile\n", w, t.per_wire[w]);
     EXPECT_GE(t.per_wire[w], 0.4 * b.per_wire[w]) << "wire " << w << " lost to the cues";
@@ -183,4 +183,3 @@ TEST(PlusNwireRealData, NegativeControlAWrongCalibrationMissesTheWires) {
   EXPECT_GT(f.voxels, 300u);
   EXPECT_LT(f.within_3mm, 0.3) << "the check must be able to fail";
 }
-
