@@ -12,15 +12,20 @@
 
 namespace echosight::bench {
 
-FrameSet simulator_frames(const Config& config, int n, std::string* why) {
-  why->clear();
-  FrameSet set;
+Config quick_simulated_scan(const Config& config) {
   Config c = config;
   c.frames.source = "sim";
   c.poses.source = "sim";
   const std::uint64_t seed = c.sim.seed;
   c.sim = quick_sim_config();
   c.sim.seed = seed;
+  return c;
+}
+
+FrameSet simulator_frames(const Config& config, int n, std::string* why) {
+  why->clear();
+  FrameSet set;
+  Config c = quick_simulated_scan(config);
   double sample_fps = 0;
   try {
     // n frames evenly over the whole scan.
@@ -73,8 +78,8 @@ FrameSet simulator_frames(const Config& config, int n, std::string* why) {
     else if (poses.empty())
       *why = "the simulator delivered no pose";
     if (!why->empty()) return {};
-    set.origin = "simulator (quick_sim_config, seed " + std::to_string(seed) + ", sampled at " +
-                 std::to_string(sample_fps).substr(0, 4) +
+    set.origin = "simulator (quick_sim_config, seed " + std::to_string(c.sim.seed) +
+                 ", sampled at " + std::to_string(sample_fps).substr(0, 4) +
                  " frames/s: " + std::to_string(set.frames.size()) + " frames over the whole scan)";
   } catch (const std::exception& e) {
     *why = e.what();

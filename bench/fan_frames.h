@@ -18,6 +18,10 @@
 
 namespace echosight::bench {
 
+// The config's rig scanning quick_sim_config()'s scan with the config's seed, from the
+// simulated sources: the input of the benches that take a real simulated scan.
+Config quick_simulated_scan(const Config& config);
+
 struct FrameSet {
   int width = 0;
   int height = 0;

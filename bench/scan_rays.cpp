@@ -4,6 +4,7 @@
 #include <exception>
 #include <memory>
 
+#include "bench/fan_frames.h"
 #include "pipeline/apps/source_factory.h"
 #include "pipeline/echo/back_projector.h"
 #include "pipeline/echo/echo_filter.h"
@@ -14,12 +15,7 @@ namespace echosight::bench {
 RayScan simulator_scan_rays(const Config& config, double fps, int max_frames, std::string* why) {
   why->clear();
   RayScan scan;
-  Config c = config;
-  c.frames.source = "sim";
-  c.poses.source = "sim";
-  const std::uint64_t seed = c.sim.seed;
-  c.sim = quick_sim_config();
-  c.sim.seed = seed;
+  Config c = quick_simulated_scan(config);
   c.sim.fps = fps;
   try {
     Sources s = make_sources(c);
@@ -96,7 +92,7 @@ RayScan simulator_scan_rays(const Config& config, double fps, int max_frames, st
     }
     scan.beams = c.echo.beams;
     scan.fps = fps;
-    scan.origin = "simulator (quick_sim_config, seed " + std::to_string(seed) + ", " +
+    scan.origin = "simulator (quick_sim_config, seed " + std::to_string(c.sim.seed) + ", " +
                   std::to_string(scan.frames.size()) + " consecutive frames at " +
                   std::to_string(static_cast<int>(fps)) + " frames/s)";
   } catch (const std::exception& e) {

@@ -309,8 +309,9 @@ int main(int argc, char** argv) {
     progress_line(pipeline->publish_status(), wall, tty);
     if (tty) std::fprintf(stderr, "\n");
   }
+  std::size_t written = 0;
   try {
-    write_run_outputs(*pipeline, out_dir, wall, config_path);
+    written = write_run_outputs(*pipeline, out_dir, wall, config_path);
     if (dds_output) {
       std::ofstream d(out_dir + "/dds.json");
       d << dds_output->summary_json_fields() << "\n";
@@ -326,6 +327,6 @@ int main(int argc, char** argv) {
   std::fprintf(stderr,
                "echosightd: wrote %s/cloud.ply, cloud.pcd, summary.json (%zu voxels of %zu in the "
                "evidence map)\n",
-               out_dir.c_str(), pipeline->output_voxels().size(), pipeline->hash().size());
+               out_dir.c_str(), written, pipeline->hash().size());
   return 0;
 }

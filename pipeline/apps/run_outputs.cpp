@@ -9,8 +9,8 @@
 
 namespace echosight {
 
-void write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
-                       const std::string& config_path) {
+std::size_t write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
+                              const std::string& config_path) {
   const std::vector<Voxel> v = p.output_voxels();
   const std::size_t n = v.size();
   write_cloud_ply(
@@ -21,6 +21,7 @@ void write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
   std::ofstream s(dir + "/summary.json");
   s << p.summary_json(wall_s, config_path);
   if (!s) throw std::runtime_error(dir + "/summary.json: write failed");
+  return n;
 }
 
 }  // namespace echosight

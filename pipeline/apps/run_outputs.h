@@ -3,6 +3,7 @@
 //   cloud.ply, cloud.pcd   the voxel map (one point per voxel)
 //   summary.json           counters, drops by reason, latencies, threads
 //   truth_surface.ply, truth_visible.ply   simulator runs only: the ground truth
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -12,8 +13,9 @@ namespace echosight {
 class Pipeline;
 class Simulation;
 
-void write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
-                       const std::string& config_path);
+// Returns the number of voxels written to cloud.ply / cloud.pcd.
+std::size_t write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
+                              const std::string& config_path);
 // frames_played: frames the grabber read (a run stopped early saw only those).
 void write_sim_truth(const Simulation& sim, const std::string& dir, std::uint64_t frames_played);
 

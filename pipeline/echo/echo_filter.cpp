@@ -153,6 +153,36 @@ inline std::int32_t EchoFilter::value_q16(const std::uint8_t* image, const std::
   return v;
 }
 
+namespace {
+// The echo rule along one beam, shared by the first-echo walk and the shadow cue's walk past
+// it: a run of at least min_run samples whose box sums stay above the threshold is an echo,
+// peaking at its largest box sum.
+struct EchoRun {
+  int min_run;
+  int start = -1;  // the current run above the threshold began here (-1: none)
+  static int peak_of(const std::int32_t* line, int from, int to) noexcept {
+    int peak = from;
+    for (int j = from; j < to; ++j)
+      if (line[j] > line[peak]) peak = j;
+    return peak;
+  }
+  // Sample s (line[s] written): the peak of the echo that ended just before it, or -1.
+  int step(const std::int32_t* line, int s, bool above) noexcept {
+    if (above) {
+      if (start < 0) start = s;
+      return -1;
+    }
+    const int begun = start;
+    start = -1;
+    return begun >= 0 && s - begun >= min_run ? peak_of(line, begun, s) : -1;
+  }
+  // At the end of the beam (ns samples): the peak of a run still open, or -1.
+  int end(const std::int32_t* line, int ns) const noexcept {
+    return start >= 0 && ns - start >= min_run ? peak_of(line, start, ns) : -1;
+  }
+};
+}  // namespace
+
 template <bool kTgc, int kW>
 int EchoFilter::first_echo_peak(const std::uint8_t* image, const std::uint32_t* row,
                                 std::int32_t thr_sum) const noexcept {
@@ -161,7 +191,8 @@ int EchoFilter::first_echo_peak(const std::uint8_t* image, const std::uint32_t* 
   std::int32_t* line = line_.get();
   std::int32_t window[32] = {};  // kW > 0: window[0] is the newest sample; else a ring
   std::int32_t sum = 0;
-  int run_start = -1, k = 0;  // the current run above the threshold began here (-1: none)
+  int k = 0;
+  EchoRun runs{min_run};
   for (int s = first_sample_; s < ns; ++s) {
     // The frame arrives cold from the grabber's core and a beam walks down it a row per
     // sample: fetch the rows a few samples ahead so the loads below hit the cache. (A
@@ -184,23 +215,9 @@ int EchoFilter::first_echo_peak(const std::uint8_t* image, const std::uint32_t* 
       if (++k == w) k = 0;
     }
     line[s] = sum;
-    if (sum > thr_sum) {
-      if (run_start < 0) run_start = s;
-    } else if (run_start >= 0) {
-      if (s - run_start >= min_run) {
-        int peak = run_start;
-        for (int j = run_start; j < s; ++j)
-          if (line[j] > line[peak]) peak = j;
-        return peak;
-      }
-      run_start = -1;
-    }
+    if (const int peak = runs.step(line, s, sum > thr_sum); peak >= 0) return peak;
   }
-  if (run_start < 0 || ns - run_start < min_run) return -1;
-  int peak = run_start;  // a run reaching the end of the beam
-  for (int j = run_start; j < ns; ++j)
-    if (line[j] > line[peak]) peak = j;
-  return peak;
+  return runs.end(line, ns);  // a run reaching the end of the beam, or none
 }
 
 int EchoFilter::next_echo_peak(const std::uint8_t* image, const std::uint32_t* row, int after,
@@ -220,7 +237,7 @@ int EchoFilter::next_echo_peak(const std::uint8_t* image, const std::uint32_t* r
     line[s] = sum;
   }
   bool in_first = true;  // still inside the run of the echo looked past
-  int run_start = -1;
+  EchoRun runs{min_run};
   for (int s = after + 1; s < ns; ++s) {
     const std::int32_t v = value_q16(image, row, s, stride_);
     sum += v - window[k];
@@ -231,23 +248,9 @@ int EchoFilter::next_echo_peak(const std::uint8_t* image, const std::uint32_t* r
       in_first = sum > thr_sum;
       continue;
     }
-    if (sum > thr_sum) {
-      if (run_start < 0) run_start = s;
-    } else if (run_start >= 0) {
-      if (s - run_start >= min_run) {
-        int peak = run_start;
-        for (int j = run_start; j < s; ++j)
-          if (line[j] > line[peak]) peak = j;
-        return peak;
-      }
-      run_start = -1;
-    }
+    if (const int peak = runs.step(line, s, sum > thr_sum); peak >= 0) return peak;
   }
-  if (run_start < 0 || ns - run_start < min_run) return -1;
-  int peak = run_start;
-  for (int j = run_start; j < ns; ++j)
-    if (line[j] > line[peak]) peak = j;
-  return peak;
+  return runs.end(line, ns);
 }
 
 std::uint32_t EchoFilter::process(const std::uint8_t* image, Echo* out,

@@ -312,13 +312,12 @@ void write_histogram(JsonWriter& j, const char* key, const LatencyHistogram& h) 
 }  // namespace
 
 std::vector<Voxel> Pipeline::output_voxels(std::size_t* left_out) const {
-  std::vector<Voxel> all(hash_->size() + 1);
-  const std::size_t n_output = hash_->copy_to(all.data());
+  // Straight from the final map (is_output, then the clusters): one copy, of what is kept.
   const OccupancyParams& o = config_.voxel.occupancy;
-  ClusterFilter clusters(n_output, o.enabled ? o.min_cluster : 1);
-  const std::size_t n = clusters.apply(all.data(), n_output);
+  ClusterFilter clusters(hash_->output_size(), o.enabled ? o.min_cluster : 1);
+  const std::size_t n = clusters.apply_map(*hash_);
   std::vector<Voxel> out(n);
-  for (std::size_t i = 0; i < n; ++i) out[i] = all[clusters.kept()[i]];
+  for (std::size_t i = 0; i < n; ++i) out[i] = hash_->stored(clusters.kept()[i]);
   if (left_out) *left_out = clusters.left_out();
   return out;
 }

@@ -72,12 +72,11 @@ void RayCarver::carve_one(VoxelHash* map, const BeamRay& r, std::uint32_t frame,
     stop = max_ray_;
     clipped = true;
   }
-  // The DDA in voxel units: g = s / voxel_size, parameter t in voxel lengths.
-  double g0[3], dv[3];
-  for (int a = 0; a < 3; ++a) {
-    g0[a] = s[a] * inv_voxel_;
-    dv[a] = d[a];  // unit direction; t in voxels = metres * inv_voxel_
-  }
+  // The DDA in voxel units: g = s / voxel_size; d is a unit direction, so the parameter t
+  // in voxel lengths is metres * inv_voxel_.
+  double g0[3];
+  for (int a = 0; a < 3; ++a) g0[a] = s[a] * inv_voxel_;
+  const double* dv = d;
   double t_end = stop * inv_voxel_;
   const double before = t_end;
   if (!clip_to_key_range(g0, dv, &t_end)) {

@@ -268,3 +268,54 @@ TEST(EchoFilter, EightBeamWalkMatchesTheScalarOne) {
         }
   std::printf("[ echo ] %d configurations compared, AVX2 against scalar\n", compared);
 }
+
+// The shadow cue (issue #22): a first echo with a brighter one behind it by at least
+// look_past_grey did not shadow the beam; the beam keeps the one behind, and it is counted.
+// Here the echo behind is the drawn reverberation, 1.2x the first (150 -> 180 grey drawn, about
+// 20 levels apart once smoothed); with a larger margin nothing changes. The scalar and eight-beam
+// walks agree with the cue on too.
+TEST(EchoFilter, ShadowCueLooksPastAnEchoWithABrighterOneBehind) {
+  const FanGeometry fan = default_sim_fan();
+  const auto img = draw(fan, 0.0, 150.0, /*reverb=*/true);
+  const auto second_range = [&fan](double angle) {
+    return 2 * EchoRangeProfile().range_px(angle) - fan.radius_start_px;
+  };
+  EchoFilterParams p = params();
+  p.look_past_grey = 12;
+  for (bool simd : {false, true}) {
+    EchoFilter f(fan, p, simd);
+    std::vector<Echo> out(kMaxBeams);
+    EchoFrameStats st;
+    const std::uint32_t n = f.process(img.data(), out.data(), &st);
+    ASSERT_GT(n, 100u);
+    // Where the reverberation lies inside the beam's searched range the beam keeps it;
+    // elsewhere (past the frame's edge) there is nothing behind and the first stays.
+    std::uint32_t behind = 0;
+    for (std::uint32_t i = 0; i < n; ++i) {
+      float r0, r1;
+      ASSERT_TRUE(f.beam_search_range_px(out[i].beam, &r0, &r1));
+      const double second = second_range(out[i].angle_rad);
+      if (second > r1 - 5 && second < r1 + 5) continue;  // cut by the end: either may win
+      const bool inside = second < r1;
+      behind += inside;
+      EXPECT_NEAR(out[i].range_px, inside ? second : EchoRangeProfile().range_px(out[i].angle_rad),
+                  1.0)
+          << "beam " << out[i].beam;
+    }
+    EXPECT_GT(behind, 10u);
+    EXPECT_GE(st.looked_past, behind);
+    EXPECT_LE(st.looked_past, behind + 10) << "only beams with the brighter echo behind";
+  }
+  p.look_past_grey = 60;  // more than the levels between them: the first stays
+  EchoFilter f(fan, p);
+  std::vector<Echo> out(kMaxBeams);
+  EchoFrameStats st;
+  const std::uint32_t n = f.process(img.data(), out.data(), &st);
+  ASSERT_GT(n, 100u);
+  EXPECT_EQ(st.looked_past, 0u);
+  for (std::uint32_t i = 0; i < n; ++i)
+    EXPECT_NEAR(out[i].range_px, EchoRangeProfile().range_px(out[i].angle_rad), 1.0);
+  // A bad margin is refused by name.
+  p.look_past_grey = -1;
+  EXPECT_NE(p.validate().find("echo.look_past_grey"), std::string::npos);
+}
