@@ -14,6 +14,10 @@ install(FILES ${CMAKE_SOURCE_DIR}/pipeline/dds/profiles/network.xml DESTINATION 
 install(FILES ${CMAKE_SOURCE_DIR}/pipeline/dds/profiles/loopback.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/echosight
         RENAME cyclonedds-loopback.xml)
 install(PROGRAMS ${CMAKE_SOURCE_DIR}/scripts/dds-security-setup DESTINATION ${CMAKE_INSTALL_DATADIR}/echosight)
+# The shipped weights, where an empty inference.weights finds them (bin/../share/echosight/weights).
+install(FILES ${CMAKE_SOURCE_DIR}/inference/weights/pointnet_seg_cpu.esw
+              ${CMAKE_SOURCE_DIR}/inference/weights/mvpcc_cpu.esw
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/echosight/weights)
 install(FILES ${CMAKE_SOURCE_DIR}/docs/operations.md ${CMAKE_SOURCE_DIR}/docs/dds.md
               ${CMAKE_SOURCE_DIR}/docs/dds-security.md ${CMAKE_SOURCE_DIR}/docs/config.md
         DESTINATION ${CMAKE_INSTALL_DOCDIR})

@@ -19,6 +19,10 @@ echosight_layer_library(sim)
 echosight_layer_library(stages)
 echosight_layer_library(config)
 target_link_libraries(echosight_config PUBLIC PkgConfig::TOMLPP)
+# Where an empty inference.weights finds the shipped weights in a build tree (config.cpp:
+# shipped_weights; installed binaries look in ../share/echosight/weights first).
+target_compile_definitions(echosight_config PRIVATE
+  ECHOSIGHT_SOURCE_WEIGHTS_DIR="${CMAKE_SOURCE_DIR}/inference/weights")
 echosight_layer_library(graph)
 echosight_layer_library(tools)
 echosight_layer_library(eval)

@@ -29,15 +29,19 @@ ObjectCompleter::ObjectCompleter(std::unique_ptr<MvpccKernel> kernel, std::size_
                                                        in_views_.pixel_count() + input_.size())
                     : nullptr),
       out_(symmetry_ ? symmetry_->max_output()
-                     : in_views_.pixel_count() + (back.keep_input ? input_.size() : 0)) {
+                     : in_views_.pixel_count() + (back.keep_input ? input_.size() : 0)),
+      input_labels_(input_.size()),
+      input_grid_(input_.size()),
+      measured_(out_.size()),
+      out_labels_(out_.size()) {
   if (in_views_.views != kernel_->spec().views)
     throw std::invalid_argument("ObjectCompleter: the network has " +
                                 std::to_string(kernel_->spec().views) + " views, the rig " +
                                 std::to_string(in_views_.views));
 }
 
-std::size_t ObjectCompleter::complete(const float* xyz, std::size_t n,
-                                      CompletionStats* stats) noexcept {
+std::size_t ObjectCompleter::complete(const float* xyz, std::size_t n, CompletionStats* stats,
+                                      const std::uint8_t* labels) noexcept {
   if (stats) *stats = CompletionStats{};
   if (n == 0) return 0;
   Eigen::Vector3f lo = Eigen::Map<const Eigen::Vector3f>(xyz), hi = lo;
@@ -51,10 +55,13 @@ std::size_t ObjectCompleter::complete(const float* xyz, std::size_t n,
   const float scale = std::max((hi - lo).norm(), 1e-9f);
   const std::size_t stride = (n + input_.size() - 1) / input_.size();
   std::size_t used = 0;
-  for (std::size_t i = 0; i < n; i += stride)
+  for (std::size_t i = 0; i < n; i += stride) {
+    input_labels_[used] = labels ? labels[i] : 0;
     input_[used++] = (Eigen::Map<const Eigen::Vector3f>(xyz + 3 * i) - centre) / scale;
+  }
   const std::size_t m = run(used, stats);
   if (stats) stats->input = n;
+  mark(used, m, labels != nullptr);
   for (std::size_t i = 0; i < m; ++i) out_[i] = out_[i] * scale + centre;
   return m;
 }
@@ -68,7 +75,21 @@ std::size_t ObjectCompleter::complete_normalised(const Eigen::Vector3f* pts, std
   for (std::size_t i = 0; i < n; i += stride) input_[used++] = pts[i];
   const std::size_t m = run(used, stats);
   if (stats) stats->input = n;
+  mark(used, m, false);
   return m;
+}
+
+void ObjectCompleter::mark(std::size_t used, std::size_t m, bool labelled) noexcept {
+  input_grid_.assign(input_.data(), used);
+  // The fusion and keep_input copy input points unchanged: measured means "is one", not "is
+  // near one" (an inferred point within a hair of a measured one stays inferred).
+  constexpr float kSame = 1e-12f;
+  for (std::size_t i = 0; i < m; ++i) {
+    std::uint32_t k = 0;
+    const float d2 = input_grid_.nearest(out_[i], &k);
+    measured_[i] = d2 <= kSame ? 1 : 0;
+    out_labels_[i] = labelled && k < used ? input_labels_[k] : 0;
+  }
 }
 
 std::size_t ObjectCompleter::run(std::size_t used, CompletionStats* stats) noexcept {

@@ -7,15 +7,20 @@
 // (BackProjector: erosion, merge, outlier removal), with `symmetry` the measured points'
 // reflections that the inpainted views confirm and the network's points only in the gaps
 // (symmetry_fusion.h), back to metres.
+// Each output point is also marked measured (an input point itself, kept by keep_input or the
+// symmetry fusion) or inferred, and given the part label of its nearest used input point when
+// the input came with labels: what the glasses draw differently and colour by part.
 // Contract: constructed on any thread (allocates every buffer from the kernel's spec and
 // max_input); complete() on one thread at a time, noexcept, no heap allocation, no locks.
 #include <Eigen/Core>
+#include <cstdint>
 #include <memory>
 #include <vector>
 
 #include "inference/completion/back_projection.h"
 #include "inference/completion/multi_view.h"
 #include "inference/completion/mvpcc_kernel.h"
+#include "inference/completion/point_grid.h"
 #include "inference/completion/symmetry_fusion.h"
 #include "inference/completion/view_rig.h"
 
@@ -34,15 +39,21 @@ class ObjectCompleter {
   ObjectCompleter(std::unique_ptr<MvpccKernel> kernel, std::size_t max_input,
                   const BackProjectOptions& back = {}, const SymmetryOptions& symmetry = {});
 
-  // xyz: n points (x y z interleaved, metres). Returns the completed cloud's size; its points
-  // are points()[0, size), metres. n == 0 gives 0.
-  std::size_t complete(const float* xyz, std::size_t n, CompletionStats* stats = nullptr) noexcept;
+  // xyz: n points (x y z interleaved, metres); labels: n part labels or null (then every
+  // output label is 0). Returns the completed cloud's size; its points are points()[0, size),
+  // metres, with measured()[0, size) and labels()[0, size). n == 0 gives 0.
+  std::size_t complete(const float* xyz, std::size_t n, CompletionStats* stats = nullptr,
+                       const std::uint8_t* labels = nullptr) noexcept;
   // The same on points already in the normalised frame (the evaluation tool's input): output
   // in that frame.
   std::size_t complete_normalised(const Eigen::Vector3f* pts, std::size_t n,
                                   CompletionStats* stats = nullptr) noexcept;
 
   const Eigen::Vector3f* points() const noexcept { return out_.data(); }
+  // Per output point of the last call: 1 = one of the input points, 0 = inferred.
+  const std::uint8_t* measured() const noexcept { return measured_.data(); }
+  // Per output point of the last call: the label of the nearest used input point.
+  const std::uint8_t* labels() const noexcept { return out_labels_.data(); }
   std::size_t max_output() const noexcept { return out_.size(); }
   std::size_t max_input() const noexcept { return input_.size(); }
   // The last call's views (network input and output), for pictures and tests.
@@ -52,6 +63,7 @@ class ObjectCompleter {
 
  private:
   std::size_t run(std::size_t used, CompletionStats* stats) noexcept;
+  void mark(std::size_t used, std::size_t m, bool labelled) noexcept;
 
   std::unique_ptr<MvpccKernel> kernel_;
   ViewRig rig_;
@@ -61,6 +73,9 @@ class ObjectCompleter {
   BackProjector back_;
   std::unique_ptr<SymmetryFusion> symmetry_;  // null when disabled
   std::vector<Eigen::Vector3f> out_;
+  std::vector<std::uint8_t> input_labels_;  // of input_[i]
+  PointGrid input_grid_;                    // of input_, for mark()
+  std::vector<std::uint8_t> measured_, out_labels_;
 };
 
 }  // namespace echosight::completion

@@ -28,6 +28,7 @@ SegmentationWorker::SegmentationWorker(const SegmentationWorkerParams& params,
       period_ns_(ns_from_seconds(params.cycle_period_s)),
       budget_ns_(ns_from_seconds(params.budget_s)),
       region_xyz_(3 * static_cast<std::size_t>(params.max_region_points)),
+      region_keys_(static_cast<std::size_t>(params.max_region_points)),
       labels_(static_cast<std::size_t>(params.max_region_points)),
       completer_(std::move(completer)) {
   clusters_ = std::make_unique<ClusterFilter>(
@@ -41,6 +42,7 @@ SegmentationWorker::SegmentationWorker(const SegmentationWorkerParams& params,
       if (!(params.roi_max_m[a] > params.roi_min_m[a])) use_roi_ = false;
   if (completer_) {
     object_xyz_.resize(3 * static_cast<std::size_t>(params.max_region_points));
+    object_labels_.resize(static_cast<std::size_t>(params.max_region_points));
     // Warm-up: pages every buffer in and gives the first expected completion time.
     const std::size_t n =
         std::clamp<std::size_t>(static_cast<std::size_t>(params.completion.min_points), 1,
@@ -61,23 +63,32 @@ bool SegmentationWorker::in_roi(const float* p) const noexcept {
 
 std::size_t SegmentationWorker::crop(const Voxel* voxels, const VoxelHash* map,
                                      std::size_t n) noexcept {
-  std::size_t m = 0;
-  bool truncated = false;
   // What the glasses see: the output voxels in clusters of at least min_cluster (snapshots
   // hold output voxels only; the final map is filtered by is_output in apply_map).
   const std::size_t kept = voxels ? clusters_->apply(voxels, n) : clusters_->apply_map(*map);
-  for (std::size_t k = 0; k < kept; ++k) {
+  const auto voxel = [&](std::size_t k) -> const Voxel& {
     const std::size_t i = clusters_->kept()[k];
-    const float* p = voxels ? voxels[i].mean : map->stored(i).mean;
-    if (use_roi_ && !in_roi(p)) continue;
-    if (m == static_cast<std::size_t>(params_.max_region_points)) {
-      truncated = true;
-      break;
-    }
-    std::copy(p, p + 3, &region_xyz_[3 * m]);
+    return voxels ? voxels[i] : map->stored(i);
+  };
+  std::size_t in_region = kept;
+  if (use_roi_) {
+    in_region = 0;
+    for (std::size_t k = 0; k < kept; ++k) in_region += in_roi(voxel(k).mean);
+  }
+  // Too many: an even stride over the region (the voxels are in insertion order, i.e. scan
+  // order, so cutting the tail would drop the last-scanned ground, the object perhaps).
+  const auto max = static_cast<std::size_t>(params_.max_region_points);
+  const std::size_t stride = in_region > max ? (in_region + max - 1) / max : 1;
+  std::size_t m = 0, seen = 0;
+  for (std::size_t k = 0; k < kept && m < max; ++k) {
+    const Voxel& v = voxel(k);
+    if (use_roi_ && !in_roi(v.mean)) continue;
+    if (seen++ % stride != 0) continue;
+    std::copy(v.mean, v.mean + 3, &region_xyz_[3 * m]);
+    region_keys_[m] = v.key;
     ++m;
   }
-  if (truncated)
+  if (stride > 1)
     truncated_.store(truncated_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
   return m;
 }
@@ -97,6 +108,7 @@ void SegmentationWorker::cut_out(std::size_t n) noexcept {
       lo[a] = std::min(lo[a], v), hi[a] = std::max(hi[a], v), sum[a] += v;
       if (completer_) object_xyz_[3 * k + static_cast<std::size_t>(a)] = v;
     }
+    if (completer_) object_labels_[k] = labels_[i];
     ++k;
   }
   object_ = SegmentedObject{};
@@ -146,14 +158,14 @@ void SegmentationWorker::run_commands() noexcept {
 }
 
 bool SegmentationWorker::run_cycle(const Voxel* voxels, const VoxelHash* map, std::size_t n,
-                                   std::uint64_t epoch, TimeNs t_ns) noexcept {
-  const bool published = run_cycle_inner(voxels, map, n, epoch, t_ns);
+                                   const Stamps& at) noexcept {
+  const bool published = run_cycle_inner(voxels, map, n, at);
   report();
   return published;
 }
 
 bool SegmentationWorker::run_cycle_inner(const Voxel* voxels, const VoxelHash* map, std::size_t n,
-                                         std::uint64_t epoch, TimeNs t_ns) noexcept {
+                                         const Stamps& at) noexcept {
   const TimeNs t0 = monotonic_ns();
   counters_.count_in();
   const std::size_t m = crop(voxels, map, n);
@@ -179,23 +191,24 @@ bool SegmentationWorker::run_cycle_inner(const Voxel* voxels, const VoxelHash* m
   if (sink_) {
     SegmentationMsg msg;
     msg.cycle = published_cycles_;
-    msg.snapshot_epoch = epoch;
-    msg.t_snapshot_ns = t_ns;
+    msg.snapshot_epoch = at.epoch;
+    msg.t_snapshot_ns = at.snapshot_ns;
+    msg.t_capture_ns = at.capture_ns;
     msg.count = m;
     msg.xyz = region_xyz_.data();
     msg.labels = labels_.data();
+    msg.keys = region_keys_.data();
     msg.objects = &object_;
     msg.object_count = object_.points ? 1 : 0;
     sink_->publish_segmentation(msg);
   }
   counters_.count_out();
   if (completer_ && object_.points >= static_cast<std::size_t>(params_.completion.min_points))
-    complete(published_cycles_, epoch, t_ns, map != nullptr);
+    complete(published_cycles_, at, map != nullptr);
   return true;
 }
 
-void SegmentationWorker::complete(std::uint64_t cycle, std::uint64_t epoch, TimeNs t_ns,
-                                  bool last) noexcept {
+void SegmentationWorker::complete(std::uint64_t cycle, const Stamps& at, bool last) noexcept {
   const TimeNs budget = ns_from_seconds(params_.completion.budget_s);
   const TimeNs expected = completion_ns_.load(std::memory_order_relaxed);
   const TimeNs t0 = monotonic_ns();
@@ -204,7 +217,8 @@ void SegmentationWorker::complete(std::uint64_t cycle, std::uint64_t epoch, Time
     bump(completion_skipped_);
     return;
   }
-  const std::size_t n = completer_->complete(object_xyz_.data(), object_.points);
+  const std::size_t n =
+      completer_->complete(object_xyz_.data(), object_.points, nullptr, object_labels_.data());
   const TimeNs elapsed = monotonic_ns() - t0;
   completion_ns_.store(elapsed, std::memory_order_relaxed);
   if (elapsed > budget) {
@@ -216,13 +230,16 @@ void SegmentationWorker::complete(std::uint64_t cycle, std::uint64_t epoch, Time
   if (!sink_) return;
   CompletedObjectMsg msg;
   msg.cycle = cycle;
-  msg.snapshot_epoch = epoch;
-  msg.t_snapshot_ns = t_ns;
+  msg.snapshot_epoch = at.epoch;
+  msg.t_snapshot_ns = at.snapshot_ns;
+  msg.t_capture_ns = at.capture_ns;
   msg.id = object_.id;
   msg.label = object_.label;
   msg.input_points = object_.points;
   msg.count = n;
   msg.xyz = completer_->points()->data();
+  msg.labels = completer_->labels();
+  msg.measured = completer_->measured();
   sink_->publish_completion(msg);
 }
 
@@ -244,13 +261,14 @@ Stage::Step SegmentationWorker::step() noexcept {
   const VoxelSnapshot* s = exchange_->latest();
   if (!s || s->epoch == last_epoch_) return Step::kIdle;
   last_epoch_ = s->epoch;
-  run_cycle(s->voxels.get(), nullptr, s->count, s->epoch, s->t_copied_ns);
+  run_cycle(s->voxels.get(), nullptr, s->count, {s->epoch, s->t_copied_ns, s->t_newest_capture_ns});
   return Step::kWorked;
 }
 
 void SegmentationWorker::finish() noexcept {
   if (final_map_ && upstream_->finished.load(std::memory_order_acquire))
-    run_cycle(nullptr, final_map_, final_map_->size(), last_epoch_ + 1, monotonic_ns());
+    run_cycle(nullptr, final_map_, final_map_->size(),
+              {last_epoch_ + 1, monotonic_ns(), final_map_->newest_capture_ns()});
   if (sink_) sink_->close();
 }
 

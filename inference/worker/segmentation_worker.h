@@ -14,7 +14,8 @@
 // - Budget: the cycle's compute (crop + segment + cut-out) is timed; one that exceeds budget_s
 //   is a miss: counted (drop reason budget_miss) and skipped (nothing published). Periods that
 //   pass while a cycle runs are not made up. A region with fewer than min_region_points points
-//   is skipped (region_too_small); points beyond max_region_points are left out (counted).
+//   is skipped (region_too_small); a larger region than max_region_points is taken at an even
+//   stride down to it (counted: regions_truncated).
 // - Acquisition never waits: the only link to the pipeline is the snapshot exchange.
 // - Results go to the sink on this thread (in echosightd an InferenceResults: a copy into a
 //   preallocated slot; the DDS writes happen on the publisher's thread); every cycle, published
@@ -92,19 +93,25 @@ class SegmentationWorker final : public Stage {
   }
 
  private:
+  // What a cycle's results are stamped with: the snapshot's epoch, when it was copied, and the
+  // capture stamp of its newest frame.
+  struct Stamps {
+    std::uint64_t epoch;
+    TimeNs snapshot_ns, capture_ns;
+  };
   // One cycle on n voxels: voxels[0, n) of a snapshot, or else the output voxels of map's
   // stored(0, n) (the final map in finish()). Returns true if published.
-  bool run_cycle(const Voxel* voxels, const VoxelHash* map, std::size_t n, std::uint64_t epoch,
-                 TimeNs t_ns) noexcept;
+  bool run_cycle(const Voxel* voxels, const VoxelHash* map, std::size_t n,
+                 const Stamps& at) noexcept;
   bool run_cycle_inner(const Voxel* voxels, const VoxelHash* map, std::size_t n,
-                       std::uint64_t epoch, TimeNs t_ns) noexcept;
+                       const Stamps& at) noexcept;
   std::size_t crop(const Voxel* voxels, const VoxelHash* map, std::size_t n) noexcept;
   void cut_out(std::size_t n) noexcept;
   bool in_roi(const float* p) const noexcept;
   void count_miss(TimeNs elapsed) noexcept;
   void report() noexcept;
   void run_commands() noexcept;
-  void complete(std::uint64_t cycle, std::uint64_t epoch, TimeNs t_ns, bool last) noexcept;
+  void complete(std::uint64_t cycle, const Stamps& at, bool last) noexcept;
   static std::uint64_t load(const std::atomic<std::uint64_t>& a) noexcept {
     return a.load(std::memory_order_relaxed);
   }
@@ -127,8 +134,10 @@ class SegmentationWorker final : public Stage {
   std::uint64_t last_epoch_ = 0, published_cycles_ = 0;
   int budget_miss_ = 0, too_small_ = 0;
   std::vector<float> region_xyz_;
+  std::vector<std::uint64_t> region_keys_;  // the region points' voxel keys
   std::vector<std::uint8_t> labels_;
-  std::vector<float> object_xyz_;  // the cut-out object's points, for completion
+  std::vector<float> object_xyz_;            // the cut-out object's points, for completion
+  std::vector<std::uint8_t> object_labels_;  // ... and their part labels
   SegmentedObject object_;
   std::unique_ptr<completion::ObjectCompleter> completer_;
   std::atomic<std::uint64_t> completions_{0}, completion_skipped_{0}, completion_misses_{0},

@@ -9,8 +9,8 @@ namespace echosight::seg {
 
 // Completion of the cut-out object (issue #7; docs/completion.md), after segmentation.
 struct CompletionParams {
-  bool enabled = false;
-  std::string weights;                // generator .esw; relative to the config
+  bool enabled = true;                // on with segmentation (off when inference.enabled is off)
+  std::string weights;                // generator .esw; relative to the config; "": the shipped
   double budget_s = 0.5;              // a longer completion is a miss: counted, not published
   long long min_points = 64;          // a smaller object is not completed
   long long max_input_points = 2500;  // an even stride down to this (trained on 800, 2500)
@@ -26,14 +26,14 @@ struct CompletionParams {
 
 struct SegmentationWorkerParams {
   using Completion = CompletionParams;
-  bool enabled = false;
-  std::string weights;              // .esw file (inference/weights/); relative to the config
+  bool enabled = true;              // the paper's pipeline: the default run labels and completes
+  std::string weights;              // .esw file, relative to the config; "": the shipped one
   double cycle_period_s = 0.5;      // one segmentation cycle started per period
   double budget_s = 0.25;           // a cycle longer than this is a miss: counted, not published
   double roi_min_m[3] = {0, 0, 0};  // region of interest, base frame; min == max on any axis:
   double roi_max_m[3] = {0, 0, 0};  // no ROI (the whole map)
-  long long max_region_points = 50000;  // voxels beyond this are left out (counted)
-  long long min_region_points = 64;     // fewer: the cycle is skipped (counted)
+  long long max_region_points = 100000;  // a larger region is taken at an even stride (counted)
+  long long min_region_points = 64;      // fewer: the cycle is skipped (counted)
   long long rotations = 4;  // test-time turns about z averaged per cycle (kernel work x this)
   CompletionParams completion;
   // Not an [inference] key: the application sets it from voxel.occupancy.min_cluster, so the

@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "pipeline/apps/dds_output.h"
+#include "pipeline/apps/object_outputs.h"
 #include "pipeline/apps/run_outputs.h"
 #include "pipeline/apps/segmentation_output.h"
 #include "pipeline/apps/source_factory.h"
@@ -311,7 +312,14 @@ int main(int argc, char** argv) {
   }
   std::size_t written = 0;
   try {
-    written = write_run_outputs(*pipeline, out_dir, wall, config_path);
+    written = write_run_outputs(*pipeline, out_dir, wall, config_path,
+                                seg_output ? seg_output->latest().segmentation() : nullptr);
+    if (seg_output) {
+      ObjectOutputOptions o;
+      o.t_start_ns = t_start;
+      o.sim = sources.simulation.get();
+      (void)write_object_outputs(seg_output->latest(), out_dir, o);
+    }
     if (dds_output) {
       std::ofstream d(out_dir + "/dds.json");
       d << dds_output->summary_json_fields() << "\n";
@@ -326,7 +334,11 @@ int main(int argc, char** argv) {
   if (!quiet) pipeline->print_stats(stderr);
   std::fprintf(stderr,
                "echosightd: wrote %s/cloud.ply, cloud.pcd, summary.json (%zu voxels of %zu in the "
-               "evidence map)\n",
-               out_dir.c_str(), written, pipeline->hash().size());
+               "evidence map)%s\n",
+               out_dir.c_str(), written, pipeline->hash().size(),
+               !seg_output ? ""
+               : seg_output->latest().completion()
+                   ? ", object.ply, object_completed.ply, objects.json"
+                   : ", object.ply, objects.json");
   return 0;
 }

@@ -5,19 +5,29 @@
 #include <stdexcept>
 
 #include "pipeline/graph/pipeline.h"
+#include "pipeline/messages/segmentation_msg.h"
 #include "pipeline/output/cloud_writers.h"
+#include "pipeline/voxel/voxel_labels.h"
 
 namespace echosight {
 
 std::size_t write_run_outputs(const Pipeline& p, const std::string& dir, double wall_s,
-                              const std::string& config_path) {
+                              const std::string& config_path, const SegmentationMsg* seg) {
   const std::vector<Voxel> v = p.output_voxels();
   const std::size_t n = v.size();
+  std::vector<std::uint8_t> labels(n, 0);
+  if (seg && seg->keys) {
+    VoxelLabels by_key(seg->count);
+    by_key.assign(seg->keys, seg->labels, seg->count);
+    for (std::size_t i = 0; i < n; ++i) labels[i] = by_key.label_of(v[i].key);
+  }
   write_cloud_ply(
       dir + "/cloud.ply", v.data(), n,
       "echosight evidence map: metres, base frame; intensity = mean grey level; count = "
-      "points per voxel; confidence = occupancy probability (output voxels only)");
-  write_cloud_pcd(dir + "/cloud.pcd", v.data(), n);
+      "points per voxel; confidence = occupancy probability (output voxels only); label = part "
+      "label of the last segmentation (0 none)",
+      labels.data());
+  write_cloud_pcd(dir + "/cloud.pcd", v.data(), n, labels.data());
   std::ofstream s(dir + "/summary.json");
   s << p.summary_json(wall_s, config_path);
   if (!s) throw std::runtime_error(dir + "/summary.json: write failed");

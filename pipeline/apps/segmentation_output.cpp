@@ -41,14 +41,16 @@ SegmentationOutput::SegmentationOutput(const Config& config, Pipeline* pipeline,
   if (!kernel) throw std::runtime_error("inference.weights " + c.weights + ": " + error);
   kernel->set_rotations(static_cast<int>(c.rotations));
   std::unique_ptr<completion::ObjectCompleter> completer = make_completer(c.completion);
-  if (publish)
-    results_ = std::make_unique<InferenceResults>(static_cast<std::size_t>(c.max_region_points),
-                                                  completer ? completer->max_output() : 0);
+  const auto max_region = static_cast<std::size_t>(c.max_region_points);
+  const std::size_t max_completed = completer ? completer->max_output() : 0;
+  if (publish) results_ = std::make_unique<InferenceResults>(max_region, max_completed);
+  latest_ = std::make_unique<LatestResults>(max_region, max_completed);
+  sinks_ = std::make_unique<SinkTee>(results_.get(), latest_.get());
   Config::Inference params = c;
   params.min_cluster = config.voxel.occupancy.enabled ? config.voxel.occupancy.min_cluster : 1;
   worker_ = std::make_unique<SegmentationWorker>(
       params, std::move(kernel), pipeline->add_snapshot_exchange(), &pipeline->hash_stage(),
-      &pipeline->hash(), results_.get(), std::move(completer));
+      &pipeline->hash(), sinks_.get(), std::move(completer));
   worker_->attach_commands(&commands_);
   pipeline->add_stage(worker_.get(), config.thread("segmentation"));
   pipeline->add_summary_section("inference", [this] { return summary_json_fields(); });

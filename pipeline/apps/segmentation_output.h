@@ -3,7 +3,9 @@
 // segmentation worker on its own thread ([threads.segmentation]), fed by its own snapshot
 // exchange of the voxel hash stage, with the object completer when
 // inference.completion.enabled. With `publish`, its results go into an InferenceResults link
-// (preallocated slots) that the DDS publisher attaches to and writes from its own thread.
+// (preallocated slots) that the DDS publisher attaches to and writes from its own thread; they
+// also go into a LatestResults record, which the run's output files read once the pipeline has
+// been joined (object.ply, object_completed.ply, objects.json, cloud.ply's labels).
 // Construct after the Pipeline and before start(); keep it alive until the pipeline is joined.
 #include <memory>
 #include <string>
@@ -11,6 +13,7 @@
 #include "inference/worker/segmentation_worker.h"
 #include "pipeline/graph/pipeline.h"
 #include "pipeline/messages/inference_results.h"
+#include "pipeline/messages/latest_results.h"
 
 namespace echosight::seg {
 
@@ -20,6 +23,8 @@ class SegmentationOutput {
   SegmentationOutput(const Config& config, Pipeline* pipeline, bool publish);
   // The worker -> publisher link (null without `publish`).
   InferenceResults* results() { return results_.get(); }
+  // The newest results, for the files written at the end (read only after the join).
+  const LatestResults& latest() const { return *latest_; }
   // Main thread: a new budget for the worker's next cycle (a command on its ring). False when
   // the ring is full (four commands not yet taken).
   bool set_budget_s(double s);
@@ -32,6 +37,8 @@ class SegmentationOutput {
   std::unique_ptr<completion::ObjectCompleter> make_completer(
       const Config::Inference::Completion& c);
   std::unique_ptr<InferenceResults> results_;
+  std::unique_ptr<LatestResults> latest_;
+  std::unique_ptr<SinkTee> sinks_;
   SpscRing<WorkerCommand> commands_{4};
   std::unique_ptr<SegmentationWorker> worker_;
   std::string weights_;

@@ -1,6 +1,7 @@
 #include "pipeline/config/config.h"
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -56,6 +57,37 @@ std::string resolve(const std::string& base_dir, const std::string& p) {
       p.rfind("/dev/", 0) == 0)
     return p;
   return (std::filesystem::path(base_dir) / p).lexically_normal().string();
+}
+
+// The shipped weight file `name`: the first folder of $ECHOSIGHT_WEIGHTS_DIR, the installed
+// share/echosight/weights beside the executable's bin/, and the source tree's inference/weights
+// (a build tree's binaries) that holds it; "" when none does. *searched lists the folders.
+std::string shipped_weights(const std::string& name, std::string* searched) {
+  std::vector<std::filesystem::path> dirs;
+  if (const char* e = std::getenv("ECHOSIGHT_WEIGHTS_DIR"); e && *e) dirs.emplace_back(e);
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) dirs.push_back(exe.parent_path().parent_path() / "share" / "echosight" / "weights");
+#ifdef ECHOSIGHT_SOURCE_WEIGHTS_DIR
+  dirs.emplace_back(ECHOSIGHT_SOURCE_WEIGHTS_DIR);
+#endif
+  for (const auto& d : dirs) {
+    if (!searched->empty()) *searched += ", ";
+    *searched += d.string();
+    if (std::filesystem::is_regular_file(d / name, ec))
+      return (d / name).lexically_normal().string();
+  }
+  return "";
+}
+
+// inference.weights / inference.completion.weights left empty with the stage enabled: the
+// shipped file, or an error saying where it was looked for.
+void default_weights(ConfigReader& r, const char* key, const char* name, std::string* weights) {
+  std::string searched;
+  *weights = shipped_weights(name, &searched);
+  if (weights->empty())
+    r.error(key, std::string("not set, and the shipped ") + name + " is in none of: " + searched +
+                     " (set it, set ECHOSIGHT_WEIGHTS_DIR, or turn the stage off)");
 }
 
 void read_fan(ConfigReader& r, FanGeometry* f) {
@@ -183,8 +215,7 @@ void read_inference(ConfigReader& r, Config* c, const std::string& dir) {
   r.get("inference.rotations", &i.rotations, 1, 64);
   i.weights = resolve(dir, i.weights);
   if (i.enabled && i.weights.empty())
-    r.error("inference.weights",
-            "inference.enabled = true needs a weight file (inference/weights/)");
+    default_weights(r, "inference.weights", "pointnet_seg_cpu.esw", &i.weights);
   for (int a = 0; a < 3; ++a)
     if (i.roi_min_m[a] > i.roi_max_m[a])
       r.error("inference.roi_min_m", "each component must be <= inference.roi_max_m's");
@@ -205,13 +236,16 @@ void read_inference(ConfigReader& r, Config* c, const std::string& dir) {
   r.get("inference.completion.symmetry", &k.symmetry);
   r.get("inference.completion.symmetry_gap", &k.symmetry_gap, 0, 4);
   k.weights = resolve(dir, k.weights);
+  // Completion is on by default; with segmentation off it is simply off (it completes the
+  // object segmentation cuts out), unless the file turned it on itself.
+  if (k.enabled && !i.enabled) {
+    if (r.has("inference.completion.enabled"))
+      r.error("inference.completion.enabled",
+              "completion runs on the segmentation worker: needs inference.enabled = true");
+    k.enabled = false;
+  }
   if (k.enabled && k.weights.empty())
-    r.error("inference.completion.weights",
-            "inference.completion.enabled = true needs a generator weight file "
-            "(inference/weights/)");
-  if (k.enabled && !i.enabled)
-    r.error("inference.completion.enabled",
-            "completion runs on the segmentation worker: needs inference.enabled = true");
+    default_weights(r, "inference.completion.weights", "mvpcc_cpu.esw", &k.weights);
 }
 
 void read_dds(ConfigReader& r, Config* c, const std::string& dir) {

@@ -42,9 +42,15 @@ void init_cloud(sensor_msgs_msg_dds__PointCloud2_* c, const FieldSpec (&specs)[N
   c->data._release = false;
 }
 
-ScenePoint scene_point(const Voxel& v) noexcept {
-  return {v.mean[0],     v.mean[1], v.mean[2], v.intensity_mean(), v.count, 0u,  // label: issue #6
+ScenePoint scene_point(const Voxel& v, const VoxelLabels& labels) noexcept {
+  return {v.mean[0],     v.mean[1], v.mean[2], v.intensity_mean(), v.count, labels.label_of(v.key),
           v.confidence()};
+}
+
+// The stamp of a result: the capture of the newest frame it saw, else (a source without
+// capture stamps) when its snapshot was taken.
+TimeNs result_stamp(TimeNs t_capture_ns, TimeNs t_snapshot_ns) noexcept {
+  return t_capture_ns > 0 ? t_capture_ns : t_snapshot_ns;
 }
 
 }  // namespace
@@ -76,6 +82,8 @@ DdsPublisherStage::DdsPublisherStage(const DdsPublisherParams& params, const Dds
                        kCompletedObjectsTopic),
       segmentation_topic_(participant_, &sensor_msgs_msg_dds__PointCloud2__desc,
                           kSegmentationTopic),
+      completed_cloud_topic_(participant_, &sensor_msgs_msg_dds__PointCloud2__desc,
+                             kCompletedObjectTopic),
       frame_writer_(participant_, frame_topic_, frame_points_qos(params.frame_points_history)),
       scene_writer_(participant_, scene_topic_, scene_qos()),
       pose_writer_(participant_, pose_topic_, pose_qos()),
@@ -83,6 +91,8 @@ DdsPublisherStage::DdsPublisherStage(const DdsPublisherParams& params, const Dds
       detected_writer_(participant_, detected_topic_, results_qos()),
       completed_writer_(participant_, completed_topic_, results_qos()),
       segmentation_writer_(participant_, segmentation_topic_, results_qos()),
+      completed_cloud_writer_(participant_, completed_cloud_topic_, results_qos()),
+      scene_labels_(std::max<std::size_t>(params.segmentation_points, 1)),
       scene_period_ns_(params.scene_rate_hz > 0 ? ns_from_seconds(1.0 / params.scene_rate_hz) : 0),
       status_period_ns_(ns_from_seconds(1.0 / std::max(params.status_rate_hz, 1e-3))) {
   tap_->attach(&doorbell(), nullptr);
@@ -104,7 +114,8 @@ DdsPublisherStage::DdsPublisherStage(const DdsPublisherParams& params, const Dds
   label_points_.reset(new LabelPoint[std::max<std::size_t>(params.segmentation_points, 1)]);
   seg_msg_.data._buffer = reinterpret_cast<std::uint8_t*>(label_points_.get());
   seg_msg_.data._maximum = static_cast<std::uint32_t>(params.segmentation_points * kLabelPointStep);
-  init_cloud(&completed_object_.points, kXyzPointFields, xyz_fields_, kXyzPointStep);
+  init_cloud(&completed_object_.points, kCompletedPointFields, completed_fields_,
+             kCompletedPointStep);
   completed_msg_.header.frame_id = const_cast<char*>(kBaseFrameId);
   completed_msg_.objects._buffer = &completed_object_;
   completed_msg_.objects._maximum = 1;
@@ -176,7 +187,7 @@ void DdsPublisherStage::publish_scene(const VoxelSnapshot& s) noexcept {
   const std::size_t kept = clusters_->apply(s.voxels.get(), s.count);
   const std::size_t n = std::min(kept, scene_capacity_);
   for (std::size_t i = 0; i < n; ++i)
-    scene_points_[i] = scene_point(s.voxels[clusters_->kept()[i]]);
+    scene_points_[i] = scene_point(s.voxels[clusters_->kept()[i]], scene_labels_);
   publish_scene_points(n, s.t_copied_ns);
 }
 
@@ -253,7 +264,8 @@ void DdsPublisherStage::publish_segmentation(const SegmentationMsg& m) noexcept 
   const std::size_t n = std::min(m.count, params_.segmentation_points);
   for (std::size_t i = 0; i < n; ++i)
     label_points_[i] = {m.xyz[3 * i], m.xyz[3 * i + 1], m.xyz[3 * i + 2], m.labels[i]};
-  const TimeNs wall = wall_.to_wall(m.t_snapshot_ns);
+  if (m.keys) scene_labels_.assign(m.keys, m.labels, m.count);
+  const TimeNs wall = wall_.to_wall(result_stamp(m.t_capture_ns, m.t_snapshot_ns));
   set_header(&seg_msg_.header, wall);
   seg_msg_.width = static_cast<std::uint32_t>(n);
   seg_msg_.row_step = static_cast<std::uint32_t>(n * kLabelPointStep);
@@ -278,28 +290,41 @@ void DdsPublisherStage::publish_segmentation(const SegmentationMsg& m) noexcept 
 }
 
 void DdsPublisherStage::publish_completion(const CompletedObjectMsg& m) noexcept {
-  const TimeNs wall = wall_.to_wall(m.t_snapshot_ns);
+  const TimeNs wall = wall_.to_wall(result_stamp(m.t_capture_ns, m.t_snapshot_ns));
   set_header(&completed_msg_.header, wall);
   set_header(&completed_object_.points.header, wall);
   completed_object_.id = m.id;
   completed_object_.label = m.label;
+  const std::size_t n = std::min(m.count, completed_points_.size());
+  for (std::size_t i = 0; i < n; ++i)
+    completed_points_[i] = {m.xyz[3 * i],
+                            m.xyz[3 * i + 1],
+                            m.xyz[3 * i + 2],
+                            m.labels ? m.labels[i] : 0u,
+                            static_cast<std::uint8_t>(m.measured ? m.measured[i] : 0),
+                            {0, 0, 0}};
   sensor_msgs_msg_dds__PointCloud2_& c = completed_object_.points;
-  const auto n = static_cast<std::uint32_t>(m.count);
-  c.width = n;
-  c.row_step = n * kXyzPointStep;
-  // The completer's buffer is the sample's data: it stays unchanged until this call returns.
-  c.data._buffer = reinterpret_cast<std::uint8_t*>(const_cast<float*>(m.xyz));
-  c.data._length = c.data._maximum = n * kXyzPointStep;
+  const auto bytes = static_cast<std::uint32_t>(n * kCompletedPointStep);
+  c.width = static_cast<std::uint32_t>(n);
+  c.row_step = bytes;
+  c.data._buffer = reinterpret_cast<std::uint8_t*>(completed_points_.data());
+  c.data._length = c.data._maximum = bytes;
   completed_msg_.objects._length = 1;
   const dds_return_t rc = completed_writer_.write(completed_msg_);
+  // The same cloud alone, for ROS 2 tools that do not know CompletedObjects_.
+  const dds_return_t rc2 = completed_cloud_writer_.write(c);
   count_write(rc);
+  count_write(rc2);
   if (rc == DDS_RETCODE_OK)
     completions_.store(completions_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
 }
 
 void DdsPublisherStage::attach_inference(InferenceResults* results) noexcept {
   results_ = results;
-  if (results_) results_->attach_consumer(&doorbell());
+  if (results_) {
+    results_->attach_consumer(&doorbell());
+    completed_points_.resize(results_->max_completed_points());
+  }
 }
 
 bool DdsPublisherStage::publish_inference() noexcept {
@@ -360,7 +385,7 @@ void DdsPublisherStage::finish() noexcept {
   if (done && final_map_) {
     const std::size_t n = std::min(clusters_->apply_map(*final_map_), scene_capacity_);
     for (std::size_t i = 0; i < n; ++i)
-      scene_points_[i] = scene_point(final_map_->stored(clusters_->kept()[i]));
+      scene_points_[i] = scene_point(final_map_->stored(clusters_->kept()[i]), scene_labels_);
     publish_scene_points(n, monotonic_ns());
   }
   // The last status: the graph's first sample taken after acquisition finished (the main

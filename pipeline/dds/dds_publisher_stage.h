@@ -8,6 +8,9 @@
 // straight from the ring slot, plus the probe pose and, with dds.frame_trace, its stage stamps),
 // else one inference result (segmentation, then completed object: taken from the worker's
 // InferenceResults slots, attach_inference), else a due scene, else a due status (1 Hz).
+// The scene's label field is the newest segmentation's label of each voxel (by key,
+// voxel_labels.h); results are stamped with the capture time of the newest frame in the
+// snapshot they came from, so a reader's receipt time minus the stamp is capture -> result.
 // Finishes when the tap and the inference link are both closed and drained.
 //
 // Allocation: our side allocates nothing after construction (every sample points into buffers
@@ -18,6 +21,7 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <memory>
+#include <vector>
 
 #include "pipeline/dds/dds_entity.h"
 #include "pipeline/dds/dds_params.h"
@@ -32,6 +36,7 @@
 #include "pipeline/runtime/stage.h"
 #include "pipeline/voxel/cluster_filter.h"
 #include "pipeline/voxel/voxel_hash.h"
+#include "pipeline/voxel/voxel_labels.h"
 #include "pipeline/voxel/voxel_snapshot.h"
 
 namespace echosight::dds {
@@ -104,7 +109,7 @@ class DdsPublisherStage final : public Stage {
 
   Participant participant_;
   Topic frame_topic_, scene_topic_, pose_topic_, status_topic_, detected_topic_, completed_topic_,
-      segmentation_topic_, trace_topic_;
+      segmentation_topic_, completed_cloud_topic_, trace_topic_;
   Writer<sensor_msgs_msg_dds__PointCloud2_> frame_writer_, scene_writer_;
   Writer<geometry_msgs_msg_dds__PoseStamped_> pose_writer_;
   Writer<echosight_msg_dds__PipelineStatus_> status_writer_;
@@ -113,15 +118,19 @@ class DdsPublisherStage final : public Stage {
   Writer<echosight_msg_dds__DetectedObjects_> detected_writer_;
   Writer<echosight_msg_dds__CompletedObjects_> completed_writer_;
   Writer<sensor_msgs_msg_dds__PointCloud2_> segmentation_writer_;
+  Writer<sensor_msgs_msg_dds__PointCloud2_>
+      completed_cloud_writer_;  // rt/echosight/completed_object
   // The inference results' sample buffers.
   sensor_msgs_msg_dds__PointField_ label_fields_[std::size(kLabelPointFields)];
   sensor_msgs_msg_dds__PointCloud2_ seg_msg_{};
   std::unique_ptr<LabelPoint[]> label_points_;
   echosight_msg_dds__DetectedObject_ detected_object_{};
   echosight_msg_dds__DetectedObjects_ detected_msg_{};
-  sensor_msgs_msg_dds__PointField_ xyz_fields_[std::size(kXyzPointFields)];
+  sensor_msgs_msg_dds__PointField_ completed_fields_[std::size(kCompletedPointFields)];
   echosight_msg_dds__CompletedObject_ completed_object_{};
   echosight_msg_dds__CompletedObjects_ completed_msg_{};
+  std::vector<CompletedPoint> completed_points_;  // sized in attach_inference
+  VoxelLabels scene_labels_;  // the newest segmentation's labels, for the scene's label field
   std::atomic<std::uint64_t> segmentations_{0}, completions_{0};
   InferenceResults* results_ = nullptr;
 

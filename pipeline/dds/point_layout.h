@@ -5,8 +5,9 @@
 //     confidence: the occupancy probability of the point's voxel once the point is in the map.
 //   scene (rt/echosight/scene): x y z intensity (float32) count label (uint32) confidence
 //     (float32), 28 bytes: one point per output voxel of the evidence map at the mean of its
-//     points; intensity is the voxel's mean, label the segmentation label (0 until the PointNet
-//     issue fills it), confidence its occupancy probability (>= the map's threshold).
+//     points; intensity is the voxel's mean, label the part label the newest segmentation gave
+//     the voxel (inference/seg_classes.h; 0 none, also for a voxel no segmentation has seen
+//     yet), confidence its occupancy probability (>= the map's threshold).
 #include <cstdint>
 
 #include "pipeline/messages/point_batch_msg.h"
@@ -56,12 +57,25 @@ inline constexpr FieldSpec kLabelPointFields[] = {
     {"z", 8, sensor_msgs_msg_dds__PointField__FLOAT32},
     {"label", 12, sensor_msgs_msg_dds__PointField__UINT32}};
 inline constexpr std::uint32_t kLabelPointStep = 16;
-// A completed object (rt/echosight/completed_objects, CompletedObject_.points): x y z float32,
-// 12 bytes, the completer's own point buffer (Eigen::Vector3f) published without a copy.
-inline constexpr FieldSpec kXyzPointFields[] = {{"x", 0, sensor_msgs_msg_dds__PointField__FLOAT32},
-                                                {"y", 4, sensor_msgs_msg_dds__PointField__FLOAT32},
-                                                {"z", 8, sensor_msgs_msg_dds__PointField__FLOAT32}};
-inline constexpr std::uint32_t kXyzPointStep = 12;
+// A completed object (rt/echosight/completed_objects, CompletedObject_.points, and the same cloud
+// alone on rt/echosight/completed_object for ROS 2 tools): x y z (float32), label (uint32: the
+// part label of the nearest measured point of the object, inference/seg_classes.h), measured
+// (uint8: 1 = a measured point of the cut-out object, 0 = inferred by the completion), 3 bytes
+// of padding; 20 bytes.
+struct CompletedPoint {
+  float x, y, z;
+  std::uint32_t label;
+  std::uint8_t measured;
+  std::uint8_t pad[3];
+};
+static_assert(sizeof(CompletedPoint) == 20);
+inline constexpr FieldSpec kCompletedPointFields[] = {
+    {"x", 0, sensor_msgs_msg_dds__PointField__FLOAT32},
+    {"y", 4, sensor_msgs_msg_dds__PointField__FLOAT32},
+    {"z", 8, sensor_msgs_msg_dds__PointField__FLOAT32},
+    {"label", 12, sensor_msgs_msg_dds__PointField__UINT32},
+    {"measured", 16, sensor_msgs_msg_dds__PointField__UINT8}};
+inline constexpr std::uint32_t kCompletedPointStep = 20;
 
 // Fills dst[] from specs; the names point at the static strings (no allocation). dst is an
 // array of the spec table's size, so a field added to a layout cannot overrun it.

@@ -15,6 +15,9 @@ inline constexpr const char* kViewerPoseTopic = "rt/echosight/viewer_pose";    /
 inline constexpr const char* kStatusTopic = "rt/echosight/status";             // PipelineStatus
 inline constexpr const char* kDetectedObjectsTopic = "rt/echosight/detected_objects";
 inline constexpr const char* kCompletedObjectsTopic = "rt/echosight/completed_objects";
+// The newest completed object alone as a PointCloud2 (x y z label measured), for ROS 2 tools
+// (RViz2, ros2 topic echo) that do not know CompletedObjects_.
+inline constexpr const char* kCompletedObjectTopic = "rt/echosight/completed_object";
 // The segmentation worker's labelled region (PointCloud2, x y z label): issue #6.
 inline constexpr const char* kSegmentationTopic = "rt/echosight/segmentation";
 

@@ -165,6 +165,13 @@ AccuracyRun run_accuracy_scene(const AccuracyScene& scene, const AccuracyRunOpti
     throw std::runtime_error(src + ": " + std::string(e.description()));
   }
   if (o.quick) make_quick(cfg);
+  // The benchmark scores the cloud: segmentation and completion (on by default since issue
+  // #23) change nothing in it and would only share the cores with the run; --set
+  // inference.enabled=true puts them back.
+  if (!cfg.at_path("inference.enabled")) {
+    if (!cfg.contains("inference")) cfg.insert("inference", toml::table{});
+    cfg["inference"].as_table()->insert_or_assign("enabled", false);
+  }
   for (const std::string& kv : o.overrides) apply_override(cfg, kv);
   fs::create_directories(o.out_dir);
   const std::string config_path = o.out_dir + "/config.toml";

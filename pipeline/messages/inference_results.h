@@ -29,21 +29,31 @@ class InferenceResults final : public SegmentationSink {
     SegmentationMsg msg;  // its pointers point into the vectors below
     std::vector<float> xyz;
     std::vector<std::uint8_t> labels;
+    std::vector<std::uint64_t> keys;
     SegmentedObject object;
   };
   struct Completion {
-    CompletedObjectMsg msg;  // msg.xyz points into xyz
+    CompletedObjectMsg msg;  // msg.xyz, labels, measured point into the vectors below
     std::vector<float> xyz;
+    std::vector<std::uint8_t> labels, measured;
   };
   static constexpr std::uint32_t kSlots = 2;  // one being written to DDS, one being filled
 
   InferenceResults(std::size_t max_region_points, std::size_t max_completed_points)
-      : segmentations_(kSlots), completions_(kSlots), cycles_(16) {
+      : segmentations_(kSlots),
+        completions_(kSlots),
+        cycles_(16),
+        max_completed_(max_completed_points) {
     for (Segmentation& s : segmentations_.slots()) {
       s.xyz.resize(3 * max_region_points);
       s.labels.resize(max_region_points);
+      s.keys.resize(max_region_points);
     }
-    for (Completion& c : completions_.slots()) c.xyz.resize(3 * max_completed_points);
+    for (Completion& c : completions_.slots()) {
+      c.xyz.resize(3 * max_completed_points);
+      c.labels.resize(max_completed_points);
+      c.measured.resize(max_completed_points);
+    }
   }
   void attach_consumer(Doorbell* bell) noexcept {
     segmentations_.attach_consumer(bell);
@@ -58,10 +68,12 @@ class InferenceResults final : public SegmentationSink {
     const std::size_t n = std::min(m.count, s->labels.size());
     std::copy(m.xyz, m.xyz + 3 * n, s->xyz.data());
     std::copy(m.labels, m.labels + n, s->labels.data());
+    if (m.keys) std::copy(m.keys, m.keys + n, s->keys.data());
     s->msg = m;
     s->msg.count = n;
     s->msg.xyz = s->xyz.data();
     s->msg.labels = s->labels.data();
+    s->msg.keys = m.keys ? s->keys.data() : nullptr;
     s->msg.object_count = std::min<std::size_t>(m.object_count, 1);
     if (s->msg.object_count) s->object = m.objects[0];
     s->msg.objects = &s->object;
@@ -72,9 +84,13 @@ class InferenceResults final : public SegmentationSink {
     if (!c) return bump(dropped_completions_);
     const std::size_t n = std::min(m.count, c->xyz.size() / 3);
     std::copy(m.xyz, m.xyz + 3 * n, c->xyz.data());
+    if (m.labels) std::copy(m.labels, m.labels + n, c->labels.data());
+    if (m.measured) std::copy(m.measured, m.measured + n, c->measured.data());
     c->msg = m;
     c->msg.count = n;
     c->msg.xyz = c->xyz.data();
+    c->msg.labels = m.labels ? c->labels.data() : nullptr;
+    c->msg.measured = m.measured ? c->measured.data() : nullptr;
     completions_.send();
   }
   void report_cycle(const WorkerCycleMsg& m) noexcept override { (void)cycles_.try_push(m); }
@@ -106,6 +122,7 @@ class InferenceResults final : public SegmentationSink {
   }
 
   // --- any thread ---
+  std::size_t max_completed_points() const noexcept { return max_completed_; }
   std::uint64_t dropped_segmentations() const noexcept {
     return dropped_segmentations_.load(std::memory_order_relaxed);
   }
@@ -121,6 +138,7 @@ class InferenceResults final : public SegmentationSink {
   SlotChannel<Completion> completions_;
   SpscRing<WorkerCycleMsg> cycles_;
   WorkerCycleMsg last_;  // consumer side only
+  std::size_t max_completed_;
   std::atomic<std::uint64_t> dropped_segmentations_{0}, dropped_completions_{0};
 };
 

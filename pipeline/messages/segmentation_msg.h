@@ -24,9 +24,13 @@ struct SegmentationMsg {
   std::uint64_t cycle = 0;               // 1, 2, ... per published result
   std::uint64_t snapshot_epoch = 0;      // the voxel snapshot it labelled
   TimeNs t_snapshot_ns = 0;              // when that snapshot was copied
+  TimeNs t_capture_ns = 0;               // capture stamp of the newest frame in it
   std::size_t count = 0;                 // region points
   const float* xyz = nullptr;            // count x 3, metres, base frame (voxel means)
   const std::uint8_t* labels = nullptr;  // count labels
+  // count voxel keys (VoxelHash::Voxel::key) of the region points: a consumer labels the voxels
+  // of its own snapshot or map by key (voxel_labels.h).
+  const std::uint64_t* keys = nullptr;
   const SegmentedObject* objects = nullptr;
   std::size_t object_count = 0;
 };
@@ -37,11 +41,16 @@ struct CompletedObjectMsg {
   std::uint64_t cycle = 0;           // the SegmentationMsg cycle it completes
   std::uint64_t snapshot_epoch = 0;  // the voxel snapshot it came from
   TimeNs t_snapshot_ns = 0;
+  TimeNs t_capture_ns = 0;       // capture stamp of the newest frame in that snapshot
   std::uint32_t id = 0;          // SegmentedObject::id
   std::uint32_t label = 0;       // SegmentedObject::label
   std::size_t input_points = 0;  // the object's points given to the network
   std::size_t count = 0;         // completed points
   const float* xyz = nullptr;    // count x 3, metres, base frame
+  // count part labels (that of the nearest measured point) and count flags: 1 = a measured
+  // point of the object, 0 = inferred by the completion (ObjectCompleter::measured()).
+  const std::uint8_t* labels = nullptr;
+  const std::uint8_t* measured = nullptr;
 };
 
 // One worker cycle's accounting, published or not (a budget miss is reported too): what the

@@ -79,6 +79,7 @@ Stage::Step VoxelHashStage::step() noexcept {
     bump(updates_, k.voxel_updates);
     carve_time.record(monotonic_ns() - t1);
   }
+  hash_->note_capture(p->header.t_capture_ns);
   in_->pop();
   counters_.service.record(monotonic_ns() - t0);
   counters_.count_out();

@@ -90,6 +90,13 @@ class VoxelHash {
   std::size_t capacity() const noexcept { return capacity_; }
   std::size_t max_voxels() const noexcept { return max_voxels_; }
   double voxel_size() const noexcept { return voxel_size_; }
+  // The capture stamp of the newest frame whose points are in the map (0 before the first),
+  // set by the writer after each batch: what a result computed from the map (or a snapshot of
+  // it) is stamped with, so a subscriber's receipt time minus it is capture -> result.
+  void note_capture(TimeNs t_capture_ns) noexcept {
+    if (t_capture_ns > newest_capture_ns_) newest_capture_ns_ = t_capture_ns;
+  }
+  TimeNs newest_capture_ns() const noexcept { return newest_capture_ns_; }
   std::uint64_t refused_full() const noexcept { return refused_full_; }
   std::uint64_t out_of_range() const noexcept { return out_of_range_; }
   std::uint64_t probes() const noexcept { return probes_; }
@@ -134,6 +141,7 @@ class VoxelHash {
   Voxel* slots_ = nullptr;                     // table_.get()
   std::unique_ptr<std::uint32_t[]> order_;
   std::size_t size_ = 0;
+  TimeNs newest_capture_ns_ = 0;
   std::uint64_t refused_full_ = 0;
   std::uint64_t out_of_range_ = 0;
   std::uint64_t probes_ = 0;

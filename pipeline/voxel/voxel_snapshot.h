@@ -25,6 +25,10 @@ struct VoxelSnapshot {
   std::uint64_t epoch = 0;          // 1, 2, ... in publication order
   std::uint64_t frames_in_map = 0;  // point batches inserted when copied
   TimeNs t_copied_ns = 0;
+  // The capture stamp of the newest frame in the map when copied (0 before the first): what a
+  // result computed from the snapshot is stamped with, so a subscriber's receipt time minus it
+  // is the latency from capture to the result.
+  TimeNs t_newest_capture_ns = 0;
 };
 
 class VoxelSnapshotExchange {
@@ -52,6 +56,7 @@ class VoxelSnapshotExchange {
     s.epoch = ++epoch_;
     s.frames_in_map = frames_in_map;
     s.t_copied_ns = monotonic_ns();
+    s.t_newest_capture_ns = hash.newest_capture_ns();
     published_.store(next, std::memory_order_release);
     requested_.store(false, std::memory_order_release);
     return true;

@@ -20,7 +20,9 @@
 #include "inference/seg_classes.h"
 #include "inference/worker/segmentation_worker.h"
 #include "pipeline/messages/inference_results.h"
+#include "pipeline/messages/latest_results.h"
 #include "pipeline/runtime/alloc_probe.h"
+#include "pipeline/voxel/voxel_labels.h"
 // Multi-view completion (issue #7).
 #include <chrono>
 #include <thread>
@@ -213,14 +215,25 @@ TEST(NoAllocation, SegmentationWorkerStepWithCompletionAllocatesNothing) {
   auto completer =
       std::make_unique<echosight::completion::ObjectCompleter>(std::move(kernel), 2500);
   InferenceResults results(p.max_region_points, completer->max_output());
+  // Issue #23: the record the run's files are written from, beside the DDS link, and the
+  // labels-by-key the publisher gives the scene.
+  LatestResults latest(p.max_region_points, completer->max_output());
+  SinkTee sinks(&results, &latest);
+  VoxelLabels by_key(p.max_region_points);
   SegmentationWorker worker(p, PointNetKernel::load(test_support::positional_weights(), &error),
-                            &exchange, &up, &hash, &results, std::move(completer));
+                            &exchange, &up, &hash, &sinks, std::move(completer));
   const std::uint64_t before = g_steady_allocations.load();
+  std::size_t labelled = 0;
   for (std::uint64_t i = 1; i <= 3; ++i) {
     echosight::alloc_probe::tls_steady_stage = true;
     (void)worker.step();
     (void)exchange.serve(hash, i);
     (void)worker.step();
+    if (const SegmentationMsg* m = latest.segmentation()) {
+      by_key.assign(m->keys, m->labels, m->count);
+      for (std::size_t k = 0; k < hash.size(); ++k)
+        labelled += by_key.label_of(hash.stored(k).key) != 0;
+    }
     echosight::alloc_probe::tls_steady_stage = false;
     if (results.next_segmentation()) results.done_segmentation();
     if (results.next_completion()) results.done_completion();
@@ -231,6 +244,8 @@ TEST(NoAllocation, SegmentationWorkerStepWithCompletionAllocatesNothing) {
   EXPECT_EQ(worker.completions(), 3u) << "skipped " << worker.completions_skipped();
   EXPECT_EQ(results.dropped_completions(), 0u);
   EXPECT_GT(worker.completed_points(), 0u);
+  EXPECT_GT(labelled, 0u);
+  EXPECT_EQ(latest.completions(), 3u);
 }
 
 // The completion generator's kernel (issue #7): activations, im2col columns, tap rings and the

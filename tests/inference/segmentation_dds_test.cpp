@@ -37,6 +37,7 @@ Config worker_config(int domain, const fs::path& weights) {
   cfg.inference.weights = weights.string();
   cfg.inference.cycle_period_s = 0.05;
   cfg.inference.budget_s = 10;
+  cfg.inference.completion.enabled = false;  // the completion test turns it on
   return cfg;
 }
 
@@ -69,6 +70,8 @@ TEST(SegmentationDds, LabelsAndObjectArriveOnTheirTopics) {
   Topic obj_t(p, &echosight_msg_dds__DetectedObjects__desc, kDetectedObjectsTopic);
   Reader<sensor_msgs_msg_dds__PointCloud2_> segs(p, seg_t, results_qos());
   Reader<echosight_msg_dds__DetectedObjects_> objs(p, obj_t, results_qos());
+  Topic scene_t(p, &sensor_msgs_msg_dds__PointCloud2__desc, kSceneTopic);
+  Reader<sensor_msgs_msg_dds__PointCloud2_> scenes(p, scene_t, scene_qos());
 
   Sources s = make_sources(cfg);
   Pipeline pipeline(cfg, std::move(s.frames), std::move(s.poses), /*pace=*/false,
@@ -78,6 +81,8 @@ TEST(SegmentationDds, LabelsAndObjectArriveOnTheirTopics) {
   out.publisher().attach_inference(so.results());
   pipeline.start();
   std::uint32_t last_width = 0, labelled = 0, objects = 0, last_object_label = 0;
+  // Issue #23: the scene carries the newest segmentation's labels (by voxel key).
+  std::uint32_t scene_points = 0, scene_labelled = 0, scene_bad_label = 0;
   int label_offset = -1;
   auto drain = [&] {
     segs.take_each([&](const sensor_msgs_msg_dds__PointCloud2_& c, const dds_sample_info_t&) {
@@ -94,8 +99,23 @@ TEST(SegmentationDds, LabelsAndObjectArriveOnTheirTopics) {
       objects = o.objects._length;
       if (objects) last_object_label = o.objects._buffer[0].label;
     });
+    scenes.take_each([&](const sensor_msgs_msg_dds__PointCloud2_& c, const dds_sample_info_t&) {
+      const int off = field_offset(c, "label", sensor_msgs_msg_dds__PointField__UINT32);
+      if (off < 0 || c.width == 0) return;
+      scene_points = c.width;
+      scene_labelled = scene_bad_label = 0;
+      for (std::uint32_t i = 0; i < c.width; ++i) {
+        std::uint32_t l;
+        std::memcpy(&l, c.data._buffer + i * c.point_step + off, 4);
+        scene_labelled += l != 0;
+        scene_bad_label += l >= 8;
+      }
+    });
   };
   drain_until_done(pipeline, drain, [&] { return last_width != 0; });
+  ASSERT_GT(scene_points, 0u) << "no scene received";
+  EXPECT_GT(scene_labelled, 0u) << "the scene's label field stayed 0";
+  EXPECT_EQ(scene_bad_label, 0u);
   EXPECT_GE(so.worker().published(), 1u);
   EXPECT_EQ(out.publisher().segmentations_published(), so.worker().published());
   EXPECT_EQ(out.publisher().write_errors(), 0u);
@@ -125,6 +145,8 @@ TEST(SegmentationDds, CompletedObjectArrivesOnItsTopic) {
   Topic obj_t(p, &echosight_msg_dds__DetectedObjects__desc, kDetectedObjectsTopic);
   Reader<echosight_msg_dds__CompletedObjects_> done(p, done_t, results_qos());
   Reader<echosight_msg_dds__DetectedObjects_> objs(p, obj_t, results_qos());
+  Topic cloud_t(p, &sensor_msgs_msg_dds__PointCloud2__desc, kCompletedObjectTopic);
+  Reader<sensor_msgs_msg_dds__PointCloud2_> clouds(p, cloud_t, results_qos());
 
   Sources s = make_sources(cfg);
   Pipeline pipeline(cfg, std::move(s.frames), std::move(s.poses), /*pace=*/false,
@@ -133,8 +155,9 @@ TEST(SegmentationDds, CompletedObjectArrivesOnItsTopic) {
   seg::SegmentationOutput so(cfg, &pipeline, true);
   out.publisher().attach_inference(so.results());
   pipeline.start();
-  std::uint32_t samples = 0, width = 0, label = 0, id = 0, detected_label = 0;
-  int x_offset = -1, z_offset = -1;
+  std::uint32_t samples = 0, width = 0, label = 0, id = 0, detected_label = 0, step = 0;
+  std::uint32_t measured = 0, inferred = 0, bad_flag = 0, cloud_width = 0, cloud_samples = 0;
+  int x_offset = -1, z_offset = -1, label_offset = -1, measured_offset = -1;
   bool finite = true;
   auto drain = [&] {
     done.take_each([&](const echosight_msg_dds__CompletedObjects_& m, const dds_sample_info_t&) {
@@ -145,13 +168,26 @@ TEST(SegmentationDds, CompletedObjectArrivesOnItsTopic) {
       width = c.width;
       label = o.label;
       id = o.id;
+      step = c.point_step;
       x_offset = field_offset(c, "x", sensor_msgs_msg_dds__PointField__FLOAT32);
       z_offset = field_offset(c, "z", sensor_msgs_msg_dds__PointField__FLOAT32);
+      label_offset = field_offset(c, "label", sensor_msgs_msg_dds__PointField__UINT32);
+      measured_offset = field_offset(c, "measured", sensor_msgs_msg_dds__PointField__UINT8);
+      measured = inferred = bad_flag = 0;
       for (std::uint32_t i = 0; z_offset >= 0 && i < c.width; ++i) {
         float v;
         std::memcpy(&v, c.data._buffer + i * c.point_step + z_offset, 4);
         finite = finite && std::isfinite(v);
+        if (measured_offset < 0) continue;
+        const std::uint8_t f = c.data._buffer[i * c.point_step + measured_offset];
+        measured += f == 1;
+        inferred += f == 0;
+        bad_flag += f > 1;
       }
+    });
+    clouds.take_each([&](const sensor_msgs_msg_dds__PointCloud2_& c, const dds_sample_info_t&) {
+      ++cloud_samples;
+      cloud_width = c.width;
     });
     objs.take_each([&](const echosight_msg_dds__DetectedObjects_& o, const dds_sample_info_t&) {
       if (o.objects._length) detected_label = o.objects._buffer[0].label;
@@ -164,7 +200,17 @@ TEST(SegmentationDds, CompletedObjectArrivesOnItsTopic) {
   ASSERT_GT(samples, 0u) << "no completed object received";
   EXPECT_EQ(x_offset, 0);
   EXPECT_EQ(z_offset, 8);
+  // Issue #23: each point's part label and whether it was measured or inferred.
+  EXPECT_EQ(step, kCompletedPointStep);
+  EXPECT_EQ(label_offset, 12);
+  EXPECT_EQ(measured_offset, 16);
+  EXPECT_GT(measured, 0u) << "keep_input / the symmetry fusion keep measured points";
+  EXPECT_GT(inferred, 0u);
+  EXPECT_EQ(bad_flag, 0u);
   EXPECT_EQ(width, so.worker().completed_points());
+  // The same cloud alone on rt/echosight/completed_object, for ROS 2 tools.
+  EXPECT_EQ(cloud_samples, samples);
+  EXPECT_EQ(cloud_width, width);
   EXPECT_TRUE(finite);
   EXPECT_EQ(id, 1u);
   EXPECT_EQ(label, detected_label);

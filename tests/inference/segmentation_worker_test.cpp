@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -32,18 +33,25 @@ struct Upstream final : Stage {
 
 struct RecordingSink final : SegmentationSink {
   std::vector<std::vector<std::uint8_t>> labels;
+  std::vector<std::vector<std::uint64_t>> keys;
+  std::vector<std::vector<float>> xyz;
+  std::vector<std::vector<std::uint8_t>> completed_labels, completed_measured;
   std::vector<std::size_t> objects;
   SegmentedObject last_object;
   std::vector<CompletedObjectMsg> completions;
   std::vector<std::vector<float>> completed_xyz;
   void publish_segmentation(const SegmentationMsg& m) noexcept override {
     labels.emplace_back(m.labels, m.labels + m.count);
+    keys.emplace_back(m.keys, m.keys + (m.keys ? m.count : 0));
+    xyz.emplace_back(m.xyz, m.xyz + 3 * m.count);
     objects.push_back(m.object_count);
     if (m.object_count) last_object = m.objects[0];
   }
   void publish_completion(const CompletedObjectMsg& m) noexcept override {
     completions.push_back(m);
     completed_xyz.emplace_back(m.xyz, m.xyz + 3 * m.count);
+    completed_labels.emplace_back(m.labels, m.labels + (m.labels ? m.count : 0));
+    completed_measured.emplace_back(m.measured, m.measured + (m.measured ? m.count : 0));
   }
 };
 
@@ -132,6 +140,33 @@ TEST(SegmentationWorker, CycleLabelsEveryRegionPointAndCutsOutTheObject) {
   EXPECT_NEAR(r.sink.last_object.extent[1], 0.1f, 0.01f);
   // Within the same period nothing new starts; a new snapshot epoch is needed for the next.
   EXPECT_EQ(w->step(), Stage::Step::kIdle);
+}
+
+// Issue #23: every region point comes with its voxel's key (consumers label their own voxels by
+// it), and a region over max_region_points is taken at an even stride over the whole map, not
+// cut off at the end of the map's (scan) order.
+TEST(SegmentationWorker, RegionPointsCarryTheirKeysAndALargeRegionIsStrided) {
+  WorkerRig r;
+  SegmentationWorkerParams p;
+  p.budget_s = 60;
+  p.max_region_points = 1000;  // the patch has 5000 voxels: every 5th
+  auto w = r.worker(p);
+  r.cycle(*w);
+  ASSERT_EQ(r.sink.keys.size(), 1u);
+  ASSERT_EQ(r.sink.keys[0].size(), 1000u);
+  EXPECT_EQ(w->regions_truncated(), 1u);
+  for (std::size_t i = 0; i < 1000; ++i) {
+    const Voxel* v = r.h.lookup(r.sink.keys[0][i]);
+    ASSERT_NE(v, nullptr) << i;
+    EXPECT_EQ(v->mean[0], r.sink.xyz[0][3 * i]) << "the key is that of the point's voxel";
+    EXPECT_EQ(v->mean[1], r.sink.xyz[0][3 * i + 1]);
+  }
+  // Spread over the patch: x from -0.1 to 0.1 m, not only its first rows.
+  float lo = 1, hi = -1;
+  for (std::size_t i = 0; i < 1000; ++i)
+    lo = std::min(lo, r.sink.xyz[0][3 * i]), hi = std::max(hi, r.sink.xyz[0][3 * i]);
+  EXPECT_LT(lo, -0.09f);
+  EXPECT_GT(hi, 0.09f);
 }
 
 TEST(SegmentationWorker, BudgetMissIsCountedAndTheCycleSkipped) {
@@ -331,6 +366,22 @@ TEST(SegmentationWorker, CompletesTheCutOutObjectWithinItsFrame) {
   EXPECT_EQ(w->completions(), 1u);
   EXPECT_EQ(w->completed_points(), c.count);
   ASSERT_GT(c.count, 0u) << "test weights paint every pixel foreground or some of them";
+  // Issue #23: each completed point is marked measured (one of the object's points, unchanged)
+  // or inferred, and carries the part label of its nearest measured point (the positional
+  // weights label x > 0 body (1), x < 0 wing (2)).
+  ASSERT_EQ(r.sink.completed_measured[0].size(), c.count);
+  ASSERT_EQ(r.sink.completed_labels[0].size(), c.count);
+  std::size_t measured = 0, labelled = 0;
+  for (std::size_t i = 0; i < c.count; ++i) {
+    const std::uint8_t m = r.sink.completed_measured[0][i];
+    const std::uint8_t l = r.sink.completed_labels[0][i];
+    ASSERT_LE(m, 1);
+    measured += m;
+    labelled += l == 1 || l == 2;
+  }
+  EXPECT_GT(measured, 0u) << "the symmetry fusion keeps the measured points";
+  EXPECT_LT(measured, c.count) << "and adds inferred ones";
+  EXPECT_EQ(labelled, c.count) << "every point gets an object part's label";
   // Every completed point decodes inside the object's normalised cube: centre +- scale (the
   // scale is the object's bounding-box diagonal).
   const float half_x = 0.5f * r.sink.last_object.extent[0],

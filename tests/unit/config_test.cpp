@@ -137,7 +137,6 @@ TEST(Config, BrokenInferenceKeysNameTheKey) {
                  "rotations = 0\n"));
   EXPECT_TRUE(any_contains(r.errors, "inference.rotations")) << joined(r.errors);
   EXPECT_TRUE(any_contains(r.errors, "inference.budget_s")) << joined(r.errors);
-  EXPECT_TRUE(any_contains(r.errors, "inference.weights")) << joined(r.errors);
   EXPECT_TRUE(any_contains(r.errors, "inference.roi_min_m")) << joined(r.errors);
   EXPECT_TRUE(any_contains(r.errors, "inference.min_region_points")) << joined(r.errors);
 }
@@ -198,18 +197,50 @@ TEST(Config, CompletionKeys) {
   EXPECT_TRUE(c.view_consistency);
   EXPECT_TRUE(c.symmetry);
   EXPECT_DOUBLE_EQ(c.symmetry_gap, 0.05);
-  EXPECT_FALSE(Config().inference.completion.enabled) << "completion is off by default";
   const ConfigResult bad = load_config(write_temp(
       "es_cfg_completion_bad.toml",
-      "[inference.completion]\nenabled = true\nbudget_s = -1\nerosion = "
+      "[inference]\nenabled = false\n[inference.completion]\nenabled = true\nbudget_s = "
+      "-1\nerosion = "
       "\"x\"\nsor_sigma = 1e9\nkeep_input = 3\nsymmetry = \"yes\"\nsymmetry_gap = -0.1\n"));
   std::string all;
   for (const auto& e : bad.errors) all += e + "\n";
-  for (const char* key : {"inference.completion.weights", "inference.completion.enabled",
-                          "inference.completion.budget_s", "inference.completion.erosion",
-                          "inference.completion.sor_sigma", "inference.completion.keep_input",
-                          "inference.completion.symmetry", "inference.completion.symmetry_gap"})
+  for (const char* key : {"inference.completion.enabled", "inference.completion.budget_s",
+                          "inference.completion.erosion", "inference.completion.sor_sigma",
+                          "inference.completion.keep_input", "inference.completion.symmetry",
+                          "inference.completion.symmetry_gap"})
     EXPECT_NE(all.find(key), std::string::npos) << key << " not named in:\n" << all;
+}
+
+// Issue #23: the default run is the paper's whole pipeline: segmentation and completion on,
+// with the shipped weights when the config names none; turning segmentation off turns the
+// completion it feeds off too, without an error, unless the file asked for completion.
+TEST(Config, TheDefaultRunLabelsAndCompletesWithTheShippedWeights) {
+  EXPECT_TRUE(Config().inference.enabled);
+  EXPECT_TRUE(Config().inference.completion.enabled);
+  const ConfigResult d = load_config("");
+  ASSERT_TRUE(d.errors.empty()) << joined(d.errors);
+  const auto& i = d.config.inference;
+  ASSERT_TRUE(i.enabled && i.completion.enabled);
+  EXPECT_TRUE(i.weights.ends_with("/pointnet_seg_cpu.esw")) << i.weights;
+  EXPECT_TRUE(i.completion.weights.ends_with("/mvpcc_cpu.esw")) << i.completion.weights;
+  EXPECT_TRUE(std::filesystem::is_regular_file(i.weights)) << i.weights;
+  EXPECT_TRUE(std::filesystem::is_regular_file(i.completion.weights)) << i.completion.weights;
+  // ECHOSIGHT_WEIGHTS_DIR comes first.
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "es_cfg_weights";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "pointnet_seg_cpu.esw") << "x";
+  setenv("ECHOSIGHT_WEIGHTS_DIR", dir.c_str(), 1);
+  const ConfigResult e = load_config("");
+  unsetenv("ECHOSIGHT_WEIGHTS_DIR");
+  ASSERT_TRUE(e.errors.empty()) << joined(e.errors);
+  EXPECT_EQ(e.config.inference.weights, (dir / "pointnet_seg_cpu.esw").string());
+  EXPECT_NE(e.config.inference.completion.weights.find("mvpcc_cpu.esw"), std::string::npos)
+      << "not in that folder: found in the next";
+  const ConfigResult off =
+      load_config(write_temp("es_cfg_inf_off.toml", "[inference]\nenabled = false\n"));
+  ASSERT_TRUE(off.errors.empty()) << joined(off.errors);
+  EXPECT_FALSE(off.config.inference.enabled);
+  EXPECT_FALSE(off.config.inference.completion.enabled);
 }
 
 // Issue #22: the evidence map's keys and the shadow cue; the turbid-water profile loads.

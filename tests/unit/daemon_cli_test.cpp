@@ -60,12 +60,13 @@ TEST(DaemonCli, QuickSimulatedScanWritesCloudPcdAndSummary) {
   const long n = std::stol(ply.substr(n_pos + 15));
   const auto body = ply.find("end_header\n") + 11;
   EXPECT_GT(n, 1000);
-  EXPECT_EQ(ply.size() - body, static_cast<std::size_t>(n) * 24)
-      << "x y z intensity count confidence = 24 bytes";
+  EXPECT_EQ(ply.size() - body, static_cast<std::size_t>(n) * 28)
+      << "x y z intensity count confidence label = 28 bytes";
+  EXPECT_NE(ply.find("property uint label"), std::string::npos);
   EXPECT_NE(ply.find("property float confidence"), std::string::npos);
   EXPECT_NE(ply.find("property uint count"), std::string::npos);
   const std::string pcd = slurp(dir / "cloud.pcd");
-  EXPECT_NE(pcd.find("FIELDS x y z intensity count confidence"), std::string::npos);
+  EXPECT_NE(pcd.find("FIELDS x y z intensity count confidence label"), std::string::npos);
   EXPECT_NE(pcd.find("POINTS " + std::to_string(n)), std::string::npos);
   const std::string js = slurp(dir / "summary.json");
   for (const char* k : {"\"frames\"", "\"used\"", "\"dropped\"", "\"no_pose_in_time\"",
