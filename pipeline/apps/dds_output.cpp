@@ -33,10 +33,12 @@ std::string DdsOutput::summary_json_fields() const {
   std::snprintf(buf, sizeof buf,
                 "{\"batches_published\": %" PRIu64 ", \"batches_skipped\": %" PRIu64
                 ", \"scenes_published\": %" PRIu64 ", \"status_published\": %" PRIu64
-                ", \"segmentations_published\": %" PRIu64 ", \"write_errors\": %" PRIu64 "}",
+                ", \"segmentations_published\": %" PRIu64 ", \"completions_published\": %" PRIu64
+                ", \"write_errors\": %" PRIu64 "}",
                 publisher_->batches_published(), pipeline_->hash_stage().tap_full(),
                 publisher_->scenes_published(), publisher_->status_published(),
-                publisher_->segmentations_published(), publisher_->write_errors());
+                publisher_->segmentations_published(), publisher_->completions_published(),
+                publisher_->write_errors());
   return buf;
 }
 

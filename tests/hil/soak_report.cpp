@@ -363,6 +363,34 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
     if (m != std::string::npos) cyc_max = std::atof(r.cyclictest_output.c_str() + m + 4);
   }
 
+  // Issue #23: what the diver sees of the object, capture -> on the steady headset (the worker's
+  // results carry the capture stamp of the newest frame they saw): the labelled object
+  // (rt/echosight/segmentation), the completed object (rt/echosight/completed_objects), and the
+  // scene (stamped when its snapshot was copied) for comparison.
+  struct ResultLatency {
+    const char* name;  // the report's row
+    const char* key;   // latency.json's object
+    double received = NAN, p50 = NAN, p99 = NAN, max = NAN;
+  };
+  ResultLatency results[] = {{"labelled object (segmentation)", "segmentation"},
+                             {"completed object", "completed_objects"},
+                             {"scene", "scene"}};
+  for (ResultLatency& x : results) {
+    const std::size_t at = lat_text.find(std::string("\"") + x.key + "\"");
+    if (at == std::string::npos) continue;
+    const auto n = json_numbers(lat_text.substr(at));
+    auto get = [&](const char* k) { return n.count(k) ? n.at(k) : NAN; };
+    x.received = get("received"), x.p50 = get("p50_ms"), x.p99 = get("p99_ms");
+    x.max = get("max_ms");
+  }
+  if (r.inference)
+    c.push_back({"labelled_and_completed_object_reach_the_headset",
+                 results[0].received > 0 && results[1].received > 0,
+                 fmt(results[0].received, "%.0f") + " segmentations, " +
+                     fmt(results[1].received, "%.0f") + " completed objects received",
+                 "> 0 each",
+                 "the steady headset's latency.json (segmentation, completed_objects)"});
+
   bool all = true;
   for (const auto& x : c) all = all && (x.pass || !x.measured);
 
@@ -389,7 +417,14 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
         << ", \"p99_ms\": " << fmt(s.p99, "%.4f") << ", \"p999_ms\": " << fmt(s.p999, "%.4f")
         << ", \"max_ms\": " << fmt(s.max, "%.4f") << "}" << (comma ? "," : "") << "\n";
     };
-    j << "  ],\n  \"capture_to_headset_latency\": {\n";
+    j << "  ],\n  \"capture_to_object_on_headset\": {";
+    for (std::size_t i = 0; i < std::size(results); ++i)
+      j << (i ? ", " : "") << "\"" << results[i].key
+        << "\": {\"received\": " << fmt(results[i].received, "%.0f")
+        << ", \"p50_ms\": " << fmt(results[i].p50, "%.4f")
+        << ", \"p99_ms\": " << fmt(results[i].p99, "%.4f")
+        << ", \"max_ms\": " << fmt(results[i].max, "%.4f") << "}";
+    j << "},\n  \"capture_to_headset_latency\": {\n";
     lj("all", la, true);
     lj("outside_faults", lc, true);
     lj("during_faults", lf, false);
@@ -432,6 +467,13 @@ bool write_soak_report(const SoakRecord& r, std::string* summary_line) {
                                   {"during faults", lf}})
       m << "| " << name << " | " << s.n << " | " << fmt(s.p50) << " | " << fmt(s.p99) << " | "
         << fmt(s.p999) << " | " << fmt(s.max) << " |\n";
+    m << "\n## Capture to the object on the headset (ms)\n\nFrom the capture of the newest frame "
+         "in the map a result was computed from to the steady headset's receipt of it (the "
+         "scene: from its snapshot).\n\n| result | received | p50 | p99 | max |\n"
+         "|---|---|---|---|---|\n";
+    for (const ResultLatency& x : results)
+      m << "| " << x.name << " | " << fmt(x.received, "%.0f") << " | " << fmt(x.p50) << " | "
+        << fmt(x.p99) << " | " << fmt(x.max) << " |\n";
     m << "\n## Capture to headset latency by stage (ms)\n\nEach leg ends when the next stage "
          "handed the frame on (its wait in that stage's input ring included); transport is "
          "from dds_write to the steady headset's take (docs/hil-soak.md).\n\n"
