@@ -114,3 +114,59 @@ TEST(ShippedCompletionWeights, LoadAndBeatTheBaselinesOnValidationSamples) {
 }
 
 }  // namespace echosight::completion
+
+namespace echosight::completion {
+
+// Issue #23: the completer marks each output point measured (one of its input points, copied
+// unchanged by the symmetry fusion or keep_input) or inferred, and gives it the label of its
+// nearest input point - what object_completed.ply and the glasses show. Checked on the shipped
+// network, with the fusion (the default) and without it (keep_input's copies then come after the
+// network's points and pass the outlier filter or not).
+TEST(ShippedCompletionWeights, OutputPointsAreMarkedMeasuredOrInferred) {
+  const std::string path = shipped_completion_source_dir() + "/inference/weights/mvpcc_cpu.esw";
+  const std::vector<CompletionSample> samples = shipped_completion_validation(1);
+  ASSERT_FALSE(samples.empty());
+  const CompletionSample& s = samples[0];
+  std::vector<float> metres(s.input.size());
+  for (std::size_t i = 0; i < s.input.size(); ++i)
+    metres[i] = s.input[i] * s.scale + s.centre[i % 3];
+  const std::size_t n = s.input.size() / 3;
+  std::vector<std::uint8_t> labels(n);
+  for (std::size_t i = 0; i < n; ++i) labels[i] = s.input[3 * i] > 0 ? 2 : 1;  // by side
+  for (bool symmetry : {true, false}) {
+    SymmetryOptions so;
+    so.enabled = symmetry;
+    std::string error;
+    const seg::WeightLoad w = seg::read_weight_file(path);
+    ASSERT_TRUE(w.error.empty()) << w.error;
+    ObjectCompleter c(MvpccKernel::load(w.file, &error), 2500, {}, so);
+    const std::size_t m = c.complete(metres.data(), n, nullptr, labels.data());
+    ASSERT_GT(m, n / 2);
+    std::size_t measured = 0, exact = 0;
+    for (std::size_t i = 0; i < m; ++i) {
+      const Eigen::Vector3f p = c.points()[i];
+      bool is_input = false;
+      std::uint8_t nearest_label = 0;
+      float best = 1e30f;
+      for (std::size_t k = 0; k < n; ++k) {
+        const float d = (p - Eigen::Vector3f(metres[3 * k], metres[3 * k + 1], metres[3 * k + 2]))
+                            .squaredNorm();
+        if (d < best) best = d, nearest_label = labels[k];
+        is_input = is_input || d < 1e-12f;
+      }
+      ASSERT_LE(c.measured()[i], 1);
+      measured += c.measured()[i];
+      exact += is_input;
+      EXPECT_EQ(c.measured()[i], is_input ? 1 : 0) << i << (symmetry ? " (fusion)" : "");
+      EXPECT_EQ(c.labels()[i], nearest_label) << i;
+    }
+    if (symmetry) {
+      EXPECT_EQ(measured, n) << "the fusion keeps every measured point";
+    }
+    EXPECT_GT(measured, 0u);
+    EXPECT_LT(measured, m) << "and the network adds some";
+    EXPECT_EQ(measured, exact);
+  }
+}
+
+}  // namespace echosight::completion
