@@ -1,6 +1,7 @@
 # DDS tests (issue #5): the daemon and echosight-headset as separate processes on loopback, the
-# render check, DDS Security, the watchdog and the systemd unit. Every test process points
-# CYCLONEDDS_URI at pipeline/dds/profiles/loopback.xml itself and uses its own domain id.
+# render check, the headset's result topics and its window (under Xvfb), DDS Security, the
+# watchdog and the systemd unit. Every test process points CYCLONEDDS_URI at
+# pipeline/dds/profiles/loopback.xml itself and uses its own domain id.
 file(GLOB ECHOSIGHT_DDS_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 if(ECHOSIGHT_TSAN_ONLY)  # tests/CMakeLists.txt: only the threaded publisher's tests
   set(ECHOSIGHT_DDS_TESTS ${CMAKE_CURRENT_SOURCE_DIR}/dds_publisher_threads_test.cpp
@@ -20,3 +21,11 @@ elseif(NOT ECHOSIGHT_TSAN_ONLY)  # tests/CMakeLists.txt: the sanitizers build no
   add_dependencies(echosight_dds_tests echosightd echosight-headset)
 endif()
 echosight_discover_tests(echosight_dds_tests TIMEOUT 300)
+# HeadsetWindow runs echosight-headset --window on an Xvfb display it starts itself
+# (headset_window_test.cpp); where Xvfb is not installed it skips with the reason (GTEST_SKIP),
+# and ctest reports it as skipped rather than passed.
+set(ECHOSIGHT_HEADSET_WINDOW_SKIP ${CMAKE_CURRENT_BINARY_DIR}/headset_window_skip.cmake)
+file(WRITE ${ECHOSIGHT_HEADSET_WINDOW_SKIP}
+     # (ctest ignores properties of a test it does not have: the suite unlisted, per-test mode)
+     "set_tests_properties(\"HeadsetWindow.*\" PROPERTIES SKIP_REGULAR_EXPRESSION \"\\\\[  SKIPPED \\\\]\")\n")
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${ECHOSIGHT_HEADSET_WINDOW_SKIP})

@@ -56,7 +56,8 @@ TEST(HeadsetRender, TargetEchoesLieInsideTheTargetsProjectedBox) {
                         "0",
                         "--viewer-pose",
                         pose,
-                        "--hide-probe",
+                        "--layers",
+                        "scene,frames",  // the intensities alone: no box, legend, completion
                         "--colour",
                         "intensity",
                         "--width",
@@ -132,6 +133,10 @@ TEST(HeadsetRender, TargetEchoesLieInsideTheTargetsProjectedBox) {
   EXPECT_NE(format.find("binary_little_endian"), std::string::npos) << format;
   EXPECT_GT(vertices, 1000) << "the scene the headset kept";
   const std::string lat = slurp(dir + "/hs/latency.json");
-  for (const char* key : {"\"p50_ms\"", "\"p99_ms\"", "\"max_ms\""})
+  for (const char* key : {"\"p50_ms\"", "\"p99_ms\"", "\"max_ms\"", "\"segmentation\"",
+                          "\"detected_objects\"", "\"completed_objects\""})
     EXPECT_NE(lat.find(key), std::string::npos) << key << " missing in latency.json: " << lat;
+  EXPECT_EQ(json_number(lat, "malformed", "scene"), 0) << "the daemon's scenes pass the checks";
+  EXPECT_EQ(json_number(lat, "malformed", "frame_points"), 0) << lat;
+  EXPECT_TRUE(std::ifstream(dir + "/hs/completed.ply").good()) << "completed.ply is always written";
 }
