@@ -1,7 +1,9 @@
 // Fuzz target: the DDS samples echosight-headset reads (docs/dds.md), as they arrive from the
 // network. Any participant on the domain can publish on the daemon's topics, so each sample is
 // outside input. The input's first byte picks the topic (frame points, scene, probe pose,
-// status, frame trace); the rest is the serialized payload (CDR encapsulation header first).
+// status, frame trace, segmentation, detected objects, completed objects); the rest is the
+// serialized payload (CDR encapsulation header first). The results are also drawn (the
+// renderer must draw any label, and skip what the scene refused).
 // It goes the way a received sample goes: Cyclone's own check and deserialisation
 // (ddsi_serdata_from_ser_iov normalises, i.e. validates, the CDR; ddsi_serdata_to_sample
 // builds the sample), then the headset's handling (HeadsetScene, FrameTraceJoin, pose_from,
@@ -21,6 +23,7 @@
 #include "echosight.h"
 #include "pipeline/dds/wall_clock.h"
 #include "pipeline/headset/frame_trace_join.h"
+#include "pipeline/headset/headset_render.h"
 #include "pipeline/headset/headset_samples.h"
 #include "pipeline/headset/headset_scene.h"
 #include "ros2_types.h"
@@ -30,7 +33,7 @@ namespace {
 
 using namespace echosight;
 
-enum Kind { kFrame, kScene, kPose, kStatus, kTrace, kKinds };
+enum Kind { kFrame, kScene, kPose, kStatus, kTrace, kSegmentation, kDetected, kCompleted, kKinds };
 
 const ddsi_sertype* sertype_of(dds_entity_t participant, const dds_topic_descriptor_t* desc,
                                const char* topic, const void* sample) {
@@ -65,15 +68,29 @@ struct Types {
     echosight_msg_dds__PipelineStatus_ status{};
     status.header.frame_id = empty;
     echosight_msg_dds__FrameTrace_ trace{};
+    echosight_msg_dds__DetectedObjects_ detected{};
+    detected.header.frame_id = empty;
+    echosight_msg_dds__CompletedObjects_ completed{};
+    completed.header.frame_id = empty;
     of[kFrame] = of[kScene] =
         sertype_of(pp, &sensor_msgs_msg_dds__PointCloud2__desc, "fuzz_cloud", &cloud);
     of[kPose] = sertype_of(pp, &geometry_msgs_msg_dds__PoseStamped__desc, "fuzz_pose", &pose);
     of[kStatus] = sertype_of(pp, &echosight_msg_dds__PipelineStatus__desc, "fuzz_status", &status);
     of[kTrace] = sertype_of(pp, &echosight_msg_dds__FrameTrace__desc, "fuzz_trace", &trace);
+    of[kSegmentation] = of[kScene];
+    of[kDetected] =
+        sertype_of(pp, &echosight_msg_dds__DetectedObjects__desc, "fuzz_detected", &detected);
+    of[kCompleted] =
+        sertype_of(pp, &echosight_msg_dds__CompletedObjects__desc, "fuzz_completed", &completed);
     devnull = std::fopen("/dev/null", "w");
     if (!devnull) std::abort();
   }
 };
+
+// A small view looking down on the fuzz clouds' corner of the base frame.
+headset::Camera small_camera() {
+  return headset::overhead_camera(Eigen::Vector3d(0.05, 0.02, 0.03), 0.3, 64, 48, 60);
+}
 
 void handle(Kind kind, const void* sample, std::FILE* devnull) {
   headset::HeadsetScene scene;
@@ -106,6 +123,18 @@ void handle(Kind kind, const void* sample, std::FILE* devnull) {
       (void)join.take_joined();
       break;
     }
+    case kSegmentation:
+      (void)scene.on_segmentation(*static_cast<const sensor_msgs_msg_dds__PointCloud2_*>(sample));
+      (void)headset::render_view(scene, small_camera(), {});
+      break;
+    case kDetected:
+      (void)scene.on_detected(*static_cast<const echosight_msg_dds__DetectedObjects_*>(sample));
+      (void)headset::render_view(scene, small_camera(), {});
+      break;
+    case kCompleted:
+      (void)scene.on_completed(*static_cast<const echosight_msg_dds__CompletedObjects_*>(sample));
+      (void)headset::render_view(scene, small_camera(), {});
+      break;
     case kKinds:
       break;
   }
