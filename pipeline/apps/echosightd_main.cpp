@@ -23,6 +23,8 @@
 #include "pipeline/apps/source_factory.h"
 #include "pipeline/config/config.h"
 #include "pipeline/graph/pipeline.h"
+#include "pipeline/output/checkpoint_writer.h"
+#include "pipeline/output/map_checkpoint.h"
 #include "pipeline/runtime/signal_routing.h"
 #include "pipeline/runtime/thread_spec.h"
 #include "pipeline/service/service_notifier.h"
@@ -80,6 +82,53 @@ void reload_config(const std::string& path, seg::SegmentationOutput* seg) {
   }
 }
 
+// --resume DIR: the checkpoint's map back into the pipeline's, before it starts. Throws
+// std::runtime_error naming the file and the problem.
+std::string resume_map(const std::string& dir, const Config& cfg, Pipeline* pipeline) {
+  const std::string path = dir + "/map.ply";
+  const MapCheckpoint m = read_map_checkpoint(path);
+  if (std::abs(m.voxel_size_m - cfg.voxel.size_m) > 1e-9 * cfg.voxel.size_m)
+    throw std::runtime_error("--resume " + path + ": voxel size " + std::to_string(m.voxel_size_m) +
+                             " m, this run's voxel.size_m is " + std::to_string(cfg.voxel.size_m));
+  std::size_t refused = 0;
+  const std::size_t n = pipeline->restore_map(m.voxels, m.last_frame, &refused);
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "--resume: %zu voxels of %s put back (frames up to %u; %zu refused: the map is "
+                "full or a key repeats); new frames add to them",
+                n, path.c_str(), m.last_frame, refused);
+  pipeline->add_summary_section("resumed", [path, n, refused, f = m.last_frame] {
+    char b[512];
+    std::snprintf(b, sizeof b,
+                  "{\"from\": \"%s\", \"voxels\": %zu, \"refused\": %zu, \"last_frame\": %u}",
+                  path.c_str(), n, refused, f);
+    return std::string(b);
+  });
+  return buf;
+}
+
+// [output] checkpoint_s: the checkpoint writer on its own thread ([threads.checkpoint]).
+std::unique_ptr<CheckpointWriter> add_checkpoints(const Config& cfg, const std::string& out_dir,
+                                                  Pipeline* pipeline) {
+  auto w = std::make_unique<CheckpointWriter>(
+      out_dir, cfg.output.checkpoint_s, pipeline->add_snapshot_exchange(true, 1), &pipeline->hash(),
+      &pipeline->hash_stage(), cfg.voxel.occupancy.enabled ? cfg.voxel.occupancy.min_cluster : 1);
+  pipeline->add_stage(w.get(), cfg.thread("checkpoint"));
+  const CheckpointWriter* c = w.get();
+  const double period = cfg.output.checkpoint_s;
+  pipeline->add_summary_section("checkpoints", [c, period] {
+    char b[640];
+    std::snprintf(b, sizeof b,
+                  "{\"period_s\": %g, \"written\": %llu, \"failed\": %llu, \"last_voxels\": "
+                  "%llu, \"last_write_s\": %.4f, \"error\": \"%s\"}",
+                  period, static_cast<unsigned long long>(c->written()),
+                  static_cast<unsigned long long>(c->failed()),
+                  static_cast<unsigned long long>(c->last_voxels()), c->last_write_s(), c->error());
+    return std::string(b);
+  });
+  return w;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -108,7 +157,7 @@ int main(int argc, char** argv) {
       "rate.\n"
       "Subcommand: `echosightd fan-detect FILE` estimates the fan geometry of a recording.\n"
       "Docs: docs/config.md (every config key), docs/file-formats.md (inputs and outputs)."};
-  std::string config_path, out_dir = "echosight-out", check_path, pose_source;
+  std::string config_path, out_dir = "echosight-out", check_path, pose_source, resume_dir;
   double duration = -1;
   bool fast = false, quiet = false, no_realtime = false;
   long long seed = -1;
@@ -134,6 +183,10 @@ int main(int argc, char** argv) {
   app.add_option("--dds-domain", dds_domain,
                  "publish on DDS domain N (sets dds.enabled; docs/dds.md)")
       ->check(CLI::Range(0, 232));
+  app.add_option("--resume", resume_dir,
+                 "go on with the map of an earlier run from its checkpoint DIR/map.ply (written "
+                 "every output.checkpoint_s; docs/operations.md)")
+      ->check(CLI::ExistingDirectory);
   app.add_flag("--no-realtime", no_realtime, "do not ask for SCHED_FIFO or mlockall");
   app.add_flag("-q,--quiet", quiet, "no progress line");
   CLI11_PARSE(app, argc, argv);
@@ -179,6 +232,8 @@ int main(int argc, char** argv) {
   std::unique_ptr<Pipeline> pipeline;
   std::unique_ptr<dds::DdsOutput> dds_output;           // destroyed first, after pipeline->join()
   std::unique_ptr<seg::SegmentationOutput> seg_output;  // destroyed before the DDS output
+  std::unique_ptr<CheckpointWriter> checkpoints;
+  std::string resumed;  // what --resume put back, for the log
   Sources sources;
   // Start-up (a large mesh scene, the weights, DDS discovery) runs on a builder thread while
   // this thread keeps taking signals: a SIGINT / SIGTERM before the scan has begun ends the
@@ -192,6 +247,8 @@ int main(int argc, char** argv) {
       pipeline =
           std::make_unique<Pipeline>(cfg, std::move(sources.frames), std::move(sources.poses),
                                      cfg.run.realtime_playback, realtime);
+      if (!resume_dir.empty()) resumed = resume_map(resume_dir, cfg, pipeline.get());
+      if (cfg.output.checkpoint_s > 0) checkpoints = add_checkpoints(cfg, out_dir, pipeline.get());
       if (cfg.dds.enabled) dds_output = std::make_unique<dds::DdsOutput>(cfg, pipeline.get());
       if (cfg.inference.enabled) {
         seg_output =
@@ -232,6 +289,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "echosightd: %s\n", startup_error.c_str());
     return 2;
   }
+  if (!resumed.empty()) std::fprintf(stderr, "echosightd: %s\n", resumed.c_str());
   if (realtime && cfg.run.lock_memory) {
     if (const std::string w = lock_memory(); !w.empty())
       std::fprintf(stderr, "echosightd: warning: %s; pages may fault under memory pressure\n",
@@ -254,7 +312,7 @@ int main(int argc, char** argv) {
 
   const TimeNs t_start = monotonic_ns();
   pipeline->start();
-  bool warned = false;
+  bool warned = false, checkpoint_failed = false;
   const bool tty = isatty(STDERR_FILENO);
   TimeNs next_progress = t_start + (tty ? 1 : 5) * kNsPerSecond;
   while (!pipeline->finished()) {
@@ -292,6 +350,13 @@ int main(int argc, char** argv) {
           for (const auto& s : w) std::fprintf(stderr, "  %s\n", s.c_str());
         }
       }
+    }
+    if (checkpoints && !checkpoint_failed && checkpoints->failed() > 0) {
+      checkpoint_failed = true;
+      std::fprintf(stderr,
+                   "\nechosightd: checkpoint failed: %s (counted in summary.json checkpoints; "
+                   "scanning goes on, the next checkpoint tries again)\n",
+                   checkpoints->error());
     }
     if (cfg.run.duration_s > 0 && seconds_from_ns(now - t_start) >= cfg.run.duration_s)
       pipeline->request_stop();

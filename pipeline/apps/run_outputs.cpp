@@ -7,6 +7,7 @@
 #include "pipeline/graph/pipeline.h"
 #include "pipeline/messages/segmentation_msg.h"
 #include "pipeline/output/cloud_writers.h"
+#include "pipeline/output/map_checkpoint.h"
 #include "pipeline/voxel/voxel_labels.h"
 
 namespace echosight {
@@ -28,6 +29,8 @@ std::size_t write_run_outputs(const Pipeline& p, const std::string& dir, double 
       "label of the last segmentation (0 none)",
       labels.data());
   write_cloud_pcd(dir + "/cloud.pcd", v.data(), n, labels.data());
+  // The whole map, as the checkpoints write it: --resume goes on from a finished run too.
+  if (p.config().output.checkpoint_s > 0) write_map_checkpoint(dir + "/map.ply", p.hash());
   std::ofstream s(dir + "/summary.json");
   s << p.summary_json(wall_s, config_path);
   if (!s) throw std::runtime_error(dir + "/summary.json: write failed");

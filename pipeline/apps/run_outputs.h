@@ -1,6 +1,7 @@
 #pragma once
 // Files a finished run leaves in --out DIR (formats in docs/file-formats.md):
 //   cloud.ply, cloud.pcd   the voxel map (one point per voxel), labelled by the last segmentation
+//   map.ply                every stored voxel with its evidence (with checkpoints on), for --resume
 //   summary.json           counters, drops by reason, latencies, threads
 //   truth_surface.ply, truth_visible.ply   simulator runs only: the ground truth
 #include <cstddef>

@@ -19,7 +19,7 @@ const std::vector<std::string> kStageThreadNames = {"grabber",     "pose_reader"
                                                     "echo_filter", "back_projector", "voxel_hash"};
 const std::vector<std::string> kThreadNames = {"grabber",       "pose_reader",    "synchronizer",
                                                "echo_filter",   "back_projector", "voxel_hash",
-                                               "dds_publisher", "segmentation"};
+                                               "dds_publisher", "segmentation",   "checkpoint"};
 
 namespace {
 
@@ -42,6 +42,8 @@ std::map<std::string, ThreadSpec> default_threads() {
   // Nice 19: on a busy core the worker takes what the rest leaves (a cycle that then runs over
   // its budget is counted), and anything that wakes preempts it at once.
   t["segmentation"] = {"es-seg", 1, false, 10, 19};
+  // The checkpoint writer: file I/O, off the acquisition core, below everything but the worker.
+  t["checkpoint"] = {"es-ckpt", 1, false, 10, 10};
   return t;
 }
 
@@ -375,6 +377,7 @@ ConfigResult load_config(const std::string& path) {
   r.get("run.duration_s", &c.run.duration_s, 0, 1e7);
   r.get("run.lock_memory", &c.run.lock_memory);
   r.get("run.heap_reserve_mib", &c.run.heap_reserve_mib, 0, 4096);
+  r.get("output.checkpoint_s", &c.output.checkpoint_s, 0, 86400);
   r.get("run.progress", &c.run.progress);
 
   r.get("frames.source", &c.frames.source, {"sim", "mha", "folder", "video"});

@@ -12,6 +12,7 @@
 #include "pipeline/dds/dds_params.h"
 #include "pipeline/echo/echo_filter_params.h"
 #include "pipeline/geometry/fan_geometry.h"
+#include "pipeline/output/output_params.h"
 #include "pipeline/runtime/thread_spec.h"
 #include "pipeline/sim/sim_config.h"
 #include "pipeline/sources/rtde/rtde_options.h"
@@ -102,6 +103,9 @@ struct Config {
   // [inference]: the segmentation worker's own params (inference/worker/).
   using Inference = seg::SegmentationWorkerParams;
   Inference inference;
+  // Checkpoints of the map to --out while running (pipeline/output/output_params.h).
+  using Output = OutputParams;
+  Output output;
 
   // Running under systemd (docs/operations.md).
   struct Service {

@@ -166,10 +166,20 @@ SpscRing<PointBatchMsg>* Pipeline::add_points_tap(std::size_t depth) {
   return taps_.back().get();
 }
 
-VoxelSnapshotExchange* Pipeline::add_snapshot_exchange() {
-  exchanges_.push_back(std::make_unique<VoxelSnapshotExchange>(hash_->max_voxels()));
+VoxelSnapshotExchange* Pipeline::add_snapshot_exchange(bool all_voxels, int buffers) {
+  exchanges_.push_back(
+      std::make_unique<VoxelSnapshotExchange>(hash_->max_voxels(), all_voxels, buffers));
   hash_stage_->add_exchange(exchanges_.back().get());
   return exchanges_.back().get();
+}
+
+std::size_t Pipeline::restore_map(const std::vector<Voxel>& voxels, std::uint32_t last_frame,
+                                  std::size_t* refused) {
+  std::size_t n = 0;
+  for (const Voxel& v : voxels) n += hash_->restore(v);
+  *refused = voxels.size() - n;
+  hash_stage_->set_frame_offset(last_frame + 1);
+  return n;
 }
 
 void Pipeline::add_stage(Stage* stage, const ThreadSpec& spec) {
@@ -217,6 +227,7 @@ const PipelineStatusMsg& Pipeline::publish_status() {
     r.service_p99_us = c.service.percentile_ns(0.99) / 1e3;
     r.service_max_us = c.service.max_ns() / 1e3;
     r.finished = n.stage->finished.load(std::memory_order_acquire);
+    r.watched = n.stage->watched();
     r.last_step_ns = n.stage->last_step_ns.load(std::memory_order_relaxed);
   }
   m.ring_count = 0;

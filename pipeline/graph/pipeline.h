@@ -70,6 +70,12 @@ class Pipeline {
   std::vector<Voxel> output_voxels(std::size_t* left_out = nullptr) const;
 
   const VoxelHash& hash() const { return *hash_; }
+  // Before start(): a checkpoint's voxels put back into the map (map_checkpoint.h), and the
+  // frame numbers of this run made to follow its (the evidence counts a hit or miss once per
+  // frame number). Returns the voxels restored; the rest (their key taken, the map full) are
+  // counted in *refused.
+  std::size_t restore_map(const std::vector<Voxel>& voxels, std::uint32_t last_frame,
+                          std::size_t* refused);
   VoxelHashStage& hash_stage() { return *hash_stage_; }
   const FrameSource& frame_source() const { return *frames_; }
   const PoseSource& pose_source() const { return *poses_; }
@@ -80,7 +86,9 @@ class Pipeline {
   // A ring receiving a copy of every batch the voxel hash stage inserted (closed when it ends).
   SpscRing<PointBatchMsg>* add_points_tap(std::size_t depth);
   // A snapshot exchange served by the voxel hash stage.
-  VoxelSnapshotExchange* add_snapshot_exchange();
+  // all_voxels: snapshots of every stored voxel (the checkpoint writer), not only the output;
+  // buffers: 2, or 1 for a reader done with each snapshot before it asks again (voxel_snapshot.h).
+  VoxelSnapshotExchange* add_snapshot_exchange(bool all_voxels = false, int buffers = 2);
   // A stage run on its own thread (spec), started before and joined after the pipeline's own.
   void add_stage(Stage* stage, const ThreadSpec& spec);
   // A top-level summary.json object written by an extra consumer (the segmentation worker's

@@ -20,6 +20,7 @@ struct StageStatusRow {
   double service_p50_us = 0, service_p99_us = 0, service_max_us = 0;
   TimeNs last_step_ns = 0;  // heartbeat: 0 until its thread has stepped once
   bool finished = false;
+  bool watched = true;  // by the stall detector (Stage::watched)
 };
 
 struct RingStatusRow {
@@ -59,7 +60,8 @@ struct PipelineStatusMsg {
   const StageStatusRow* stalled(TimeNs now, TimeNs max_age_ns) const noexcept {
     for (int i = 0; i < stage_count; ++i) {
       const StageStatusRow& s = stages[i];
-      if (!s.finished && s.last_step_ns != 0 && now - s.last_step_ns > max_age_ns) return &s;
+      if (s.watched && !s.finished && s.last_step_ns != 0 && now - s.last_step_ns > max_age_ns)
+        return &s;
     }
     return nullptr;
   }

@@ -30,6 +30,10 @@ class Stage {
   virtual void finish() noexcept {}
   // Longest sleep while idle; stages with deadlines (the synchronizer's bounded wait) shorten it.
   virtual TimeNs idle_wait_ns() const noexcept { return 20'000'000; }
+  // Whether the stall detector (the systemd watchdog) watches this stage: false for a stage
+  // whose step may rightly block on something slow outside the scan (the checkpoint writer on
+  // a slow disk), which must not get the scan restarted.
+  virtual bool watched() const noexcept { return true; }
 
   const char* name() const noexcept { return counters_.name(); }
   Doorbell& doorbell() noexcept { return bell_; }

@@ -56,7 +56,7 @@ Stage::Step VoxelHashStage::step() noexcept {
   if (p == nullptr) return in_->drained() ? Step::kFinished : Step::kIdle;
   const TimeNs t0 = monotonic_ns();
   counters_.count_in();
-  const std::uint32_t frame = static_cast<std::uint32_t>(p->header.frame_seq);
+  const std::uint32_t frame = static_cast<std::uint32_t>(p->header.frame_seq) + frame_offset_;
   const VoxelHash::BatchCounts c = hash_->insert_batch(p->points, p->header.count, frame);
   if (c.refused_full) counters_.count_drop(refused_full_, c.refused_full);
   if (c.out_of_range) counters_.count_drop(out_of_range_, c.out_of_range);

@@ -32,6 +32,9 @@ class VoxelHashStage final : public Stage {
   void add_exchange(VoxelSnapshotExchange* x) { exchanges_[n_exchanges_++] = x; }
   // Before start: a ring that receives a copy of every inserted batch.
   void add_tap(SpscRing<PointBatchMsg>* tap) { taps_[n_taps_++] = tap; }
+  // Before start: frame numbers in the map are frame_seq + offset (a resumed map's frames come
+  // first; the evidence counts once per frame number).
+  void set_frame_offset(std::uint32_t offset) { frame_offset_ = offset; }
   // Before start: carve each batch's rays into the map.
   void set_carver(RayCarver* carver) { carver_ = carver; }
   // Carving totals so far (any thread; relaxed).
@@ -60,6 +63,7 @@ class VoxelHashStage final : public Stage {
   std::atomic<std::uint64_t> points_{0};
   std::atomic<std::uint64_t> batches_{0};
   RayCarver* carver_ = nullptr;
+  std::uint32_t frame_offset_ = 0;
   std::atomic<std::uint64_t> rays_{0}, rays_non_finite_{0}, rays_clipped_{0}, visited_{0},
       updates_{0};
 };

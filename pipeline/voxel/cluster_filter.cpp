@@ -102,6 +102,15 @@ std::size_t ClusterFilter::apply(const Voxel* voxels, std::size_t n) noexcept {
       n, [voxels](std::size_t i) { return voxels[i].key; }, nullptr);
 }
 
+std::size_t ClusterFilter::apply_output(const Voxel* voxels, std::size_t n,
+                                        const VoxelHash& map) noexcept {
+  std::size_t m = 0;
+  for (std::size_t i = 0; i < n && m < max_; ++i)
+    if (map.is_output(voxels[i])) source_[m++] = static_cast<std::uint32_t>(i);
+  return run(
+      m, [voxels, this](std::size_t i) { return voxels[source_[i]].key; }, source_.get());
+}
+
 std::size_t ClusterFilter::apply_map(const VoxelHash& map) noexcept {
   std::size_t n = 0;
   for (std::size_t i = 0; i < map.size() && n < max_; ++i)

@@ -27,6 +27,9 @@ class ClusterFilter {
   // voxels[0, n) (n <= max_voxels): fills kept() with the indices of those in large enough
   // clusters, in order; returns how many.
   std::size_t apply(const Voxel* voxels, std::size_t n) noexcept;
+  // The same over those of voxels[0, n) that are output voxels of map (is_output: a snapshot
+  // of every stored voxel, the checkpoint's), indices into voxels.
+  std::size_t apply_output(const Voxel* voxels, std::size_t n, const VoxelHash& map) noexcept;
   // The same over the output voxels of a map (is_output), indices into stored(i).
   std::size_t apply_map(const VoxelHash& map) noexcept;
   const std::uint32_t* kept() const noexcept { return kept_.get(); }

@@ -279,6 +279,26 @@ const Voxel* VoxelHash::find(float x, float y, float z) const noexcept {
   }
 }
 
+std::size_t VoxelHash::copy_all_to(Voxel* dst) const noexcept {
+  for (std::size_t i = 0; i < size_; ++i) dst[i] = slots_[order_[i]];
+  return size_;
+}
+
+bool VoxelHash::restore(const Voxel& r) noexcept {
+  if (r.key == kEmptyKey) return false;
+  for (std::size_t i = home_slot(r.key, mask_);; i = (i + 1) & mask_) {
+    Voxel& v = slots_[i];
+    if (v.key == r.key) return false;
+    if (v.key != kEmptyKey) continue;
+    if (size_ >= max_voxels_) return false;
+    v = r;
+    order_[size_++] = static_cast<std::uint32_t>(i);
+    mark_block(r.key);
+    if (is_output(v)) ++output_;
+    return true;
+  }
+}
+
 std::size_t VoxelHash::copy_to(Voxel* dst) const noexcept {
   std::size_t n = 0;
   for (std::size_t i = 0; i < size_; ++i) {

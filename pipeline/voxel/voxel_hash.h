@@ -106,6 +106,11 @@ class VoxelHash {
   // Copies the output voxels (is_output) into dst (room for size() voxels), in insertion
   // order; returns the count.
   std::size_t copy_to(Voxel* dst) const noexcept;
+  // Copies every stored voxel (a checkpoint of the whole map), in insertion order.
+  std::size_t copy_all_to(Voxel* dst) const noexcept;
+  // Puts a voxel of a checkpoint back as it was (key, means, counts, frames, evidence), before
+  // the map is used (--resume). False when its key is taken already or the map is full.
+  bool restore(const Voxel& v) noexcept;
 
   static bool pack_key(std::int64_t ix, std::int64_t iy, std::int64_t iz,
                        std::uint64_t* key) noexcept;

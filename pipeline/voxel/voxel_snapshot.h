@@ -33,8 +33,12 @@ struct VoxelSnapshot {
 
 class VoxelSnapshotExchange {
  public:
-  explicit VoxelSnapshotExchange(std::size_t max_voxels) : capacity_(max_voxels) {
-    for (auto& b : buf_) b.voxels.reset(new Voxel[max_voxels]);
+  // all_voxels: copy every stored voxel (a checkpoint of the whole map), not only the output.
+  // buffers 1: for a reader that is done with latest() before it calls request() again (it
+  // never reads while a request is pending), which halves the memory (max_voxels x 48 B).
+  explicit VoxelSnapshotExchange(std::size_t max_voxels, bool all_voxels = false, int buffers = 2)
+      : capacity_(max_voxels), all_voxels_(all_voxels), buffers_(buffers == 1 ? 1 : 2) {
+    for (int i = 0; i < buffers_; ++i) buf_[i].voxels.reset(new Voxel[max_voxels]);
   }
   std::size_t capacity() const noexcept { return capacity_; }
 
@@ -50,9 +54,9 @@ class VoxelSnapshotExchange {
   bool serve(const VoxelHash& hash, std::uint64_t frames_in_map) noexcept {
     if (!requested_.load(std::memory_order_acquire)) return false;
     const int cur = published_.load(std::memory_order_relaxed);
-    const int next = cur == 0 ? 1 : 0;
+    const int next = buffers_ == 1 ? 0 : cur == 0 ? 1 : 0;
     VoxelSnapshot& s = buf_[next];
-    s.count = hash.copy_to(s.voxels.get());
+    s.count = all_voxels_ ? hash.copy_all_to(s.voxels.get()) : hash.copy_to(s.voxels.get());
     s.epoch = ++epoch_;
     s.frames_in_map = frames_in_map;
     s.t_copied_ns = monotonic_ns();
@@ -68,6 +72,8 @@ class VoxelSnapshotExchange {
   std::atomic<bool> requested_{false};
   std::uint64_t epoch_ = 0;
   std::size_t capacity_;
+  bool all_voxels_;
+  int buffers_;
 };
 
 }  // namespace echosight

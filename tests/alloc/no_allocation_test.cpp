@@ -21,6 +21,7 @@
 #include "inference/worker/segmentation_worker.h"
 #include "pipeline/messages/inference_results.h"
 #include "pipeline/messages/latest_results.h"
+#include "pipeline/output/checkpoint_writer.h"
 #include "pipeline/runtime/alloc_probe.h"
 #include "pipeline/voxel/voxel_labels.h"
 // Multi-view completion (issue #7).
@@ -329,4 +330,33 @@ TEST(NoAllocation, Y4mPipeSourceReadAllocatesNothing) {
             60 + 2)
       << "60 frames (used or stale), the bad header, the small frame";
   EXPECT_EQ(during, 0u) << "heap allocations in Y4mPipeSource::read";
+}
+
+// The checkpoint writer (issue #24): a snapshot of the whole map written as map.ply, cloud.ply
+// and cloud.pcd through its staging buffer and the POSIX calls of AtomicFile, on its own
+// thread while the scan runs: nothing on the heap, twice (the second time replaces the files).
+TEST(NoAllocation, CheckpointWriterStepAllocatesNothing) {
+  VoxelHash hash(1 << 16, 0.001, 0.75);
+  for (int i = 0; hash.size() < 30000; ++i)
+    (void)hash.insert(0.001f * float(i % 200), 0.001f * float(i / 200 % 200),
+                      0.001f * float(i / 40000), 10, 1);
+  VoxelSnapshotExchange exchange(hash.max_voxels(), true, 1);
+  struct Upstream final : Stage {
+    Upstream() : Stage("upstream") {}
+    Step step() noexcept override { return Step::kIdle; }
+  } up;
+  const std::string dir = std::filesystem::temp_directory_path() / "es_alloc_checkpoint";
+  std::filesystem::create_directories(dir);
+  CheckpointWriter w(dir, 1e-6, &exchange, &hash, &up, 5);
+  const std::uint64_t before = g_steady_allocations.load();
+  for (std::uint64_t i = 1; i <= 2; ++i) {
+    echosight::alloc_probe::tls_steady_stage = true;
+    while (!exchange.pending()) (void)w.step();  // the period, then the request
+    (void)exchange.serve(hash, i);
+    (void)w.step();  // the write
+    echosight::alloc_probe::tls_steady_stage = false;
+  }
+  EXPECT_EQ(g_steady_allocations.load() - before, 0u);
+  EXPECT_EQ(w.written(), 2u) << w.error();
+  EXPECT_EQ(w.last_voxels(), 30000u);
 }
