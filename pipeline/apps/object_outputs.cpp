@@ -50,6 +50,12 @@ void write_ply(const std::string& path, const std::string& comment, const std::s
   if (!f) throw std::runtime_error(path + ": write failed");
 }
 
+template <class Record>
+Eigen::Vector3f xyz_of(const Record& r) noexcept {
+  const float x = r.x, y = r.y, z = r.z;
+  return Eigen::Vector3f(x, y, z);
+}
+
 double seconds_since(TimeNs t, TimeNs t0) noexcept {
   return t > 0 && t0 > 0 ? seconds_from_ns(t - t0) : 0.0;
 }
@@ -172,8 +178,9 @@ std::string write_object_outputs(const LatestResults& results, const std::string
             truth.emplace_back(static_cast<float>(t.position.x()),
                                static_cast<float>(t.position.y()),
                                static_cast<float>(t.position.z()));
-        for (const CompletedPointRecord& p : completed) predicted.emplace_back(p.x, p.y, p.z);
-        for (const LabelledPoint& p : object) measured_only.emplace_back(p.x, p.y, p.z);
+        // By value: the records are packed, a reference to their fields may be misaligned.
+        for (const CompletedPointRecord& p : completed) predicted.push_back(xyz_of(p));
+        for (const LabelledPoint& p : object) measured_only.push_back(xyz_of(p));
         if (truth.empty()) {
           j << "null";
         } else {

@@ -131,14 +131,17 @@ TEST(ObjectOutputs, WithoutACompletionOrAnObject) {
   EXPECT_THROW(write_object_outputs(latest, "/nonexistent/dir", {}), std::runtime_error);
 }
 
-// The README's first command, shortened to the quick scan: with no [inference] keys the daemon
+// The README's first command, shortened to the quick scan: with no weights named the daemon
 // labels the map and cuts out and completes the airplane with the shipped weights, and scores
-// the completion against the simulator's truth.
+// the completion against the simulator's truth. The budgets are raised so that the last cycle
+// (on the final map) and its completion run whatever the machine's speed (under the
+// sanitizers a completion takes longer than the default 0.5 s budget and would be skipped).
 TEST(ObjectOutputs, TheDefaultRunWritesTheLabelledAndCompletedObject) {
   const fs::path dir = fs::temp_directory_path() / "es_object_default_run";
   fs::remove_all(dir);
   const fs::path cfg = fs::temp_directory_path() / "es_object_quick.toml";
-  std::ofstream(cfg) << "[sim]\npreset = \"quick\"\n";
+  std::ofstream(cfg) << "[sim]\npreset = \"quick\"\n[inference]\nbudget_s = 600\n"
+                     << "[inference.completion]\nbudget_s = 600\n";
   const auto r = test::run_shell(std::string(ECHOSIGHTD_PATH) + " --config " + cfg.string() +
                                  " --fast -q --out " + dir.string());
   ASSERT_EQ(r.code, 0) << r.output;
