@@ -9,21 +9,14 @@
 #include <stdexcept>
 #include <string>
 
+#include "pipeline/voxel/key_mix.h"
+
 namespace echosight {
 namespace {
 
 constexpr int kBits = 21;
 constexpr std::int64_t kLimit = std::int64_t{1} << (kBits - 1);
 constexpr std::uint64_t kMask = (std::uint64_t{1} << kBits) - 1;
-
-inline std::uint64_t mix(std::uint64_t k) noexcept {  // murmur3 fmix64
-  k ^= k >> 33;
-  k *= 0xff51afd7ed558ccdULL;
-  k ^= k >> 33;
-  k *= 0xc4ceb9fe1a85ec53ULL;
-  k ^= k >> 33;
-  return k;
-}
 
 // Home slot of a voxel: the 4x4x4 block it belongs to picks a 64-slot region (hashed), its
 // place in the block the slot within it. A scan streams points along surfaces, so consecutive
@@ -33,7 +26,7 @@ constexpr std::uint64_t kLocalBits = 3ULL | (3ULL << kBits) | (3ULL << (2 * kBit
 inline std::size_t home_slot(std::uint64_t key, std::size_t mask) noexcept {
   const std::uint64_t local =
       (key & 3) | ((key >> kBits) & 3) << 2 | ((key >> (2 * kBits)) & 3) << 4;
-  return static_cast<std::size_t>((mix(key & ~kLocalBits) << 6) | local) & mask;
+  return static_cast<std::size_t>((mix_key(key & ~kLocalBits) << 6) | local) & mask;
 }
 
 // floor() of a float known to lie in (-2e6, 2e6), as an integer: truncation, then one down for

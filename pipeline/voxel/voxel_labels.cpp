@@ -2,18 +2,9 @@
 
 #include <algorithm>
 
-namespace echosight {
+#include "pipeline/voxel/key_mix.h"
 
-namespace voxel_labels_detail {
-std::uint64_t mix(std::uint64_t k) noexcept {  // murmur3 fmix64
-  k ^= k >> 33;
-  k *= 0xff51afd7ed558ccdULL;
-  k ^= k >> 33;
-  k *= 0xc4ceb9fe1a85ec53ULL;
-  k ^= k >> 33;
-  return k;
-}
-}  // namespace voxel_labels_detail
+namespace echosight {
 
 VoxelLabels::VoxelLabels(std::size_t max_labels) : max_(max_labels) {
   std::size_t n = 16;
@@ -31,7 +22,7 @@ void VoxelLabels::assign(const std::uint64_t* keys, const std::uint8_t* labels,
   size_ = 0;
   n = std::min(n, max_);
   for (std::size_t i = 0; i < n; ++i) {
-    std::size_t at = voxel_labels_detail::mix(keys[i]) & mask_;
+    std::size_t at = mix_key(keys[i]) & mask_;
     while (slots_[at].generation == generation_ && slots_[at].key != keys[i]) at = (at + 1) & mask_;
     if (slots_[at].generation != generation_) ++size_;
     slots_[at] = Slot{keys[i], generation_, labels[i]};
@@ -40,7 +31,7 @@ void VoxelLabels::assign(const std::uint64_t* keys, const std::uint8_t* labels,
 
 std::uint8_t VoxelLabels::label_of(std::uint64_t key) const noexcept {
   if (size_ == 0) return 0;
-  for (std::size_t at = voxel_labels_detail::mix(key) & mask_;; at = (at + 1) & mask_) {
+  for (std::size_t at = mix_key(key) & mask_;; at = (at + 1) & mask_) {
     const Slot& s = slots_[at];
     if (s.generation != generation_) return 0;
     if (s.key == key) return s.label;

@@ -243,6 +243,22 @@ TEST(Config, TheDefaultRunLabelsAndCompletesWithTheShippedWeights) {
   EXPECT_FALSE(off.config.inference.completion.enabled);
 }
 
+// Issue #24: [output] checkpoint_s, read and its bad values named; [threads.checkpoint] known.
+TEST(Config, CheckpointKeysAreReadAndBadOnesNamed) {
+  EXPECT_DOUBLE_EQ(Config().output.checkpoint_s, 10.0);
+  const ConfigResult ok = load_config(write_temp(
+      "es_cfg_ckpt.toml", "[output]\ncheckpoint_s = 2.5\n[threads.checkpoint]\ncore = 0\n"));
+  ASSERT_TRUE(ok.errors.empty()) << joined(ok.errors);
+  EXPECT_DOUBLE_EQ(ok.config.output.checkpoint_s, 2.5);
+  EXPECT_EQ(ok.config.thread("checkpoint").core, 0);
+  for (const char* bad :
+       {"checkpoint_s = -1", "checkpoint_s = \"often\"", "checkpoint_s = 1e9", "checkpont_s = 5"}) {
+    const ConfigResult r =
+        load_config(write_temp("es_cfg_ckpt_bad.toml", std::string("[output]\n") + bad + "\n"));
+    EXPECT_TRUE(any_contains(r.errors, "output.checkpo")) << bad << ": " << joined(r.errors);
+  }
+}
+
 // Issue #22: the evidence map's keys and the shadow cue; the turbid-water profile loads.
 TEST(Config, EvidenceMapKeysAreReadAndBadOnesNamed) {
   const Config d;
