@@ -18,6 +18,7 @@
 
 #include "pipeline/apps/dds_output.h"
 #include "pipeline/apps/object_outputs.h"
+#include "pipeline/apps/record_output.h"
 #include "pipeline/apps/run_outputs.h"
 #include "pipeline/apps/segmentation_output.h"
 #include "pipeline/apps/source_factory.h"
@@ -107,6 +108,21 @@ std::string resume_map(const std::string& dir, const Config& cfg, Pipeline* pipe
   return buf;
 }
 
+// The recording's "echosight.session" metadata: what a replay needs to say what it replays.
+std::vector<std::pair<std::string, std::string>> session_metadata(const Config& cfg,
+                                                                  const std::string& config_path,
+                                                                  const std::string& resume_dir) {
+  std::error_code ec;
+  const std::string abs =
+      config_path.empty() ? "" : std::filesystem::absolute(config_path, ec).string();
+  return {{"config_path", abs},
+          {"config_dir", abs.empty() ? "" : std::filesystem::path(abs).parent_path().string()},
+          {"frames.source", cfg.frames.source},
+          {"poses.source", cfg.poses.source},
+          {"resumed_from", resume_dir},
+          {"realtime_playback", cfg.run.realtime_playback ? "true" : "false"}};
+}
+
 // [output] checkpoint_s: the checkpoint writer on its own thread ([threads.checkpoint]).
 std::unique_ptr<CheckpointWriter> add_checkpoints(const Config& cfg, const std::string& out_dir,
                                                   Pipeline* pipeline) {
@@ -158,6 +174,7 @@ int main(int argc, char** argv) {
       "Subcommand: `echosightd fan-detect FILE` estimates the fan geometry of a recording.\n"
       "Docs: docs/config.md (every config key), docs/file-formats.md (inputs and outputs)."};
   std::string config_path, out_dir = "echosight-out", check_path, pose_source, resume_dir;
+  std::string record_path, replay_path;
   double duration = -1;
   bool fast = false, quiet = false, no_realtime = false;
   long long seed = -1;
@@ -187,6 +204,14 @@ int main(int argc, char** argv) {
                  "go on with the map of an earlier run from its checkpoint DIR/map.ply (written "
                  "every output.checkpoint_s; docs/operations.md)")
       ->check(CLI::ExistingDirectory);
+  app.add_option("--record", record_path,
+                 "record the session to FILE.mcap: frames, poses, points, scenes, status and the "
+                 "config, as ROS 2 messages (sets record.path; docs/file-formats.md)");
+  app.add_option("--replay", replay_path,
+                 "replay a session recorded with --record, with its recorded config (both sources "
+                 "read FILE.mcap; --fast: as fast as the pipeline allows)")
+      ->check(CLI::ExistingFile)
+      ->excludes(app.get_option("--config"));
   app.add_flag("--no-realtime", no_realtime, "do not ask for SCHED_FIFO or mlockall");
   app.add_flag("-q,--quiet", quiet, "no progress line");
   CLI11_PARSE(app, argc, argv);
@@ -198,7 +223,18 @@ int main(int argc, char** argv) {
     return r.errors.empty() ? 0 : 2;
   }
 
-  ConfigResult cr = load_config(config_path);
+  ConfigResult cr;
+  std::string replay_said;
+  if (!replay_path.empty()) {
+    try {
+      cr = replay_config(replay_path, &replay_said);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "echosightd: --replay %s\n", e.what());
+      return 2;
+    }
+  } else {
+    cr = load_config(config_path);
+  }
   if (!cr.errors.empty()) {
     for (const auto& e : cr.errors) std::fprintf(stderr, "echosightd: %s\n", e.c_str());
     return 2;
@@ -214,6 +250,10 @@ int main(int argc, char** argv) {
   if (fast) cfg.run.realtime_playback = false;
   if (seed >= 0) cfg.sim.seed = static_cast<std::uint64_t>(seed);
   if (quiet) cfg.run.progress = false;
+  if (!record_path.empty()) cfg.record.path = record_path;
+  if (!replay_said.empty())
+    std::fprintf(stderr, "echosightd: replaying %s (recorded: %s)\n", replay_path.c_str(),
+                 replay_said.c_str());
   if (dds_domain >= 0) {
     cfg.dds.enabled = true;
     cfg.dds.domain_id = dds_domain;
@@ -233,6 +273,7 @@ int main(int argc, char** argv) {
   std::unique_ptr<dds::DdsOutput> dds_output;           // destroyed first, after pipeline->join()
   std::unique_ptr<seg::SegmentationOutput> seg_output;  // destroyed before the DDS output
   std::unique_ptr<CheckpointWriter> checkpoints;
+  std::unique_ptr<RecordOutput> recording;
   std::string resumed;  // what --resume put back, for the log
   Sources sources;
   // Start-up (a large mesh scene, the weights, DDS discovery) runs on a builder thread while
@@ -249,6 +290,9 @@ int main(int argc, char** argv) {
                                      cfg.run.realtime_playback, realtime);
       if (!resume_dir.empty()) resumed = resume_map(resume_dir, cfg, pipeline.get());
       if (cfg.output.checkpoint_s > 0) checkpoints = add_checkpoints(cfg, out_dir, pipeline.get());
+      if (!cfg.record.path.empty())
+        recording = std::make_unique<RecordOutput>(
+            cfg, config_path, session_metadata(cfg, config_path, resume_dir), pipeline.get());
       if (cfg.dds.enabled) dds_output = std::make_unique<dds::DdsOutput>(cfg, pipeline.get());
       if (cfg.inference.enabled) {
         seg_output =
@@ -312,7 +356,7 @@ int main(int argc, char** argv) {
 
   const TimeNs t_start = monotonic_ns();
   pipeline->start();
-  bool warned = false, checkpoint_failed = false;
+  bool warned = false, checkpoint_failed = false, record_failed = false;
   const bool tty = isatty(STDERR_FILENO);
   TimeNs next_progress = t_start + (tty ? 1 : 5) * kNsPerSecond;
   while (!pipeline->finished()) {
@@ -358,6 +402,13 @@ int main(int argc, char** argv) {
                    "scanning goes on, the next checkpoint tries again)\n",
                    checkpoints->error());
     }
+    if (recording && !record_failed && recording->recorder().failed()) {
+      record_failed = true;
+      std::fprintf(stderr,
+                   "\nechosightd: recording stopped: %s (what was written stays readable; counted "
+                   "in summary.json record; scanning goes on)\n",
+                   recording->error());
+    }
     if (cfg.run.duration_s > 0 && seconds_from_ns(now - t_start) >= cfg.run.duration_s)
       pipeline->request_stop();
     if (cfg.run.progress && now >= next_progress) {
@@ -375,6 +426,12 @@ int main(int argc, char** argv) {
     progress_line(pipeline->publish_status(), wall, tty);
     if (tty) std::fprintf(stderr, "\n");
   }
+  if (recording && !recording->close() && !record_failed)
+    std::fprintf(stderr, "echosightd: recording %s: %s\n", cfg.record.path.c_str(),
+                 recording->error());
+  for (const std::string& why :
+       {pipeline->frame_source().end_reason(), pipeline->pose_source().end_reason()})
+    if (!why.empty()) std::fprintf(stderr, "echosightd: source ended early: %s\n", why.c_str());
   std::size_t written = 0;
   try {
     written = write_run_outputs(*pipeline, out_dir, wall, config_path,

@@ -11,6 +11,7 @@
 #include "pipeline/sim/sim_sources.h"
 #include "pipeline/sources/csv_pose_source.h"
 #include "pipeline/sources/image_folder_source.h"
+#include "pipeline/sources/mcap_sources.h"
 #include "pipeline/sources/mha_frame_source.h"
 #include "pipeline/sources/mha_pose_source.h"
 #include "pipeline/sources/rtde/rtde_pose_source.h"
@@ -150,6 +151,8 @@ Sources make_sources(const Config& c) {
     s.frames = std::make_unique<ImageFolderSource>(c.frames.path, w, h);
   else if (c.frames.source == "video")
     s.frames = make_video_source(c, w, h);
+  else if (c.frames.source == "mcap")
+    s.frames = std::make_unique<McapFrameSource>(c.frames.path, w, h);
   else
     throw std::runtime_error("frames.source: unknown source \"" + c.frames.source + "\"");
 
@@ -166,6 +169,8 @@ Sources make_sources(const Config& c) {
     s.poses = make_can(c);
   } else if (c.poses.source == "candump") {
     s.poses = std::make_unique<can::CandumpPoseSource>(c.poses.path);
+  } else if (c.poses.source == "mcap") {
+    s.poses = std::make_unique<McapPoseSource>(c.poses.path);
   } else {
     throw std::runtime_error("poses.source: unknown source \"" + c.poses.source + "\"");
   }

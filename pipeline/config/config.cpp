@@ -17,9 +17,9 @@ namespace echosight {
 
 const std::vector<std::string> kStageThreadNames = {"grabber",     "pose_reader",    "synchronizer",
                                                     "echo_filter", "back_projector", "voxel_hash"};
-const std::vector<std::string> kThreadNames = {"grabber",       "pose_reader",    "synchronizer",
-                                               "echo_filter",   "back_projector", "voxel_hash",
-                                               "dds_publisher", "segmentation",   "checkpoint"};
+const std::vector<std::string> kThreadNames = {
+    "grabber",    "pose_reader",   "synchronizer", "echo_filter", "back_projector",
+    "voxel_hash", "dds_publisher", "segmentation", "checkpoint",  "recorder"};
 
 namespace {
 
@@ -44,6 +44,9 @@ std::map<std::string, ThreadSpec> default_threads() {
   t["segmentation"] = {"es-seg", 1, false, 10, 19};
   // The checkpoint writer: file I/O, off the acquisition core, below everything but the worker.
   t["checkpoint"] = {"es-ckpt", 1, false, 10, 10};
+  // The session recorder: compression and file I/O, beside the checkpoint writer; above the
+  // worker, so a recording keeps up while inference runs.
+  t["recorder"] = {"es-rec", 1, false, 10, 5};
   return t;
 }
 
@@ -204,6 +207,24 @@ void read_threads(ConfigReader& r, Config* c) {
   for (const std::string& name : kThreadNames) read_thread(r, name, &c->threads[name]);
 }
 
+// [record]: the session recording (pipeline/record/record_params.h).
+void read_record(ConfigReader& r, RecordParams* p, const std::string& dir) {
+  r.get("record.path", &p->path);
+  if (!p->path.empty()) p->path = resolve(dir, p->path);
+  r.get("record.compression", &p->compression, {"zstd", "none"});
+  r.get("record.zstd_level", &p->zstd_level, 1, 19);
+  r.get("record.chunk_mib", &p->chunk_mib, 0.0625, 256);
+  r.get("record.flush_s", &p->flush_s, 0.01, 60);
+  r.get("record.sync", &p->sync);
+  r.get("record.frames", &p->frames);
+  r.get("record.points", &p->points);
+  r.get("record.scene_period_s", &p->scene_period_s, 0, 3600);
+  r.get("record.status_period_s", &p->status_period_s, 0, 3600);
+  r.get("record.frame_buffers", &p->frame_buffers, 2, 4096);
+  r.get("record.pose_buffers", &p->pose_buffers, 16, 1 << 20);
+  r.get("record.point_buffers", &p->point_buffers, 2, 4096);
+}
+
 void read_inference(ConfigReader& r, Config* c, const std::string& dir) {
   Config::Inference& i = c->inference;
   r.get("inference.enabled", &i.enabled);
@@ -351,9 +372,12 @@ void read_occupancy(ConfigReader& r, OccupancyParams* o) {
 
 }  // namespace
 
+namespace {
+ConfigResult read_config(const toml::table& root, const std::string& path, const std::string& dir);
+}  // namespace
+
 ConfigResult load_config(const std::string& path) {
   ConfigResult out;
-  Config& c = out.config;
   toml::table root;
   std::string dir;
   if (!path.empty()) {
@@ -371,6 +395,28 @@ ConfigResult load_config(const std::string& path) {
     }
     dir = std::filesystem::path(path).parent_path().string();
   }
+  return read_config(root, path, dir);
+}
+
+ConfigResult load_config_text(const std::string& text, const std::string& name,
+                              const std::string& base_dir) {
+  ConfigResult out;
+  toml::table root;
+  try {
+    root = toml::parse(text, name);
+  } catch (const toml::parse_error& e) {
+    out.errors.push_back(name + ":" + std::to_string(e.source().begin.line) + ":" +
+                         std::to_string(e.source().begin.column) +
+                         ": TOML syntax: " + std::string(e.description()));
+    return out;
+  }
+  return read_config(root, name, base_dir);
+}
+
+namespace {
+ConfigResult read_config(const toml::table& root, const std::string& path, const std::string& dir) {
+  ConfigResult out;
+  Config& c = out.config;
   ConfigReader r(root, path.empty() ? "<defaults>" : path);
 
   r.get("run.realtime_playback", &c.run.realtime_playback);
@@ -378,9 +424,10 @@ ConfigResult load_config(const std::string& path) {
   r.get("run.lock_memory", &c.run.lock_memory);
   r.get("run.heap_reserve_mib", &c.run.heap_reserve_mib, 0, 4096);
   r.get("output.checkpoint_s", &c.output.checkpoint_s, 0, 86400);
+  read_record(r, &c.record, dir);
   r.get("run.progress", &c.run.progress);
 
-  r.get("frames.source", &c.frames.source, {"sim", "mha", "folder", "video"});
+  r.get("frames.source", &c.frames.source, {"sim", "mha", "folder", "video", "mcap"});
   r.get("frames.path", &c.frames.path);
   r.get("frames.stream_reconnect_s", &c.frames.stream_reconnect_s, 0.01, 600);
   r.get("frames.stream_decoder", &c.frames.stream_decoder, {"y4m", "ffmpeg"});
@@ -388,7 +435,7 @@ ConfigResult load_config(const std::string& path) {
   if (c.frames.source != "sim" && c.frames.path.empty())
     r.error("frames.path", "frames.source = \"" + c.frames.source + "\" needs a path");
 
-  r.get("poses.source", &c.poses.source, {"sim", "csv", "mha", "rtde", "can", "candump"});
+  r.get("poses.source", &c.poses.source, {"sim", "csv", "mha", "rtde", "can", "candump", "mcap"});
   r.get("poses.path", &c.poses.path);
   r.get("poses.mha_tool", &c.poses.mha_tool);
   r.get("poses.mha_reference", &c.poses.mha_reference);
@@ -410,7 +457,10 @@ ConfigResult load_config(const std::string& path) {
   } else {
     c.poses.path = resolve(dir, c.poses.path);
   }
-  if (c.poses.source == "mha" && c.poses.path.empty()) c.poses.path = c.frames.path;
+  if ((c.poses.source == "mha" || c.poses.source == "mcap") && c.poses.path.empty())
+    c.poses.path = c.frames.path;
+  if (c.poses.source == "mcap" && c.poses.path.empty())
+    r.error("poses.path", "poses.source = \"mcap\" needs a recording");
   if (c.poses.source == "candump" && c.poses.path.empty())
     r.error("poses.path", "poses.source = \"candump\" needs a log file");
   if (c.poses.source == "csv" && c.poses.path.empty())
@@ -468,5 +518,6 @@ ConfigResult load_config(const std::string& path) {
   out.errors = r.finish();
   return out;
 }
+}  // namespace
 
 }  // namespace echosight

@@ -13,6 +13,7 @@
 #include "pipeline/echo/echo_filter_params.h"
 #include "pipeline/geometry/fan_geometry.h"
 #include "pipeline/output/output_params.h"
+#include "pipeline/record/record_params.h"
 #include "pipeline/runtime/thread_spec.h"
 #include "pipeline/sim/sim_config.h"
 #include "pipeline/sources/rtde/rtde_options.h"
@@ -106,6 +107,8 @@ struct Config {
   // Checkpoints of the map to --out while running (pipeline/output/output_params.h).
   using Output = OutputParams;
   Output output;
+  // The session recording (pipeline/record/record_params.h, docs/config.md [record]).
+  RecordParams record;
 
   // Running under systemd (docs/operations.md).
   struct Service {
@@ -126,6 +129,10 @@ struct ConfigResult {
 // Reads and validates a TOML file (or only the defaults when path is empty). Relative paths in
 // the file are taken relative to the file's folder.
 ConfigResult load_config(const std::string& path);
+// The same from TOML text (a recording's config): `name` names it in errors, relative paths are
+// resolved against base_dir.
+ConfigResult load_config_text(const std::string& text, const std::string& name,
+                              const std::string& base_dir);
 
 // `--pose-source rtde://HOST[:PORT]`: poses from a UR controller, overriding the config.
 // Returns an error message, empty on success.

@@ -19,7 +19,11 @@ Pipeline::RingNode Pipeline::ring_node(const char* name, const SpscRing<T>* ring
 
 Pipeline::Pipeline(const Config& config, std::unique_ptr<FrameSource> frames,
                    std::unique_ptr<PoseSource> poses, bool pace, bool realtime)
-    : config_(config), frames_(std::move(frames)), poses_(std::move(poses)), realtime_(realtime) {
+    : config_(config),
+      frames_(std::move(frames)),
+      poses_(std::move(poses)),
+      realtime_(realtime),
+      pace_(pace) {
   const FanGeometry& fan = config_.fan;
   if (frames_->width() != fan.image_width || frames_->height() != fan.image_height)
     throw std::runtime_error("frames are " + std::to_string(frames_->width()) + "x" +
@@ -180,6 +184,22 @@ std::size_t Pipeline::restore_map(const std::vector<Voxel>& voxels, std::uint32_
   *refused = voxels.size() - n;
   hash_stage_->set_frame_offset(last_frame + 1);
   return n;
+}
+
+FrameRecordTap* Pipeline::add_frame_record_tap(std::uint32_t slots) {
+  frame_record_tap_ = std::make_unique<FrameRecordTap>(slots, frames_->width(), frames_->height(),
+                                                       !pace_ && !frames_->is_live());
+  frame_record_tap_->copies.free_ring().attach(&grabber_->doorbell(), nullptr);
+  grabber_->set_record_tap(frame_record_tap_.get());
+  return frame_record_tap_.get();
+}
+
+PoseRecordTap* Pipeline::add_pose_record_tap(std::size_t depth) {
+  pose_record_tap_ = std::make_unique<PoseRecordTap>(depth, !pace_ && !poses_->is_live());
+  // The recorder polls its taps (nothing waits on it); a lossless pose reader waits on its pops.
+  pose_record_tap_->ring.attach(nullptr, &pose_reader_->doorbell());
+  pose_reader_->set_record_tap(pose_record_tap_.get());
+  return pose_record_tap_.get();
 }
 
 void Pipeline::add_stage(Stage* stage, const ThreadSpec& spec) {

@@ -89,6 +89,11 @@ class Pipeline {
   // all_voxels: snapshots of every stored voxel (the checkpoint writer), not only the output;
   // buffers: 2, or 1 for a reader done with each snapshot before it asks again (voxel_snapshot.h).
   VoxelSnapshotExchange* add_snapshot_exchange(bool all_voxels = false, int buffers = 2);
+  // Copies of every frame the grabber passes on and of every pose the pose reader accepts, for
+  // the session recorder (record_taps.h): lossless (the source waits for the recorder) when
+  // the run is an unpaced replay, else a full tap loses the copy and counts it.
+  FrameRecordTap* add_frame_record_tap(std::uint32_t slots);
+  PoseRecordTap* add_pose_record_tap(std::size_t depth);
   // A stage run on its own thread (spec), started before and joined after the pipeline's own.
   void add_stage(Stage* stage, const ThreadSpec& spec);
   // A top-level summary.json object written by an extra consumer (the segmentation worker's
@@ -114,6 +119,7 @@ class Pipeline {
   std::unique_ptr<PoseSource> poses_;
   std::atomic<bool> stop_{false};
   bool realtime_;
+  bool pace_;
 
   std::unique_ptr<EchoFilter> echo_filter_;
   std::unique_ptr<BackProjector> back_projector_;
@@ -155,6 +161,8 @@ class Pipeline {
 
   std::vector<std::unique_ptr<SpscRing<PointBatchMsg>>> taps_;
   std::vector<std::unique_ptr<VoxelSnapshotExchange>> exchanges_;
+  std::unique_ptr<FrameRecordTap> frame_record_tap_;
+  std::unique_ptr<PoseRecordTap> pose_record_tap_;
   CounterBoard board_;
   struct BoardStage {
     const Stage* stage;

@@ -57,6 +57,9 @@ class FrameSource {
   // Source-specific counters (capture reopens, frames matched to frame-sync pulses, ...) for
   // summary.json frames.source_counters. Called from the main thread, may allocate.
   virtual std::vector<std::pair<std::string, std::uint64_t>> source_counters() const { return {}; }
+  // Why the source ended before its data did (a damaged recording: where and why), "" when it
+  // ended normally. Main thread, after the run.
+  virtual std::string end_reason() const { return ""; }
 
   // Writes width()*height() grey bytes (row-major, no padding) to dst on kFrame.
   // kRejected: a frame was consumed but unusable (info->reject says why). kRetry: nothing yet

@@ -41,6 +41,9 @@ class PoseSource {
   // skipped samples), as (name, value) pairs; summary.json lists them under
   // poses.source_counters. Called from the main thread, may allocate.
   virtual std::vector<std::pair<std::string, std::uint64_t>> source_counters() const { return {}; }
+  // Why the source ended before its data did (a damaged recording: where and why), "" when it
+  // ended normally. Main thread, after the run.
+  virtual std::string end_reason() const { return ""; }
 
   // kPose: *out holds a pose (t_sample_ns shifted onto the run's time base).
   // kRejected: a record was consumed but unusable; *why says why, *where (if not null) gets a

@@ -21,7 +21,7 @@ namespace {
 
 constexpr std::string_view kStreamMagic = "YUV4MPEG2";
 constexpr std::string_view kFrameMagic = "FRAME";
-constexpr int kMaxSide = 16384;
+constexpr int kMaxY4mSide = 16384;
 
 bool starts_with(const char* line, std::size_t n, std::string_view prefix) {
   return n >= prefix.size() && std::memcmp(line, prefix.data(), prefix.size()) == 0;
@@ -57,9 +57,9 @@ bool Y4mStreamHeader::parse(const char* line, std::size_t n, Y4mStreamHeader* ou
         ok = tok[i] >= '0' && tok[i] <= '9';
         v = v * 10 + (tok[i] - '0');
       }
-      if (!ok || v < 1 || v > kMaxSide)
+      if (!ok || v < 1 || v > kMaxY4mSide)
         return fail("bad frame %s \"%.*s\" (1 to %d)", tok[0] == 'W' ? "width" : "height", shown,
-                    tok.data(), kMaxSide);
+                    tok.data(), kMaxY4mSide);
       (tok[0] == 'W' ? h.width : h.height) = static_cast<int>(v);
     } else if (tok[0] == 'C') {
       const std::string_view c = tok.substr(1);

@@ -2,6 +2,8 @@
 
 #include <time.h>
 
+#include <cstring>
+
 namespace echosight {
 
 GrabberStage::GrabberStage(FrameSource* source, FramePool* pool, SpscRing<FrameMsg>* out, bool pace,
@@ -30,6 +32,8 @@ Stage::Step GrabberStage::step() noexcept {
   if (stop_->load(std::memory_order_acquire)) return Step::kFinished;
   std::uint32_t* free_slot = pool_->free_ring().front();
   if (free_slot == nullptr && !source_->is_live()) return Step::kIdle;  // echo filter rings us
+  // A lossless recording holds a replay back until the recorder has a copy buffer free.
+  if (tap_ && tap_->lossless && tap_->copies.free_ring().front() == nullptr) return Step::kIdle;
 
   std::uint8_t* dst = free_slot ? pool_->slot(*free_slot) : scratch_;
   FrameInfo info;
@@ -84,9 +88,27 @@ Stage::Step GrabberStage::step() noexcept {
   m->width = static_cast<std::uint16_t>(source_->width());
   m->height = static_cast<std::uint16_t>(source_->height());
   pool_->free_ring().pop();
+  const FrameMsg sent = *m;
   out_->publish();
   counters_.count_out();
+  // After publishing: the frame is not held up by the copy. Only this thread ever writes a
+  // pool slot, so the slot stays as read until the echo filter returns it.
+  if (tap_) copy_to_tap(sent);
   return Step::kWorked;
+}
+
+void GrabberStage::copy_to_tap(const FrameMsg& m) noexcept {
+  std::uint32_t* copy = tap_->copies.free_ring().front();
+  FrameMsg* t = copy ? tap_->ring.claim() : nullptr;
+  if (t == nullptr) {
+    tap_->missed.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  std::memcpy(tap_->copies.slot(*copy), pool_->slot(m.slot), pool_->bytes_per_frame());
+  *t = m;
+  t->slot = *copy;
+  tap_->copies.free_ring().pop();
+  tap_->ring.publish();
 }
 
 }  // namespace echosight

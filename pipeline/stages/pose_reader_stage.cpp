@@ -49,6 +49,10 @@ Stage::Step PoseReaderStage::step() noexcept {
       last_where_.store(held_.seq, std::memory_order_relaxed);
       return Step::kWorked;
     }
+    if (tap_) {
+      raw_ = held_;
+      tap_pending_ = true;
+    }
     double* q = held_.orientation_xyzw;
     const double n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
     for (int i = 0; i < 4; ++i) q[i] /= n;
@@ -61,6 +65,14 @@ Stage::Step PoseReaderStage::step() noexcept {
              !stop_->load(std::memory_order_relaxed)) {
       }
     }
+  }
+  if (tap_pending_) {
+    raw_.t_published_ns = monotonic_ns();
+    if (!tap_->ring.try_push(raw_)) {
+      if (tap_->lossless) return Step::kIdle;  // the recorder's pop rings us
+      tap_->missed.fetch_add(1, std::memory_order_relaxed);
+    }
+    tap_pending_ = false;
   }
   held_.t_published_ns = monotonic_ns();
   if (!out_->try_push(held_)) return Step::kIdle;  // the synchronizer's pop rings us

@@ -11,6 +11,7 @@
 #include <atomic>
 
 #include "pipeline/messages/pose_sample.h"
+#include "pipeline/messages/record_taps.h"
 #include "pipeline/runtime/spsc_ring.h"
 #include "pipeline/runtime/stage.h"
 #include "pipeline/sources/pose_source.h"
@@ -22,10 +23,16 @@ class PoseReaderStage final : public Stage {
   PoseReaderStage(PoseSource* source, SpscRing<PoseSample>* out, bool pace,
                   const std::atomic<bool>* stop);
   Step step() noexcept override;
-  void finish() noexcept override { out_->close(); }
+  void finish() noexcept override {
+    out_->close();
+    if (tap_) tap_->ring.close();
+  }
   TimeNs idle_wait_ns() const noexcept override { return 2'000'000; }
   // Exposed for tests: the checks every pose passes.
   static PoseReject validate(const PoseSample& p, TimeNs last_t) noexcept;
+  // Before start: every accepted pose, as the source gave it (before renormalising), is also
+  // offered to the session recorder (record_taps.h).
+  void set_record_tap(PoseRecordTap* tap) noexcept { tap_ = tap; }
   std::uint64_t last_reject_where() const noexcept {
     return last_where_.load(std::memory_order_relaxed);
   }
@@ -38,6 +45,9 @@ class PoseReaderStage final : public Stage {
   int reason_[static_cast<int>(PoseReject::kCount)] = {};
   bool holding_ = false;
   PoseSample held_;
+  PoseRecordTap* tap_ = nullptr;
+  PoseSample raw_;  // held_ as read, for the tap
+  bool tap_pending_ = false;
   TimeNs last_t_ = INT64_MIN;
   std::atomic<std::uint64_t> last_where_{0};
 };
