@@ -381,6 +381,7 @@ std::string Pipeline::summary_json(double wall_s, const std::string& config_path
   j.begin_object("source_counters");
   for (const auto& [name, value] : frames_->source_counters()) j.value(name.c_str(), value);
   j.end_object();
+  if (const std::string why = frames_->end_reason(); !why.empty()) j.value("end_reason", why);
   j.end_object();
 
   const StageCounters& pc = pose_reader_->counters();
@@ -394,6 +395,7 @@ std::string Pipeline::summary_json(double wall_s, const std::string& config_path
   j.begin_object("source_counters");
   for (const auto& [name, value] : poses_->source_counters()) j.value(name.c_str(), value);
   j.end_object();
+  if (const std::string why = poses_->end_reason(); !why.empty()) j.value("end_reason", why);
   j.end_object();
 
   j.value("points", hash_stage_->points_inserted());

@@ -6,6 +6,7 @@
 #include <memory>
 #include <vector>
 
+#include "pipeline/apps/record_output.h"
 #include "pipeline/apps/source_factory.h"
 #include "pipeline/config/config.h"
 #include "pipeline/graph/pipeline.h"
@@ -19,9 +20,11 @@
 #include "inference/region_segmenter.h"
 #include "inference/seg_classes.h"
 #include "inference/worker/segmentation_worker.h"
+#include "pipeline/mcap/mcap_writer.h"
 #include "pipeline/messages/inference_results.h"
 #include "pipeline/messages/latest_results.h"
 #include "pipeline/output/checkpoint_writer.h"
+#include "pipeline/record/recorder_stage.h"
 #include "pipeline/runtime/alloc_probe.h"
 #include "pipeline/voxel/voxel_labels.h"
 // Multi-view completion (issue #7).
@@ -94,6 +97,33 @@ TEST(NoAllocation, GrabberToHashStagesAllocateNothingInSteadyState) {
   for (const Stage* s : p.stages())
     EXPECT_GT(s->counters().in(), static_cast<std::uint64_t>(StageRunner::kWarmupSteps))
         << s->name();
+  EXPECT_EQ(during, 0u) << "heap allocations on stage threads after warm-up";
+}
+
+// Issue #24: with the session recorder on, the acquisition stages (the grabber and pose reader
+// now copying into the record taps) and the recorder itself still allocate nothing.
+TEST(NoAllocation, AcquisitionWithTheRecorderAllocatesNothingInSteadyState) {
+  ConfigResult cr = load_config("");
+  ASSERT_TRUE(cr.errors.empty());
+  Config cfg = cr.config;
+  cfg.sim = quick_sim_config();
+  cfg.run.realtime_playback = false;
+  cfg.record.path = (std::filesystem::temp_directory_path() / "es_alloc_pipeline.mcap").string();
+  cfg.record.flush_s = 0.05;
+  cfg.record.scene_period_s = 0.2;
+  cfg.record.status_period_s = 0;  // the status feed is published by the main thread's loop
+  Sources src = make_sources(cfg);
+  Pipeline p(cfg, std::move(src.frames), std::move(src.poses), /*pace=*/false, /*realtime=*/false);
+  RecordOutput rec(cfg, "", {}, &p);
+  const std::uint64_t before = g_steady_allocations.load();
+  p.start();
+  p.join();
+  const std::uint64_t during = g_steady_allocations.load() - before;
+  ASSERT_TRUE(rec.close()) << rec.error();
+  ASSERT_GT(p.frame_totals().used, 100u);
+  EXPECT_EQ(rec.recorder().frames(), p.frame_totals().in) << "lossless: every frame recorded";
+  EXPECT_GT(rec.recorder().scenes(), 0u);
+  EXPECT_EQ(rec.recorder().dropped(), 0u);
   EXPECT_EQ(during, 0u) << "heap allocations on stage threads after warm-up";
 }
 
@@ -359,4 +389,71 @@ TEST(NoAllocation, CheckpointWriterStepAllocatesNothing) {
   EXPECT_EQ(g_steady_allocations.load() - before, 0u);
   EXPECT_EQ(w.written(), 2u) << w.error();
   EXPECT_EQ(w.last_voxels(), 30000u);
+}
+
+// Issue #24: the session recorder's step (frames, poses, points, a scene, the status, a chunk
+// compressed with zstd and written every step) allocates nothing; nor do the grabber's and the
+// pose reader's hand-overs to it (the record taps are plain rings).
+TEST(NoAllocation, RecorderStepAllocatesNothing) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "es_alloc_recorder.mcap").string();
+  mcap::McapWriterOptions o;
+  o.chunk_bytes = 1u << 20;
+  o.sync = true;
+  mcap::McapWriter writer(path, o);
+  FrameRecordTap frames(4, 64, 48, false);
+  PoseRecordTap poses(64, false);
+  SpscRing<PointBatchMsg> points(4);
+  VoxelHash hash(1 << 12, 0.001, 0.75);
+  for (int i = 0; i < 500; ++i) (void)hash.insert(0.001f * float(i), 0.f, 0.f, 10, 1);
+  VoxelSnapshotExchange scenes(hash.max_voxels(), false, 1);
+  LatestValue<PipelineStatusMsg> status;
+  struct Upstream final : Stage {
+    Upstream() : Stage("upstream") {}
+    Step step() noexcept override { return Step::kIdle; }
+  } up;
+  RecordParams p;
+  p.flush_s = 1e-9;  // a chunk every step
+  p.scene_period_s = 1e-9;
+  p.status_period_s = 1e-9;
+  RecorderInputs in{&frames, &poses, &points, &scenes, &status, &up, 64, 48};
+  RecorderStage rec(&writer, p, in);
+  const std::uint64_t before = g_steady_allocations.load();
+  for (std::uint64_t i = 1; i <= 20; ++i) {
+    echosight::alloc_probe::tls_steady_stage = true;
+    std::uint32_t* copy = frames.copies.free_ring().front();
+    ASSERT_NE(copy, nullptr);
+    FrameMsg* f = frames.ring.claim();
+    f->seq = i;
+    f->t_capture_ns = static_cast<TimeNs>(i) * 16'000'000;
+    f->slot = *copy;
+    f->width = 64;
+    f->height = 48;
+    frames.copies.free_ring().pop();
+    frames.ring.publish();
+    PoseSample ps;
+    ps.t_sample_ns = static_cast<TimeNs>(i) * 8'000'000;
+    (void)poses.ring.try_push(ps);
+    PointBatchMsg* b = points.claim();
+    b->header.count = 100;
+    points.publish();
+    PipelineStatusMsg& s = status.buffer();
+    s.sample = i;
+    s.stage_count = 1;
+    s.stages[0].name = "grabber";
+    status.publish();
+    (void)rec.step();
+    if (scenes.pending()) (void)scenes.serve(hash, i);
+    (void)rec.step();
+    echosight::alloc_probe::tls_steady_stage = false;
+  }
+  EXPECT_EQ(g_steady_allocations.load() - before, 0u);
+  EXPECT_EQ(rec.frames(), 20u);
+  EXPECT_EQ(rec.poses(), 20u);
+  EXPECT_EQ(rec.point_batches(), 20u);
+  EXPECT_GE(rec.scenes(), 5u);
+  EXPECT_GE(rec.statuses(), 10u);
+  EXPECT_GE(writer.chunks(), 10u);
+  EXPECT_EQ(rec.dropped(), 0u) << writer.error();
+  EXPECT_TRUE(writer.close());
 }

@@ -5,7 +5,7 @@
 # and ../shared/data where there are some (Fuzz.<name>Corpus). With ECHOSIGHT_FUZZ=ON (clang,
 # scripts/fuzz) each is a libFuzzer binary instead, and every library is built with coverage.
 set(ECHOSIGHT_FUZZ_TARGETS stl obj ply mha config_toml weights seg_dataset completion_dataset
-    poses_csv frames_csv candump plus_xml rtde headset_dds)
+    poses_csv frames_csv candump plus_xml rtde headset_dds mcap)
 set(_es_extra_mha "")
 foreach(_f NwirePhantomFreehand.igs.mha UltrasonixCurvilinearScanConvertedData.igs.mha)
   if(EXISTS ${ECHOSIGHT_DATA_DIR}/plus/${_f})
