@@ -51,7 +51,10 @@ RecordOutput::RecordOutput(const Config& config, const std::string& config_path,
   if (p.frames)
     in.frames = pipeline->add_frame_record_tap(static_cast<std::uint32_t>(p.frame_buffers));
   in.poses = pipeline->add_pose_record_tap(static_cast<std::size_t>(p.pose_buffers));
-  if (p.points) in.points = pipeline->add_points_tap(static_cast<std::size_t>(p.point_buffers));
+  if (p.points) {
+    in.points = pipeline->add_points_tap(static_cast<std::size_t>(p.point_buffers));
+    in.points_missed = pipeline->hash_stage().tap_misses(in.points);
+  }
   if (p.scene_period_s > 0) in.scenes = pipeline->add_snapshot_exchange(false, 1);
   if (p.status_period_s > 0) in.status = pipeline->add_status_feed();
   in.upstream = &pipeline->hash_stage();

@@ -86,6 +86,14 @@ void RecorderStage::count_tap_misses() noexcept {
       frame_misses_seen_ = m;
     }
   }
+  if (in_.points_missed) {
+    const std::uint64_t m = in_.points_missed->load(std::memory_order_relaxed);
+    if (m > point_misses_seen_) {
+      counters_.count_in(m - point_misses_seen_);
+      counters_.count_drop(r_tap_full_, m - point_misses_seen_);
+      point_misses_seen_ = m;
+    }
+  }
   if (in_.poses) {
     const std::uint64_t m = in_.poses->missed.load(std::memory_order_relaxed);
     if (m > pose_misses_seen_) {

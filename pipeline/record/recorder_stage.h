@@ -36,8 +36,9 @@ namespace echosight {
 struct RecorderInputs {
   FrameRecordTap* frames = nullptr;  // null: frames not recorded
   PoseRecordTap* poses = nullptr;
-  SpscRing<PointBatchMsg>* points = nullptr;  // null: points not recorded
-  VoxelSnapshotExchange* scenes = nullptr;    // null: no scenes
+  SpscRing<PointBatchMsg>* points = nullptr;                  // null: points not recorded
+  const std::atomic<std::uint64_t>* points_missed = nullptr;  // the voxel hash stage's count
+  VoxelSnapshotExchange* scenes = nullptr;                    // null: no scenes
   LatestValue<PipelineStatusMsg>* status = nullptr;
   const Stage* upstream = nullptr;  // the voxel hash stage: its end ends the scenes
   int width = 0, height = 0;        // the frames' size
@@ -80,7 +81,7 @@ class RecorderStage final : public Stage {
   bool scene_requested_ = false;
   std::uint64_t scene_epoch_ = 0;
   std::uint64_t last_status_sample_ = 0;
-  std::uint64_t frame_misses_seen_ = 0, pose_misses_seen_ = 0;
+  std::uint64_t frame_misses_seen_ = 0, pose_misses_seen_ = 0, point_misses_seen_ = 0;
   int r_tap_full_ = 0, r_too_large_ = 0, r_write_failed_ = 0;
   std::atomic<bool> failed_{false};
   std::atomic<std::uint64_t> n_frames_{0}, n_poses_{0}, n_points_{0}, n_scenes_{0}, n_status_{0};

@@ -30,10 +30,12 @@ bool copy_batch(const PointBatchMsg& p, TimeNs t_hashed, SpscRing<PointBatchMsg>
 
 }  // namespace
 
-void VoxelHashStage::copy_to_tap(const PointBatchMsg& p, TimeNs t_hashed,
-                                 SpscRing<PointBatchMsg>* tap) noexcept {
-  if (!copy_batch(p, t_hashed, tap))
+void VoxelHashStage::copy_to_tap(const PointBatchMsg& p, TimeNs t_hashed, int tap) noexcept {
+  if (!copy_batch(p, t_hashed, taps_[tap])) {
     tap_full_.store(tap_full_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+    tap_misses_[tap].store(tap_misses_[tap].load(std::memory_order_relaxed) + 1,
+                           std::memory_order_relaxed);
+  }
 }
 
 CarveCounts VoxelHashStage::carve_counts() const noexcept {
@@ -64,7 +66,7 @@ Stage::Step VoxelHashStage::step() noexcept {
                 std::memory_order_relaxed);
   const TimeNs t_ready = p->header.t_ready_ns;
   const TimeNs t_hashed = monotonic_ns();
-  for (int i = 0; i < n_taps_; ++i) copy_to_tap(*p, t_hashed, taps_[i]);
+  for (int i = 0; i < n_taps_; ++i) copy_to_tap(*p, t_hashed, i);
   const TimeNs t1 = monotonic_ns();
   end_to_end.record(t1 - t_ready);
   if (carver_ != nullptr && p->ray_count > 0) {

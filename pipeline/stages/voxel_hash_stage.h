@@ -43,6 +43,12 @@ class VoxelHashStage final : public Stage {
   Step step() noexcept override;
   void finish() noexcept override;
   std::uint64_t tap_full() const noexcept { return tap_full_.load(std::memory_order_relaxed); }
+  // The batches one tap missed (any thread; nullptr for a ring that is not a tap).
+  const std::atomic<std::uint64_t>* tap_misses(const SpscRing<PointBatchMsg>* tap) const noexcept {
+    for (int i = 0; i < n_taps_; ++i)
+      if (taps_[i] == tap) return &tap_misses_[i];
+    return nullptr;
+  }
   TimeNs idle_wait_ns() const noexcept override { return 5'000'000; }
 
   LatencyHistogram end_to_end;  // t_ready -> in the hash
@@ -51,7 +57,7 @@ class VoxelHashStage final : public Stage {
 
  private:
   void serve() noexcept;
-  void copy_to_tap(const PointBatchMsg& p, TimeNs t_hashed, SpscRing<PointBatchMsg>* tap) noexcept;
+  void copy_to_tap(const PointBatchMsg& p, TimeNs t_hashed, int tap) noexcept;
   VoxelHash* hash_;
   SpscRing<PointBatchMsg>* in_;
   VoxelSnapshotExchange* exchanges_[kMaxExchanges] = {};
@@ -59,6 +65,7 @@ class VoxelHashStage final : public Stage {
   SpscRing<PointBatchMsg>* taps_[kMaxExchanges] = {};
   int n_taps_ = 0;
   std::atomic<std::uint64_t> tap_full_{0};
+  std::atomic<std::uint64_t> tap_misses_[kMaxExchanges] = {};
   int refused_full_ = 0, out_of_range_ = 0;
   std::atomic<std::uint64_t> points_{0};
   std::atomic<std::uint64_t> batches_{0};

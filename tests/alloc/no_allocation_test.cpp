@@ -123,7 +123,7 @@ TEST(NoAllocation, AcquisitionWithTheRecorderAllocatesNothingInSteadyState) {
   ASSERT_GT(p.frame_totals().used, 100u);
   EXPECT_EQ(rec.recorder().frames(), p.frame_totals().in) << "lossless: every frame recorded";
   EXPECT_GT(rec.recorder().scenes(), 0u);
-  EXPECT_EQ(rec.recorder().dropped(), 0u);
+  EXPECT_EQ(rec.recorder().dropped(), p.hash_stage().tap_full()) << "only point batches may miss";
   EXPECT_EQ(during, 0u) << "heap allocations on stage threads after warm-up";
 }
 

@@ -89,7 +89,9 @@ TEST(RecordDaemon, ReplayReproducesTheCloudBitForBitAndAnIndependentReaderReadsI
   const long long used = json_int(summary, "used", "frames");
   ASSERT_GT(used, 100) << summary.substr(0, 400);
   EXPECT_EQ(json_int(summary, "frames", "record"), used) << "an unpaced run records every frame";
-  EXPECT_EQ(json_int(summary, "dropped", "record"), 0);
+  // Frames and poses wait for the recorder in an unpaced run; point batches never hold the map
+  // back, so a busy recorder may miss some (counted).
+  const long long points_missed = json_int(summary, "dropped", "record");
 
   const auto replay =
       run_shell(kDaemon + " --replay " + rec + " --fast -q --out " + (d / "replay").string());
@@ -112,7 +114,7 @@ TEST(RecordDaemon, ReplayReproducesTheCloudBitForBitAndAnIndependentReaderReadsI
   EXPECT_EQ(js.find("\"error\""), std::string::npos) << js.substr(0, 2000);
   EXPECT_NE(js.find("\"complete\":true"), std::string::npos) << js.substr(0, 400);
   EXPECT_EQ(json_int(js, "/echosight/frames", "messages"), used) << js.substr(0, 400);
-  EXPECT_EQ(json_int(js, "/echosight/frame_points", "messages"), used);
+  EXPECT_EQ(json_int(js, "/echosight/frame_points", "messages"), used - points_missed);
   EXPECT_GT(json_int(js, "/echosight/probe_pose", "messages"), used);
   EXPECT_GE(json_int(js, "/echosight/status", "messages"), 1);
   EXPECT_EQ(json_int(js, "statistics_messages"), json_int(summary, "messages", "record"));
