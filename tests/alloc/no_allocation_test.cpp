@@ -416,7 +416,15 @@ TEST(NoAllocation, RecorderStepAllocatesNothing) {
   p.flush_s = 1e-9;  // a chunk every step
   p.scene_period_s = 1e-9;
   p.status_period_s = 1e-9;
-  RecorderInputs in{&frames, &poses, &points, &scenes, &status, &up, 64, 48};
+  RecorderInputs in;
+  in.frames = &frames;
+  in.poses = &poses;
+  in.points = &points;
+  in.scenes = &scenes;
+  in.status = &status;
+  in.upstream = &up;
+  in.width = 64;
+  in.height = 48;
   RecorderStage rec(&writer, p, in);
   const std::uint64_t before = g_steady_allocations.load();
   for (std::uint64_t i = 1; i <= 20; ++i) {
