@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cstring>
 #include <stdexcept>
 
 #include "firmware_bridge/core/e2e.h"
@@ -66,7 +67,23 @@ bool CanPoseSource::pump(int timeout_ms) noexcept {
   }
   silent_ = false;
   last_frame_ns_ = now;
-  for (int i = 0; i < n; ++i) link_.handle(batch_[i].frame, batch_[i].rx_ns);
+  for (int i = 0; i < n; ++i) {
+    link_.handle(batch_[i].frame, batch_[i].rx_ns);
+    if (tap_) {
+      RawCanFrame* r = tap_->ring.claim();
+      if (r == nullptr) {
+        tap_->missed.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      const CanFrame& f = batch_[i].frame;
+      r->rx_ns = batch_[i].rx_ns;
+      r->id = f.id;
+      r->flags = f.flags;
+      r->len = f.len > CanFrame::kMaxData ? CanFrame::kMaxData : f.len;
+      std::memcpy(r->data, f.data, r->len);
+      tap_->ring.publish();
+    }
+  }
   return true;
 }
 

@@ -38,6 +38,10 @@ class CanPoseSource final : public PoseSource {
   bool is_live() const override { return true; }
   void set_time_shift(TimeNs) override {}
   ReadResult read(PoseSample* out, PoseReject* why, std::uint64_t* where) noexcept override;
+  bool set_can_record_tap(CanRecordTap* tap) override {
+    tap_ = tap;
+    return true;
+  }
   std::vector<std::pair<std::string, std::uint64_t>> source_counters() const override;
 
   // Reads (keeping the poses and pulses for read(), which maps them with the settled clock)
@@ -57,6 +61,7 @@ class CanPoseSource final : public PoseSource {
   std::unique_ptr<SocketCan> sock_;
   BridgeLink link_;
   RxFrame batch_[SocketCan::kMaxBatch];
+  CanRecordTap* tap_ = nullptr;
   TimeNs last_frame_ns_ = 0;
   bool silent_ = false, ended_ = false;
   std::atomic<std::uint64_t> silences_{0}, kernel_drops_{0}, bad_packets_{0};

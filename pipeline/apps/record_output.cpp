@@ -51,6 +51,7 @@ RecordOutput::RecordOutput(const Config& config, const std::string& config_path,
   if (p.frames)
     in.frames = pipeline->add_frame_record_tap(static_cast<std::uint32_t>(p.frame_buffers));
   in.poses = pipeline->add_pose_record_tap(static_cast<std::size_t>(p.pose_buffers));
+  in.can = pipeline->add_can_record_tap(static_cast<std::size_t>(p.can_buffers));
   if (p.points) {
     in.points = pipeline->add_points_tap(static_cast<std::size_t>(p.point_buffers));
     in.points_missed = pipeline->hash_stage().tap_misses(in.points);
@@ -80,11 +81,12 @@ std::string RecordOutput::summary_json() const {
   char buf[1024];
   std::snprintf(buf, sizeof buf,
                 "{\"path\": \"%s\", \"frames\": %" PRIu64 ", \"poses\": %" PRIu64
-                ", \"point_batches\": %" PRIu64 ", \"scenes\": %" PRIu64 ", \"status\": %" PRIu64
-                ", \"messages\": %" PRIu64 ", \"chunks\": %" PRIu64 ", \"bytes\": %" PRIu64
-                ", \"dropped\": %" PRIu64 ", \"failed\": %s, \"error\": \"%s\"}",
-                path_.c_str(), r.frames(), r.poses(), r.point_batches(), r.scenes(), r.statuses(),
-                writer_->messages(), writer_->chunks(), writer_->bytes(), r.dropped(),
+                ", \"can_frames\": %" PRIu64 ", \"point_batches\": %" PRIu64
+                ", \"scenes\": %" PRIu64 ", \"status\": %" PRIu64 ", \"messages\": %" PRIu64
+                ", \"chunks\": %" PRIu64 ", \"bytes\": %" PRIu64 ", \"dropped\": %" PRIu64
+                ", \"failed\": %s, \"error\": \"%s\"}",
+                path_.c_str(), r.frames(), r.poses(), r.can_frames(), r.point_batches(), r.scenes(),
+                r.statuses(), writer_->messages(), writer_->chunks(), writer_->bytes(), r.dropped(),
                 writer_->failed() ? "true" : "false", writer_->error());
   return buf;
 }

@@ -223,6 +223,7 @@ void read_record(ConfigReader& r, RecordParams* p, const std::string& dir) {
   r.get("record.frame_buffers", &p->frame_buffers, 2, 4096);
   r.get("record.pose_buffers", &p->pose_buffers, 16, 1 << 20);
   r.get("record.point_buffers", &p->point_buffers, 2, 4096);
+  r.get("record.can_buffers", &p->can_buffers, 16, 1 << 20);
 }
 
 void read_inference(ConfigReader& r, Config* c, const std::string& dir) {

@@ -202,6 +202,13 @@ PoseRecordTap* Pipeline::add_pose_record_tap(std::size_t depth) {
   return pose_record_tap_.get();
 }
 
+CanRecordTap* Pipeline::add_can_record_tap(std::size_t depth) {
+  auto tap = std::make_unique<CanRecordTap>(depth);
+  if (!poses_->set_can_record_tap(tap.get())) return nullptr;
+  can_record_tap_ = std::move(tap);
+  return can_record_tap_.get();
+}
+
 void Pipeline::add_stage(Stage* stage, const ThreadSpec& spec) {
   nodes_.push_back({stage, spec, false});
 }

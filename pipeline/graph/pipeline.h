@@ -94,6 +94,8 @@ class Pipeline {
   // the run is an unpaced replay, else a full tap loses the copy and counts it.
   FrameRecordTap* add_frame_record_tap(std::uint32_t slots);
   PoseRecordTap* add_pose_record_tap(std::size_t depth);
+  // Every CAN frame the pose source receives (the bridge), or nullptr for a source with no bus.
+  CanRecordTap* add_can_record_tap(std::size_t depth);
   // A stage run on its own thread (spec), started before and joined after the pipeline's own.
   void add_stage(Stage* stage, const ThreadSpec& spec);
   // A top-level summary.json object written by an extra consumer (the segmentation worker's
@@ -163,6 +165,7 @@ class Pipeline {
   std::vector<std::unique_ptr<VoxelSnapshotExchange>> exchanges_;
   std::unique_ptr<FrameRecordTap> frame_record_tap_;
   std::unique_ptr<PoseRecordTap> pose_record_tap_;
+  std::unique_ptr<CanRecordTap> can_record_tap_;
   CounterBoard board_;
   struct BoardStage {
     const Stage* stage;

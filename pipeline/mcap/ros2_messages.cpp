@@ -79,6 +79,20 @@ const Ros2Schema kPointCloud2{"sensor_msgs/msg/PointCloud2",
 
 const Ros2Schema kString{"std_msgs/msg/String", "string data\n"};
 
+const Ros2Schema kCanFdFrame{"ros2_socketcan_msgs/msg/FdFrame",
+                             "std_msgs/Header header\n"
+                             "uint32 id\n"
+                             "bool is_extended\n"
+                             "bool is_error\n"
+                             "uint8 len\n"
+                             "uint8[] data\n" ES_SEP
+                             "MSG: std_msgs/Header\n"
+                             "builtin_interfaces/Time stamp\n"
+                             "string frame_id\n" ES_SEP
+                             "MSG: builtin_interfaces/Time\n"
+                             "int32 sec\n"
+                             "uint32 nanosec\n"};
+
 #undef ES_SEP
 
 // CDR cursor for the decoders: alignment relative to the byte after the encapsulation.
@@ -144,6 +158,7 @@ const Ros2Schema& image_schema() { return kImage; }
 const Ros2Schema& pose_stamped_schema() { return kPoseStamped; }
 const Ros2Schema& point_cloud2_schema() { return kPointCloud2; }
 const Ros2Schema& string_schema() { return kString; }
+const Ros2Schema& can_fd_frame_schema() { return kCanFdFrame; }
 
 std::size_t image_bound(int width, int height) {
   return 64 + static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
@@ -206,6 +221,17 @@ void encode_point_cloud2(ByteWriter* w, std::int64_t stamp_ns, const char* frame
 void encode_string(ByteWriter* w, std::string_view text) noexcept {
   CdrWriter c(w);
   c.string(text);
+}
+
+void encode_can_frame(ByteWriter* w, std::int64_t stamp_ns, std::uint32_t id, std::uint8_t flags,
+                      const std::uint8_t* data, std::uint8_t len) noexcept {
+  CdrWriter c(w);
+  c.header(stamp_ns, (flags & 0x01) ? "canfd" : "can");
+  c.u32(id);
+  c.boolean((flags & 0x08) != 0);
+  c.boolean((flags & 0x20) != 0);
+  c.u8(len);
+  if (std::uint8_t* d = c.bytes(len)) std::memcpy(d, data, len);
 }
 
 bool decode_image(const std::uint8_t* body, std::size_t n, ImageView* out,

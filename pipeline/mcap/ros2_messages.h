@@ -24,6 +24,7 @@ const Ros2Schema& image_schema();
 const Ros2Schema& pose_stamped_schema();
 const Ros2Schema& point_cloud2_schema();
 const Ros2Schema& string_schema();
+const Ros2Schema& can_fd_frame_schema();  // ros2_socketcan_msgs/msg/FdFrame
 
 // Upper bounds of the encoded sizes (for McapWriter::begin_message).
 std::size_t image_bound(int width, int height);
@@ -41,6 +42,9 @@ void encode_point_cloud2(ByteWriter* w, std::int64_t stamp_ns, const char* frame
                          std::size_t points, PointGetter get, const void* ctx,
                          const char* const* fields, int n_fields) noexcept;
 void encode_string(ByteWriter* w, std::string_view text) noexcept;
+// ros2_socketcan_msgs/msg/FdFrame (classic frames too: len 0..8). flags as can_frame.h.
+void encode_can_frame(ByteWriter* w, std::int64_t stamp_ns, std::uint32_t id, std::uint8_t flags,
+                      const std::uint8_t* data, std::uint8_t len) noexcept;
 
 struct ImageView {
   std::int64_t stamp_ns = 0;

@@ -39,4 +39,20 @@ struct PoseRecordTap {
   std::atomic<std::uint64_t> missed{0};
 };
 
+// One CAN (FD) frame as the pose source received it, for the recording (the bridge's traffic).
+struct RawCanFrame {
+  TimeNs rx_ns = 0;        // kernel receive stamp, CLOCK_MONOTONIC
+  std::uint32_t id = 0;    // 11 or 29 bits
+  std::uint8_t flags = 0;  // bit 0 FD, 1 BRS, 2 ESI, 3 extended, 4 RTR, 5 error (can_frame.h)
+  std::uint8_t len = 0;    // data bytes, 0..64
+  std::uint8_t data[64] = {};
+};
+
+// Producer: the CAN pose source (the pose reader's thread); never waits: a live bus.
+struct CanRecordTap {
+  explicit CanRecordTap(std::size_t depth) : ring(depth) {}
+  SpscRing<RawCanFrame> ring;
+  std::atomic<std::uint64_t> missed{0};
+};
+
 }  // namespace echosight

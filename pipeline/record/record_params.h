@@ -19,6 +19,7 @@ struct RecordParams {
   int frame_buffers = 32;            // frame copies waiting for the recorder
   int pose_buffers = 4096;           // poses waiting for the recorder
   int point_buffers = 64;            // per-frame point batches waiting for the recorder
+  int can_buffers = 8192;            // CAN frames waiting for the recorder (a CAN pose source)
 };
 
 }  // namespace echosight

@@ -52,6 +52,7 @@ RecorderStage::RecorderStage(mcap::McapWriter* writer, const RecordParams& param
   if (in_.frames) ch_frames_ = channel_for(writer, mcap::image_schema(), "/echosight/frames");
   if (in_.poses)
     ch_poses_ = channel_for(writer, mcap::pose_stamped_schema(), "/echosight/probe_pose");
+  if (in_.can) ch_can_ = channel_for(writer, mcap::can_fd_frame_schema(), "/echosight/can");
   if (in_.points)
     ch_points_ = channel_for(writer, mcap::point_cloud2_schema(), "/echosight/frame_points");
   if (in_.scenes) ch_scenes_ = channel_for(writer, mcap::point_cloud2_schema(), "/echosight/scene");
@@ -84,6 +85,14 @@ void RecorderStage::count_tap_misses() noexcept {
       counters_.count_in(m - frame_misses_seen_);
       counters_.count_drop(r_tap_full_, m - frame_misses_seen_);
       frame_misses_seen_ = m;
+    }
+  }
+  if (in_.can) {
+    const std::uint64_t m = in_.can->missed.load(std::memory_order_relaxed);
+    if (m > can_misses_seen_) {
+      counters_.count_in(m - can_misses_seen_);
+      counters_.count_drop(r_tap_full_, m - can_misses_seen_);
+      can_misses_seen_ = m;
     }
   }
   if (in_.points_missed) {
@@ -120,6 +129,14 @@ bool RecorderStage::record_pose(const PoseSample& p) noexcept {
       static_cast<std::uint64_t>(p.t_published_ns), mcap::pose_stamped_bound());
   if (w == nullptr) return false;
   mcap::encode_pose_stamped(w, p.t_sample_ns, p.position_m, p.orientation_xyzw);
+  return writer_->end_message();
+}
+
+bool RecorderStage::record_can(const RawCanFrame& f) noexcept {
+  ByteWriter* w = writer_->begin_message(ch_can_, f.id, static_cast<std::uint64_t>(f.rx_ns),
+                                         static_cast<std::uint64_t>(f.rx_ns), 64 + f.len);
+  if (w == nullptr) return false;
+  mcap::encode_can_frame(w, f.rx_ns, f.id, f.flags, f.data, f.len);
   return writer_->end_message();
 }
 
@@ -211,6 +228,15 @@ Stage::Step RecorderStage::step() noexcept {
       in_.poses->ring.pop();
       worked = true;
     }
+  if (in_.can)
+    for (int i = 0; i < 512; ++i) {
+      RawCanFrame* f = in_.can->ring.front();
+      if (f == nullptr) break;
+      if (note(!failed() && record_can(*f), r_too_large_))
+        n_can_.fetch_add(1, std::memory_order_relaxed);
+      in_.can->ring.pop();
+      worked = true;
+    }
   if (in_.points)
     for (int i = 0; i < 16; ++i) {
       PointBatchMsg* b = in_.points->front();
@@ -257,7 +283,8 @@ Stage::Step RecorderStage::step() noexcept {
   }
   if (worked) return Step::kWorked;
   const bool frames_done = !in_.frames || in_.frames->ring.drained();
-  const bool poses_done = !in_.poses || in_.poses->ring.drained();
+  const bool poses_done =
+      (!in_.poses || in_.poses->ring.drained()) && (!in_.can || in_.can->ring.front() == nullptr);
   const bool points_done = !in_.points || in_.points->drained();
   if (frames_done && poses_done && points_done && acquisition_done) {
     count_tap_misses();

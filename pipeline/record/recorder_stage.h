@@ -36,7 +36,8 @@ namespace echosight {
 struct RecorderInputs {
   FrameRecordTap* frames = nullptr;  // null: frames not recorded
   PoseRecordTap* poses = nullptr;
-  SpscRing<PointBatchMsg>* points = nullptr;                  // null: points not recorded
+  CanRecordTap* can = nullptr;                // the bridge's frames (a CAN pose source), or null
+  SpscRing<PointBatchMsg>* points = nullptr;  // null: points not recorded
   const std::atomic<std::uint64_t>* points_missed = nullptr;  // the voxel hash stage's count
   VoxelSnapshotExchange* scenes = nullptr;                    // null: no scenes
   LatestValue<PipelineStatusMsg>* status = nullptr;
@@ -57,6 +58,7 @@ class RecorderStage final : public Stage {
   std::uint64_t frames() const noexcept { return n_frames_.load(std::memory_order_relaxed); }
   std::uint64_t poses() const noexcept { return n_poses_.load(std::memory_order_relaxed); }
   std::uint64_t point_batches() const noexcept { return n_points_.load(std::memory_order_relaxed); }
+  std::uint64_t can_frames() const noexcept { return n_can_.load(std::memory_order_relaxed); }
   std::uint64_t scenes() const noexcept { return n_scenes_.load(std::memory_order_relaxed); }
   std::uint64_t statuses() const noexcept { return n_status_.load(std::memory_order_relaxed); }
   std::uint64_t dropped() const noexcept { return counters_.total_drops(); }
@@ -66,6 +68,7 @@ class RecorderStage final : public Stage {
  private:
   bool record_frame(const FrameMsg& f) noexcept;
   bool record_pose(const PoseSample& p) noexcept;
+  bool record_can(const RawCanFrame& f) noexcept;
   bool record_points(const PointBatchMsg& b) noexcept;
   bool record_scene(const VoxelSnapshot& s) noexcept;
   bool record_status(const PipelineStatusMsg& s) noexcept;
@@ -75,16 +78,19 @@ class RecorderStage final : public Stage {
   mcap::McapWriter* writer_;
   RecordParams params_;
   RecorderInputs in_;
-  std::uint16_t ch_frames_ = 0, ch_poses_ = 0, ch_points_ = 0, ch_scenes_ = 0, ch_status_ = 0;
+  std::uint16_t ch_frames_ = 0, ch_poses_ = 0, ch_can_ = 0, ch_points_ = 0, ch_scenes_ = 0,
+                ch_status_ = 0;
   TimeNs flush_ns_, scene_period_ns_, status_period_ns_;
   TimeNs chunk_opened_ns_ = 0, next_scene_ns_ = 0, next_status_ns_ = 0;
   bool scene_requested_ = false;
   std::uint64_t scene_epoch_ = 0;
   std::uint64_t last_status_sample_ = 0;
   std::uint64_t frame_misses_seen_ = 0, pose_misses_seen_ = 0, point_misses_seen_ = 0;
+  std::uint64_t can_misses_seen_ = 0;
   int r_tap_full_ = 0, r_too_large_ = 0, r_write_failed_ = 0;
   std::atomic<bool> failed_{false};
-  std::atomic<std::uint64_t> n_frames_{0}, n_poses_{0}, n_points_{0}, n_scenes_{0}, n_status_{0};
+  std::atomic<std::uint64_t> n_frames_{0}, n_poses_{0}, n_points_{0}, n_scenes_{0}, n_status_{0},
+      n_can_{0};
   char status_text_[16384];
 };
 

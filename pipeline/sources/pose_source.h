@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "pipeline/messages/pose_sample.h"
+#include "pipeline/messages/record_taps.h"
 
 namespace echosight {
 
@@ -44,6 +45,9 @@ class PoseSource {
   // Why the source ended before its data did (a damaged recording: where and why), "" when it
   // ended normally. Main thread, after the run.
   virtual std::string end_reason() const { return ""; }
+  // Before start: a source that reads a bus (the CAN bridge) copies every frame it receives
+  // to the session recorder's tap; false for sources that have none.
+  virtual bool set_can_record_tap(CanRecordTap*) { return false; }
 
   // kPose: *out holds a pose (t_sample_ns shifted onto the run's time base).
   // kRejected: a record was consumed but unusable; *why says why, *where (if not null) gets a

@@ -38,6 +38,9 @@ function summarise(topic, schemaName, decoded) {
     return { width: decoded.width, point_step: decoded.point_step,
              fields: decoded.fields.map((f) => f.name), bytes: decoded.data.length };
   if (schemaName === "std_msgs/msg/String") return { json: JSON.parse(decoded.data) };
+  if (schemaName === "ros2_socketcan_msgs/msg/FdFrame")
+    return { stamp: decoded.header.stamp, id: decoded.id, len: decoded.len,
+             bytes: decoded.data.length };
   return {};
 }
 

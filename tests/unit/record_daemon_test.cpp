@@ -9,12 +9,18 @@
 //   refused.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
 #include <time.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "pipeline/config/config.h"
 #include "pipeline/mcap/mcap_reader.h"
@@ -221,6 +227,62 @@ TEST(RecordDaemon, ATruncatedRecordingReplaysUpToTheDamageAndAForeignFileIsRefus
   EXPECT_EQ(u.code, 2) << u.output;
   EXPECT_NE(u.output.find("cannot create recording /nonexistent-dir/r.mcap"), std::string::npos)
       << u.output;
+}
+
+// With the CAN bridge as the pose source, the bridge's frames are recorded too
+// (ros2_socketcan_msgs/msg/FdFrame on /echosight/can). The bridge simulator plays into one end
+// of a socketpair, the daemon reads the other (as CanEndToEnd does).
+TEST(RecordDaemon, TheBridgesCanFramesAreRecordedWhenItIsThePoseSource) {
+  if (ECHOSIGHT_SANITIZER_RUN)
+    GTEST_SKIP() << "the bridge simulator is not built in the sanitizer suites";
+  const fs::path d = record_dir("es_record_can");
+  const std::string cfg = quick_config(d);
+  const std::string rec = (d / "can.mcap").string();
+  int sv[2];
+  ASSERT_EQ(::socketpair(AF_UNIX, SOCK_SEQPACKET, 0, sv), 0);
+  const auto spawn = [&](int fd, int as, std::vector<std::string> args) {
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_adddup2(&fa, fd, as);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    pid_t pid = 0;
+    EXPECT_EQ(posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ), 0);
+    posix_spawn_file_actions_destroy(&fa);
+    return pid;
+  };
+  const std::string start =
+      std::to_string(static_cast<long long>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                std::chrono::steady_clock::now().time_since_epoch())
+                                                .count()) +
+                     1'500'000'000LL);
+  const pid_t daemon =
+      spawn(sv[1], 4,
+            {kDaemon, "--config", cfg, "--pose-source", "can:fd:4", "--out", (d / "out").string(),
+             "-q", "--no-realtime", "--duration", "4", "--record", rec});
+  const pid_t bridge = spawn(sv[0], 3,
+                             {ECHOSIGHT_BRIDGE_SIM_PATH, "--config", cfg, "--fd", "3", "--duration",
+                              "3", "--start-ns", start});
+  ::close(sv[0]);
+  ::close(sv[1]);
+  int st = 0;
+  ASSERT_EQ(waitpid(bridge, &st, 0), bridge);
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0);
+  ASSERT_EQ(waitpid(daemon, &st, 0), daemon);
+  ASSERT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << "echosightd exit " << st;
+  const std::string s = echosight::test::slurp((d / "out/summary.json").string());
+  const long long can = json_int(s, "can_frames", "record");
+  EXPECT_GT(can, 300) << s.substr(s.find("\"record\""), 300);  // 3 s of 125 Hz poses x 4 frames
+  std::string damage;
+  const auto own = own_counts(rec, &damage);
+  EXPECT_EQ(own.at("/echosight/can"), can);
+  EXPECT_GT(own.at("/echosight/frames"), 0);
+  const std::string js = independent_read(rec, "--indexed");
+  EXPECT_EQ(js.find("\"error\""), std::string::npos) << js.substr(0, 2000);
+  EXPECT_NE(js.find("\"/echosight/can\":\"ros2_socketcan_msgs/msg/FdFrame\""), std::string::npos)
+      << js.substr(0, 800);
+  EXPECT_EQ(json_int(js, "/echosight/can", "messages"), can);
 }
 
 TEST(RecordConfig, RecordKeysAreReadAndBadOnesNamed) {
