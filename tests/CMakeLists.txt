@@ -36,7 +36,12 @@ if(ECHOSIGHT_SANITIZE STREQUAL "thread")
 endif()
 add_executable(echosight_tests ${ECHOSIGHT_UNIT_TESTS})
 target_include_directories(echosight_tests PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(echosight_tests PRIVATE echosight_core echosight_record GTest::gtest GTest::gtest_main)
+target_link_libraries(echosight_tests PRIVATE echosight_core echosight_record GTest::gtest
+                                              GTest::gtest_main)
+if(NOT ECHOSIGHT_TSAN_ONLY)
+  # The OpenIGTLink server's test builds it as echosightd does (pipeline/apps/igtl_output.h).
+  target_link_libraries(echosight_tests PRIVATE echosight_outputs)
+endif()
 target_compile_definitions(echosight_tests PRIVATE ${ECHOSIGHT_TEST_DEFS})
 # The sanitizer suites build the test programs and the two long-running programs (the daemon,
 # the headset), not the offline tools and simulators: the tests that start those run in the

@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "pipeline/apps/dds_output.h"
+#include "pipeline/apps/igtl_output.h"
 #include "pipeline/apps/object_outputs.h"
 #include "pipeline/apps/record_output.h"
 #include "pipeline/apps/run_outputs.h"
@@ -175,6 +176,7 @@ int main(int argc, char** argv) {
       "Docs: docs/config.md (every config key), docs/file-formats.md (inputs and outputs)."};
   std::string config_path, out_dir = "echosight-out", check_path, pose_source, resume_dir;
   std::string record_path, replay_path;
+  int igtl_port = -1;
   double duration = -1;
   bool fast = false, quiet = false, no_realtime = false;
   long long seed = -1;
@@ -212,6 +214,10 @@ int main(int argc, char** argv) {
                  "read FILE.mcap; --fast: as fast as the pipeline allows)")
       ->check(CLI::ExistingFile)
       ->excludes(app.get_option("--config"));
+  app.add_option("--igtl-port", igtl_port,
+                 "serve the fan image, probe pose and map to 3D Slicer over OpenIGTLink on this "
+                 "TCP port (sets igtl.enabled; 0: any free port, logged; docs/operations.md)")
+      ->check(CLI::Range(0, 65535));
   app.add_flag("--no-realtime", no_realtime, "do not ask for SCHED_FIFO or mlockall");
   app.add_flag("-q,--quiet", quiet, "no progress line");
   CLI11_PARSE(app, argc, argv);
@@ -251,6 +257,10 @@ int main(int argc, char** argv) {
   if (seed >= 0) cfg.sim.seed = static_cast<std::uint64_t>(seed);
   if (quiet) cfg.run.progress = false;
   if (!record_path.empty()) cfg.record.path = record_path;
+  if (igtl_port >= 0) {
+    cfg.igtl.enabled = true;
+    cfg.igtl.port = igtl_port;
+  }
   if (!replay_said.empty())
     std::fprintf(stderr, "echosightd: replaying %s (recorded: %s)\n", replay_path.c_str(),
                  replay_said.c_str());
@@ -274,6 +284,7 @@ int main(int argc, char** argv) {
   std::unique_ptr<seg::SegmentationOutput> seg_output;  // destroyed before the DDS output
   std::unique_ptr<CheckpointWriter> checkpoints;
   std::unique_ptr<RecordOutput> recording;
+  std::unique_ptr<IgtlOutput> igtl;
   std::string resumed;  // what --resume put back, for the log
   Sources sources;
   // Start-up (a large mesh scene, the weights, DDS discovery) runs on a builder thread while
@@ -290,6 +301,7 @@ int main(int argc, char** argv) {
                                      cfg.run.realtime_playback, realtime);
       if (!resume_dir.empty()) resumed = resume_map(resume_dir, cfg, pipeline.get());
       if (cfg.output.checkpoint_s > 0) checkpoints = add_checkpoints(cfg, out_dir, pipeline.get());
+      if (cfg.igtl.enabled) igtl = std::make_unique<IgtlOutput>(cfg, pipeline.get());
       if (!cfg.record.path.empty())
         recording = std::make_unique<RecordOutput>(
             cfg, config_path, session_metadata(cfg, config_path, resume_dir), pipeline.get());
@@ -334,6 +346,12 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!resumed.empty()) std::fprintf(stderr, "echosightd: %s\n", resumed.c_str());
+  if (igtl)
+    std::fprintf(stderr,
+                 "echosightd: OpenIGTLink server on %s:%d (IMAGE %s, TRANSFORM %s, "
+                 "POLYDATA %s)\n",
+                 cfg.igtl.bind.c_str(), igtl->server().port(), cfg.igtl.image_name.c_str(),
+                 cfg.igtl.transform_name.c_str(), cfg.igtl.cloud_name.c_str());
   if (realtime && cfg.run.lock_memory) {
     if (const std::string w = lock_memory(); !w.empty())
       std::fprintf(stderr, "echosightd: warning: %s; pages may fault under memory pressure\n",

@@ -47,6 +47,8 @@ std::map<std::string, ThreadSpec> default_threads() {
   // The session recorder: compression and file I/O, beside the checkpoint writer; above the
   // worker, so a recording keeps up while inference runs.
   t["recorder"] = {"es-rec", 1, false, 10, 5};
+  // The OpenIGTLink server: network output to 3D Slicer, beside the recorder.
+  t["igtl"] = {"es-igtl", 1, false, 10, 5};
   return t;
 }
 
@@ -224,6 +226,26 @@ void read_record(ConfigReader& r, RecordParams* p, const std::string& dir) {
   r.get("record.pose_buffers", &p->pose_buffers, 16, 1 << 20);
   r.get("record.point_buffers", &p->point_buffers, 2, 4096);
   r.get("record.can_buffers", &p->can_buffers, 16, 1 << 20);
+}
+
+// [igtl]: the OpenIGTLink server (pipeline/igtl/igtl_params.h).
+void read_igtl(ConfigReader& r, IgtlParams* p) {
+  r.get("igtl.enabled", &p->enabled);
+  r.get("igtl.bind", &p->bind);
+  r.get("igtl.port", &p->port, 0, 65535);
+  r.get("igtl.image_rate_hz", &p->image_rate_hz, 0, 1000);
+  r.get("igtl.cloud_period_s", &p->cloud_period_s, 0, 3600);
+  r.get("igtl.cloud_max_points", &p->cloud_max_points, 1, 10'000'000);
+  r.get("igtl.max_clients", &p->max_clients, 1, 64);
+  r.get("igtl.client_buffer_mib", &p->client_buffer_mib, 1, 1024);
+  r.get("igtl.frame_buffers", &p->frame_buffers, 2, 256);
+  r.get("igtl.image_name", &p->image_name);
+  r.get("igtl.transform_name", &p->transform_name);
+  r.get("igtl.cloud_name", &p->cloud_name);
+  for (const std::string* n : {&p->image_name, &p->transform_name, &p->cloud_name})
+    if (n->empty() || n->size() > 20)
+      r.error("igtl",
+              "device names must be 1..20 characters (OpenIGTLink's header field): \"" + *n + "\"");
 }
 
 void read_inference(ConfigReader& r, Config* c, const std::string& dir) {
@@ -426,6 +448,7 @@ ConfigResult read_config(const toml::table& root, const std::string& path, const
   r.get("run.heap_reserve_mib", &c.run.heap_reserve_mib, 0, 4096);
   r.get("output.checkpoint_s", &c.output.checkpoint_s, 0, 86400);
   read_record(r, &c.record, dir);
+  read_igtl(r, &c.igtl);
   r.get("run.progress", &c.run.progress);
 
   r.get("frames.source", &c.frames.source, {"sim", "mha", "folder", "video", "mcap"});

@@ -12,6 +12,7 @@
 #include "pipeline/dds/dds_params.h"
 #include "pipeline/echo/echo_filter_params.h"
 #include "pipeline/geometry/fan_geometry.h"
+#include "pipeline/igtl/igtl_params.h"
 #include "pipeline/output/output_params.h"
 #include "pipeline/record/record_params.h"
 #include "pipeline/runtime/thread_spec.h"
@@ -109,6 +110,8 @@ struct Config {
   Output output;
   // The session recording (pipeline/record/record_params.h, docs/config.md [record]).
   RecordParams record;
+  // The OpenIGTLink server for 3D Slicer (pipeline/igtl/igtl_params.h, docs/config.md [igtl]).
+  IgtlParams igtl;
 
   // Running under systemd (docs/operations.md).
   struct Service {

@@ -187,11 +187,18 @@ std::size_t Pipeline::restore_map(const std::vector<Voxel>& voxels, std::uint32_
 }
 
 FrameRecordTap* Pipeline::add_frame_record_tap(std::uint32_t slots) {
-  frame_record_tap_ = std::make_unique<FrameRecordTap>(slots, frames_->width(), frames_->height(),
-                                                       !pace_ && !frames_->is_live());
-  frame_record_tap_->copies.free_ring().attach(&grabber_->doorbell(), nullptr);
-  grabber_->set_record_tap(frame_record_tap_.get());
-  return frame_record_tap_.get();
+  frame_taps_.push_back(std::make_unique<FrameRecordTap>(slots, frames_->width(), frames_->height(),
+                                                         !pace_ && !frames_->is_live()));
+  frame_taps_.back()->copies.free_ring().attach(&grabber_->doorbell(), nullptr);
+  grabber_->add_frame_tap(frame_taps_.back().get());
+  return frame_taps_.back().get();
+}
+
+FrameRecordTap* Pipeline::add_frame_view_tap(std::uint32_t slots) {
+  frame_taps_.push_back(
+      std::make_unique<FrameRecordTap>(slots, frames_->width(), frames_->height(), false));
+  grabber_->add_frame_tap(frame_taps_.back().get());
+  return frame_taps_.back().get();
 }
 
 PoseRecordTap* Pipeline::add_pose_record_tap(std::size_t depth) {

@@ -93,6 +93,8 @@ class Pipeline {
   // the session recorder (record_taps.h): lossless (the source waits for the recorder) when
   // the run is an unpaced replay, else a full tap loses the copy and counts it.
   FrameRecordTap* add_frame_record_tap(std::uint32_t slots);
+  // Copies of the frames for a live viewer (the OpenIGTLink server): never lossless.
+  FrameRecordTap* add_frame_view_tap(std::uint32_t slots);
   PoseRecordTap* add_pose_record_tap(std::size_t depth);
   // Every CAN frame the pose source receives (the bridge), or nullptr for a source with no bus.
   CanRecordTap* add_can_record_tap(std::size_t depth);
@@ -163,7 +165,7 @@ class Pipeline {
 
   std::vector<std::unique_ptr<SpscRing<PointBatchMsg>>> taps_;
   std::vector<std::unique_ptr<VoxelSnapshotExchange>> exchanges_;
-  std::unique_ptr<FrameRecordTap> frame_record_tap_;
+  std::vector<std::unique_ptr<FrameRecordTap>> frame_taps_;
   std::unique_ptr<PoseRecordTap> pose_record_tap_;
   std::unique_ptr<CanRecordTap> can_record_tap_;
   CounterBoard board_;

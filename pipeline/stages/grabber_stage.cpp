@@ -33,7 +33,8 @@ Stage::Step GrabberStage::step() noexcept {
   std::uint32_t* free_slot = pool_->free_ring().front();
   if (free_slot == nullptr && !source_->is_live()) return Step::kIdle;  // echo filter rings us
   // A lossless recording holds a replay back until the recorder has a copy buffer free.
-  if (tap_ && tap_->lossless && tap_->copies.free_ring().front() == nullptr) return Step::kIdle;
+  for (int i = 0; i < n_taps_; ++i)
+    if (taps_[i]->lossless && taps_[i]->copies.free_ring().front() == nullptr) return Step::kIdle;
 
   std::uint8_t* dst = free_slot ? pool_->slot(*free_slot) : scratch_;
   FrameInfo info;
@@ -93,22 +94,22 @@ Stage::Step GrabberStage::step() noexcept {
   counters_.count_out();
   // After publishing: the frame is not held up by the copy. Only this thread ever writes a
   // pool slot, so the slot stays as read until the echo filter returns it.
-  if (tap_) copy_to_tap(sent);
+  for (int i = 0; i < n_taps_; ++i) copy_to_tap(taps_[i], sent);
   return Step::kWorked;
 }
 
-void GrabberStage::copy_to_tap(const FrameMsg& m) noexcept {
-  std::uint32_t* copy = tap_->copies.free_ring().front();
-  FrameMsg* t = copy ? tap_->ring.claim() : nullptr;
+void GrabberStage::copy_to_tap(FrameRecordTap* tap, const FrameMsg& m) noexcept {
+  std::uint32_t* copy = tap->copies.free_ring().front();
+  FrameMsg* t = copy ? tap->ring.claim() : nullptr;
   if (t == nullptr) {
-    tap_->missed.fetch_add(1, std::memory_order_relaxed);
+    tap->missed.fetch_add(1, std::memory_order_relaxed);
     return;
   }
-  std::memcpy(tap_->copies.slot(*copy), pool_->slot(m.slot), pool_->bytes_per_frame());
+  std::memcpy(tap->copies.slot(*copy), pool_->slot(m.slot), pool_->bytes_per_frame());
   *t = m;
   t->slot = *copy;
-  tap_->copies.free_ring().pop();
-  tap_->ring.publish();
+  tap->copies.free_ring().pop();
+  tap->ring.publish();
 }
 
 }  // namespace echosight

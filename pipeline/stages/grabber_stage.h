@@ -25,13 +25,17 @@ class GrabberStage final : public Stage {
                const std::atomic<bool>* stop, std::uint8_t* scratch);
   // The pool is made after the stage (its free ring wakes this stage); set it before start.
   void set_pool(FramePool* pool) noexcept { pool_ = pool; }
-  // Before start: every frame passed on is also copied to the session recorder's tap
-  // (record_taps.h); a lossless tap holds the source back until it has room.
-  void set_record_tap(FrameRecordTap* tap) noexcept { tap_ = tap; }
+  // Before start: every frame passed on is also copied to each frame tap (record_taps.h: the
+  // session recorder, the OpenIGTLink server); a lossless tap holds the source back until it
+  // has room. At most kMaxTaps.
+  static constexpr int kMaxTaps = 2;
+  void add_frame_tap(FrameRecordTap* tap) noexcept {
+    if (n_taps_ < kMaxTaps) taps_[n_taps_++] = tap;
+  }
   Step step() noexcept override;
   void finish() noexcept override {
     out_->close();
-    if (tap_) tap_->ring.close();
+    for (int i = 0; i < n_taps_; ++i) taps_[i]->ring.close();
   }
   TimeNs idle_wait_ns() const noexcept override { return 5'000'000; }
   bool source_ended() const noexcept { return ended_.load(std::memory_order_acquire); }
@@ -39,14 +43,15 @@ class GrabberStage final : public Stage {
 
  private:
   void note_index(std::uint64_t index) noexcept;
-  void copy_to_tap(const FrameMsg& m) noexcept;
+  void copy_to_tap(FrameRecordTap* tap, const FrameMsg& m) noexcept;
   FrameSource* source_;
   FramePool* pool_;
   SpscRing<FrameMsg>* out_;
   bool pace_;
   const std::atomic<bool>* stop_;
   std::uint8_t* scratch_;  // live sources read here when no slot is free
-  FrameRecordTap* tap_ = nullptr;
+  FrameRecordTap* taps_[kMaxTaps] = {};
+  int n_taps_ = 0;
   int reject_reason_[static_cast<int>(FrameReject::kCount)] = {};
   int no_buffer_ = 0;
   std::uint64_t seq_ = 0;

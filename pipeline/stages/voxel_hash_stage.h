@@ -12,6 +12,7 @@
 // before the carving: the frame's points are in the map by then; carving that ran longer than a
 // frame period would show as the next frame's wait.
 #include <atomic>
+#include <stdexcept>
 
 #include "pipeline/messages/point_batch_msg.h"
 #include "pipeline/runtime/latency_histogram.h"
@@ -25,13 +26,22 @@ namespace echosight {
 
 class VoxelHashStage final : public Stage {
  public:
-  static constexpr int kMaxExchanges = 4;
+  // The DDS publisher, the worker, the checkpoint writer, the recorder, the OpenIGTLink server.
+  static constexpr int kMaxExchanges = 6;
 
   VoxelHashStage(VoxelHash* hash, SpscRing<PointBatchMsg>* in);
   // Before start: a snapshot exchange whose reader may request copies while running.
-  void add_exchange(VoxelSnapshotExchange* x) { exchanges_[n_exchanges_++] = x; }
+  // Before start. Throws std::logic_error past kMaxExchanges (a wiring error, not input).
+  void add_exchange(VoxelSnapshotExchange* x) {
+    if (n_exchanges_ >= kMaxExchanges)
+      throw std::logic_error("voxel_hash: too many snapshot exchanges");
+    exchanges_[n_exchanges_++] = x;
+  }
   // Before start: a ring that receives a copy of every inserted batch.
-  void add_tap(SpscRing<PointBatchMsg>* tap) { taps_[n_taps_++] = tap; }
+  void add_tap(SpscRing<PointBatchMsg>* tap) {
+    if (n_taps_ >= kMaxExchanges) throw std::logic_error("voxel_hash: too many points taps");
+    taps_[n_taps_++] = tap;
+  }
   // Before start: frame numbers in the map are frame_seq + offset (a resumed map's frames come
   // first; the evidence counts once per frame number).
   void set_frame_offset(std::uint32_t offset) { frame_offset_ = offset; }
