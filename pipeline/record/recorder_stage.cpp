@@ -1,6 +1,8 @@
 #include "pipeline/record/recorder_stage.h"
 
+#include <algorithm>
 #include <cinttypes>
+#include <cstdarg>
 #include <cstdio>
 
 #include "pipeline/mcap/ros2_messages.h"
@@ -31,6 +33,20 @@ void voxel_values(const void* ctx, std::size_t i, float* out) {
   out[3] = v.intensity_mean();
   out[4] = static_cast<float>(v.count);
 }
+
+// snprintf into a fixed buffer, text cut where it runs out (rare: 128 counters fit).
+struct TextBuffer {
+  char* data;
+  std::size_t size, used = 0;
+  __attribute__((format(printf, 2, 3))) void put(const char* fmt, ...) noexcept {
+    if (used + 1 >= size) return;
+    va_list ap;
+    va_start(ap, fmt);
+    const int n = std::vsnprintf(data + used, size - used, fmt, ap);
+    va_end(ap);
+    if (n > 0) used = std::min(size - 1, used + static_cast<std::size_t>(n));
+  }
+};
 
 std::uint16_t channel_for(mcap::McapWriter* w, const mcap::Ros2Schema& s, const char* topic) {
   const std::uint16_t schema = w->add_schema(s.name, "ros2msg", s.text);
@@ -171,30 +187,20 @@ bool RecorderStage::record_scene(const VoxelSnapshot& s) noexcept {
 
 bool RecorderStage::record_status(const PipelineStatusMsg& s) noexcept {
   // JSON text (std_msgs/String): the sample's totals, every stage row and named counter.
-  char* out = status_text_;
-  std::size_t left = sizeof status_text_;
-  auto put = [&](const char* fmt, auto... args) {
-    const int n = std::snprintf(out, left, fmt, args...);
-    if (n > 0 && static_cast<std::size_t>(n) < left) {
-      out += n;
-      left -= static_cast<std::size_t>(n);
-    } else {
-      left = 1;  // truncated: the text ends where it ran out (rare: 128 counters fit)
-    }
-  };
-  put("{\"t_ns\": %" PRId64 ", \"sample\": %" PRIu64 ", \"frames_in\": %" PRIu64
-      ", \"frames_used\": %" PRIu64 ", \"frames_dropped\": %" PRIu64
-      ", \"points_inserted\": %" PRIu64 ", \"end_to_end_p99_us\": %.1f, \"stages\": {",
-      s.t_ns, s.sample, s.frames_in, s.frames_used, s.frames_dropped, s.points_inserted,
-      s.end_to_end_p99_us);
+  TextBuffer b{status_text_, sizeof status_text_};
+  b.put("{\"t_ns\": %" PRId64 ", \"sample\": %" PRIu64 ", \"frames_in\": %" PRIu64
+        ", \"frames_used\": %" PRIu64 ", \"frames_dropped\": %" PRIu64
+        ", \"points_inserted\": %" PRIu64 ", \"end_to_end_p99_us\": %.1f, \"stages\": {",
+        s.t_ns, s.sample, s.frames_in, s.frames_used, s.frames_dropped, s.points_inserted,
+        s.end_to_end_p99_us);
   for (int i = 0; i < s.stage_count; ++i)
-    put("%s\"%s\": {\"in\": %" PRIu64 ", \"out\": %" PRIu64 ", \"dropped\": %" PRIu64 "}",
-        i ? ", " : "", s.stages[i].name, s.stages[i].in, s.stages[i].out, s.stages[i].dropped);
-  put("}, \"counters\": {");
+    b.put("%s\"%s\": {\"in\": %" PRIu64 ", \"out\": %" PRIu64 ", \"dropped\": %" PRIu64 "}",
+          i ? ", " : "", s.stages[i].name, s.stages[i].in, s.stages[i].out, s.stages[i].dropped);
+  b.put("}, \"counters\": {");
   for (int i = 0; i < s.counter_count; ++i)
-    put("%s\"%s\": %" PRIu64, i ? ", " : "", s.counters[i].name, s.counters[i].value);
-  put("}}");
-  const std::size_t len = static_cast<std::size_t>(out - status_text_);
+    b.put("%s\"%s\": %" PRIu64, i ? ", " : "", s.counters[i].name, s.counters[i].value);
+  b.put("}}");
+  const std::size_t len = b.used;
   ByteWriter* w = writer_->begin_message(ch_status_, static_cast<std::uint32_t>(s.sample),
                                          static_cast<std::uint64_t>(s.t_ns),
                                          static_cast<std::uint64_t>(s.t_ns), len + 16);
