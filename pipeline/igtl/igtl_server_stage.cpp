@@ -1,7 +1,6 @@
 #include "pipeline/igtl/igtl_server_stage.h"
 
 #include <igtlImageMessage.h>
-#include <igtlPolyDataMessage.h>
 #include <igtlTransformMessage.h>
 
 #include <cmath>
@@ -52,6 +51,7 @@ IgtlServerStage::IgtlServerStage(const IgtlParams& params, const IgtlInputs& in)
       clients_(params.bind, params.port, params.max_clients,
                static_cast<std::size_t>(params.client_buffer_mib * 1048576.0)),
       msg_(std::make_unique<Messages>()),
+      cloud_(params.cloud_name, static_cast<std::size_t>(params.cloud_max_points)),
       image_period_ns_(params.image_rate_hz > 0 ? ns_from_seconds(1.0 / params.image_rate_hz) : 0),
       cloud_period_ns_(ns_from_seconds(params.cloud_period_s)) {
   igtl::ImageMessage* img = msg_->image;
@@ -109,30 +109,24 @@ void IgtlServerStage::send_frame(const FrameHeader& h, const std::uint8_t* grey)
 }
 
 void IgtlServerStage::send_cloud(const VoxelSnapshot& s) noexcept {
-  try {
-    const std::size_t max = static_cast<std::size_t>(params_.cloud_max_points);
-    const std::size_t stride = s.count > max ? (s.count + max - 1) / max : 1;
-    auto points = igtl::PolyDataPointArray::New();
-    std::vector<igtlUint32> ids;
-    for (std::size_t i = 0; i < s.count; i += stride) {
-      const Voxel& v = s.voxels[i];
-      ids.push_back(static_cast<igtlUint32>(points->GetNumberOfPoints()));
-      points->AddPoint(v.mean[0] * 1000.f, v.mean[1] * 1000.f, v.mean[2] * 1000.f);
-    }
-    auto vertices = igtl::PolyDataCellArray::New();
-    if (!ids.empty()) vertices->AddCell(static_cast<int>(ids.size()), ids.data());
-    auto poly = igtl::PolyDataMessage::New();
-    poly->SetDeviceName(params_.cloud_name.c_str());
-    poly->SetPoints(points);
-    poly->SetVertices(vertices);
-    set_stamp(msg_->stamp, s.t_newest_capture_ns ? s.t_newest_capture_ns : s.t_copied_ns);
-    poly->SetTimeStamp(msg_->stamp);
-    poly->Pack();
-    clients_.broadcast(poly->GetPackPointer(), static_cast<std::size_t>(poly->GetPackSize()));
-    clouds_.fetch_add(1, std::memory_order_relaxed);
-  } catch (...) {
-    // Out of memory for one cloud: skipped, the next period tries again.
-  }
+  struct View {
+    const Voxel* voxels;
+    std::size_t stride;
+  };
+  const std::size_t max = cloud_.max_points();
+  const View view{s.voxels.get(), s.count > max ? (s.count + max - 1) / max : 1};
+  const std::size_t n = (s.count + view.stride - 1) / view.stride;
+  const std::size_t size = cloud_.pack(
+      s.t_newest_capture_ns ? s.t_newest_capture_ns : s.t_copied_ns, n,
+      [](const void* ctx, std::size_t i, float* xyz) {
+        const View& v = *static_cast<const View*>(ctx);
+        const Voxel& vox = v.voxels[i * v.stride];
+        for (int k = 0; k < 3; ++k) xyz[k] = vox.mean[k] * 1000.f;
+      },
+      &view);
+  if (size == 0) return;  // an empty map: nothing to show (and an empty POLYDATA trips readers)
+  clients_.broadcast(cloud_.data(), size);
+  clouds_.fetch_add(1, std::memory_order_relaxed);
 }
 
 Stage::Step IgtlServerStage::step() noexcept {

@@ -17,9 +17,9 @@
 // - Its inputs are a frame tap (lossy, record_taps.h), a points tap and a snapshot exchange:
 //   acquisition never waits on it. A client that stalls or sends garbage is dropped and counted
 //   (igtl_clients.h), never waited for.
-// - step() takes no locks and throws nothing; the IMAGE and TRANSFORM messages are packed in
-//   place (libopenigtlink, buffers fixed at start), but POLYDATA packing allocates inside
-//   libopenigtlink (its point arrays are std::vector) once per cloud_period_s.
+// - step() takes no locks, allocates nothing and throws nothing: the IMAGE and TRANSFORM
+//   messages are libopenigtlink's, packed in place in buffers fixed at start; POLYDATA is packed
+//   by IgtlPointsPacker (igtl_points_packer.h says why not libopenigtlink's).
 // - Not watched by the stall detector.
 #include <Eigen/Geometry>
 #include <atomic>
@@ -27,6 +27,7 @@
 
 #include "pipeline/igtl/igtl_clients.h"
 #include "pipeline/igtl/igtl_params.h"
+#include "pipeline/igtl/igtl_points_packer.h"
 #include "pipeline/messages/point_batch_msg.h"
 #include "pipeline/messages/record_taps.h"
 #include "pipeline/runtime/stage.h"
@@ -70,6 +71,7 @@ class IgtlServerStage final : public Stage {
   IgtlInputs in_;
   IgtlClients clients_;
   std::unique_ptr<Messages> msg_;
+  IgtlPointsPacker cloud_;
   TimeNs image_period_ns_, cloud_period_ns_, next_image_ns_ = 0, next_cloud_ns_ = 0;
   bool cloud_requested_ = false;
   std::uint64_t cloud_epoch_ = 0;

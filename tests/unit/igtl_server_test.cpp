@@ -13,6 +13,7 @@
 #include <igtlTransformMessage.h>
 
 #include <Eigen/Geometry>
+#include <cstring>
 #include <map>
 #include <thread>
 
@@ -20,6 +21,7 @@
 #include "pipeline/apps/source_factory.h"
 #include "pipeline/config/config.h"
 #include "pipeline/graph/pipeline.h"
+#include "pipeline/igtl/igtl_points_packer.h"
 #include "pipeline/sim/sim_config.h"
 
 using namespace echosight;
@@ -204,4 +206,39 @@ TEST(IgtlServer, ASlicerStyleClientGetsImagePoseAndMapAndBadClientsAreDropped) {
     if (++checked == 20) break;
   }
   EXPECT_EQ(checked, 20);
+}
+
+// The server's own POLYDATA packer writes what libopenigtlink's PolyDataMessage writes for the
+// same points (which the server cannot use: it leaks on every Pack, igtl_points_packer.h).
+TEST(IgtlPointsPacker, BytesAreLibopenigtlinksPolyDataForTheSamePoints) {
+  const float pts[4][3] = {{1.5f, -2.f, 30.f}, {0.f, 0.f, 0.f}, {1e3f, 2e-3f, -7.f}, {5, 6, 7}};
+  IgtlPointsPacker ours("echosight_map", 16);
+  const TimeNs stamp = 1234 * kNsPerSecond + 567'890'123;
+  const std::size_t n = ours.pack(
+      stamp, 4,
+      [](const void* ctx, std::size_t i, float* xyz) {
+        std::memcpy(xyz, static_cast<const float(*)[3]>(ctx)[i], 12);
+      },
+      pts);
+  ASSERT_GT(n, 58u);
+  auto points = igtl::PolyDataPointArray::New();
+  std::vector<igtlUint32> ids;
+  for (int i = 0; i < 4; ++i) {
+    points->AddPoint(pts[i][0], pts[i][1], pts[i][2]);
+    ids.push_back(static_cast<igtlUint32>(i));
+  }
+  auto vertices = igtl::PolyDataCellArray::New();
+  vertices->AddCell(4, ids.data());
+  auto lib = igtl::PolyDataMessage::New();
+  lib->SetDeviceName("echosight_map");
+  lib->SetPoints(points);
+  lib->SetVertices(vertices);
+  igtl::TimeStamp::Pointer t = igtl::TimeStamp::New();
+  t->SetTime(static_cast<igtlUint32>(1234), static_cast<igtlUint32>(567'890'123));
+  lib->SetTimeStamp(t);
+  lib->Pack();
+  ASSERT_EQ(static_cast<std::size_t>(lib->GetPackSize()), n);
+  EXPECT_EQ(std::memcmp(lib->GetPackPointer(), ours.data(), n), 0);
+  EXPECT_EQ(ours.pack(stamp, 0, nullptr, nullptr), 0u) << "no empty POLYDATA";
+  EXPECT_EQ(ours.pack(stamp, 17, nullptr, nullptr), 0u) << "more than it was sized for";
 }
