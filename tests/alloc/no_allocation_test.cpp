@@ -20,6 +20,7 @@
 #include "inference/region_segmenter.h"
 #include "inference/seg_classes.h"
 #include "inference/worker/segmentation_worker.h"
+#include "pipeline/igtl/igtl_server_stage.h"
 #include "pipeline/mcap/mcap_writer.h"
 #include "pipeline/messages/inference_results.h"
 #include "pipeline/messages/latest_results.h"
@@ -31,7 +32,10 @@
 #include <chrono>
 #include <thread>
 // The live video path (issue #27).
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -464,4 +468,71 @@ TEST(NoAllocation, RecorderStepAllocatesNothing) {
   EXPECT_GE(writer.chunks(), 10u);
   EXPECT_EQ(rec.dropped(), 0u) << writer.error();
   EXPECT_TRUE(writer.close());
+}
+
+// Issue #24 item 5: the OpenIGTLink server's step (accepting, IMAGE and TRANSFORM packed by
+// libopenigtlink in place, POLYDATA by IgtlPointsPacker, the sends) allocates nothing.
+TEST(NoAllocation, IgtlServerStepAllocatesNothing) {
+  IgtlParams p;
+  p.bind = "127.0.0.1";
+  p.port = 0;
+  p.image_rate_hz = 1000;
+  p.cloud_period_s = 1e-9;
+  p.client_buffer_mib = 4;
+  FrameRecordTap frames(4, 64, 48, false);
+  SpscRing<PointBatchMsg> points(4);
+  VoxelHash hash(1 << 12, 0.001, 0.75);
+  for (int i = 0; i < 500; ++i) (void)hash.insert(0.001f * float(i), 0.f, 0.f, 10, 1);
+  VoxelSnapshotExchange scenes(hash.max_voxels(), false, 1);
+  struct Upstream final : Stage {
+    Upstream() : Stage("upstream") {}
+    Step step() noexcept override { return Step::kIdle; }
+  } up;
+  IgtlInputs in;
+  in.frames = &frames;
+  in.points = &points;
+  in.scenes = &scenes;
+  in.upstream = &up;
+  in.width = 64;
+  in.height = 48;
+  IgtlServerStage server(p, in);
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<std::uint16_t>(server.port()));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  (void)server.step();  // accepts
+  ASSERT_EQ(server.clients().connected(), 1);
+  std::vector<std::uint8_t> sink(1 << 20);
+  std::uint64_t received = 0;
+  const std::uint64_t before = g_steady_allocations.load();
+  for (std::uint64_t i = 1; i <= 20; ++i) {
+    echosight::alloc_probe::tls_steady_stage = true;
+    std::uint32_t* copy = frames.copies.free_ring().front();
+    ASSERT_NE(copy, nullptr);
+    FrameMsg* f = frames.ring.claim();
+    f->seq = i;
+    f->slot = *copy;
+    frames.copies.free_ring().pop();
+    frames.ring.publish();
+    PointBatchMsg* b = points.claim();
+    b->header.frame_seq = i;
+    b->header.t_capture_ns = static_cast<TimeNs>(i) * 16'000'000;
+    b->header.count = 10;
+    points.publish();
+    (void)server.step();
+    if (scenes.pending()) (void)scenes.serve(hash, i);
+    (void)server.step();
+    echosight::alloc_probe::tls_steady_stage = false;
+    for (ssize_t n; (n = ::recv(fd, sink.data(), sink.size(), MSG_DONTWAIT)) > 0;)
+      received += static_cast<std::uint64_t>(n);
+    std::this_thread::sleep_for(std::chrono::microseconds(1100));  // an image is due again
+  }
+  EXPECT_EQ(g_steady_allocations.load() - before, 0u);
+  EXPECT_EQ(server.transforms_sent(), 20u);
+  EXPECT_GE(server.images_sent(), 10u);
+  EXPECT_GE(server.clouds_sent(), 5u);
+  EXPECT_GT(received, 10u * 64u * 48u);
+  ::close(fd);
 }
