@@ -126,6 +126,7 @@ TEST(IgtlServer, ASlicerStyleClientGetsImagePoseAndMapAndBadClientsAreDropped) {
   ASSERT_TRUE(cr.errors.empty());
   Config cfg = cr.config;
   cfg.sim = quick_sim_config();
+  cfg.sim.trajectory.pass_length_scale = 0.3;  // half the quick scan: ~300 frames
   cfg.run.realtime_playback = false;
   cfg.igtl.enabled = true;
   cfg.igtl.bind = "127.0.0.1";
@@ -133,7 +134,7 @@ TEST(IgtlServer, ASlicerStyleClientGetsImagePoseAndMapAndBadClientsAreDropped) {
   cfg.igtl.image_rate_hz = 1000;  // every frame: enough data to fill a stalled client's buffer
   cfg.igtl.cloud_period_s = 0.2;
   cfg.igtl.max_clients = 3;
-  cfg.igtl.client_buffer_mib = 32;
+  cfg.igtl.client_buffer_mib = 8;
   Sources src = make_sources(cfg);
   Pipeline p(cfg, std::move(src.frames), std::move(src.poses), false, false);
   auto out = std::make_unique<IgtlOutput>(cfg, &p);

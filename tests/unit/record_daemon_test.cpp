@@ -43,7 +43,11 @@ const std::string kDaemon = ECHOSIGHTD_PATH;
 
 std::string quick_config(const fs::path& d, const std::string& extra = "") {
   const fs::path cfg = d / "c.toml";
-  std::ofstream(cfg) << "[sim]\npreset = \"quick\"\n[inference]\nenabled = false\n" << extra;
+  // Half the quick scan (about 5 s at 60 frames/s): enough chunks for every case, and the
+  // sanitizer suites (where the renderer runs ~8x slower) stay short.
+  std::ofstream(cfg) << "[sim]\npreset = \"quick\"\n[sim.trajectory]\npass_length_scale = 0.3\n"
+                        "[inference]\nenabled = false\n"
+                     << extra;
   return cfg.string();
 }
 

@@ -21,6 +21,7 @@ TEST(RecordPipeline, AnUnpacedScanIsRecordedFrameForFrameByTheRecorderThread) {
   ASSERT_TRUE(cr.errors.empty());
   Config cfg = cr.config;
   cfg.sim = quick_sim_config();
+  cfg.sim.trajectory.pass_length_scale = 0.3;  // half the quick scan: ~300 frames
   cfg.run.realtime_playback = false;
   Sources src = make_sources(cfg);
   Pipeline p(cfg, std::move(src.frames), std::move(src.poses), false, false);
