@@ -26,6 +26,7 @@ target_compile_definitions(echosight_config PRIVATE
 echosight_layer_library(graph)
 echosight_layer_library(tools)
 echosight_layer_library(eval)
+echosight_layer_library(calib)
 
 add_subdirectory(dds)      # DDS to the glasses (docs/dds.md): types, publisher, headset library
 add_subdirectory(service)  # sd_notify READY / WATCHDOG (docs/operations.md)
@@ -39,7 +40,8 @@ echosight_layer_library(outputs)
 # What the tests and benchmarks link: every acquisition-side layer.
 add_library(echosight_core INTERFACE)
 target_link_libraries(echosight_core INTERFACE echosight_compose echosight_tools echosight_eval
-                                               echosight_bridge_sim echosight_bridge_fuzz)
+                                               echosight_calib echosight_bridge_sim
+                                               echosight_bridge_fuzz)
 
 # --- applications (pipeline/apps) ---
 add_executable(echosightd apps/echosightd_main.cpp)
@@ -83,3 +85,10 @@ add_executable(echosight-temporal-calib apps/temporal_calib_main.cpp)
 target_link_libraries(echosight-temporal-calib PRIVATE echosight_eval CLI11::CLI11)
 set_target_properties(echosight-temporal-calib PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 install(TARGETS echosight-temporal-calib RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# Calibration from the scan itself (issue #25, docs/calibration.md): time offset, hand-eye and
+# image scale on any configured source.
+add_executable(echosight-calibrate apps/calibrate_main.cpp)
+target_link_libraries(echosight-calibrate PRIVATE echosight_compose echosight_calib CLI11::CLI11)
+set_target_properties(echosight-calibrate PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+install(TARGETS echosight-calibrate RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -294,7 +294,7 @@ SimConfig sim_config_for(const Config& config) {
   SimConfig s = config.sim;
   s.fan = config.fan;
   s.image_to_probe = config.image_to_probe;
-  s.probe_to_flange = config.probe_to_flange;
+  s.probe_to_flange = config.probe_to_flange * config.sim.probe_to_flange_error;
   return s;
 }
 

@@ -11,9 +11,10 @@ constexpr int kMaxSimMeshes = 8;  // sim.scene.mesh_0 .. mesh_7
 
 void read_sim_section(ConfigReader& r, SimConfig* s) {
   std::string preset = "default";
-  r.get("sim.preset", &preset, {"default", "quick", "flat_bottom"});
+  r.get("sim.preset", &preset, {"default", "quick", "flat_bottom", "calibration"});
   if (preset == "quick") *s = quick_sim_config();
   if (preset == "flat_bottom") *s = flat_bottom_sim_config();
+  if (preset == "calibration") *s = calibration_sim_config();
   long long seed = static_cast<long long>(s->seed);
   r.get("sim.seed", &seed, 0, (1LL << 62));
   s->seed = static_cast<std::uint64_t>(seed);
@@ -77,10 +78,12 @@ void read_sim_section(ConfigReader& r, SimConfig* s) {
   // Motion (issue 3): trajectory kind, freehand / vertical wander, speeds, dropped frames.
   {
     using Kind = SimTrajectoryConfig::Kind;
-    static const char* const kKinds[] = {"grid_tilt", "tilt_only", "freehand", "vertical"};
+    static const char* const kKinds[] = {"grid_tilt", "tilt_only", "freehand", "vertical",
+                                         "calibration"};
     std::string kind = kKinds[static_cast<int>(t.kind)];
-    r.get("sim.trajectory.kind", &kind, {"grid_tilt", "tilt_only", "freehand", "vertical"});
-    for (int i = 0; i < 4; ++i)
+    r.get("sim.trajectory.kind", &kind,
+          {"grid_tilt", "tilt_only", "freehand", "vertical", "calibration"});
+    for (int i = 0; i < 5; ++i)
       if (kind == kKinds[i]) t.kind = static_cast<Kind>(i);
   }
   r.get("sim.trajectory.sweep_yaw_deg", &t.sweep_yaw_deg, -360, 360);
@@ -95,6 +98,28 @@ void read_sim_section(ConfigReader& r, SimConfig* s) {
   r.get("sim.trajectory.vertical_duration_s", &t.vertical_duration_s, 0.1, 3600);
   r.get("sim.trajectory.vertical_amplitude_m", &t.vertical_amplitude_m, 0, 0.1);
   r.get("sim.trajectory.vertical_period_s", &t.vertical_period_s, 0.05, 100);
+  r.get("sim.trajectory.calibration_duration_s", &t.calibration_duration_s, 0.1, 3600);
+  r.get("sim.trajectory.calibration_passes", &t.calibration_passes, 1, 100);
+  r.get("sim.trajectory.calibration_pass_half_m", &t.calibration_pass_half_m, 0, 0.5);
+  r.get("sim.trajectory.calibration_tilt_deg", &t.calibration_tilt_deg, 0, 44);
+  r.get("sim.trajectory.calibration_height_range_m", &t.calibration_height_range_m, 0, 0.5);
+  // A known hand-eye error for the simulated rig (issue #25, docs/calibration.md).
+  {
+    double e[3];
+    Eigen::Vector3d t_mm = Eigen::Vector3d::Zero(), r_deg = Eigen::Vector3d::Zero();
+    if (r.get_array("sim.probe_to_flange_error_mm", e, 3)) t_mm = Eigen::Vector3d(e[0], e[1], e[2]);
+    if (r.get_array("sim.probe_to_flange_error_deg", e, 3))
+      r_deg = Eigen::Vector3d(e[0], e[1], e[2]);
+    if (t_mm.norm() > 100 || r_deg.norm() > 45)
+      r.error("sim.probe_to_flange_error_mm",
+              "the injected error must stay within 100 mm and 45 degrees");
+    s->probe_to_flange_error = Eigen::Isometry3d::Identity();
+    const double angle = r_deg.norm() * 3.14159265358979323846 / 180.0;
+    if (angle > 0)
+      s->probe_to_flange_error.linear() =
+          Eigen::AngleAxisd(angle, r_deg.normalized()).toRotationMatrix();
+    s->probe_to_flange_error.translation() = 1e-3 * t_mm;
+  }
   r.get("sim.frame_drops.probability", &s->frame_drops.probability, 0, 0.99);
   r.get("sim.frame_drops.burst_mean", &s->frame_drops.burst_mean, 1, 1000);
 

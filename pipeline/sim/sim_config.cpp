@@ -28,6 +28,12 @@ SimConfig flat_bottom_sim_config() {
   return c;
 }
 
+SimConfig calibration_sim_config() {
+  SimConfig c = flat_bottom_sim_config();
+  c.trajectory.kind = SimTrajectoryConfig::Kind::kCalibration;
+  return c;
+}
+
 namespace {
 bool pos(double v) { return std::isfinite(v) && v > 0; }
 bool nonneg(double v) { return std::isfinite(v) && v >= 0; }
@@ -77,6 +83,7 @@ std::string SimConfig::validate() const {
   if (!nonneg(pose_tail_s)) e << "sim.pose_tail_s must be >= 0; ";
   if (!image_to_probe.matrix().allFinite()) e << "sim.image_to_probe not finite; ";
   if (!probe_to_flange.matrix().allFinite()) e << "sim.probe_to_flange not finite; ";
+  if (!probe_to_flange_error.matrix().allFinite()) e << "sim.probe_to_flange_error not finite; ";
 
   const SimSceneConfig& s = scene;
   if (!pos(s.tank_length_m) || !pos(s.tank_width_m) || !pos(s.tank_height_m))
@@ -129,6 +136,13 @@ std::string SimConfig::validate() const {
       (!pos(t.vertical_duration_s) || !pos(t.vertical_period_s) ||
        !nonneg(t.vertical_amplitude_m) || t.vertical_amplitude_m >= t.probe_height_m))
     e << "sim.trajectory: vertical duration / period must be > 0, amplitude in [0, height); ";
+  if (t.kind == Kind::kCalibration &&
+      (!pos(t.calibration_duration_s) || t.calibration_passes < 1 ||
+       !nonneg(t.calibration_pass_half_m) || !nonneg(t.calibration_tilt_deg) ||
+       t.calibration_tilt_deg >= 45.0 || !nonneg(t.calibration_height_range_m) ||
+       t.calibration_height_range_m >= t.probe_height_m))
+    e << "sim.trajectory: calibration duration > 0, passes >= 1, tilt in [0, 45), height range "
+         "in [0, height); ";
   if (t.kind == Kind::kFreehand) {
     if (!pos(t.freehand_duration_s) || !pos(t.freehand_speed_mps))
       e << "sim.trajectory.freehand_duration_s and freehand_speed_mps must be > 0; ";

@@ -145,7 +145,11 @@ struct SimTrajectoryConfig {
   // orientation drift smoothly and randomly within the limits below, seeded by SimConfig::seed).
   // kVertical: the probe level over the middle of the objects' box, bobbing up and down
   // (sinusoidal height, the motion PLUS's temporal calibration asks for over a flat bottom).
-  enum class Kind { kGridTilt, kTiltOnly, kFreehand, kVertical };
+  // kCalibration (echosight-calibrate, docs/calibration.md): over the box centre, passes out
+  // and back along a direction that turns through 180 degrees over the scan (passes in every
+  // direction), the probe tilted in its image plane and out of it (about two axes) and moving
+  // up and down, each on its own period, so every calibration parameter shows in the echoes.
+  enum class Kind { kGridTilt, kTiltOnly, kFreehand, kVertical, kCalibration };
   Kind kind = Kind::kGridTilt;
   double freehand_duration_s = 40.0;      // length of the freehand scan
   double freehand_speed_mps = 0.02;       // mean translation speed of the wander (approximate)
@@ -157,6 +161,11 @@ struct SimTrajectoryConfig {
   double vertical_duration_s = 12.0;      // kVertical: length of the scan
   double vertical_amplitude_m = 0.010;    // height swing about probe_height_m (+- this)
   double vertical_period_s = 2.0;         // one up-and-down
+  double calibration_duration_s = 60.0;   // kCalibration: length of the scan
+  int calibration_passes = 3;             // out-and-back passes (directions over 180 degrees)
+  double calibration_pass_half_m = 0.05;  // each pass swings +- this about the box centre
+  double calibration_tilt_deg = 15.0;     // in-plane and out-of-plane tilt amplitude
+  double calibration_height_range_m = 0.01;  // apex height swings probe_height_m +- this
 };
 
 struct SimRenderConfig {
@@ -296,6 +305,10 @@ struct SimConfig {
   Eigen::Affine3d image_to_probe =
       image_to_probe_from_fan(default_sim_fan(), kSimMmPerPx, kSimMmPerPx);
   Eigen::Isometry3d probe_to_flange = default_sim_probe_to_flange();
+  // A known hand-eye error (sim.probe_to_flange_error_mm / _deg): the rig's true bracket is the
+  // configured calibration.probe_to_flange times this (sim_config_for applies it), so the
+  // pipeline back-projects with a bracket that is off by it. Identity: the config is exact.
+  Eigen::Isometry3d probe_to_flange_error = Eigen::Isometry3d::Identity();
 
   SimSceneConfig scene;
   SimTrajectoryConfig trajectory;
@@ -315,5 +328,8 @@ SimConfig quick_sim_config();
 // Temporal calibration scene: no objects, no walls, a flat bed (all bumps 0), the probe moving
 // up and down above it (Kind::kVertical).
 SimConfig flat_bottom_sim_config();
+// Calibration scene (echosight-calibrate): the flat bottom with the calibration motion
+// (Kind::kCalibration): passes in several directions, tilts about two axes, height changes.
+SimConfig calibration_sim_config();
 
 }  // namespace echosight

@@ -75,6 +75,21 @@ Trajectory::Trajectory(const SimTrajectoryConfig& cfg, const Eigen::AlignedBox3d
     duration_s_ = s.duration;
     return;
   }
+  if (cfg.kind == SimTrajectoryConfig::Kind::kCalibration) {
+    if (!(cfg.calibration_duration_s > 0) || cfg.calibration_passes < 1)
+      throw std::invalid_argument("sim.trajectory: calibration duration must be > 0, passes >= 1");
+    calibration_ = true;
+    Segment s;
+    s.kind = Segment::Kind::kPass;
+    s.name = "calibration";
+    s.duration = cfg.calibration_duration_s;
+    s.p0 = s.p1 = centre;
+    s.q0 = s.q1 = q_level;
+    segments_.push_back(s);
+    starts_.push_back(0.0);
+    duration_s_ = s.duration;
+    return;
+  }
   char name[64];
   const int grid_passes = cfg.kind == SimTrajectoryConfig::Kind::kTiltOnly ? 0 : cfg.grid_passes;
   for (int i = 0; i < grid_passes; ++i) {
@@ -238,9 +253,35 @@ Eigen::Isometry3d Trajectory::freehand_probe_to_base(double t_s) const noexcept 
   return out;
 }
 
+Eigen::Isometry3d Trajectory::calibration_probe_to_base(double t_s) const noexcept {
+  const SimTrajectoryConfig& c = cfg_;
+  constexpr double kTwoPi = 6.283185307179586;
+  const double d = c.calibration_duration_s;
+  const double yaw = c.sweep_yaw_deg * kDeg + 0.5 * kTwoPi * t_s / d;
+  const Eigen::Vector3d u(std::cos(yaw), std::sin(yaw), 0);   // sweep direction (probe y)
+  const Eigen::Vector3d v(-std::sin(yaw), std::cos(yaw), 0);  // across it (probe x)
+  const Eigen::Vector3d down(0, 0, -1);
+  Eigen::Matrix3d level;
+  level.col(0) = v;
+  level.col(1) = down.cross(v);
+  level.col(2) = down;
+  const double a = c.calibration_tilt_deg * kDeg;
+  const double roll = a * std::sin(kTwoPi * t_s / 7.3);         // in the image plane
+  const double pitch = a * std::sin(kTwoPi * t_s / 5.1 + 1.0);  // out of it
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  out.linear() =
+      (Eigen::AngleAxisd(roll, u) * Eigen::AngleAxisd(pitch, v)).toRotationMatrix() * level;
+  const Segment& s = segments_.front();
+  out.translation() =
+      s.p0 + c.calibration_pass_half_m * std::sin(kTwoPi * t_s * c.calibration_passes / d) * u +
+      Eigen::Vector3d(0, 0, c.calibration_height_range_m * std::sin(kTwoPi * t_s / 4.3 + 2.0));
+  return out;
+}
+
 Eigen::Isometry3d Trajectory::probe_to_base(double t_s) const noexcept {
   t_s = std::clamp(t_s, 0.0, duration_s_);
   if (freehand_) return freehand_probe_to_base(t_s);
+  if (calibration_) return calibration_probe_to_base(t_s);
   if (vertical_) {
     // Starts at rest at the top: z = h + A cos(2 pi t / T).
     const Segment& s = segments_.front();

@@ -11,7 +11,11 @@
 // freehand: one segment in which each of x, y, height, roll, pitch and yaw is a sum of three
 // sines of seeded frequency and phase (smooth, bounded by the configured limits, never leaving
 // them), time-scaled so the mean apex speed is freehand_speed_mps; vertical: level over the
-// box centre, height h + A cos(2 pi t / T).
+// box centre, height h + A cos(2 pi t / T); calibration: over the box centre, the apex swings
+// out and back, L sin(2 pi t K / D), along a direction that turns by 180 degrees over the scan
+// (yaw sweep_yaw + 180 t / D), the probe rolled in its image plane by A sin(2 pi t / 7.3 s),
+// pitched out of it by A sin(2 pi t / 5.1 s + 1) and raised by H sin(2 pi t / 4.3 s + 2)
+// (incommensurate periods: no two motions stay in step).
 //
 // Contract: built once (allocates its segment table, may throw std::invalid_argument), then
 // immutable; flange_to_base / probe_to_base are const, noexcept, allocation-free, thread-safe,
@@ -60,6 +64,8 @@ class Trajectory {
   };
   bool freehand_ = false;
   bool vertical_ = false;
+  bool calibration_ = false;
+  Eigen::Isometry3d calibration_probe_to_base(double t_s) const noexcept;
   Sine sines_[6][3];
   double time_scale_ = 1.0;
   Eigen::Vector3d wander_centre_ = Eigen::Vector3d::Zero();
