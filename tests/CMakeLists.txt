@@ -42,7 +42,8 @@ target_compile_definitions(echosight_tests PRIVATE ${ECHOSIGHT_TEST_DEFS})
 # the headset), not the offline tools and simulators: the tests that start those run in the
 # plain suite only (scripts/test).
 if(NOT ECHOSIGHT_SANITIZER_RUN)
-  add_dependencies(echosight_tests echosightd echosight-bridge-sim echosight-sim-video)
+  add_dependencies(echosight_tests echosightd echosight-bridge-sim echosight-sim-video
+                   echosight-calibrate)
 elseif(NOT ECHOSIGHT_TSAN_ONLY)
   add_dependencies(echosight_tests echosightd)
 endif()

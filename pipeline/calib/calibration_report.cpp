@@ -57,6 +57,7 @@ std::string calibration_report(const SurfaceCalibResult& r, const CalibPrior& pr
     << sf("%.3f mm, calibrated %.3f mm (%.0f %% of the echoes on the surface)", 1e3 * r.rms_prior_m,
           1e3 * r.rms_m, 100 * r.inlier_share)
     << "\n";
+  if (r.frames_used == 0) return o.str();
   o << "estimates (change from the configured value +- one standard deviation):\n";
   for (int k = 0; k < kCalibParams; ++k) {
     if (!r.estimated[static_cast<std::size_t>(k)]) continue;

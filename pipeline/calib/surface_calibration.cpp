@@ -16,8 +16,11 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // Central-difference steps per parameter (s, m, rad, log scale).
-constexpr double kStep[kCalibParams] = {1e-4, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5};
-constexpr double kMinInlierM = 0.3e-3;  // the inlier band is never narrower than +- this
+// The offset's step spans several pose intervals: interpolating noisy poses over a shorter one
+// shows their noise as a velocity.
+constexpr double kStep[kCalibParams] = {5e-3, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5};
+constexpr double kExcitationStepS = 0.1;  // the offset's excitation: a +-100 ms difference
+constexpr double kMinInlierM = 0.3e-3;    // the inlier band is never narrower than +- this
 constexpr int kMinPlanePoints = 20;
 
 using Params = std::array<double, kCalibParams>;
@@ -190,9 +193,27 @@ double cost(const Problem& pr, const Params& x, const std::vector<char>& mask) {
   return s;
 }
 
-// Levenberg-Marquardt over the active parameters (damping on the diagonal of J^T J).
+// How far the fit may move each parameter from the prior: a calibration refines the rig's
+// calibration, and without a bound a sweep that lacks motion lets the fit collapse the image
+// plane onto the surface (every echo coplanar whatever the motion).
+struct Bounds {
+  Params lo{}, hi{};
+  bool inside(const Params& x) const {
+    for (int k = 0; k < kCalibParams; ++k)
+      if (!(x[k] >= lo[k] && x[k] <= hi[k])) return false;
+    return true;
+  }
+  // Within 5 % of the range of a bound: the fit ran into it.
+  bool at_bound(const Params& x, int k) const {
+    const double m = 0.05 * (hi[k] - lo[k]);
+    return x[k] < lo[k] + m || x[k] > hi[k] - m;
+  }
+};
+
+// Levenberg-Marquardt over the active parameters (damping on the diagonal of J^T J); steps
+// that leave the bounds are refused like steps that raise the cost.
 void levenberg_marquardt(const Problem& pr, Params* x, const std::vector<char>& mask,
-                         const std::vector<int>& active, int max_iterations) {
+                         const std::vector<int>& active, int max_iterations, const Bounds& bounds) {
   if (active.empty()) return;
   double c = cost(pr, *x, mask), lambda = 1e-3;
   for (int it = 0; it < max_iterations; ++it) {
@@ -209,7 +230,7 @@ void levenberg_marquardt(const Problem& pr, Params* x, const std::vector<char>& 
       Params xn = *x;
       for (std::size_t k = 0; k < active.size(); ++k)
         xn[active[k]] += d[static_cast<Eigen::Index>(k)];
-      const double cn = cost(pr, xn, mask);
+      const double cn = bounds.inside(xn) ? cost(pr, xn, mask) : kInf;
       if (std::isfinite(cn) && cn < c) {
         const double gain = (c - cn) / std::max(c, 1e-300);
         *x = xn;
@@ -313,6 +334,26 @@ Analysis analyse(const Problem& pr, const Params& x, const std::vector<char>& ma
                       : std::sqrt(std::max({cov_white(k, k), cov_frame(k, k), 0.0}));
   }
   return an;
+}
+
+// How fast the echoes move along their surface's normal (m/s, rms over the inliers), from a
+// +-100 ms difference of the offset (smooth against the poses' noise): a time offset shows
+// only through this motion; a sweep parallel to a flat bottom has none.
+double time_excitation(const Problem& pr, const Params& x, const std::vector<char>& mask) {
+  Params xp = x, xm = x;
+  xp[kTimeOffset] += kExcitationStepS;
+  xm[kTimeOffset] -= kExcitationStepS;
+  const Eigen::VectorXd rp = pr.residuals(xp, mask), rm = pr.residuals(xm, mask);
+  double s = 0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < mask.size(); ++i)
+    if (mask[i]) {
+      const double v = (rp[static_cast<Eigen::Index>(i)] - rm[static_cast<Eigen::Index>(i)]) /
+                       (2 * kExcitationStepS);
+      s += v * v;
+      ++n;
+    }
+  return n ? std::sqrt(s / static_cast<double>(n)) : 0.0;
 }
 
 double tolerance(const SurfaceCalibOptions& o, int k) {
@@ -467,15 +508,22 @@ SurfaceCalibResult calibrate_from_surface(const SweepRecord& rec, const CalibPri
   say("prior: surface thickness (rms) " + fmt("%.3f mm", 1e3 * res.rms_prior_m) + " over " +
       std::to_string(pr.size()) + " echoes of " + std::to_string(pr.frame_t.size()) + " frames");
 
+  Bounds bounds;
+  bounds.lo[kTimeOffset] = x0[kTimeOffset] - o.time_search_s - 0.05;
+  bounds.hi[kTimeOffset] = x0[kTimeOffset] + o.time_search_s + 0.05;
+  for (int k = kTx; k <= kTz; ++k)
+    bounds.lo[k] = -o.max_correction_m, bounds.hi[k] = o.max_correction_m;
+  for (int k = kRx; k <= kRz; ++k)
+    bounds.lo[k] = -o.max_correction_rad, bounds.hi[k] = o.max_correction_rad;
+  bounds.lo[kLogScale] = -o.max_log_scale;
+  bounds.hi[kLogScale] = o.max_log_scale;
   std::vector<int> active;
   for (int k = 0; k < kCalibParams; ++k)
     if (o.estimate[static_cast<std::size_t>(k)]) active.push_back(k);
   Params x = x0;
   Analysis an;
-  for (int pass = 0; pass < 4; ++pass) {
-    const Params start = x;  // pass > 0: go on from the last fit; dropped parameters at prior
-    x = x0;
-    for (int k : active) x[k] = start[k];
+  for (int pass = 0; pass <= kCalibParams; ++pass) {
+    x = x0;  // every pass from the prior, the dropped parameters held there
     mask = all;
     const bool time_active = std::find(active.begin(), active.end(), kTimeOffset) != active.end();
     if (time_active && o.time_search_s > 0) {
@@ -483,17 +531,34 @@ SurfaceCalibResult calibrate_from_surface(const SweepRecord& rec, const CalibPri
       say("coarse time offset " + fmt("%.1f ms", 1e3 * x[kTimeOffset]));
     }
     for (int round = 0; round < 4; ++round) {
-      levenberg_marquardt(pr, &x, mask, active, o.max_iterations);
+      levenberg_marquardt(pr, &x, mask, active, o.max_iterations, bounds);
       pr.set_reference_normals(x, mask);
       mask = select_inliers(pr, x, mask);
       say("round " + std::to_string(round + 1) + ": thickness " +
           fmt("%.3f mm", 1e3 * masked_rms(pr.residuals(x, mask), mask)));
     }
-    levenberg_marquardt(pr, &x, mask, active, o.max_iterations);
+    levenberg_marquardt(pr, &x, mask, active, o.max_iterations, bounds);
     an = analyse(pr, x, mask, active);
+    // Drop every parameter in a null direction and the worst of the others beyond its
+    // tolerance (one at a time: it may be what made the others look unconstrained).
+    int worst = -1;
+    double worst_ratio = 1.0;
+    for (int k : active) {
+      if (bounds.at_bound(x, k)) an.sigma[k] = kInf;  // ran into its bound: not a measurement
+      if (k == kTimeOffset && time_excitation(pr, x, mask) < o.min_time_excitation_mps) {
+        say("the echoes hardly move along the surface normal: " +
+            fmt("%.2f mm/s", 1e3 * time_excitation(pr, x, mask)));
+        an.sigma[k] = kInf;
+      }
+      const double ratio = an.sigma[k] / tolerance(o, k);
+      if (std::isfinite(ratio) && ratio > worst_ratio) {
+        worst_ratio = ratio;
+        worst = k;
+      }
+    }
     std::vector<int> keep;
     for (int k : active)
-      if (an.sigma[k] <= tolerance(o, k))
+      if (std::isfinite(an.sigma[k]) && k != worst)
         keep.push_back(k);
       else
         say(std::string("not constrained by this sweep: ") + calib_param_name(k) +

@@ -21,8 +21,11 @@
 // r_f: the echoes of one frame share its pose error and speckle). Directions of J^T J (columns
 // normalised) with eigenvalues below 1e-9 of the largest are unconstrained: every parameter
 // with a weight above 0.2 in one gets an infinite sigma. A parameter whose sigma exceeds its
-// tolerance is reported as not constrained by the recorded motion, with the motion that
-// would constrain it, held at its prior, and the others refitted without it.
+// tolerance (or that ran into its bound) is reported as not constrained by the recorded
+// motion, with the motion that would constrain it, held at its prior, and the others refitted
+// from the prior without it (one at a time, the worst first). The offset also needs the
+// echoes to move along the surface normal (min_time_excitation_mps): its Jacobian alone would
+// take the poses' noise, interpolated, for motion.
 //
 // Contract: tool code; allocates; never throws on bad input (the result says what is missing).
 #include <Eigen/Geometry>
@@ -55,6 +58,11 @@ struct SurfaceCalibOptions {
   int min_echoes_per_frame = 8;
   double min_position_spread_m = 2e-3;  // less, and less rotation: the poses never move
   double min_rotation_spread_rad = 0.0175;
+  // The fit moves the bracket at most this far from the prior (a parameter that ends at its
+  // bound is not constrained); the offset stays within time_search_s + 50 ms of the prior.
+  double max_correction_m = 0.03;
+  double max_correction_rad = 10 * 3.14159265358979323846 / 180;  // 10 degrees
+  double max_log_scale = 0.1;                                     // +- 10 %
   double max_surface_rms_m = 1.5e-3;  // thicker after the fit: no static surface
   double min_inlier_share = 0.6;      // fewer echoes on the surface: no static surface
   // Tolerances: a parameter with a larger sigma is not constrained by the sweep.
@@ -62,6 +70,9 @@ struct SurfaceCalibOptions {
   double max_sigma_m = 0.3e-3;
   double max_sigma_rad = 0.2 * 3.14159265358979323846 / 180;  // 0.2 degrees
   double max_sigma_log_scale = 3e-3;
+  // The time offset shows only where the echoes move along the surface's normal (up and down,
+  // tilting): slower than this (rms): not constrained, whatever its sigma.
+  double min_time_excitation_mps = 2e-3;
   std::function<void(const std::string&)> progress;  // a line per stage of the fit
 };
 

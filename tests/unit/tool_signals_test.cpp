@@ -65,6 +65,7 @@ TEST(ToolSignals, SigtermEndsEveryToolInTheMiddleOfALongJob) {
        143},
       {"accuracy", kBuild + "/echosight-accuracy --all --out acc", 143},
       {"temporal_calib", kBuild + "/echosight-temporal-calib --sim", 143},
+      {"calibrate", kBuild + "/echosight-calibrate", 143},
       // Past its start-up, on a FIFO nobody reads: its loop sees the signal, 0 after a summary.
       {"sim_video", "sleep 0; " + kBuild + "/echosight-sim-video --out " + root + "/video.y4m", 0},
       {"ur_sim", kBuild + "/echosight-ur-sim --port 0", 0},
