@@ -294,7 +294,9 @@ SimConfig sim_config_for(const Config& config) {
   SimConfig s = config.sim;
   s.fan = config.fan;
   s.image_to_probe = config.image_to_probe;
-  s.probe_to_flange = config.probe_to_flange * config.sim.probe_to_flange_error;
+  s.probe_to_flange = (config.sim.rig_probe_to_flange_set ? config.sim.rig_probe_to_flange
+                                                          : config.probe_to_flange) *
+                      config.sim.probe_to_flange_error;
   return s;
 }
 

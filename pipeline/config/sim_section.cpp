@@ -103,8 +103,22 @@ void read_sim_section(ConfigReader& r, SimConfig* s) {
   r.get("sim.trajectory.calibration_pass_half_m", &t.calibration_pass_half_m, 0, 0.5);
   r.get("sim.trajectory.calibration_tilt_deg", &t.calibration_tilt_deg, 0, 44);
   r.get("sim.trajectory.calibration_height_range_m", &t.calibration_height_range_m, 0, 0.5);
-  // A known hand-eye error for the simulated rig (issue #25, docs/calibration.md).
+  // The simulated rig's true bracket and a known hand-eye error (issue #25, docs/calibration.md).
   {
+    double m[16];
+    if (r.get_array("sim.probe_to_flange", m, 16)) {
+      Eigen::Matrix4d t;
+      for (int i = 0; i < 16; ++i) t(i / 4, i % 4) = m[i];
+      const Eigen::Matrix3d rot = t.topLeftCorner<3, 3>();
+      if ((rot * rot.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-4 ||
+          rot.determinant() < 0 || t.row(3) != Eigen::RowVector4d(0, 0, 0, 1)) {
+        r.error("sim.probe_to_flange",
+                "not a rigid transform (rotation must be orthonormal, last row 0 0 0 1)");
+      } else {
+        s->rig_probe_to_flange.matrix() = t;
+        s->rig_probe_to_flange_set = true;
+      }
+    }
     double e[3];
     Eigen::Vector3d t_mm = Eigen::Vector3d::Zero(), r_deg = Eigen::Vector3d::Zero();
     if (r.get_array("sim.probe_to_flange_error_mm", e, 3)) t_mm = Eigen::Vector3d(e[0], e[1], e[2]);

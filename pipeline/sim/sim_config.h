@@ -305,9 +305,12 @@ struct SimConfig {
   Eigen::Affine3d image_to_probe =
       image_to_probe_from_fan(default_sim_fan(), kSimMmPerPx, kSimMmPerPx);
   Eigen::Isometry3d probe_to_flange = default_sim_probe_to_flange();
-  // A known hand-eye error (sim.probe_to_flange_error_mm / _deg): the rig's true bracket is the
-  // configured calibration.probe_to_flange times this (sim_config_for applies it), so the
-  // pipeline back-projects with a bracket that is off by it. Identity: the config is exact.
+  // The simulated rig's true bracket, when it is not the configured calibration.probe_to_flange
+  // (sim.probe_to_flange; sim_config_for uses it instead of the config's), times a known
+  // hand-eye error (sim.probe_to_flange_error_mm / _deg, in the probe frame): the pipeline then
+  // back-projects with a bracket that is off by it. Defaults: the config's bracket, exact.
+  bool rig_probe_to_flange_set = false;
+  Eigen::Isometry3d rig_probe_to_flange = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d probe_to_flange_error = Eigen::Isometry3d::Identity();
 
   SimSceneConfig scene;

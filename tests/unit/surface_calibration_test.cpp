@@ -224,6 +224,15 @@ TEST(SurfaceCalib, ConfigKeysAreReadAndBadOnesNamed) {
                g.config.probe_to_flange.translation())
                   .norm(),
               0.005, 1e-12);
+  // sim.probe_to_flange: the simulated rig's own bracket, the error applied to it.
+  std::ofstream(good) << "[sim]\nprobe_to_flange = [1, 0, 0, 0.01, 0, 1, 0, 0, 0, 0, 1, 0.1, 0, 0, "
+                         "0, 1]\nprobe_to_flange_error_mm = [0, 0, 5]\n";
+  const ConfigResult own = load_config(good);
+  ASSERT_TRUE(own.errors.empty()) << own.errors.front();
+  EXPECT_LT(
+      (sim_config_for(own.config).probe_to_flange.translation() - Eigen::Vector3d(0.01, 0, 0.105))
+          .norm(),
+      1e-12);
   std::ofstream(bad) << "[sim]\nprobe_to_flange_error_deg = [90, 0, 0]\n"
                         "[sim.trajectory]\ncalibration_tilt_deg = 50\n";
   const ConfigResult b = load_config(bad);
@@ -233,7 +242,8 @@ TEST(SurfaceCalib, ConfigKeysAreReadAndBadOnesNamed) {
   EXPECT_NE(all.find("calibration_tilt_deg"), std::string::npos) << all;
 }
 
-// The tool as a user runs it: exit 3 and what is missing, or 2 for a bad --params.
+// The tool as a user runs it: exit 3 and what is missing, 4 from --check on a rig that is off,
+// 2 for a bad --params.
 TEST(CalibrateTool, BadInputExitsWith3AndNamesWhatIsMissing) {
   if (ECHOSIGHT_SANITIZER_RUN)
     GTEST_SKIP() << "starts a tool, and the sanitizer builds build no tools (docs/testing.md)";
@@ -259,6 +269,18 @@ TEST(CalibrateTool, BadInputExitsWith3AndNamesWhatIsMissing) {
   EXPECT_NE(level.output.find("to constrain time_offset: move the probe up and down"),
             std::string::npos)
       << level.output;
+  // A rig with the injected error: --check says recalibrate (4), --write the snippet.
+  std::ofstream(dir + "/off.toml") << "[sim]\npreset = \"calibration\"\nvideo_delay_s = 0.040\n"
+                                      "probe_to_flange_error_mm = [2.0, -3.0, 3.4641]\n"
+                                      "probe_to_flange_error_deg = [1.5, -1.5, 2.1213]\n"
+                                      "[sim.trajectory]\ncalibration_duration_s = 12\n";
+  const auto off = test::run_shell(tool + " -q --check --config " + dir + "/off.toml --write " +
+                                   dir + "/snippet.toml");
+  EXPECT_EQ(off.code, 4) << off.output;
+  EXPECT_NE(off.output.find("check: RECALIBRATE"), std::string::npos) << off.output;
+  const ConfigResult snippet = load_config(dir + "/snippet.toml");
+  ASSERT_TRUE(snippet.errors.empty()) << off.output;
+  EXPECT_NEAR(snippet.config.sync.time_offset_s, -0.040, 1e-3);
   const auto usage = test::run_shell(tool + " --params tx,bogus");
   EXPECT_EQ(usage.code, 2) << usage.output;
   EXPECT_NE(usage.output.find("unknown parameter \"bogus\""), std::string::npos) << usage.output;
