@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -15,7 +16,8 @@ namespace echosight {
 namespace {
 
 // Reads poses until the source ends or `stop` is set (live: kRetry sleeps 1 ms).
-void read_poses(PoseSource& src, SweepRecord* rec, const std::atomic<bool>* stop) {
+void read_poses(PoseSource& src, SweepRecord* rec, const std::atomic<bool>* stop,
+                std::atomic<TimeNs>* last_ns = nullptr) {
   PoseSample p;
   PoseReject why = PoseReject::kNone;
   for (;;) {
@@ -32,6 +34,7 @@ void read_poses(PoseSource& src, SweepRecord* rec, const std::atomic<bool>* stop
       continue;
     }
     rec->poses.push_back(p);
+    if (last_ns) last_ns->store(p.t_sample_ns, std::memory_order_relaxed);
   }
 }
 
@@ -59,7 +62,8 @@ SweepRecord record_sweep(FrameSource& frames, PoseSource& poses, const FanGeomet
   std::atomic<bool> stop{false};
   SweepRecord pose_rec;
   std::thread pose_thread;
-  if (live) pose_thread = std::thread([&] { read_poses(poses, &pose_rec, &stop); });
+  std::atomic<TimeNs> last_pose_ns{std::numeric_limits<TimeNs>::min()};
+  if (live) pose_thread = std::thread([&] { read_poses(poses, &pose_rec, &stop, &last_pose_ns); });
 
   std::vector<std::uint8_t> img(static_cast<std::size_t>(fan.image_width) * fan.image_height);
   std::unique_ptr<Echo[]> echoes(new Echo[static_cast<std::size_t>(beams)]);
@@ -98,8 +102,26 @@ SweepRecord record_sweep(FrameSource& frames, PoseSource& poses, const FanGeomet
     if (o.duration_s > 0 && rec.frame_span_s() >= o.duration_s) break;
   }
   if (live) {
-    // Half a second more of poses, so the last frames' poses can be interpolated.
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    // Poses until 0.2 s past the last frame (a live robot plays its motion in real time, while
+    // a replayed frame source may have run ahead), or until none came for live_wait_s.
+    const TimeNs want = rec.frames.empty() ? 0 : ns_from_seconds(rec.frames.back().t_s + 0.2);
+    TimeNs seen = last_pose_ns.load();
+    auto moved = std::chrono::steady_clock::now();
+    while (seen < want) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      const auto now = std::chrono::steady_clock::now();
+      const TimeNs s = last_pose_ns.load();
+      if (s != seen) {
+        seen = s;
+        moved = now;
+      } else if (std::chrono::duration<double>(now - moved).count() > o.live_wait_s) {
+        break;
+      }
+      if (o.progress && std::chrono::duration<double>(now - last_progress).count() >= 1.0) {
+        last_progress = now;
+        o.progress(rec.frames.size(), rec.frame_span_s());
+      }
+    }
     stop.store(true);
     pose_thread.join();
     rec.poses = std::move(pose_rec.poses);

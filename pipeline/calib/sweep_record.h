@@ -8,7 +8,9 @@
 // (simulator, files) are read one after the other, frames first, so the record is the same on
 // every run; when either source is live (a capture device, RTDE, CAN) the poses are read on a
 // second thread while the frames are read on the calling one, until the frame source ends,
-// duration_s of frames have been read, or nothing arrived for live_wait_s.
+// duration_s of frames have been read, or nothing arrived for live_wait_s; then poses until
+// 0.2 s past the last frame (a live robot plays in real time what a replayed frame source
+// may have rendered ahead of it).
 //
 // Contract: tool code (main thread; the pose thread lives only inside record_sweep);
 // allocates; throws std::runtime_error naming the source when a frame does not match the fan.
