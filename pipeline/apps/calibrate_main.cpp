@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
       "error, 2 usage"};
   std::string config_path, write_path, params = "time_offset,probe_to_flange";
   bool check = false, scale = false, quiet = false;
-  double duration = 0, cell = 0, time_search = 0.2;
+  double duration = 0, cell = 0, time_search = 0.2, max_thickness_mm = 0.3;
   int max_echoes = 48;
   app.add_option("--config", config_path,
                  "echosightd config: frames.source / poses.source, the rig (fan, calibration, "
@@ -91,6 +91,11 @@ int main(int argc, char** argv) {
   app.add_option("--cell", cell,
                  "a plane per cell of this size (m) instead of one plane: any static scene")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--max-thickness", max_thickness_mm,
+                 "refuse the estimate when the surface is thicker than this after the fit (mm, "
+                 "rms): the scene does not fit the model and would bias it")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 10.0));
   app.add_option("--time-search", time_search,
                  "search the time offset over the configured one +- this (s; 0: no search)")
       ->capture_default_str()
@@ -113,6 +118,7 @@ int main(int argc, char** argv) {
   if (scale) opt.estimate[kLogScale] = true;
   opt.cell_m = cell;
   opt.time_search_s = time_search;
+  opt.max_surface_rms_m = 1e-3 * max_thickness_mm;
   if (!quiet)
     opt.progress = [](const std::string& s) { std::fprintf(stderr, "fit: %s\n", s.c_str()); };
   try {

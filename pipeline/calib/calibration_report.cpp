@@ -77,6 +77,14 @@ std::string calibration_report(const SurfaceCalibResult& r, const CalibPrior& pr
     }
     o << b;
   }
+  std::string held;
+  for (int k = 0; k < kCalibParams; ++k)
+    if (r.estimated[static_cast<std::size_t>(k)] && !r.constrained[static_cast<std::size_t>(k)])
+      held += std::string(held.empty() ? "" : ", ") + calib_param_name(k);
+  if (!held.empty())
+    o << "NOTE: the estimates above hold " << held
+      << " at the configured values; if those are wrong, so are the estimates: do not use "
+         "them before a sweep constrains every parameter\n";
   if (r.estimated[kTimeOffset] && r.constrained[kTimeOffset])
     o << sf("sync.time_offset_s = %.5f (+- %.5f)", r.time_offset_s, r.sigma[kTimeOffset]) << "\n";
   const Eigen::Matrix4d m = r.probe_to_flange.matrix();

@@ -313,25 +313,33 @@ Analysis analyse(const Problem& pr, const Params& x, const std::vector<char>& ma
   const double dof = std::max(1.0, n - static_cast<double>(m) - 3.0 * pr.groups);
   const double s2 = J.r.squaredNorm() / dof;
   const Eigen::MatrixXd cov_white = s2 * (dscale.asDiagonal() * pinv * dscale.asDiagonal());
-  // Clustered by frame.
-  std::map<int, Eigen::VectorXd> gf;
-  for (Eigen::Index i = 0; i < J.j.rows(); ++i) {
-    const int f = pr.point_frame[J.row[static_cast<std::size_t>(i)]];
-    auto it = gf.find(f);
-    if (it == gf.end()) it = gf.emplace(f, Eigen::VectorXd::Zero(m)).first;
-    it->second += J.j.row(i).transpose() * J.r[i];
-  }
-  Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(m, m);
-  for (const auto& [f, g] : gf) meat += g * g.transpose();
-  const double nf = static_cast<double>(gf.size());
-  if (nf > m + 1) meat *= nf / (nf - static_cast<double>(m));
+  // Sandwich estimates clustered by frame (the echoes of a frame share its pose error and
+  // speckle) and, with enough planes, by plane (the echoes of a cell share its misfit: a
+  // surface that is not flat over a cell biases every pass that sees it).
   const Eigen::MatrixXd bread = dscale.asDiagonal() * pinv * dscale.asDiagonal();
-  const Eigen::MatrixXd cov_frame = bread * meat * bread;
+  auto clustered = [&](auto cluster_of) {
+    std::map<int, Eigen::VectorXd> gc;
+    for (Eigen::Index i = 0; i < J.j.rows(); ++i) {
+      const int c = cluster_of(J.row[static_cast<std::size_t>(i)]);
+      auto it = gc.find(c);
+      if (it == gc.end()) it = gc.emplace(c, Eigen::VectorXd::Zero(m)).first;
+      it->second += J.j.row(i).transpose() * J.r[i];
+    }
+    Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(m, m);
+    for (const auto& [c, g] : gc) meat += g * g.transpose();
+    const double nc = static_cast<double>(gc.size());
+    if (nc > m + 1) meat *= nc / (nc - static_cast<double>(m));
+    return Eigen::MatrixXd(bread * meat * bread);
+  };
+  const Eigen::MatrixXd cov_frame = clustered([&](std::size_t i) { return pr.point_frame[i]; });
+  Eigen::MatrixXd cov_plane = Eigen::MatrixXd::Zero(m, m);
+  if (pr.groups >= 20) cov_plane = clustered([&](std::size_t i) { return pr.point_group[i]; });
   for (Eigen::Index k = 0; k < m; ++k) {
     const int p = active[static_cast<std::size_t>(k)];
-    an.sigma[p] = null_param[static_cast<std::size_t>(k)]
-                      ? kInf
-                      : std::sqrt(std::max({cov_white(k, k), cov_frame(k, k), 0.0}));
+    an.sigma[p] =
+        null_param[static_cast<std::size_t>(k)]
+            ? kInf
+            : std::sqrt(std::max({cov_white(k, k), cov_frame(k, k), cov_plane(k, k), 0.0}));
   }
   return an;
 }
@@ -591,7 +599,9 @@ SurfaceCalibResult calibrate_from_surface(const SweepRecord& rec, const CalibPri
               " (rms) from their surface, " + fmt("%.0f %%", 100 * res.inlier_share) +
               " of them on it (needs at most " + fmt("%.2f mm", 1e3 * o.max_surface_rms_m) +
               " and " + fmt("%.0f %%", 100 * o.min_inlier_share) +
-              "); scan a flat bottom (or, with --cell, a static scene) seen from several "
+              "): the scene is not a static surface that is flat over the " +
+              (o.cell_m > 0 ? fmt("%.0f mm cells", 1e3 * o.cell_m) : std::string("whole sweep")) +
+              "; scan a flat bottom (or, with smaller cells, a static scene) from several "
               "directions";
     return res;
   }

@@ -16,9 +16,10 @@
 // sigmas (1.4826 MAD, at least 0.3 mm) are dropped between rounds; the offset is first
 // searched coarsely (2 ms steps) so a large one cannot trap the fit.
 //
-// Uncertainty. The covariance is the larger of the white-noise one (s^2 (J^T J)^-1) and the
-// sandwich estimate clustered by frame ((J^T J)^-1 (sum_f g_f g_f^T) (J^T J)^-1, g_f = J_f^T
-// r_f: the echoes of one frame share its pose error and speckle). Directions of J^T J (columns
+// Uncertainty. The covariance is the largest of the white-noise one (s^2 (J^T J)^-1) and the
+// sandwich estimates clustered by frame ((J^T J)^-1 (sum_f g_f g_f^T) (J^T J)^-1, g_f = J_f^T
+// r_f: the echoes of one frame share its pose error and speckle) and, with 20 planes or more,
+// by plane (a cell's misfit is shared by every pass over it). Directions of J^T J (columns
 // normalised) with eigenvalues below 1e-9 of the largest are unconstrained: every parameter
 // with a weight above 0.2 in one gets an infinite sigma. A parameter whose sigma exceeds its
 // tolerance (or that ran into its bound) is reported as not constrained by the recorded
@@ -63,8 +64,12 @@ struct SurfaceCalibOptions {
   double max_correction_m = 0.03;
   double max_correction_rad = 10 * 3.14159265358979323846 / 180;  // 10 degrees
   double max_log_scale = 0.1;                                     // +- 10 %
-  double max_surface_rms_m = 1.5e-3;  // thicker after the fit: no static surface
-  double min_inlier_share = 0.6;      // fewer echoes on the surface: no static surface
+  // Thicker after the fit: the model (one plane, or a plane per cell) does not fit the scene,
+  // and its misfit would bias the estimate while the sigmas, which see only noise, stay small.
+  // Simulated flat bottom: 0.14 mm, 96 %; a gravel bed in 10 mm cells 0.36 mm (its estimate
+  // 0.36 mm off), the airplane scene in 10 mm cells 0.46 mm and 83 % (2 mm off): refused.
+  double max_surface_rms_m = 0.3e-3;
+  double min_inlier_share = 0.9;  // fewer echoes on the surface: no static surface
   // Tolerances: a parameter with a larger sigma is not constrained by the sweep.
   double max_sigma_time_s = 1e-3;
   double max_sigma_m = 0.3e-3;
