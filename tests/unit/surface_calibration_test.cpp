@@ -108,7 +108,7 @@ TEST(SurfaceCalib, SweepWithoutTiltNamesTheParametersItCannotConstrain) {
   // Level passes side by side over a flat bottom: no tilt, no height change.
   const Config cfg = config_with_injected_error(
       "preset = \"flat_bottom\"\n[sim.trajectory]\nkind = \"grid_tilt\"\ngrid_passes = 2\n"
-      "tilt_angles_deg = []\npass_length_scale = 0.3\n");
+      "tilt_angles_deg = []\npass_length_scale = 0.2\n");
   const CalibRun run = calibrate_sim(cfg);
   const SurfaceCalibResult& r = run.result;
   EXPECT_FALSE(r.reliable);
@@ -233,6 +233,14 @@ TEST(SurfaceCalib, ConfigKeysAreReadAndBadOnesNamed) {
       (sim_config_for(own.config).probe_to_flange.translation() - Eigen::Vector3d(0.01, 0, 0.105))
           .norm(),
       1e-12);
+  // The shipped example of a rig with the error.
+  const ConfigResult ex = load_config(std::string(ECHOSIGHT_SOURCE_DIR) +
+                                      "/systemd/examples/sim-calibration-error.toml");
+  ASSERT_TRUE(ex.errors.empty()) << ex.errors.front();
+  const Eigen::Isometry3d e = ex.config.sim.probe_to_flange_error;
+  EXPECT_NEAR(e.translation().norm(), 0.005, 1e-6);
+  EXPECT_NEAR(Eigen::AngleAxisd(e.linear()).angle() / kDeg, 3.0, 1e-4);
+  EXPECT_NEAR(ex.config.sim.video_delay_s, 0.040, 1e-12);
   std::ofstream(bad) << "[sim]\nprobe_to_flange_error_deg = [90, 0, 0]\n"
                         "[sim.trajectory]\ncalibration_tilt_deg = 50\n";
   const ConfigResult b = load_config(bad);
