@@ -1,8 +1,9 @@
 // Calibration from the scan itself (issue #25): the estimator recovers an injected hand-eye
 // error and video delay on a short simulated calibration sweep, names what a sweep without tilt
 // cannot constrain, refuses poses that never move and a scene without a static surface; the
-// snippet it writes is read back by the config; the calibration trajectory tilts about two
-// axes in several directions; echosight-calibrate exits 3 naming what is missing.
+// snippet it writes is read back by the config; live poses (RTDE) are recorded on a second
+// thread; the calibration trajectory tilts about two axes in several directions;
+// echosight-calibrate exits 3 naming what is missing.
 #include "pipeline/calib/surface_calibration.h"
 
 #include <gtest/gtest.h>
@@ -14,10 +15,12 @@
 #include <random>
 #include <string>
 
+#include "pipeline/apps/source_factory.h"
 #include "pipeline/calib/calibration_report.h"
 #include "pipeline/calib/sweep_record.h"
 #include "pipeline/config/config.h"
 #include "pipeline/geometry/angles.h"
+#include "pipeline/sim/rtde_robot_sim.h"
 #include "pipeline/sim/sim_sources.h"
 #include "pipeline/sim/simulation.h"
 #include "tests/unit/shell.h"
@@ -29,16 +32,18 @@ using namespace echosight;
 namespace fs = std::filesystem;
 
 // The issue's injected error: 5 mm and 3 degrees in the bracket, 40 ms of video delay.
-Config config_with_injected_error(const std::string& toml_sim_extra) {
+// bracket_error false: the 40 ms alone.
+Config config_with_injected_error(const std::string& toml_sim_extra, bool bracket_error = true) {
   const std::string dir = testing::TempDir() + "/surface_calib";
   fs::create_directories(dir);
   const std::string path = dir + "/rig.toml";
   std::ofstream(path) << "[sim]\nvideo_delay_s = 0.040\n"
-                         "probe_to_flange_error_mm = [2.0, -3.0, 3.4641]\n"
-                         "probe_to_flange_error_deg = [1.5, -1.5, 2.1213]\n"
+                      << (bracket_error ? "probe_to_flange_error_mm = [2.0, -3.0, 3.4641]\n"
+                                          "probe_to_flange_error_deg = [1.5, -1.5, 2.1213]\n"
+                                        : "")
                       << toml_sim_extra;
   const ConfigResult cr = load_config(path);
-  EXPECT_TRUE(cr.errors.empty()) << (cr.errors.empty() ? "" : cr.errors.front());
+  if (!cr.errors.empty()) throw std::runtime_error(path + ": " + cr.errors.front());
   return cr.config;
 }
 
@@ -102,6 +107,49 @@ TEST(SurfaceCalib, RecoversAnInjectedErrorOnAShortSimulatedSweep) {
   EXPECT_NEAR(back.config.sync.time_offset_s, r.time_offset_s, 1e-8);
   EXPECT_LT((back.config.probe_to_flange.matrix() - r.probe_to_flange.matrix()).norm(), 1e-7);
   EXPECT_NEAR(back.config.mm_per_px[0], 0.22 * r.scale, 1e-8);
+}
+
+TEST(SurfaceCalib, LivePosesOverRtdeAreReadOnASecondThread) {
+  // The robot simulator plays a 5 s calibration sweep in real time over RTDE; the frames come
+  // from the simulator on the robot's timeline (the source factory's sim + rtde), rendered
+  // ahead of the robot: record_sweep must keep reading poses until they pass the last frame.
+  // The bracket exact, the offset alone estimated: what a clock mix-up between the threads
+  // would spoil (5 s do not constrain the whole bracket: SurfaceCalib.Recovers... holds that).
+  Config cfg = config_with_injected_error(
+      "preset = \"calibration\"\n[sim.trajectory]\ncalibration_duration_s = 5\n", false);
+  RtdeRobotSimOptions ro;
+  ro.sim = Simulation::create(sim_config_for(cfg));
+  RtdeRobotSim robot(ro);
+  robot.start();
+  ASSERT_TRUE(
+      set_rtde_pose_source(&cfg, "rtde://127.0.0.1:" + std::to_string(robot.port())).empty());
+  Sources src = make_sources(cfg);
+  ASSERT_TRUE(src.poses->is_live());
+  const SweepRecord rec = record_sweep(*src.frames, *src.poses, cfg.fan, cfg.echo);
+  robot.stop();
+  ASSERT_GE(rec.frames.size(), 140u);
+  ASSERT_FALSE(rec.poses.empty());
+  EXPECT_GE(seconds_from_ns(rec.poses.back().t_sample_ns), rec.frames.back().t_s + 0.1)
+      << "poses cover the last frame";
+  CalibPrior prior;
+  prior.time_offset_s = cfg.sync.time_offset_s;
+  prior.probe_to_flange = cfg.probe_to_flange;
+  prior.image_to_probe = cfg.image_to_probe;
+  SurfaceCalibOptions o;
+  o.estimate.fill(false);
+  o.estimate[kTimeOffset] = true;
+  const SurfaceCalibResult r = calibrate_from_surface(rec, prior, o);
+  const Eigen::Isometry3d truth = src.simulation->rig().probe_to_flange;
+  const double t_err = (r.probe_to_flange.translation() - truth.translation()).norm();
+  const double r_err = Eigen::AngleAxisd((truth.inverse() * r.probe_to_flange).linear()).angle();
+  std::printf(
+      "[ surface calib ] 5 s over RTDE: %s, time offset error %.3f ms, bracket %.3f mm / "
+      "%.3f deg\n",
+      r.reliable ? "reliable" : r.why.c_str(), 1e3 * (r.time_offset_s + 0.040), 1e3 * t_err,
+      r_err / kDeg);
+  ASSERT_TRUE(r.reliable) << r.why;
+  EXPECT_LT(std::fabs(r.time_offset_s + 0.040), 1e-3);
+  EXPECT_EQ(t_err + r_err, 0.0) << "the bracket is not estimated";
 }
 
 TEST(SurfaceCalib, SweepWithoutTiltNamesTheParametersItCannotConstrain) {
