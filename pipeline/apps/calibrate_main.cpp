@@ -89,7 +89,8 @@ int main(int argc, char** argv) {
                  "60 s)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--cell", cell,
-                 "a plane per cell of this size (m) instead of one plane: any static scene")
+                 "a plane per cell of this size (m) instead of one plane: a static scene that is "
+                 "flat over each cell")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--max-thickness", max_thickness_mm,
                  "refuse the estimate when the surface is thicker than this after the fit (mm, "
