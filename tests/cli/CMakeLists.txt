@@ -7,6 +7,7 @@ set(_cli_tools
     "echosight-accuracy|--tau-mm"
     "echosight-ur-sim|--port"
     "echosight-temporal-calib|--max-lag"
+    "echosight-calibrate|--duration"
     "echosight-sim-video|--latency-ms|--out|${CMAKE_CURRENT_BINARY_DIR}"
     "echosight-headset|--duration"
     "echosight-bridge-sim|--duration"
