@@ -24,6 +24,7 @@
 #include "pipeline/sim/sim_sources.h"
 #include "pipeline/sim/simulation.h"
 #include "tests/unit/shell.h"
+#include "tests/unit/synthetic_sweep.h"
 
 namespace surface_calibration_test {
 namespace {
@@ -107,6 +108,36 @@ TEST(SurfaceCalib, RecoversAnInjectedErrorOnAShortSimulatedSweep) {
   EXPECT_NEAR(back.config.sync.time_offset_s, r.time_offset_s, 1e-8);
   EXPECT_LT((back.config.probe_to_flange.matrix() - r.probe_to_flange.matrix()).norm(), 1e-7);
   EXPECT_NEAR(back.config.mm_per_px[0], 0.22 * r.scale, 1e-8);
+}
+
+TEST(SurfaceCalib, ExactSyntheticSweepGivesTheExactCalibration) {
+  // No renderer, no noise: echoes where the fan's rays meet the plane z = 0.
+  Eigen::Isometry3d err = Eigen::Isometry3d::Identity();
+  err.linear() =
+      Eigen::AngleAxisd(3.0 * kDeg, Eigen::Vector3d(1.5, -1.5, 2.1213).normalized()).matrix();
+  err.translation() = Eigen::Vector3d(2.0, -3.0, 3.4641) * 1e-3;
+  const Eigen::Isometry3d configured = default_sim_probe_to_flange();
+  const test::SyntheticSweep s = test::make_synthetic_sweep(configured * err, 0.040);
+  CalibPrior prior;
+  prior.probe_to_flange = configured;
+  prior.image_to_probe = s.image_to_probe;
+  SurfaceCalibOptions o;
+  o.estimate[kLogScale] = true;
+  const SurfaceCalibResult r = calibrate_from_surface(s.record, prior, o);
+  ASSERT_TRUE(r.reliable) << r.why;
+  const Eigen::Isometry3d e = s.true_probe_to_flange.inverse() * r.probe_to_flange;
+  std::printf(
+      "[ surface calib ] exact synthetic sweep: time offset error %.2e s, bracket %.2e m / "
+      "%.2e rad, scale %.7f, thickness %.2e m\n",
+      r.time_offset_s + 0.040, e.translation().norm(), Eigen::AngleAxisd(e.linear()).angle(),
+      r.scale, r.rms_m);
+  // To the solver's precision (pixels are floats; it stops at a relative gain below 1e-10).
+  EXPECT_NEAR(r.time_offset_s, -0.040, 1e-5);
+  EXPECT_LT(e.translation().norm(), 1e-5);
+  EXPECT_LT(Eigen::AngleAxisd(e.linear()).angle(), 1e-5);
+  EXPECT_NEAR(r.scale, 1.0, 1e-4);
+  EXPECT_LT(r.rms_m, 1e-6);
+  EXPECT_NEAR(r.rms_prior_m, 1.2e-3, 0.8e-3) << "the error thickens the plane";
 }
 
 TEST(SurfaceCalib, LivePosesOverRtdeAreReadOnASecondThread) {
