@@ -3,6 +3,8 @@
 #include <filesystem>
 #include <string>
 
+#include "pipeline/geometry/angles.h"
+
 namespace echosight {
 
 namespace {
@@ -124,11 +126,12 @@ void read_sim_section(ConfigReader& r, SimConfig* s) {
     if (r.get_array("sim.probe_to_flange_error_mm", e, 3)) t_mm = Eigen::Vector3d(e[0], e[1], e[2]);
     if (r.get_array("sim.probe_to_flange_error_deg", e, 3))
       r_deg = Eigen::Vector3d(e[0], e[1], e[2]);
-    if (t_mm.norm() > 100 || r_deg.norm() > 45)
-      r.error("sim.probe_to_flange_error_mm",
-              "the injected error must stay within 100 mm and 45 degrees");
+    if (t_mm.norm() > 100)
+      r.error("sim.probe_to_flange_error_mm", "the injected error must stay within 100 mm");
+    if (r_deg.norm() > 45)
+      r.error("sim.probe_to_flange_error_deg", "the injected error must stay within 45 degrees");
     s->probe_to_flange_error = Eigen::Isometry3d::Identity();
-    const double angle = r_deg.norm() * 3.14159265358979323846 / 180.0;
+    const double angle = r_deg.norm() * kDeg;
     if (angle > 0)
       s->probe_to_flange_error.linear() =
           Eigen::AngleAxisd(angle, r_deg.normalized()).toRotationMatrix();

@@ -325,7 +325,7 @@ TEST(SurfaceCalib, ConfigKeysAreReadAndBadOnesNamed) {
   const ConfigResult b = load_config(bad);
   std::string all;
   for (const std::string& e : b.errors) all += e + "\n";
-  EXPECT_NE(all.find("sim.probe_to_flange_error"), std::string::npos) << all;
+  EXPECT_NE(all.find("sim.probe_to_flange_error_deg"), std::string::npos) << all;
   EXPECT_NE(all.find("calibration_tilt_deg"), std::string::npos) << all;
 }
 
