@@ -90,7 +90,7 @@ bool McapReader::read_bytes(void* dst, std::size_t n) noexcept {
     return got == n;
   }
   const std::size_t got = std::min(n, memory_.size() - memory_pos_);
-  std::memcpy(dst, memory_.data() + memory_pos_, got);
+  if (got > 0) std::memcpy(dst, memory_.data() + memory_pos_, got);  // an empty input has no data()
   memory_pos_ += got;
   file_pos_ += got;
   return got == n;
@@ -185,7 +185,7 @@ bool McapReader::open_chunk(const std::uint8_t* body, std::uint64_t len) noexcep
   const std::uint8_t* records = c.p + c.i;
   if (compression.empty()) {
     if (rsize != usize) return set_damage(record_at_, "plain chunk's sizes disagree");
-    std::memcpy(chunk_.data(), records, static_cast<std::size_t>(rsize));
+    if (rsize > 0) std::memcpy(chunk_.data(), records, static_cast<std::size_t>(rsize));
   } else if (compression == "zstd") {
     if (zstd_ == nullptr) zstd_ = ZSTD_createDCtx();
     const std::size_t got = ZSTD_decompressDCtx(static_cast<ZSTD_DCtx*>(zstd_), chunk_.data(),
