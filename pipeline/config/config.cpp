@@ -18,8 +18,9 @@ namespace echosight {
 const std::vector<std::string> kStageThreadNames = {"grabber",     "pose_reader",    "synchronizer",
                                                     "echo_filter", "back_projector", "voxel_hash"};
 const std::vector<std::string> kThreadNames = {
-    "grabber",    "pose_reader",   "synchronizer", "echo_filter", "back_projector",
-    "voxel_hash", "dds_publisher", "segmentation", "checkpoint",  "recorder"};
+    "grabber",        "pose_reader", "synchronizer",  "echo_filter",
+    "back_projector", "voxel_hash",  "dds_publisher", "segmentation",
+    "checkpoint",     "recorder",    "igtl"};
 
 namespace {
 

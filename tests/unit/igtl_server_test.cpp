@@ -14,6 +14,7 @@
 
 #include <Eigen/Geometry>
 #include <cstring>
+#include <fstream>
 #include <map>
 #include <thread>
 
@@ -242,4 +243,33 @@ TEST(IgtlPointsPacker, BytesAreLibopenigtlinksPolyDataForTheSamePoints) {
   EXPECT_EQ(std::memcmp(lib->GetPackPointer(), ours.data(), n), 0);
   EXPECT_EQ(ours.pack(stamp, 0, nullptr, nullptr), 0u) << "no empty POLYDATA";
   EXPECT_EQ(ours.pack(stamp, 17, nullptr, nullptr), 0u) << "more than it was sized for";
+}
+
+TEST(IgtlConfig, IgtlKeysAreReadAndBadOnesNamed) {
+  const std::string dir = testing::TempDir();
+  {
+    std::ofstream f(dir + "/es_igtl_ok.toml");
+    f << "[igtl]\nenabled = true\nbind = \"127.0.0.1\"\nport = 18999\nimage_rate_hz = 10\n"
+         "image_name = \"US\"\n[threads.igtl]\ncore = 0\n";
+  }
+  const ConfigResult ok = load_config(dir + "/es_igtl_ok.toml");
+  ASSERT_TRUE(ok.errors.empty()) << ok.errors[0];
+  EXPECT_TRUE(ok.config.igtl.enabled);
+  EXPECT_EQ(ok.config.igtl.port, 18999);
+  EXPECT_EQ(ok.config.igtl.image_name, "US");
+  EXPECT_EQ(ok.config.thread("igtl").core, 0);
+  {
+    std::ofstream f(dir + "/es_igtl_bad.toml");
+    f << "[igtl]\nport = 70000\nimage_name = \"a_device_name_longer_than_20\"\nmax_client = 2\n";
+  }
+  const ConfigResult bad = load_config(dir + "/es_igtl_bad.toml");
+  std::string all;
+  for (const auto& e : bad.errors) all += e + "\n";
+  EXPECT_NE(all.find("igtl.port"), std::string::npos) << all;
+  EXPECT_NE(all.find("1..20 characters"), std::string::npos) << all;
+  EXPECT_NE(all.find("did you mean igtl.max_clients"), std::string::npos) << all;
+  // A port that cannot be bound is named at construction.
+  IgtlParams p;
+  p.bind = "256.0.0.1";
+  EXPECT_THROW(IgtlClients(p.bind, 0, 1, 1024), std::runtime_error);
 }
