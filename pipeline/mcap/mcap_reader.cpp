@@ -51,6 +51,9 @@ struct Cursor {
 
 // Anything larger is a damaged length field, not a record (a chunk is a few MiB).
 constexpr std::uint64_t kMaxRecordBytes = 1ull << 31;
+// A chunk's records, decompressed: at most record.chunk_mib's ceiling. A length beyond it is
+// damage, refused before anything is allocated for it.
+constexpr std::uint64_t kMaxChunkBytes = 256ull << 20;
 
 }  // namespace
 
@@ -58,12 +61,16 @@ McapReader::McapReader(const std::string& path) : path_(path) {
   file_ = std::fopen(path.c_str(), "rb");
   if (file_ == nullptr)
     throw std::runtime_error("cannot open recording " + path + ": " + std::strerror(errno));
+  if (std::fseek(file_, 0, SEEK_END) == 0) {
+    const long end = std::ftell(file_);
+    file_size_ = end > 0 ? static_cast<std::uint64_t>(end) : 0;
+  }
   rewind();
   if (!damage_.empty()) throw std::runtime_error(damage_);
 }
 
 McapReader::McapReader(const std::uint8_t* data, std::size_t size)
-    : path_("(memory)"), memory_(data, data + size) {
+    : path_("(memory)"), memory_(data, data + size), file_size_(size) {
   rewind();
 }
 
@@ -121,6 +128,9 @@ bool McapReader::next_record(std::uint8_t* op, const std::uint8_t** body,
   std::uint64_t n = 0;
   for (int b = 0; b < 8; ++b) n |= static_cast<std::uint64_t>(prefix[1 + b]) << (8 * b);
   if (n > kMaxRecordBytes) return set_damage(before, "record length is implausible (> 2 GiB)");
+  // Nothing is allocated for a record the file cannot hold.
+  if (n > file_size_ - std::min(file_size_, file_pos_))
+    return set_damage(before, "truncated: a record is cut short (the file ends inside it)");
   try {
     if (record_.size() < n) record_.resize(static_cast<std::size_t>(n));
   } catch (const std::bad_alloc&) {
@@ -176,7 +186,8 @@ bool McapReader::open_chunk(const std::uint8_t* body, std::uint64_t len) noexcep
   c.i += clen;
   const std::uint64_t rsize = c.u64();
   if (!c.ok || rsize > c.n - c.i) return set_damage(record_at_, "chunk records run past the chunk");
-  if (usize > kMaxRecordBytes) return set_damage(record_at_, "chunk size is implausible");
+  if (usize > kMaxChunkBytes)
+    return set_damage(record_at_, "chunk size is implausible (> 256 MiB decompressed)");
   try {
     if (chunk_.size() < usize) chunk_.resize(static_cast<std::size_t>(usize));
   } catch (const std::bad_alloc&) {

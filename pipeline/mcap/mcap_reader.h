@@ -87,7 +87,7 @@ class McapReader {
   std::FILE* file_ = nullptr;
   std::vector<std::uint8_t> memory_;  // the fuzz target's bytes
   std::size_t memory_pos_ = 0;
-  std::uint64_t file_pos_ = 0;
+  std::uint64_t file_pos_ = 0, file_size_ = 0;
   std::uint64_t record_at_ = 0;
   std::vector<std::uint8_t> record_;  // the current top-level record's content
   std::vector<std::uint8_t> chunk_;   // the current chunk's records, decompressed
