@@ -10,7 +10,7 @@ target_link_libraries(echosight_geometry PUBLIC Eigen3::Eigen)
 # MCAP recordings: zstd-compressed chunks (Debian libzstd-dev).
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 echosight_layer_library(mcap)
-target_link_libraries(echosight_mcap PUBLIC PkgConfig::ZSTD)
+target_link_libraries(echosight_mcap PUBLIC PkgConfig::ZSTD ZLIB::ZLIB)
 echosight_layer_library(messages)
 echosight_layer_library(params)
 echosight_layer_library(echo)

@@ -1,6 +1,6 @@
 #pragma once
 // CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320): the checksum MCAP uses for chunks,
-// attachments and the summary section (the same as zlib's crc32). Table-driven, no allocation.
+// attachments and the summary section, computed by zlib's crc32 (crc32.cpp says why); no allocation.
 #include <cstddef>
 #include <cstdint>
 
