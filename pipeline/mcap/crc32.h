@@ -1,6 +1,7 @@
 #pragma once
 // CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320): the checksum MCAP uses for chunks,
-// attachments and the summary section, computed by zlib's crc32 (crc32.cpp says why); no allocation.
+// attachments and the summary section, computed by zlib's crc32 (crc32.cpp says why); no
+// allocation.
 #include <cstddef>
 #include <cstdint>
 
