@@ -173,10 +173,14 @@ Stage::Step IgtlServerStage::step() noexcept {
       cloud_requested_ = true;
       next_cloud_ns_ = now + cloud_period_ns_;
     }
-    const VoxelSnapshot* s = in_.scenes->latest();
-    if (cloud_requested_ && s && s->epoch != cloud_epoch_) {
-      cloud_epoch_ = s->epoch;
+    // One buffer: read only once the request is served (see the recorder).
+    const VoxelSnapshot* s = nullptr;
+    if (cloud_requested_ && !in_.scenes->pending()) {
+      s = in_.scenes->latest();
       cloud_requested_ = false;
+    }
+    if (s && s->epoch != cloud_epoch_) {
+      cloud_epoch_ = s->epoch;
       if (anyone) send_cloud(*s);
       worked = true;
     }

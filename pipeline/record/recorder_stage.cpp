@@ -259,10 +259,15 @@ Stage::Step RecorderStage::step() noexcept {
       scene_requested_ = true;
       next_scene_ns_ = now + scene_period_ns_;
     }
-    const VoxelSnapshot* s = in_.scenes->latest();
-    if (scene_requested_ && s && s->epoch != scene_epoch_) {
-      scene_epoch_ = s->epoch;
+    // One buffer: the snapshot may be read only once the request is served (pending() false),
+    // never while the voxel hash stage may be copying into it.
+    const VoxelSnapshot* s = nullptr;
+    if (scene_requested_ && !in_.scenes->pending()) {
+      s = in_.scenes->latest();
       scene_requested_ = false;
+    }
+    if (s && s->epoch != scene_epoch_) {
+      scene_epoch_ = s->epoch;
       if (note(record_scene(*s), r_too_large_)) n_scenes_.fetch_add(1, std::memory_order_relaxed);
       worked = true;
     }
