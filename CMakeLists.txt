@@ -32,6 +32,17 @@ if(ECHOSIGHT_SANITIZE)
   endif()
 endif()
 
+# echosight_inline_under_sanitizers(TARGET): the Eigen-heavy libraries (the simulator, the
+# kernels, the calibration fit) at -O2 with a higher inline threshold in the sanitizer builds.
+# Under UBSan clang's inliner leaves Eigen's small-vector accessors (coeff, operator[]) as
+# calls, at -O1 and -O2 alike: rendering took 79 % of an ASan daemon run (perf, 2026-12-24),
+# most of it in those calls. Inlined, the code stays fully instrumented.
+function(echosight_inline_under_sanitizers target)
+  if(ECHOSIGHT_SANITIZE MATCHES "undefined" AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    target_compile_options(${target} PRIVATE -O2 "SHELL:-mllvm -inline-threshold=1000")
+  endif()
+endfunction()
+
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)

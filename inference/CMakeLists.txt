@@ -2,6 +2,7 @@
 # the fixed-size Eigen kernel; with libtorch also the trainer and the kernel/libtorch parity tests.
 # Layers (cmake/layers.txt): inference, completion, worker, training; mains in apps/.
 echosight_layer_library(inference)
+echosight_inline_under_sanitizers(echosight_inference)
 
 add_executable(echosight-seg-dataset apps/seg_dataset_main.cpp)
 target_link_libraries(echosight-seg-dataset PRIVATE echosight_inference CLI11::CLI11)
@@ -12,6 +13,7 @@ install(TARGETS echosight-seg-dataset echosight-eval-seg RUNTIME DESTINATION ${C
 # Multi-view point cloud completion (issue #7, docs/completion.md): views, training pairs,
 # dataset format, metrics and baselines; the libtorch network is in training/ (below).
 echosight_layer_library(completion)
+echosight_inline_under_sanitizers(echosight_completion)
 add_executable(echosight-completion-dataset apps/completion_dataset_main.cpp)
 target_link_libraries(echosight-completion-dataset PRIVATE echosight_completion CLI11::CLI11)
 add_executable(echosight-eval-completion apps/eval_completion_main.cpp)

@@ -13,6 +13,7 @@
 
 #include "pipeline/eval/ply_points.h"
 #include "tests/unit/shell.h"
+#include "tests/unit/test_scans.h"
 
 using namespace echosight;
 namespace fs = std::filesystem;
@@ -140,7 +141,7 @@ TEST(ObjectOutputs, TheDefaultRunWritesTheLabelledAndCompletedObject) {
   const fs::path dir = fs::temp_directory_path() / "es_object_default_run";
   fs::remove_all(dir);
   const fs::path cfg = fs::temp_directory_path() / "es_object_quick.toml";
-  std::ofstream(cfg) << "[sim]\npreset = \"quick\"\n[inference]\nbudget_s = 600\n"
+  std::ofstream(cfg) << test::quick_scan_toml() << "[inference]\nbudget_s = 600\n"
                      << "[inference.completion]\nbudget_s = 600\n";
   const auto r = test::run_shell(std::string(ECHOSIGHTD_PATH) + " --config " + cfg.string() +
                                  " --fast -q --out " + dir.string());

@@ -15,6 +15,7 @@
 #include "pipeline/dds/point_layout.h"
 #include "tests/completion/mvpcc_test_weights.h"
 #include "tests/inference/positional_weights.h"
+#include "tests/unit/test_scans.h"
 
 using namespace echosight;
 using namespace echosight::dds;
@@ -29,7 +30,7 @@ Config worker_config(int domain, const fs::path& weights) {
   ConfigResult cr = load_config("");
   EXPECT_TRUE(cr.errors.empty());
   Config cfg = cr.config;
-  cfg.sim = quick_sim_config();
+  cfg.sim = test::quick_scan();
   cfg.run.realtime_playback = false;
   cfg.dds.enabled = true;
   cfg.dds.domain_id = domain;

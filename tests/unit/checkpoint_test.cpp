@@ -18,6 +18,7 @@
 #include "pipeline/output/checkpoint_writer.h"
 #include "pipeline/output/map_checkpoint.h"
 #include "tests/unit/shell.h"
+#include "tests/unit/test_scans.h"
 
 using namespace echosight;
 namespace fs = std::filesystem;
@@ -205,7 +206,7 @@ TEST(StallDetector, LeavesAnUnwatchedStageAlone) {
 TEST(CheckpointDaemon, SigkillLeavesAValidCheckpointAndResumeGoesOn) {
   const fs::path d = fresh_dir("es_checkpoint_daemon");
   const fs::path cfg = d / "c.toml";
-  std::ofstream(cfg) << "[sim]\npreset = \"quick\"\n[output]\ncheckpoint_s = 0.5\n"
+  std::ofstream(cfg) << test::quick_scan_toml() << "[output]\ncheckpoint_s = 0.5\n"
                      << "[inference]\nenabled = false\n";
   const std::string daemon = ECHOSIGHTD_PATH;
   const std::string out = (d / "killed").string();
@@ -239,7 +240,7 @@ TEST(CheckpointDaemon, SigkillLeavesAValidCheckpointAndResumeGoesOn) {
   const MapCheckpoint after = read_map_checkpoint(out2 + "/map.ply");
   EXPECT_GE(after.voxels.size(), m.voxels.size());
   // A checkpoint of another grid is refused with both sizes named.
-  std::ofstream(d / "c2.toml") << "[sim]\npreset = \"quick\"\n[voxel]\nsize_m = 0.002\n";
+  std::ofstream(d / "c2.toml") << test::quick_scan_toml() << "[voxel]\nsize_m = 0.002\n";
   const auto r3 = test::run_shell(daemon + " --config " + (d / "c2.toml").string() +
                                   " --fast -q --resume " + out + " --out " + (d / "x").string());
   EXPECT_EQ(r3.code, 2) << r3.output;

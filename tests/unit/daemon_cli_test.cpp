@@ -1,3 +1,4 @@
+
 // The daemon's command-line contract, run as a separate process the way users and tools do.
 #include <gtest/gtest.h>
 
@@ -7,6 +8,7 @@
 #include <string>
 
 #include "tests/unit/shell.h"
+#include "tests/unit/test_scans.h"
 
 namespace fs = std::filesystem;
 
@@ -50,7 +52,7 @@ TEST(DaemonCli, QuickSimulatedScanWritesCloudPcdAndSummary) {
   const fs::path dir = fs::temp_directory_path() / "es_cli_run";
   fs::remove_all(dir);
   const fs::path cfg = fs::temp_directory_path() / "es_cli_quick.toml";
-  std::ofstream(cfg) << "[sim]\npreset = \"quick\"\n";
+  std::ofstream(cfg) << echosight::test::quick_scan_toml();
   const Result r = sh(kDaemon + " --config " + cfg.string() + " --fast -q --out " + dir.string());
   ASSERT_EQ(r.code, 0) << r.output;
   const std::string ply = slurp(dir / "cloud.ply");

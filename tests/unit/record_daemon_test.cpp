@@ -41,12 +41,17 @@ fs::path record_dir(const char* name) {
 
 const std::string kDaemon = ECHOSIGHTD_PATH;
 
-std::string quick_config(const fs::path& d, const std::string& extra = "") {
+// Half the quick scan (about 5 s at 60 frames/s): enough chunks for every case. The sanitizer
+// suites, where the renderer runs ~7x slower, scan a quarter (about 150 frames) unless a test
+// needs the file to grow past a size.
+constexpr double kHalfQuickScan = 0.3;
+constexpr double kTestPassScale = ECHOSIGHT_SANITIZER_RUN ? 0.15 : kHalfQuickScan;
+
+std::string quick_config(const fs::path& d, const std::string& extra = "",
+                         double pass_scale = kTestPassScale) {
   const fs::path cfg = d / "c.toml";
-  // Half the quick scan (about 5 s at 60 frames/s): enough chunks for every case, and the
-  // sanitizer suites (where the renderer runs ~8x slower) stay short.
-  std::ofstream(cfg) << "[sim]\npreset = \"quick\"\n[sim.trajectory]\npass_length_scale = 0.3\n"
-                        "[inference]\nenabled = false\n"
+  std::ofstream(cfg) << "[sim]\npreset = \"quick\"\n[sim.trajectory]\npass_length_scale = "
+                     << pass_scale << "\n[inference]\nenabled = false\n"
                      << extra;
   return cfg.string();
 }
@@ -138,7 +143,7 @@ TEST(RecordDaemon, ReplayReproducesTheCloudBitForBitAndAnIndependentReaderReadsI
 
 TEST(RecordDaemon, SigkillLeavesAFileReadableUpToItsLastCompleteChunk) {
   const fs::path d = record_dir("es_record_kill");
-  const std::string cfg = quick_config(d, "[record]\nflush_s = 0.5\n");
+  const std::string cfg = quick_config(d, "[record]\nflush_s = 0.5\n", kHalfQuickScan);
   const std::string rec = (d / "killed.mcap").string();
   // Paced (the scanner's rate) until the file has grown past a few chunks, then SIGKILL: no
   // chance to write the summary.
@@ -181,7 +186,7 @@ TEST(RecordDaemon, SigkillLeavesAFileReadableUpToItsLastCompleteChunk) {
 
 TEST(RecordDaemon, ADiskThatFillsStopsTheRecordingAndTheScanGoesOn) {
   const fs::path d = record_dir("es_record_full");
-  const std::string cfg = quick_config(d);
+  const std::string cfg = quick_config(d, "", kHalfQuickScan);  // well past the 30 MB limit
   const std::string rec = (d / "full.mcap").string();
   // A 30 MB file size limit stands in for a full disk (write fails with EFBIG, as ENOSPC).
   const auto r = run_shell("(trap '' XFSZ; ulimit -f 30000; exec " + kDaemon + " --config " + cfg +
