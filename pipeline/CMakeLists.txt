@@ -19,6 +19,7 @@ echosight_layer_library(output)
 echosight_layer_library(record)
 # OpenIGTLink to 3D Slicer (Debian libopenigtlink-dev).
 find_package(OpenIGTLink REQUIRED NO_MODULE)
+echosight_layer_library(health)
 echosight_layer_library(igtl)
 target_include_directories(echosight_igtl SYSTEM PUBLIC ${OpenIGTLink_INCLUDE_DIRS})
 target_link_directories(echosight_igtl PUBLIC ${OpenIGTLink_LIBRARY_DIRS})

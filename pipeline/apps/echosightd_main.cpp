@@ -374,7 +374,7 @@ int main(int argc, char** argv) {
 
   const TimeNs t_start = monotonic_ns();
   pipeline->start();
-  bool warned = false, checkpoint_failed = false, record_failed = false;
+  bool warned = false, checkpoint_failed = false, record_failed = false, drift_said = false;
   const bool tty = isatty(STDERR_FILENO);
   TimeNs next_progress = t_start + (tty ? 1 : 5) * kNsPerSecond;
   while (!pipeline->finished()) {
@@ -426,6 +426,15 @@ int main(int argc, char** argv) {
                    "\nechosightd: recording stopped: %s (what was written stays readable; counted "
                    "in summary.json record; scanning goes on)\n",
                    recording->error());
+    }
+    if (!drift_said && status.calib_health.state == CalibHealthState::kDrift) {
+      drift_said = true;
+      const CalibHealthFigure& h = status.calib_health;
+      std::fprintf(stderr,
+                   "\nechosightd: calibration health: drift: the last pass lies %.2f mm from the "
+                   "passes before it (baseline %.2f mm, ratio %.2f): the probe holder may have "
+                   "moved; check it and recalibrate (docs/calibration.md \"Live health\")\n",
+                   h.residual_mm, h.baseline_mm, h.ratio);
     }
     if (cfg.run.duration_s > 0 && seconds_from_ns(now - t_start) >= cfg.run.duration_s)
       pipeline->request_stop();

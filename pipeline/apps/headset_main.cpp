@@ -265,6 +265,7 @@ int main(int argc, char** argv) {
   // object on the headset), the object of interest, and the completed object.
   LatencyStats segmentation_latency, detected_latency, completed_latency;
   std::uint64_t statuses = 0, status_frames_in = 0, status_batches_published = 0, poses = 0;
+  std::string health_state;  // the last calib_health.state seen
   std::optional<Eigen::Isometry3d> viewer_topic;
   int png_index = 0;
   try {
@@ -457,6 +458,19 @@ int main(int argc, char** argv) {
         status_frames_in = s.frames_in;
         status_batches_published = s.batches_published;
         if (status_log) write_status_line(status_log, s);
+        // The live calibration figure: one line when the rig's state changes (a knocked probe
+        // holder shows here while the cloud just blurs).
+        const char* hs = s.calib_health.state ? s.calib_health.state : "";
+        if (s.calib_health.enabled && health_state != hs) {
+          health_state = hs;
+          std::fprintf(stderr,
+                       "echosight-headset: calibration health %s (residual %.2f mm, baseline "
+                       "%.2f mm, ratio %.2f, %llu passes)%s%s\n",
+                       hs, s.calib_health.residual_mm, s.calib_health.baseline_mm,
+                       s.calib_health.ratio, static_cast<unsigned long long>(s.calib_health.passes),
+                       s.calib_health.reason && *s.calib_health.reason ? ": " : "",
+                       s.calib_health.reason ? s.calib_health.reason : "");
+        }
       });
       if (next_png && monotonic_ns() >= next_png) {
         char name[32];

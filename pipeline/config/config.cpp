@@ -18,9 +18,8 @@ namespace echosight {
 const std::vector<std::string> kStageThreadNames = {"grabber",     "pose_reader",    "synchronizer",
                                                     "echo_filter", "back_projector", "voxel_hash"};
 const std::vector<std::string> kThreadNames = {
-    "grabber",        "pose_reader", "synchronizer",  "echo_filter",
-    "back_projector", "voxel_hash",  "dds_publisher", "segmentation",
-    "checkpoint",     "recorder",    "igtl"};
+    "grabber",       "pose_reader",  "synchronizer", "echo_filter", "back_projector", "voxel_hash",
+    "dds_publisher", "segmentation", "checkpoint",   "recorder",    "igtl",           "health"};
 
 namespace {
 
@@ -50,6 +49,9 @@ std::map<std::string, ThreadSpec> default_threads() {
   t["recorder"] = {"es-rec", 1, false, 10, 5};
   // The OpenIGTLink server: network output to 3D Slicer, beside the recorder.
   t["igtl"] = {"es-igtl", 1, false, 10, 5};
+  // The live calibration health monitor: a few microseconds per frame, off the acquisition
+  // core, below the outputs (a late figure costs nothing).
+  t["health"] = {"es-health", 1, false, 10, 10};
   return t;
 }
 
@@ -227,6 +229,26 @@ void read_record(ConfigReader& r, RecordParams* p, const std::string& dir) {
   r.get("record.pose_buffers", &p->pose_buffers, 16, 1 << 20);
   r.get("record.point_buffers", &p->point_buffers, 2, 4096);
   r.get("record.can_buffers", &p->can_buffers, 16, 1 << 20);
+}
+
+// [calib_health]: the live calibration health figure (pipeline/health/calib_health_params.h).
+void read_calib_health(ConfigReader& r, CalibHealthParams* p) {
+  r.get("calib_health.enabled", &p->enabled);
+  r.get("calib_health.cell_m", &p->cell_m, 0.002, 1.0);
+  r.get("calib_health.max_cells", &p->max_cells, 16, 1 << 20);
+  r.get("calib_health.step_m", &p->step_m, 1e-4, 1.0);
+  r.get("calib_health.turn_deg", &p->turn_deg, 5.0, 180.0);
+  r.get("calib_health.max_pass_s", &p->max_pass_s, 0.0, 3600.0);
+  r.get("calib_health.passes", &p->passes, 2, 32);
+  r.get("calib_health.min_points", &p->min_points, 3, 1 << 20);
+  r.get("calib_health.min_cells", &p->min_cells, 1, 1 << 20);
+  r.get("calib_health.max_thickness_mm", &p->max_thickness_mm, 0.01, 1000.0);
+  r.get("calib_health.trim", &p->trim, 0.0, 0.9);
+  r.get("calib_health.baseline_mm", &p->baseline_mm, 0.0, 1000.0);
+  r.get("calib_health.baseline_figures", &p->baseline_figures, 1, 1000);
+  r.get("calib_health.floor_mm", &p->floor_mm, 0.0, 1000.0);
+  r.get("calib_health.drift_ratio", &p->drift_ratio, 1.0, 1000.0);
+  r.get("calib_health.tap_depth", &p->tap_depth, 2, 4096);
 }
 
 // [igtl]: the OpenIGTLink server (pipeline/igtl/igtl_params.h).
@@ -452,6 +474,7 @@ ConfigResult read_config(const toml::table& root, const std::string& path, const
   r.get("output.checkpoint_s", &c.output.checkpoint_s, 0, 86400);
   read_record(r, &c.record, dir);
   read_igtl(r, &c.igtl);
+  read_calib_health(r, &c.calib_health);
   r.get("run.progress", &c.run.progress);
 
   r.get("frames.source", &c.frames.source, {"sim", "mha", "folder", "video", "mcap"});

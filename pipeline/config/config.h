@@ -12,6 +12,7 @@
 #include "pipeline/dds/dds_params.h"
 #include "pipeline/echo/echo_filter_params.h"
 #include "pipeline/geometry/fan_geometry.h"
+#include "pipeline/health/calib_health_params.h"
 #include "pipeline/igtl/igtl_params.h"
 #include "pipeline/output/output_params.h"
 #include "pipeline/record/record_params.h"
@@ -112,6 +113,9 @@ struct Config {
   RecordParams record;
   // The OpenIGTLink server for 3D Slicer (pipeline/igtl/igtl_params.h, docs/config.md [igtl]).
   IgtlParams igtl;
+  // The live calibration health figure (pipeline/health/calib_health_params.h, docs/config.md
+  // [calib_health], docs/calibration.md "Live health").
+  CalibHealthParams calib_health;
 
   // Running under systemd (docs/operations.md).
   struct Service {

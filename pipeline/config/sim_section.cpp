@@ -137,6 +137,21 @@ void read_sim_section(ConfigReader& r, SimConfig* s) {
           Eigen::AngleAxisd(angle, r_deg.normalized()).toRotationMatrix();
     s->probe_to_flange_error.translation() = 1e-3 * t_mm;
   }
+  // A knock of the bracket mid-run (the live health figure's test, docs/calibration.md).
+  {
+    r.get("sim.probe_knock_at_s", &s->probe_knock_at_s, -1, 86400);
+    double e[3];
+    Eigen::Vector3d t_mm = Eigen::Vector3d::Zero(), r_deg = Eigen::Vector3d::Zero();
+    if (r.get_array("sim.probe_knock_mm", e, 3)) t_mm = Eigen::Vector3d(e[0], e[1], e[2]);
+    if (r.get_array("sim.probe_knock_deg", e, 3)) r_deg = Eigen::Vector3d(e[0], e[1], e[2]);
+    if (t_mm.norm() > 100) r.error("sim.probe_knock_mm", "the knock must stay within 100 mm");
+    if (r_deg.norm() > 45) r.error("sim.probe_knock_deg", "the knock must stay within 45 degrees");
+    s->probe_knock = Eigen::Isometry3d::Identity();
+    const double angle = r_deg.norm() * kDeg;
+    if (angle > 0)
+      s->probe_knock.linear() = Eigen::AngleAxisd(angle, r_deg.normalized()).toRotationMatrix();
+    s->probe_knock.translation() = 1e-3 * t_mm;
+  }
   r.get("sim.frame_drops.probability", &s->frame_drops.probability, 0, 0.99);
   r.get("sim.frame_drops.burst_mean", &s->frame_drops.burst_mean, 1, 1000);
 

@@ -126,6 +126,8 @@ DdsPublisherStage::DdsPublisherStage(const DdsPublisherParams& params, const Dds
   detected_msg_.objects._release = false;
   pose_msg_.header.frame_id = const_cast<char*>(kBaseFrameId);
   status_msg_.header.frame_id = const_cast<char*>(kBaseFrameId);
+  status_msg_.calib_health.state = const_cast<char*>("unknown");
+  status_msg_.calib_health.reason = const_cast<char*>("");
 
   status_msg_.stages._buffer = stage_status_.data();
   status_msg_.stages._maximum = static_cast<std::uint32_t>(stage_status_.size());
@@ -255,6 +257,21 @@ void DdsPublisherStage::publish_status(TimeNs now) noexcept {
     counter_status_[static_cast<std::size_t>(i)] = {const_cast<char*>(p->counters[i].name),
                                                     p->counters[i].value};
   status_msg_.counters._length = static_cast<std::uint32_t>(nc);
+  const CalibHealthFigure& h = p->calib_health;
+  auto& ch = status_msg_.calib_health;
+  ch.enabled = h.enabled;
+  ch.state = const_cast<char*>(calib_health_state_name(h.state));
+  ch.reason = const_cast<char*>(h.state == CalibHealthState::kUnknown ? h.reason : "");
+  ch.drifting = h.drifting;
+  ch.residual_mm = h.residual_mm;
+  ch.baseline_mm = h.baseline_mm;
+  ch.ratio = h.ratio;
+  ch.peak_ratio = h.peak_ratio;
+  ch.thickness_mm = h.thickness_mm;
+  ch.passes = h.passes;
+  ch.cells_compared = h.cells_compared;
+  ch.evaluations = h.evaluations;
+  ch.drift_evaluations = h.drift_evaluations;
   count_write(status_writer_.write(status_msg_));
   statuses_.store(statuses_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
   prev_status_ns_ = now;

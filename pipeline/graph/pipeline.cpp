@@ -86,6 +86,17 @@ Pipeline::Pipeline(const Config& config, std::unique_ptr<FrameSource> frames,
   ring_nodes_ = {ring_node("frames", frames_ring_.get()), ring_node("poses", poses_ring_.get()),
                  ring_node("synced", synced_ring_.get()), ring_node("echoes", echoes_ring_.get()),
                  ring_node("points", points_ring_.get())};
+  // The live calibration health figure: off the acquisition path on its own thread, fed by a
+  // points tap (lossless in an unpaced replay, so the figure is a function of the input).
+  if (config_.calib_health.enabled) {
+    const bool lossless = !pace_ && !frames_->is_live() && !poses_->is_live();
+    SpscRing<PointBatchMsg>* tap =
+        add_points_tap(static_cast<std::size_t>(config_.calib_health.tap_depth), lossless);
+    health_ =
+        std::make_unique<CalibHealthStage>(config_.calib_health, tap, hash_stage_->tap_misses(tap));
+    tap->attach(&health_->doorbell(), &hash_stage_->doorbell());
+    add_stage(health_.get(), config_.thread("health"));
+  }
 }
 
 Pipeline::~Pipeline() {
@@ -164,9 +175,9 @@ void Pipeline::sample_counters() {
   }
 }
 
-SpscRing<PointBatchMsg>* Pipeline::add_points_tap(std::size_t depth) {
+SpscRing<PointBatchMsg>* Pipeline::add_points_tap(std::size_t depth, bool lossless) {
   taps_.push_back(std::make_unique<SpscRing<PointBatchMsg>>(depth));
-  hash_stage_->add_tap(taps_.back().get());
+  hash_stage_->add_tap(taps_.back().get(), lossless);
   return taps_.back().get();
 }
 
@@ -248,6 +259,9 @@ const PipelineStatusMsg& Pipeline::publish_status() {
   m.end_to_end_p99_us = e.percentile_ns(0.99) / 1e3;
   m.end_to_end_max_us = e.max_ns() / 1e3;
   m.acquisition_finished = hash_stage_->finished.load(std::memory_order_acquire);
+  if (health_) {
+    if (const CalibHealthFigure* h = health_->latest().read()) m.calib_health = *h;
+  }
   m.stage_count = 0;
   for (const StageNode& n : nodes_) {
     if (m.stage_count == PipelineStatusMsg::kMaxStages) break;
@@ -343,6 +357,35 @@ void Pipeline::print_stats(std::FILE* f) const {
 }
 
 namespace {
+
+// summary.json "calib_health" (docs/file-formats.md): the live figure at the end of the run.
+void write_calib_health(JsonWriter& j, const CalibHealthStage* stage, const CalibHealthParams& p) {
+  j.begin_object("calib_health");
+  j.value("enabled", stage != nullptr);
+  if (stage) {
+    const CalibHealthFigure* f = &stage->figure();
+    j.value("state", calib_health_state_name(f->state));
+    if (f->state == CalibHealthState::kUnknown) j.value("reason", std::string(f->reason));
+    j.value("residual_mm", f->residual_mm);
+    j.value("baseline_mm", f->baseline_mm);
+    j.value("baseline_from", std::string(p.baseline_mm > 0 ? "config" : "first passes"));
+    j.value("ratio", f->ratio);
+    j.value("drift_ratio", p.drift_ratio);
+    j.value("thickness_mm", f->thickness_mm);
+    j.value("passes", f->passes);
+    j.value("passes_compared", static_cast<std::uint64_t>(f->passes_compared));
+    j.value("cells_compared", static_cast<std::uint64_t>(f->cells_compared));
+    j.value("cells_not_one_surface", static_cast<std::uint64_t>(f->cells_thick));
+    j.value("evaluations", f->evaluations);
+    j.value("drift_evaluations", f->drift_evaluations);
+    j.value("peak_ratio", f->peak_ratio);
+    j.value("points_used", f->points_used);
+    j.value("points_bad", f->points_bad);
+    j.value("points_outside_grid", f->points_outside);
+    j.value("batches_missed", stage->batches_missed());
+  }
+  j.end_object();
+}
 
 void write_histogram(JsonWriter& j, const char* key, const LatencyHistogram& h) {
   j.begin_object(key);
@@ -487,6 +530,7 @@ std::string Pipeline::summary_json(double wall_s, const std::string& config_path
     j.end_object();
   }
   j.end_array();
+  write_calib_health(j, health_.get(), config_.calib_health);
   for (const auto& [key, json] : summary_sections_) j.raw(key.c_str(), json());
   j.end_object();
   return j.str();

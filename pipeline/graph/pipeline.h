@@ -4,7 +4,7 @@
 //
 //   FrameSource -> grabber --frames--> synchronizer --synced--> echo_filter --echoes-->
 //   PoseSource -> pose_reader --poses--^                 |        back_projector --points-->
-//   voxel_hash
+//   voxel_hash --points tap--> health (calib_health.enabled: the live calibration figure)
 //                 pool free ring <------------------------'
 //
 // The graph is two tables built by the constructor: the stages (each with its row of the thread
@@ -27,6 +27,7 @@
 #include "pipeline/config/config.h"
 #include "pipeline/echo/back_projector.h"
 #include "pipeline/echo/echo_filter.h"
+#include "pipeline/health/calib_health_stage.h"
 #include "pipeline/messages/pipeline_status_msg.h"
 #include "pipeline/runtime/counter_board.h"
 #include "pipeline/runtime/frame_pool.h"
@@ -83,8 +84,9 @@ class Pipeline {
   const Config& config() const { return config_; }
 
   // --- extra consumers (the DDS publisher, dds/); all before start() ---
-  // A ring receiving a copy of every batch the voxel hash stage inserted (closed when it ends).
-  SpscRing<PointBatchMsg>* add_points_tap(std::size_t depth);
+  // A ring receiving a copy of every batch the voxel hash stage inserted (closed when it ends);
+  // lossless: the voxel hash stage waits for room in it (only for an unpaced replay).
+  SpscRing<PointBatchMsg>* add_points_tap(std::size_t depth, bool lossless = false);
   // A snapshot exchange served by the voxel hash stage.
   // all_voxels: snapshots of every stored voxel (the checkpoint writer), not only the output;
   // buffers: 2, or 1 for a reader done with each snapshot before it asks again (voxel_snapshot.h).
@@ -114,6 +116,9 @@ class Pipeline {
   const PipelineStatusMsg& publish_status();
   // The last sample publish_status() took (main thread).
   const PipelineStatusMsg& status() const noexcept { return status_; }
+  // The live calibration health monitor ([calib_health], docs/calibration.md "Live health"),
+  // or nullptr when calib_health.enabled is false. Its figure() once joined.
+  const CalibHealthStage* calib_health() const noexcept { return health_.get(); }
   // The stage named `name` (own or extra), or nullptr (test hooks).
   Stage* find_stage(const std::string& name);
 
@@ -137,6 +142,7 @@ class Pipeline {
   std::unique_ptr<EchoFilterStage> echo_stage_;
   std::unique_ptr<BackProjectorStage> back_stage_;
   std::unique_ptr<VoxelHashStage> hash_stage_;
+  std::unique_ptr<CalibHealthStage> health_;  // with calib_health.enabled
 
   std::unique_ptr<FramePool> pool_;
   std::unique_ptr<SpscRing<FrameMsg>> frames_ring_;

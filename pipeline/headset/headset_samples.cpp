@@ -62,7 +62,19 @@ void write_status_line(std::FILE* f, const echosight_msg_dds__PipelineStatus_& s
     put_json_string(f, s.counters._buffer[i].name);
     std::fprintf(f, ": %llu", static_cast<unsigned long long>(s.counters._buffer[i].value));
   }
-  std::fputs("}}\n", f);
+  const auto& h = s.calib_health;
+  std::fprintf(f,
+               "}, \"calib_health\": {\"enabled\": %s, \"state\": ", h.enabled ? "true" : "false");
+  put_json_string(f, h.state ? h.state : "");
+  std::fputs(", \"reason\": ", f);
+  put_json_string(f, h.reason ? h.reason : "");
+  std::fprintf(f, ", \"drifting\": %s", h.drifting ? "true" : "false");
+  put_number(f, "residual_mm", h.residual_mm, "%.4f");
+  put_number(f, "baseline_mm", h.baseline_mm, "%.4f");
+  put_number(f, "ratio", h.ratio, "%.4f");
+  put_number(f, "peak_ratio", h.peak_ratio, "%.4f");
+  std::fprintf(f, ", \"passes\": %llu, \"cells_compared\": %u}}\n",
+               static_cast<unsigned long long>(h.passes), h.cells_compared);
   std::fflush(f);
 }
 

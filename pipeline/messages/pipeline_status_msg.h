@@ -10,6 +10,7 @@
 // ring and counter names never change once it has started).
 #include <cstdint>
 
+#include "pipeline/messages/calib_health_msg.h"
 #include "pipeline/runtime/clock.h"
 
 namespace echosight {
@@ -47,6 +48,7 @@ struct PipelineStatusMsg {
   std::uint64_t batches_not_published = 0;  // the voxel hash stage's taps that were full
   double end_to_end_p50_us = 0, end_to_end_p99_us = 0, end_to_end_max_us = 0;
   bool acquisition_finished = false;  // the voxel hash stage has finished: the map is final
+  CalibHealthFigure calib_health;     // the live calibration figure (enabled false: off)
 
   int stage_count = 0;  // the stage table: acquisition stages in order, then extra consumers
   StageStatusRow stages[kMaxStages];

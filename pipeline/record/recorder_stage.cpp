@@ -199,7 +199,12 @@ bool RecorderStage::record_status(const PipelineStatusMsg& s) noexcept {
   b.put("}, \"counters\": {");
   for (int i = 0; i < s.counter_count; ++i)
     b.put("%s\"%s\": %" PRIu64, i ? ", " : "", s.counters[i].name, s.counters[i].value);
-  b.put("}}");
+  const CalibHealthFigure& h = s.calib_health;
+  b.put(
+      "}, \"calib_health\": {\"enabled\": %s, \"state\": \"%s\", \"residual_mm\": %.4f, "
+      "\"baseline_mm\": %.4f, \"ratio\": %.4f, \"passes\": %" PRIu64 ", \"cells_compared\": %u}}",
+      h.enabled ? "true" : "false", calib_health_state_name(h.state), h.residual_mm, h.baseline_mm,
+      h.ratio, h.passes, h.cells_compared);
   const std::size_t len = b.used;
   ByteWriter* w = writer_->begin_message(ch_status_, static_cast<std::uint32_t>(s.sample),
                                          static_cast<std::uint64_t>(s.t_ns),

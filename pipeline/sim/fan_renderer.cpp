@@ -602,7 +602,15 @@ void FanRenderer::blur_beams() noexcept {
 }
 
 void FanRenderer::render(double t_s, std::uint64_t frame_index, std::uint8_t* dst) noexcept {
-  render_pose(sim_->trajectory().flange_to_base(t_s), frame_index, dst);
+  const SimConfig& c = sim_->config();
+  Eigen::Isometry3d flange_to_base = sim_->trajectory().flange_to_base(t_s);
+  // A knocked bracket: the probe sits at flange * bracket * knock from then on, which is the
+  // pose render_pose sees through the bracket when the flange is moved by bracket * knock *
+  // bracket^-1.
+  if (c.probe_knock_at_s >= 0 && t_s >= c.probe_knock_at_s)
+    flange_to_base =
+        flange_to_base * c.probe_to_flange * c.probe_knock * c.probe_to_flange.inverse();
+  render_pose(flange_to_base, frame_index, dst);
 }
 
 void FanRenderer::render_pose(const Eigen::Isometry3d& flange_to_base, std::uint64_t frame_index,

@@ -84,6 +84,8 @@ std::string SimConfig::validate() const {
   if (!image_to_probe.matrix().allFinite()) e << "sim.image_to_probe not finite; ";
   if (!probe_to_flange.matrix().allFinite()) e << "sim.probe_to_flange not finite; ";
   if (!probe_to_flange_error.matrix().allFinite()) e << "sim.probe_to_flange_error not finite; ";
+  if (!probe_knock.matrix().allFinite() || !std::isfinite(probe_knock_at_s))
+    e << "sim.probe_knock not finite; ";
 
   const SimSceneConfig& s = scene;
   if (!pos(s.tank_length_m) || !pos(s.tank_width_m) || !pos(s.tank_height_m))

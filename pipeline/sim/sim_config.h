@@ -312,6 +312,12 @@ struct SimConfig {
   bool rig_probe_to_flange_set = false;
   Eigen::Isometry3d rig_probe_to_flange = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d probe_to_flange_error = Eigen::Isometry3d::Identity();
+  // A knock (docs/calibration.md "Live health"): from probe_knock_at_s of the scan on (frame
+  // time k / fps), the rig's bracket is probe_to_flange * probe_knock (sim.probe_knock_mm /
+  // _deg, in the probe frame), as if the probe holder was bumped mid-run; the pipeline goes on
+  // with the calibration it had. Negative: no knock.
+  double probe_knock_at_s = -1;
+  Eigen::Isometry3d probe_knock = Eigen::Isometry3d::Identity();
 
   SimSceneConfig scene;
   SimTrajectoryConfig trajectory;

@@ -56,6 +56,8 @@ Stage::Step VoxelHashStage::step() noexcept {
   serve();
   PointBatchMsg* p = in_->front();
   if (p == nullptr) return in_->drained() ? Step::kFinished : Step::kIdle;
+  for (int i = 0; i < n_taps_; ++i)
+    if (tap_lossless_[i] && taps_[i]->size() >= taps_[i]->capacity()) return Step::kIdle;
   const TimeNs t0 = monotonic_ns();
   counters_.count_in();
   const std::uint32_t frame = static_cast<std::uint32_t>(p->header.frame_seq) + frame_offset_;

@@ -6,7 +6,9 @@
 // of the key range are counted per point (refused_full, out_of_range), never silently lost.
 // Taps (the DDS publisher): after each insert the batch is copied into every tap ring with
 // try_push; a full tap skips that batch for that reader and counts it (tap_full), so a slow
-// consumer never holds the hash back. finish() closes the taps.
+// consumer never holds the hash back. A lossless tap (the health monitor's in an unpaced
+// replay, where nothing is live) holds the next batch back until it has room instead: the stage
+// then idles until the tap's reader rings it. finish() closes the taps.
 // Evidence (with a carver attached): after the batch is in the map, stamped and copied to the
 // taps, its beams carve the free water they crossed (RayCarver). The end-to-end latency ends
 // before the carving: the frame's points are in the map by then; carving that ran longer than a
@@ -37,9 +39,11 @@ class VoxelHashStage final : public Stage {
       throw std::logic_error("voxel_hash: too many snapshot exchanges");
     exchanges_[n_exchanges_++] = x;
   }
-  // Before start: a ring that receives a copy of every inserted batch.
-  void add_tap(SpscRing<PointBatchMsg>* tap) {
+  // Before start: a ring that receives a copy of every inserted batch; lossless: the stage
+  // waits for room in it (attach this stage's doorbell as the ring's producer bell).
+  void add_tap(SpscRing<PointBatchMsg>* tap, bool lossless = false) {
     if (n_taps_ >= kMaxExchanges) throw std::logic_error("voxel_hash: too many points taps");
+    tap_lossless_[n_taps_] = lossless;
     taps_[n_taps_++] = tap;
   }
   // Before start: frame numbers in the map are frame_seq + offset (a resumed map's frames come
@@ -73,6 +77,7 @@ class VoxelHashStage final : public Stage {
   VoxelSnapshotExchange* exchanges_[kMaxExchanges] = {};
   int n_exchanges_ = 0;
   SpscRing<PointBatchMsg>* taps_[kMaxExchanges] = {};
+  bool tap_lossless_[kMaxExchanges] = {};
   int n_taps_ = 0;
   std::atomic<std::uint64_t> tap_full_{0};
   std::atomic<std::uint64_t> tap_misses_[kMaxExchanges] = {};

@@ -10,6 +10,7 @@
 #include "pipeline/apps/source_factory.h"
 #include "pipeline/config/config.h"
 #include "pipeline/graph/pipeline.h"
+#include "pipeline/health/calib_health_stage.h"
 #include "pipeline/runtime/stage_runner.h"
 #include "tests/alloc/counting_allocator.h"
 // PointNet segmentation (issue #6).
@@ -102,6 +103,48 @@ TEST(NoAllocation, GrabberToHashStagesAllocateNothingInSteadyState) {
     EXPECT_GT(s->counters().in(), static_cast<std::uint64_t>(StageRunner::kWarmupSteps))
         << s->name();
   EXPECT_EQ(during, 0u) << "heap allocations on stage threads after warm-up";
+  // The live calibration health monitor (on by default) ran on its own thread over the scan.
+  ASSERT_NE(p.calib_health(), nullptr);
+  EXPECT_EQ(p.calib_health()->counters().in(), totals.used) << "lossless: every batch";
+}
+
+// Issue #25 item 3: the health stage's step (the grid sums, the pass logic and a figure at each
+// pass end: eigenproblems, nth_element over the distances) allocates nothing.
+TEST(NoAllocation, CalibHealthStageStepAllocatesNothing) {
+  CalibHealthParams params;
+  params.baseline_figures = 1;
+  SpscRing<PointBatchMsg> tap(4);
+  CalibHealthStage stage(params, &tap, nullptr);
+  TimeNs t = 1'000'000'000;
+  const std::uint64_t before = g_steady_allocations.load();
+  echosight::alloc_probe::tls_steady_stage = true;
+  for (int pass = 0; pass < 4; ++pass) {
+    for (int f = 0; f <= 100; ++f) {
+      const double x = pass % 2 == 0 ? 0.001 * f : 0.1 - 0.001 * f;  // serpentine passes
+      PointBatchMsg* b = tap.claim();
+      ASSERT_NE(b, nullptr);
+      b->header.t_capture_ns = t;
+      b->header.tracked_to_base_position_m[0] = x;
+      b->header.tracked_to_base_position_m[1] = 0.05;
+      b->header.tracked_to_base_position_m[2] = 0.15;
+      b->header.count = 100;
+      for (int i = 0; i < 100; ++i)
+        b->points[i] = {static_cast<float>(x), 0.001f * static_cast<float>(i),
+                        0.03f + 0.0001f * static_cast<float>((i * 7 + f) % 5), 10, 0};
+      tap.publish();
+      (void)stage.step();
+      t += 33'333'333;
+    }
+  }
+  tap.close();
+  while (stage.step() != Stage::Step::kFinished) {
+  }
+  stage.finish();
+  echosight::alloc_probe::tls_steady_stage = false;
+  EXPECT_EQ(g_steady_allocations.load() - before, 0u);
+  EXPECT_EQ(stage.figure().passes, 4u);
+  EXPECT_GE(stage.figure().evaluations, 3u);
+  EXPECT_EQ(stage.figure().state, CalibHealthState::kOk) << stage.figure().reason;
 }
 
 // Issue #24: with the session recorder on, the acquisition stages (the grabber and pose reader
