@@ -358,6 +358,16 @@ void Pipeline::print_stats(std::FILE* f) const {
 
 namespace {
 
+void write_histogram(JsonWriter& j, const char* key, const LatencyHistogram& h) {
+  j.begin_object(key);
+  j.value("count", h.count());
+  j.value("p50_ns", h.percentile_ns(0.5));
+  j.value("p99_ns", h.percentile_ns(0.99));
+  j.value("max_ns", h.max_ns());
+  j.value("mean_ns", h.mean_ns());
+  j.end_object();
+}
+
 // summary.json "calib_health" (docs/file-formats.md): the live figure at the end of the run.
 void write_calib_health(JsonWriter& j, const CalibHealthStage* stage, const CalibHealthParams& p) {
   j.begin_object("calib_health");
@@ -377,23 +387,16 @@ void write_calib_health(JsonWriter& j, const CalibHealthStage* stage, const Cali
     j.value("cells_compared", static_cast<std::uint64_t>(f->cells_compared));
     j.value("cells_not_one_surface", static_cast<std::uint64_t>(f->cells_thick));
     j.value("evaluations", f->evaluations);
+    j.value("passes_not_compared", f->passes_not_compared);
     j.value("drift_evaluations", f->drift_evaluations);
     j.value("peak_ratio", f->peak_ratio);
+    j.value("first_drift_capture_ns", static_cast<std::int64_t>(f->first_drift_capture_ns));
     j.value("points_used", f->points_used);
     j.value("points_bad", f->points_bad);
     j.value("points_outside_grid", f->points_outside);
     j.value("batches_missed", stage->batches_missed());
+    write_histogram(j, "service_latency", stage->counters().service);  // per frame
   }
-  j.end_object();
-}
-
-void write_histogram(JsonWriter& j, const char* key, const LatencyHistogram& h) {
-  j.begin_object(key);
-  j.value("count", h.count());
-  j.value("p50_ns", h.percentile_ns(0.5));
-  j.value("p99_ns", h.percentile_ns(0.99));
-  j.value("max_ns", h.max_ns());
-  j.value("mean_ns", h.mean_ns());
   j.end_object();
 }
 
