@@ -10,6 +10,7 @@
 #include <tuple>
 #include <vector>
 
+#include "pipeline/stages/voxel_hash_stage.h"
 #include "pipeline/voxel/voxel_snapshot.h"
 
 using namespace echosight;
@@ -143,4 +144,33 @@ TEST(VoxelHash, BatchInsertEqualsPointByPointInsert) {
   ASSERT_EQ(a.size(), b.size());
   for (std::size_t i = 0; i < a.size(); ++i)
     EXPECT_EQ(std::memcmp(&a.stored(i), &b.stored(i), sizeof(Voxel)), 0) << i;
+}
+
+// Issue #25 item 3: a lossless points tap (the health monitor's in an unpaced replay) holds the
+// next batch back until it has room; a lossy one beside it loses and counts instead.
+TEST(VoxelHashStage, ALosslessTapHoldsTheNextBatchBackUntilItHasRoom) {
+  VoxelHash hash(1 << 12, 0.001, 0.75);
+  SpscRing<PointBatchMsg> in(8), lossless(2), lossy(2);
+  VoxelHashStage stage(&hash, &in);
+  stage.add_tap(&lossless, true);
+  stage.add_tap(&lossy);
+  for (int i = 0; i < 4; ++i) {
+    PointBatchMsg* b = in.claim();
+    ASSERT_NE(b, nullptr);
+    b->header.frame_seq = static_cast<std::uint64_t>(i);
+    b->header.count = 1;
+    b->points[0] = {0.001f * static_cast<float>(i), 0, 0, 10, 0};
+    in.publish();
+  }
+  EXPECT_EQ(stage.step(), Stage::Step::kWorked);
+  EXPECT_EQ(stage.step(), Stage::Step::kWorked);
+  EXPECT_EQ(stage.step(), Stage::Step::kIdle) << "the lossless tap is full";
+  EXPECT_EQ(stage.batches(), 2u);
+  EXPECT_EQ(in.size(), 2u);
+  lossless.pop();
+  EXPECT_EQ(stage.step(), Stage::Step::kWorked);
+  EXPECT_EQ(stage.batches(), 3u);
+  EXPECT_EQ(lossless.front()->header.frame_seq, 1u) << "in order, none lost";
+  EXPECT_EQ(*stage.tap_misses(&lossless), 0u);
+  EXPECT_EQ(*stage.tap_misses(&lossy), 1u) << "the lossy tap lost the third";
 }
