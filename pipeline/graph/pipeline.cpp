@@ -373,7 +373,8 @@ void write_calib_health(JsonWriter& j, const CalibHealthStage* stage, const Cali
   j.begin_object("calib_health");
   j.value("enabled", stage != nullptr);
   if (stage) {
-    const CalibHealthFigure* f = &stage->figure();
+    const CalibHealthFigure fig = stage->figure();
+    const CalibHealthFigure* f = &fig;
     j.value("state", calib_health_state_name(f->state));
     if (f->state == CalibHealthState::kUnknown) j.value("reason", std::string(f->reason));
     j.value("residual_mm", f->residual_mm);
@@ -394,7 +395,7 @@ void write_calib_health(JsonWriter& j, const CalibHealthStage* stage, const Cali
     j.value("points_used", f->points_used);
     j.value("points_bad", f->points_bad);
     j.value("points_outside_grid", f->points_outside);
-    j.value("batches_missed", stage->batches_missed());
+    j.value("batches_missed", f->batches_missed);
     write_histogram(j, "service_latency", stage->counters().service);  // per frame
   }
   j.end_object();

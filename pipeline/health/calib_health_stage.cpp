@@ -10,8 +10,7 @@ CalibHealthStage::CalibHealthStage(const CalibHealthParams& params, SpscRing<Poi
 
 void CalibHealthStage::publish() noexcept {
   CalibHealthFigure& f = latest_.buffer();
-  f = monitor_.figure();
-  f.batches_missed = batches_missed();
+  f = figure();
   latest_.publish();
   published_evaluations_ = f.evaluations;
 }

@@ -38,8 +38,12 @@ class CalibHealthStage final : public Stage {
   bool watched() const noexcept override { return false; }
 
   LatestValue<CalibHealthFigure>& latest() noexcept { return latest_; }
-  // After join (or from the stage's own thread).
-  const CalibHealthFigure& figure() const noexcept { return monitor_.figure(); }
+  // After join (or from the stage's own thread): the monitor's figure with batches_missed.
+  CalibHealthFigure figure() const noexcept {
+    CalibHealthFigure f = monitor_.figure();
+    f.batches_missed = batches_missed();
+    return f;
+  }
   const SurfaceHealthMonitor& monitor() const noexcept { return monitor_; }
   // Batches the tap lost (any thread).
   std::uint64_t batches_missed() const noexcept {

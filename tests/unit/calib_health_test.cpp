@@ -191,7 +191,8 @@ TEST(CalibHealth, BadPointsAreCountedNeverUsed) {
 
 // The pipeline on the default simulated scene, four level passes 2 cm apart (10 s of scan),
 // unpaced: the health tap is lossless, so the figures are the same in every run (measured:
-// residual 0.30 mm, baseline 0.39 mm without the knock; 1.59 mm, peak ratio 3.2 with it).
+// residual 0.16 mm, baseline 0.13 mm, peak ratio 0.33 without the knock; 1.59 mm, peak ratio
+// 3.19 with it).
 namespace {
 
 Config health_scan_config() {
@@ -205,7 +206,10 @@ Config health_scan_config() {
   t.tilt_angles_deg.clear();
   t.pass_length_scale = 0.3;
   t.sweep_speed_mps = 0.05;
-  cfg.sim.render.elevation_rays = 1;  // a third of the rendering; the same figures
+  // A sixth of the rendering (15 frames/s, one elevation ray), so the two scans take seconds
+  // under ASan too; the same verdicts as the full rate.
+  cfg.sim.fps = 15;
+  cfg.sim.render.elevation_rays = 1;
   return cfg;
 }
 
@@ -231,7 +235,7 @@ TEST(CalibHealthPipeline, TheDefaultScanIsOkAndAKnockMidScanIsDrift) {
   EXPECT_GE(ok.cells_compared, 20u);
   EXPECT_GT(ok.baseline_mm, 0.0);
   EXPECT_LT(ok.peak_ratio, 1.5);
-  EXPECT_EQ(ok.batches_missed, 0u);
+  EXPECT_EQ(ok.batches_missed, 0u) << "lossless in an unpaced run";
   EXPECT_EQ(ok.points_bad, 0u);
   EXPECT_NE(summary.find("\"calib_health\""), std::string::npos);
   EXPECT_NE(summary.find("\"state\": \"ok\""), std::string::npos) << summary;
