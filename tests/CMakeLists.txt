@@ -7,7 +7,7 @@ include(${CMAKE_SOURCE_DIR}/cmake/EchosightTests.cmake)  # echosight_discover_te
 set(ECHOSIGHT_TSAN_UNIT_TESTS spsc_ring_test.cpp synchronizer_test.cpp end_to_end_test.cpp
     rtde_pose_source_test.cpp rtde_protocol_test.cpp can_faults_test.cpp
     can_triggered_frames_test.cpp voxel_hash_test.cpp frame_render_ahead_test.cpp
-    status_channels_test.cpp record_pipeline_test.cpp)
+    status_channels_test.cpp record_pipeline_test.cpp calib_health_test.cpp)
 # Where the tests find the real recordings (PLUS test data) shared with this project.
 # A clone next to shared/ finds it there; a clone elsewhere on this rig uses /work/shared.
 set(_es_data "${CMAKE_SOURCE_DIR}/../shared/data")
