@@ -4,18 +4,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "pipeline/runtime/key_mix.h"
+
 namespace echosight {
 
 namespace {
-
-std::uint64_t mix_key(std::uint64_t k) noexcept {
-  k ^= k >> 33;
-  k *= 0xff51afd7ed558ccdULL;
-  k ^= k >> 33;
-  k *= 0xc4ceb9fe1a85ec53ULL;
-  k ^= k >> 33;
-  return k;
-}
 
 std::int64_t cell_key(std::int32_t ix, std::int32_t iy) noexcept {
   return static_cast<std::int64_t>(

@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "pipeline/voxel/key_mix.h"
+#include "pipeline/runtime/key_mix.h"
 
 namespace echosight {
 namespace {

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "pipeline/voxel/key_mix.h"
+#include "pipeline/runtime/key_mix.h"
 
 namespace echosight {
 

@@ -1,6 +1,7 @@
 #pragma once
 // The 64-bit finaliser of MurmurHash3 (fmix64): spreads a packed voxel key over all bits, so the
-// tables keyed by voxel (the map, the cluster filter's, the labels by key) probe short runs.
+// tables keyed by voxel or cell (the map, the cluster filter's, the labels by key, the health
+// monitor's cells) probe short runs.
 #include <cstdint>
 
 namespace echosight {
