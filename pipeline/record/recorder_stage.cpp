@@ -93,40 +93,23 @@ bool RecorderStage::note(bool ok, int reason_if_not) noexcept {
   return false;
 }
 
+void RecorderStage::count_misses(const std::atomic<std::uint64_t>* missed,
+                                 std::uint64_t* seen) noexcept {
+  if (!missed) return;
+  const std::uint64_t m = missed->load(std::memory_order_relaxed);
+  if (m > *seen) {
+    counters_.count_in(m - *seen);
+    counters_.count_drop(r_tap_full_, m - *seen);
+    *seen = m;
+  }
+}
+
 void RecorderStage::count_tap_misses() noexcept {
   // What the producers could not hand over counts as the recorder's input, dropped.
-  if (in_.frames) {
-    const std::uint64_t m = in_.frames->missed.load(std::memory_order_relaxed);
-    if (m > frame_misses_seen_) {
-      counters_.count_in(m - frame_misses_seen_);
-      counters_.count_drop(r_tap_full_, m - frame_misses_seen_);
-      frame_misses_seen_ = m;
-    }
-  }
-  if (in_.can) {
-    const std::uint64_t m = in_.can->missed.load(std::memory_order_relaxed);
-    if (m > can_misses_seen_) {
-      counters_.count_in(m - can_misses_seen_);
-      counters_.count_drop(r_tap_full_, m - can_misses_seen_);
-      can_misses_seen_ = m;
-    }
-  }
-  if (in_.points_missed) {
-    const std::uint64_t m = in_.points_missed->load(std::memory_order_relaxed);
-    if (m > point_misses_seen_) {
-      counters_.count_in(m - point_misses_seen_);
-      counters_.count_drop(r_tap_full_, m - point_misses_seen_);
-      point_misses_seen_ = m;
-    }
-  }
-  if (in_.poses) {
-    const std::uint64_t m = in_.poses->missed.load(std::memory_order_relaxed);
-    if (m > pose_misses_seen_) {
-      counters_.count_in(m - pose_misses_seen_);
-      counters_.count_drop(r_tap_full_, m - pose_misses_seen_);
-      pose_misses_seen_ = m;
-    }
-  }
+  count_misses(in_.frames ? &in_.frames->missed : nullptr, &frame_misses_seen_);
+  count_misses(in_.can ? &in_.can->missed : nullptr, &can_misses_seen_);
+  count_misses(in_.points_missed, &point_misses_seen_);
+  count_misses(in_.poses ? &in_.poses->missed : nullptr, &pose_misses_seen_);
 }
 
 bool RecorderStage::record_frame(const FrameMsg& f) noexcept {

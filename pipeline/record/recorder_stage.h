@@ -74,6 +74,8 @@ class RecorderStage final : public Stage {
   bool record_status(const PipelineStatusMsg& s) noexcept;
   bool note(bool ok, int reason_if_not) noexcept;
   void count_tap_misses() noexcept;
+  // Adds what a producer lost since the last look (`*seen`) to the input, as tap_full drops.
+  void count_misses(const std::atomic<std::uint64_t>* missed, std::uint64_t* seen) noexcept;
 
   mcap::McapWriter* writer_;
   RecordParams params_;
