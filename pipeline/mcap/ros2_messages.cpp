@@ -9,6 +9,15 @@ namespace echosight::mcap {
 namespace {
 
 #define ES_SEP "================================================================================\n"
+// The definitions every message with a std_msgs/Header carries after its own fields.
+#define ES_HEADER_DEPS                  \
+  ES_SEP                                \
+      "MSG: std_msgs/Header\n"          \
+      "builtin_interfaces/Time stamp\n" \
+      "string frame_id\n" ES_SEP        \
+      "MSG: builtin_interfaces/Time\n"  \
+      "int32 sec\n"                     \
+      "uint32 nanosec\n"
 
 const Ros2Schema kImage{"sensor_msgs/msg/Image",
                         "std_msgs/Header header\n"
@@ -17,23 +26,11 @@ const Ros2Schema kImage{"sensor_msgs/msg/Image",
                         "string encoding\n"
                         "uint8 is_bigendian\n"
                         "uint32 step\n"
-                        "uint8[] data\n" ES_SEP
-                        "MSG: std_msgs/Header\n"
-                        "builtin_interfaces/Time stamp\n"
-                        "string frame_id\n" ES_SEP
-                        "MSG: builtin_interfaces/Time\n"
-                        "int32 sec\n"
-                        "uint32 nanosec\n"};
+                        "uint8[] data\n" ES_HEADER_DEPS};
 
 const Ros2Schema kPoseStamped{"geometry_msgs/msg/PoseStamped",
                               "std_msgs/Header header\n"
-                              "geometry_msgs/Pose pose\n" ES_SEP
-                              "MSG: std_msgs/Header\n"
-                              "builtin_interfaces/Time stamp\n"
-                              "string frame_id\n" ES_SEP
-                              "MSG: builtin_interfaces/Time\n"
-                              "int32 sec\n"
-                              "uint32 nanosec\n" ES_SEP
+                              "geometry_msgs/Pose pose\n" ES_HEADER_DEPS ES_SEP
                               "MSG: geometry_msgs/Pose\n"
                               "geometry_msgs/Point position\n"
                               "geometry_msgs/Quaternion orientation\n" ES_SEP
@@ -56,13 +53,7 @@ const Ros2Schema kPointCloud2{"sensor_msgs/msg/PointCloud2",
                               "uint32 point_step\n"
                               "uint32 row_step\n"
                               "uint8[] data\n"
-                              "bool is_dense\n" ES_SEP
-                              "MSG: std_msgs/Header\n"
-                              "builtin_interfaces/Time stamp\n"
-                              "string frame_id\n" ES_SEP
-                              "MSG: builtin_interfaces/Time\n"
-                              "int32 sec\n"
-                              "uint32 nanosec\n" ES_SEP
+                              "bool is_dense\n" ES_HEADER_DEPS ES_SEP
                               "MSG: sensor_msgs/PointField\n"
                               "uint8 INT8    = 1\n"
                               "uint8 UINT8   = 2\n"
@@ -85,14 +76,9 @@ const Ros2Schema kCanFdFrame{"ros2_socketcan_msgs/msg/FdFrame",
                              "bool is_extended\n"
                              "bool is_error\n"
                              "uint8 len\n"
-                             "uint8[] data\n" ES_SEP
-                             "MSG: std_msgs/Header\n"
-                             "builtin_interfaces/Time stamp\n"
-                             "string frame_id\n" ES_SEP
-                             "MSG: builtin_interfaces/Time\n"
-                             "int32 sec\n"
-                             "uint32 nanosec\n"};
+                             "uint8[] data\n" ES_HEADER_DEPS};
 
+#undef ES_HEADER_DEPS
 #undef ES_SEP
 
 // CDR cursor for the decoders: alignment relative to the byte after the encapsulation.
