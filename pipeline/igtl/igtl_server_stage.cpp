@@ -53,7 +53,8 @@ IgtlServerStage::IgtlServerStage(const IgtlParams& params, const IgtlInputs& in)
       msg_(std::make_unique<Messages>()),
       cloud_(params.cloud_name, static_cast<std::size_t>(params.cloud_max_points)),
       image_period_ns_(params.image_rate_hz > 0 ? ns_from_seconds(1.0 / params.image_rate_hz) : 0),
-      cloud_period_ns_(ns_from_seconds(params.cloud_period_s)) {
+      cloud_period_ns_(ns_from_seconds(params.cloud_period_s)),
+      cloud_reader_(in.scenes, cloud_period_ns_) {
   igtl::ImageMessage* img = msg_->image;
   img->SetDeviceName(params_.image_name.c_str());
   img->SetDimensions(in_.width, in_.height, 1);
@@ -168,19 +169,7 @@ Stage::Step IgtlServerStage::step() noexcept {
   }
   const bool done = in_.upstream == nullptr || in_.upstream->finished.load();
   if (in_.scenes && cloud_period_ns_ > 0) {
-    if (anyone && !cloud_requested_ && now >= next_cloud_ns_ && !done) {
-      in_.scenes->request();
-      cloud_requested_ = true;
-      next_cloud_ns_ = now + cloud_period_ns_;
-    }
-    // One buffer: read only once the request is served (see the recorder).
-    const VoxelSnapshot* s = nullptr;
-    if (cloud_requested_ && !in_.scenes->pending()) {
-      s = in_.scenes->latest();
-      cloud_requested_ = false;
-    }
-    if (s && s->epoch != cloud_epoch_) {
-      cloud_epoch_ = s->epoch;
+    if (const VoxelSnapshot* s = cloud_reader_.poll(now, anyone && !done)) {
       if (anyone) send_cloud(*s);
       worked = true;
     }

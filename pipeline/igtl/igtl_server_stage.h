@@ -72,9 +72,8 @@ class IgtlServerStage final : public Stage {
   IgtlClients clients_;
   std::unique_ptr<Messages> msg_;
   IgtlPointsPacker cloud_;
-  TimeNs image_period_ns_, cloud_period_ns_, next_image_ns_ = 0, next_cloud_ns_ = 0;
-  bool cloud_requested_ = false;
-  std::uint64_t cloud_epoch_ = 0;
+  TimeNs image_period_ns_, cloud_period_ns_, next_image_ns_ = 0;
+  PeriodicSnapshotReader cloud_reader_;
   std::atomic<std::uint64_t> images_{0}, transforms_{0}, clouds_{0};
 };
 

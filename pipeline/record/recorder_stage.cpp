@@ -62,8 +62,8 @@ RecorderStage::RecorderStage(mcap::McapWriter* writer, const RecordParams& param
       params_(params),
       in_(in),
       flush_ns_(ns_from_seconds(params.flush_s)),
-      scene_period_ns_(ns_from_seconds(params.scene_period_s)),
-      status_period_ns_(ns_from_seconds(params.status_period_s)) {
+      status_period_ns_(ns_from_seconds(params.status_period_s)),
+      scenes_(in.scenes, ns_from_seconds(params.scene_period_s)) {
   // One schema per channel: the file reads the same whichever channels a config leaves out.
   if (in_.frames) ch_frames_ = channel_for(writer, mcap::image_schema(), "/echosight/frames");
   if (in_.poses)
@@ -242,20 +242,7 @@ Stage::Step RecorderStage::step() noexcept {
     }
   const bool acquisition_done = in_.upstream == nullptr || in_.upstream->finished.load();
   if (in_.scenes && !failed()) {
-    if (!scene_requested_ && now >= next_scene_ns_ && !acquisition_done) {
-      in_.scenes->request();
-      scene_requested_ = true;
-      next_scene_ns_ = now + scene_period_ns_;
-    }
-    // One buffer: the snapshot may be read only once the request is served (pending() false),
-    // never while the voxel hash stage may be copying into it.
-    const VoxelSnapshot* s = nullptr;
-    if (scene_requested_ && !in_.scenes->pending()) {
-      s = in_.scenes->latest();
-      scene_requested_ = false;
-    }
-    if (s && s->epoch != scene_epoch_) {
-      scene_epoch_ = s->epoch;
+    if (const VoxelSnapshot* s = scenes_.poll(now, !acquisition_done)) {
       if (note(record_scene(*s), r_too_large_)) n_scenes_.fetch_add(1, std::memory_order_relaxed);
       worked = true;
     }

@@ -82,10 +82,9 @@ class RecorderStage final : public Stage {
   RecorderInputs in_;
   std::uint16_t ch_frames_ = 0, ch_poses_ = 0, ch_can_ = 0, ch_points_ = 0, ch_scenes_ = 0,
                 ch_status_ = 0;
-  TimeNs flush_ns_, scene_period_ns_, status_period_ns_;
-  TimeNs chunk_opened_ns_ = 0, next_scene_ns_ = 0, next_status_ns_ = 0;
-  bool scene_requested_ = false;
-  std::uint64_t scene_epoch_ = 0;
+  TimeNs flush_ns_, status_period_ns_;
+  TimeNs chunk_opened_ns_ = 0, next_status_ns_ = 0;
+  PeriodicSnapshotReader scenes_;
   std::uint64_t last_status_sample_ = 0;
   std::uint64_t frame_misses_seen_ = 0, pose_misses_seen_ = 0, point_misses_seen_ = 0;
   std::uint64_t can_misses_seen_ = 0;

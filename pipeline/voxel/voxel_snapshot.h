@@ -76,4 +76,37 @@ class VoxelSnapshotExchange {
   int buffers_;
 };
 
+// The reader side on a period, for a one-buffer exchange: asks when a snapshot is due and hands
+// it over only once the request is served (pending() false: never while the owner may still be
+// copying into the one buffer), and only a snapshot not handed over before. The recorder's
+// scenes and the OpenIGTLink server's map use it. Never allocates; one reader thread.
+class PeriodicSnapshotReader {
+ public:
+  PeriodicSnapshotReader(VoxelSnapshotExchange* exchange, TimeNs period_ns) noexcept
+      : exchange_(exchange), period_ns_(period_ns) {}
+
+  // may_ask: whether a new request may go out now (e.g. acquisition still running, anyone to
+  // send it to). Returns the new snapshot, or nullptr.
+  const VoxelSnapshot* poll(TimeNs now, bool may_ask) noexcept {
+    if (!requested_ && may_ask && now >= next_ns_) {
+      exchange_->request();
+      requested_ = true;
+      next_ns_ = now + period_ns_;
+    }
+    if (!requested_ || exchange_->pending()) return nullptr;
+    requested_ = false;
+    const VoxelSnapshot* s = exchange_->latest();
+    if (s == nullptr || s->epoch == epoch_) return nullptr;
+    epoch_ = s->epoch;
+    return s;
+  }
+
+ private:
+  VoxelSnapshotExchange* exchange_;
+  TimeNs period_ns_;
+  TimeNs next_ns_ = 0;
+  bool requested_ = false;
+  std::uint64_t epoch_ = 0;
+};
+
 }  // namespace echosight
