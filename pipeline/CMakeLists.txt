@@ -100,6 +100,12 @@ target_link_libraries(echosight-temporal-calib PRIVATE echosight_eval CLI11::CLI
 set_target_properties(echosight-temporal-calib PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 install(TARGETS echosight-temporal-calib RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
+# PLUS's two-file form from a one-file recording (docs/file-formats.md).
+add_executable(echosight-mha-split apps/mha_split_main.cpp)
+target_link_libraries(echosight-mha-split PRIVATE echosight_tools CLI11::CLI11)
+set_target_properties(echosight-mha-split PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+install(TARGETS echosight-mha-split RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
 # Calibration from the scan itself (issue #25, docs/calibration.md): time offset, hand-eye and
 # image scale on any configured source.
 add_executable(echosight-calibrate apps/calibrate_main.cpp)

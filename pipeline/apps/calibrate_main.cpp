@@ -4,6 +4,8 @@
 //   echosight-calibrate                                 the simulator's calibration sweep
 //   echosight-calibrate --config rig.toml --write calib.toml
 //   echosight-calibrate --config rig.toml --check       is the configured calibration still good?
+//   echosight-calibrate --config rig.toml --video-seq-file V.mha --tracker-seq-file T.mha
+//                                                       PLUS's two-file form as the sources
 // Exit status: 0 reliable (--check: consistent), 3 not reliable (names what is missing),
 // 4 --check: recalibration would pay, 1 error, 2 usage.
 #include <CLI/CLI.hpp>
@@ -67,6 +69,7 @@ int main(int argc, char** argv) {
       "reliable, 3 not reliable (says what is missing), 4 --check: recalibration would pay, 1 "
       "error, 2 usage"};
   std::string config_path, write_path, params = "time_offset,probe_to_flange";
+  std::string video_path, tracker_path;
   bool check = false, scale = false, quiet = false;
   double duration = 0, cell = 0, time_search = 0.2, max_thickness_mm = 0.3;
   int max_echoes = 48;
@@ -74,6 +77,15 @@ int main(int argc, char** argv) {
                  "echosightd config: frames.source / poses.source, the rig (fan, calibration, "
                  "sync) to start from, and [sim] for the simulator (default: the built-in rig "
                  "on the calibration sweep)");
+  auto* videof = app.add_option(
+      "--video-seq-file", video_path,
+      "PLUS's two-file form: the video buffer; sets frames.source = \"mha\", frames.path");
+  auto* trackerf = app.add_option(
+      "--tracker-seq-file", tracker_path,
+      "PLUS's two-file form: the tracker buffer (DimSize 0 0 N); sets poses.source = \"mha\", "
+      "poses.path (transform names: poses.mha_tool / poses.mha_reference)");
+  videof->needs(trackerf);
+  trackerf->needs(videof);
   app.add_option("--params", params,
                  "what to estimate, comma-separated: time_offset, probe_to_flange (= tx,ty,tz,"
                  "rx,ry,rz; or translation, rotation), scale (mm_per_px)")
@@ -135,6 +147,11 @@ int main(int argc, char** argv) {
     } else {
       cfg = load_config("").config;
       cfg.sim = calibration_sim_config();
+    }
+    if (!video_path.empty()) {
+      cfg.frames.source = cfg.poses.source = "mha";
+      cfg.frames.path = video_path;
+      cfg.poses.path = tracker_path;
     }
     const auto t0 = std::chrono::steady_clock::now();
     Sources src = make_sources(cfg);

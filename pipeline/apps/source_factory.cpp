@@ -13,6 +13,7 @@
 #include "pipeline/sources/image_folder_source.h"
 #include "pipeline/sources/mcap_sources.h"
 #include "pipeline/sources/mha_frame_source.h"
+#include "pipeline/sources/mha_pair.h"
 #include "pipeline/sources/mha_pose_source.h"
 #include "pipeline/sources/rtde/rtde_pose_source.h"
 #include "pipeline/sources/video_capture_source.h"
@@ -143,6 +144,18 @@ Sources make_sources(const Config& c) {
       s.frames = std::make_unique<can::PulseMatchedFrameSource>(
           std::move(s.frames), src->triggers(), c.poses.can_capture_latency_s);
     s.poses = std::move(src);
+    return s;
+  }
+  if (c.frames.source == "mha" && c.poses.source == "mha" && c.frames.path != c.poses.path) {
+    // PLUS's two-file form: a video buffer and a tracker buffer on one clock, checked as a
+    // pair (a swapped pair or two unrelated recordings fail here, naming the file).
+    MhaPoseOptions o;
+    o.tool = c.poses.mha_tool;
+    o.reference = c.poses.mha_reference;
+    MhaSequence video(c.frames.path), tracker(c.poses.path);
+    check_mha_pair(video, tracker, o);
+    s.poses = std::make_unique<MhaPoseSource>(tracker, o);
+    s.frames = std::make_unique<MhaFrameSource>(std::move(video));
     return s;
   }
   if (c.frames.source == "mha")

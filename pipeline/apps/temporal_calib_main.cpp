@@ -2,6 +2,8 @@
 // (docs/temporal-calibration.md), for the rig config's sync.time_offset_s.
 //   echosight-temporal-calib --sim [--config FILE] [--delay S]    simulated (preset flat_bottom)
 //   echosight-temporal-calib --mha FILE [--config FILE]            a PLUS recording
+//   echosight-temporal-calib --video-seq-file V.mha --tracker-seq-file T.mha [--config FILE]
+//                                                PLUS's two-file form (as its TemporalCalibration)
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <fstream>
@@ -10,6 +12,7 @@
 #include "pipeline/config/config.h"
 #include "pipeline/eval/temporal_calibration.h"
 #include "pipeline/eval/temporal_signals.h"
+#include "pipeline/sources/mha_pair.h"
 #include "pipeline/sources/mha_sequence.h"
 
 using namespace echosight;
@@ -19,7 +22,7 @@ int main(int argc, char** argv) {
       "echosight-temporal-calib: estimate the video-to-pose time offset from a scan of a "
       "flat bottom (PLUS TemporalCalibrationAlgo method); prints sync.time_offset_s"};
   bool sim = false;
-  std::string config_path, mha_path, out_path, signals_path;
+  std::string config_path, mha_path, video_path, tracker_path, out_path, signals_path;
   std::string tool = "ProbeToTracker", reference = "ReferenceToTracker";
   double delay = 0, max_lag = 0.5;
   bool have_delay = false;
@@ -29,17 +32,33 @@ int main(int argc, char** argv) {
                  "echosightd config: the fan geometry (and for --sim the scene and motion)");
   auto* mhaf = app.add_option("--mha", mha_path, "PLUS sequence metafile (.mha / .igs.mha)");
   simf->excludes(mhaf);
+  auto* videof = app.add_option(
+      "--video-seq-file", video_path,
+      "PLUS's two-file form: the video buffer (.mha / .mhd with images; its transforms, if any, "
+      "are not used), as PLUS TemporalCalibration's --video-seq-file");
+  auto* trackerf = app.add_option(
+      "--tracker-seq-file", tracker_path,
+      "PLUS's two-file form: the tracker buffer (DimSize 0 0 N, the --tool / --reference "
+      "transforms per sample; any rate, INVALID samples skipped), on the video's clock");
+  videof->needs(trackerf);
+  trackerf->needs(videof);
+  videof->excludes(simf)->excludes(mhaf);
+  trackerf->excludes(simf)->excludes(mhaf);
   app.add_option("--delay", delay, "--sim: set sim.video_delay_s (the offset to find is -delay)")
       ->each([&](const std::string&) { have_delay = true; });
-  app.add_option("--tool", tool, "--mha: tool transform name (default ProbeToTracker)");
-  app.add_option("--reference", reference, "--mha: reference transform ('' = tool as is)");
+  app.add_option("--tool", tool,
+                 "--mha / --tracker-seq-file: tool transform name (default ProbeToTracker)");
+  app.add_option("--reference", reference,
+                 "--mha / --tracker-seq-file: reference transform ('' = tool as is)");
   app.add_option("--max-lag", max_lag, "search +- this many seconds (default 0.5)")
       ->check(CLI::PositiveNumber);
   app.add_option("--out", out_path, "write a TOML snippet: [sync] time_offset_s = ...");
   app.add_option("--signals", signals_path, "write the two signals as CSV (kind,t_s,value)");
   CLI11_PARSE(app, argc, argv);
-  if (!sim && mha_path.empty()) {
-    std::fprintf(stderr, "echosight-temporal-calib: give --sim or --mha FILE (see --help)\n");
+  if (!sim && mha_path.empty() && video_path.empty()) {
+    std::fprintf(stderr,
+                 "echosight-temporal-calib: give --sim, --mha FILE or --video-seq-file V "
+                 "--tracker-seq-file T (see --help)\n");
     return 2;
   }
   try {
@@ -70,11 +89,18 @@ int main(int argc, char** argv) {
       po.tool = tool;
       po.reference = reference;
       FanGeometry use = fan;
+      const std::string& frames_path = video_path.empty() ? mha_path : video_path;
+      const std::string& poses_path = video_path.empty() ? mha_path : tracker_path;
       if (config_path.empty()) {
-        MhaSequence seq(mha_path);
+        MhaSequence seq(frames_path);
         use = linear_fan_for(seq.width(), seq.height());
       }
-      s = temporal_signals_from_mha(mha_path, use, po);
+      s = temporal_signals_from_mha_pair(frames_path, poses_path, use, po);
+      if (!video_path.empty())
+        std::printf("two-file form: %s\n",
+                    describe_mha_pair(
+                        check_mha_pair(MhaSequence(video_path), MhaSequence(tracker_path), po))
+                        .c_str());
     }
     TemporalCalibOptions o;
     o.max_lag_s = max_lag;

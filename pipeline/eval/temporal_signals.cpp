@@ -5,6 +5,7 @@
 
 #include "pipeline/sim/sim_sources.h"
 #include "pipeline/sources/mha_frame_source.h"
+#include "pipeline/sources/mha_pair.h"
 #include "pipeline/sources/mha_sequence.h"
 
 namespace echosight {
@@ -48,7 +49,16 @@ FanGeometry linear_fan_for(int width, int height) {
 TemporalSignals temporal_signals_from_mha(const std::string& path, const FanGeometry& fan,
                                           const MhaPoseOptions& pose_options,
                                           const LineDetectOptions& line) {
+  return temporal_signals_from_mha_pair(path, path, fan, pose_options, line);
+}
+
+TemporalSignals temporal_signals_from_mha_pair(const std::string& path,
+                                               const std::string& tracker_path,
+                                               const FanGeometry& fan,
+                                               const MhaPoseOptions& pose_options,
+                                               const LineDetectOptions& line) {
   MhaSequence seq(path);
+  if (tracker_path != path) check_mha_pair(seq, MhaSequence(tracker_path), pose_options);
   if (fan.image_width != seq.width() || fan.image_height != seq.height())
     throw std::runtime_error(path + ": frames are " + std::to_string(seq.width()) + "x" +
                              std::to_string(seq.height()) + ", the fan geometry expects " +
@@ -66,7 +76,7 @@ TemporalSignals temporal_signals_from_mha(const std::string& path, const FanGeom
     s.video_t_s.push_back(seq.timestamp(i));
     s.video.push_back(d);
   }
-  MhaPoseSource poses(path, pose_options);
+  MhaPoseSource poses(tracker_path, pose_options);
   PoseSample p;
   PoseReject why = PoseReject::kNone;
   for (;;) {

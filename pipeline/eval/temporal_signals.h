@@ -26,6 +26,13 @@ TemporalSignals temporal_signals_from_sim(const std::shared_ptr<const Simulation
 TemporalSignals temporal_signals_from_mha(const std::string& path, const FanGeometry& fan,
                                           const MhaPoseOptions& poses,
                                           const LineDetectOptions& line = {});
+// PLUS's two-file form (pipeline/sources/mha_pair.h): the line from the video buffer's frames,
+// the positions from the tracker buffer's poses, each at its own rate and count (the estimator
+// resamples the pose signal to the frame times). The pair is checked first (check_mha_pair);
+// INVALID tracker frames are left out. With video == tracker it is the one-file form above.
+TemporalSignals temporal_signals_from_mha_pair(const std::string& video, const std::string& tracker,
+                                               const FanGeometry& fan, const MhaPoseOptions& poses,
+                                               const LineDetectOptions& line = {});
 
 // A linear "fan" over the whole image: every column a beam, from row 0 to the last row.
 FanGeometry linear_fan_for(int width, int height);

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 #include <utility>
 
 namespace echosight {
@@ -14,6 +16,11 @@ TimeNs mha_seconds_to_ns(double s) noexcept {
 MhaFrameSource::MhaFrameSource(const std::string& path) : MhaFrameSource(MhaSequence(path)) {}
 
 MhaFrameSource::MhaFrameSource(MhaSequence seq) : seq_(std::move(seq)) {
+  if (!seq_.has_images())
+    throw std::runtime_error(seq_.path() + ": no images (DimSize = 0 0 " +
+                             std::to_string(seq_.frame_count()) +
+                             "): a tracker buffer; frames.path must name the video buffer of "
+                             "the pair (see docs/file-formats.md)");
   // "Earliest timestamp of the recording": the minimum, in case a file is not sorted.
   for (std::size_t i = 0; i < seq_.frame_count(); ++i) {
     const TimeNs t = mha_seconds_to_ns(seq_.timestamp(i));

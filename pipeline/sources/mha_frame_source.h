@@ -3,6 +3,7 @@
 // t_capture_ns = Seq_FrameNNNN_Timestamp (seconds) in ns + the run's time shift. A frame whose
 // ImageStatus is not OK is consumed and rejected (kCorrupt); a data block that turns out to be
 // truncated or corrupt while streaming gives one kRejected(kCorrupt), then kEnd.
+// A file without images (a tracker buffer, DimSize 0 0 N) is refused at construction.
 // read() streams from the file into the caller's buffer and allocates nothing after frame 0.
 #include <string>
 

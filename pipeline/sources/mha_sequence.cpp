@@ -231,7 +231,8 @@ void MhaSequence::parse_header() {
     }
     if (std::ferror(f)) fail(lineno + 1, "", "read error in the header");
     if (!eol && line.empty()) break;  // end of file
-    if (!eol)
+    // A header-only file (a tracker buffer) may end right after its last line.
+    if (!eol && trim(line).substr(0, 15) != "ElementDataFile")
       fail(lineno + 1, "ElementDataFile",
            "missing: the file ends inside header line " + std::to_string(lineno + 1) +
                " (truncated header)");
@@ -323,9 +324,12 @@ void MhaSequence::check_header() {
          "'" + squash(dim_f->value) + "': NDims = " + std::to_string(ndims) + " needs " +
              std::to_string(ndims) + " numbers (width height [frames])");
   if (bad) fail(dim_f->line, "DimSize", "'" + squash(dim_f->value) + "': not integers");
-  if (dims[0] < 1 || dims[0] > kMaxSide || dims[1] < 1 || dims[1] > kMaxSide)
+  // `0 0 N`: a tracker buffer without images (PLUS's two-file form; see the header).
+  const bool no_images = dims[0] == 0 && dims[1] == 0;
+  if (!no_images && (dims[0] < 1 || dims[0] > kMaxSide || dims[1] < 1 || dims[1] > kMaxSide))
     fail(dim_f->line, "DimSize",
-         "'" + squash(dim_f->value) + "': width and height must be 1.." + std::to_string(kMaxSide));
+         "'" + squash(dim_f->value) + "': width and height must be 1.." + std::to_string(kMaxSide) +
+             ", or both 0 for a tracker buffer without images");
   if (dims[0] * dims[1] > kMaxFramePixels)  // keeps one frame within zlib's 32-bit counters
     fail(dim_f->line, "DimSize", "'" + squash(dim_f->value) + "': a frame larger than 1 Gi pixels");
   if (dims[2] < 0 || dims[2] > kMaxFrames)
@@ -333,7 +337,13 @@ void MhaSequence::check_header() {
          "'" + squash(dim_f->value) + "': frame count must be 0.." + std::to_string(kMaxFrames));
   width_ = static_cast<int>(dims[0]);
   height_ = static_cast<int>(dims[1]);
-  frames_ = static_cast<std::size_t>(dims[2]);
+  // NDims 2 means one image; without images it says nothing about the count.
+  frames_ = no_images && ndims == 2 ? 0 : static_cast<std::size_t>(dims[2]);
+  dim_line_ = dim_f->line;
+  if (const Field* o = find("UltrasoundImageOrientation")) orientation_ = o->value;
+  // No pixels: the pixel keys describe nothing (PLUS writes MET_OTHER for a buffer that never
+  // had an image), so they are not held against the file.
+  if (no_images) return;
 
   const Field* type_f = find("ElementType");
   if (!type_f) fail(0, "ElementType", "missing");
@@ -359,7 +369,6 @@ void MhaSequence::check_header() {
     if (!parse_bool(c->value, &compressed_))
       fail(c->line, c->key, "'" + c->value + "': not True/False");
   }
-  if (const Field* o = find("UltrasoundImageOrientation")) orientation_ = o->value;
 }
 
 void MhaSequence::index_frames() {
@@ -367,6 +376,7 @@ void MhaSequence::index_frames() {
                    [](const FrameField& a, const FrameField& b) {
                      return a.frame != b.frame ? a.frame < b.frame : a.name < b.name;
                    });
+  if (!has_images() && frames_ == 0) count_frames_from_fields();
   for (std::size_t k = 0; k < frame_fields_.size(); ++k) {
     const FrameField& f = frame_fields_[k];
     if (f.frame >= frames_)
@@ -404,7 +414,44 @@ void MhaSequence::index_frames() {
   }
 }
 
+void MhaSequence::count_frames_from_fields() {
+  // A tracker buffer that does not say how many frames it has: the per-frame fields do. A gap
+  // (a frame index without a Timestamp) is reported here, before anything of the claimed size
+  // is allocated, with the message index_frames would give.
+  if (frame_fields_.empty())
+    fail(dim_line_, "DimSize",
+         "no images and no per-frame fields: an empty tracker buffer (expected "
+         "Seq_Frame0000_Timestamp and the frames' transforms)");
+  const std::size_t n = frame_fields_.back().frame + 1;
+  if (n > static_cast<std::size_t>(kMaxFrames))
+    fail(frame_fields_.back().line,
+         frame_key(frame_fields_.back().frame, frame_fields_.back().name),
+         "frame index beyond " + std::to_string(kMaxFrames) + " frames");
+  std::size_t expect = 0;
+  for (std::size_t k = 0; k < frame_fields_.size();) {
+    const std::size_t frame = frame_fields_[k].frame;
+    bool has_ts = false;
+    for (; k < frame_fields_.size() && frame_fields_[k].frame == frame; ++k)
+      has_ts |= frame_fields_[k].name == "Timestamp";
+    const std::size_t missing = frame > expect ? expect : (has_ts ? n : frame);
+    if (missing < n)
+      fail(0, frame_key(missing, "Timestamp"),
+           "missing: frame " + std::to_string(missing) + " of " + std::to_string(n) +
+               " has no timestamp (every frame needs one; this tracker buffer's frame count "
+               "comes from its Seq_FrameNNNN fields)");
+    expect = frame + 1;
+  }
+  frames_ = n;
+}
+
 void MhaSequence::check_data() {
+  if (!has_images()) {
+    // vtkPlusMetaImageSequenceIO::ReadImagePixels returns before reading when a frame has no
+    // bytes: whatever follows the header of a tracker buffer is not pixel data.
+    data_bytes_ = 0;
+    compressed_ = false;
+    return;
+  }
   const std::uint64_t remaining = file_size_ - data_offset_;
   const std::uint64_t raw = static_cast<std::uint64_t>(frames_) * frame_bytes();
   const Field* dim_f = find("DimSize");

@@ -11,6 +11,14 @@
 //
 // Supported: NDims 2 or 3, ElementType MET_UCHAR, ElementNumberOfChannels 1,
 // ElementDataFile = LOCAL. See docs/plus-metafile.md.
+//
+// PLUS's two-file form (docs/file-formats.md): a tracker buffer has no images, written by PLUS
+// and its tools as `DimSize = 0 0 N`; vtkPlusMetaImageSequenceIO::ReadImageHeader treats a zero
+// width or height as "no image data" and ReadImagePixels then reads nothing. Here `0 0 N` (or
+// `0 0` / `0 0 0` with NDims 2 / 3) opens as has_images() == false: ElementType and the other
+// pixel keys are not checked, bytes after the header are ignored as PLUS ignores them, and the
+// frame count is N or, when N is absent or 0, the highest Seq_FrameNNNN index + 1 (every frame
+// still needs its Timestamp). A video buffer is an ordinary file without transform fields.
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
@@ -64,6 +72,8 @@ class MhaSequence {
   bool is_open() const { return file_ != nullptr; }
   const std::string& path() const { return path_; }
 
+  // False for a tracker buffer (DimSize 0 0 N): width() == height() == frame_bytes() == 0.
+  bool has_images() const { return width_ > 0 && height_ > 0; }
   int width() const { return width_; }
   int height() const { return height_; }
   std::size_t frame_count() const { return frames_; }
@@ -118,6 +128,7 @@ class MhaSequence {
   void parse_header();
   void check_header();
   void index_frames();
+  void count_frames_from_fields();
   void check_data();
   const Field* find(std::string_view key) const;
   [[noreturn]] void fail(int line, std::string_view key, const std::string& what) const;
@@ -133,6 +144,7 @@ class MhaSequence {
   std::uint64_t data_offset_ = 0;
   std::uint64_t data_bytes_ = 0;
   int last_line_ = 0;
+  int dim_line_ = 0;  // header line of DimSize
   int width_ = 0;
   int height_ = 0;
   std::size_t frames_ = 0;
