@@ -8,6 +8,7 @@ set(_cli_tools
     "echosight-ur-sim|--port"
     "echosight-temporal-calib|--max-lag"
     "echosight-calibrate|--duration"
+    "echosight-mha-split|--tracker-upsample|in.mha|--video|${CMAKE_CURRENT_BINARY_DIR}/v.mha|--tracker|${CMAKE_CURRENT_BINARY_DIR}/t.mha"
     "echosight-sim-video|--latency-ms|--out|${CMAKE_CURRENT_BINARY_DIR}"
     "echosight-headset|--duration"
     "echosight-bridge-sim|--duration"
