@@ -68,6 +68,10 @@ void read_sim_section(ConfigReader& r, SimConfig* s) {
     sc.meshes.push_back(mo);
   }
 
+  // A changing scene (issue 22 item 5): an object taken out mid-run; validate() checks the name.
+  r.get("sim.scene.remove", &sc.remove);
+  r.get("sim.scene.remove_at_s", &sc.remove_at_s, 0, 86400);
+
   SimTrajectoryConfig& t = s->trajectory;
   r.get("sim.trajectory.sweep_speed_mps", &t.sweep_speed_mps, 1e-4, 1.0);
   r.get("sim.trajectory.probe_height_m", &t.probe_height_m, 0.01, 1.0);

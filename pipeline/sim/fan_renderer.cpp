@@ -302,7 +302,7 @@ void FanRenderer::splat_tail(float* line, double j, double amp) const noexcept {
   }
 }
 
-void FanRenderer::cast_rays(const Eigen::Isometry3d& T) noexcept {
+void FanRenderer::cast_rays(const Eigen::Isometry3d& T, bool with_removed) noexcept {
   const Scene& scene = sim_->scene();
   const Eigen::Matrix3d R = T.linear();
   const double shadow = rc_.shadow;
@@ -335,7 +335,7 @@ void FanRenderer::cast_rays(const Eigen::Isometry3d& T) noexcept {
       const double w = elev_weight_[k];
       RayCast rc;
       const Eigen::Vector3d o = ob + R * elev_offset_p_[k];
-      scene.cast(o, d, t0, t1, &rc);
+      scene.cast(o, d, t0, t1, &rc, with_removed);
       // A bubble or fish in front of the surface: its echo, and the ray's later echoes pass it.
       WaterHit wh;
       const bool body = water_bodies && water_->hit(o, d, t0, rc.first.hit ? rc.first.t : t1, &wh);
@@ -369,7 +369,8 @@ void FanRenderer::cast_rays(const Eigen::Isometry3d& T) noexcept {
           const Eigen::Vector3d r = d - 2.0 * d.dot(n) * n;
           const double spec = specular_reflectivity(rc.first.kind);
           RayCast mp;
-          if (spec > 0 && t1 > rc.first.t) scene.cast(p + 1e-6 * n, r, 0.0, t1 - rc.first.t, &mp);
+          if (spec > 0 && t1 > rc.first.t)
+            scene.cast(p + 1e-6 * n, r, 0.0, t1 - rc.first.t, &mp, with_removed);
           if (mp.first.hit) {
             const double jm = (rc.first.t + 1e-6 + mp.first.t - t0) * to_sample;
             const double am = rc_.multipath_gain * spec * spec *
@@ -610,15 +611,16 @@ void FanRenderer::render(double t_s, std::uint64_t frame_index, std::uint8_t* ds
   if (c.probe_knock_at_s >= 0 && t_s >= c.probe_knock_at_s)
     flange_to_base =
         flange_to_base * c.probe_to_flange * c.probe_knock * c.probe_to_flange.inverse();
-  render_pose(flange_to_base, frame_index, dst);
+  // A removed object is in the tank until its time (the truth is the scene without it).
+  render_pose(flange_to_base, frame_index, dst, sim_->scene().removed_present(t_s));
 }
 
 void FanRenderer::render_pose(const Eigen::Isometry3d& flange_to_base, std::uint64_t frame_index,
-                              std::uint8_t* dst) noexcept {
+                              std::uint8_t* dst, bool with_removed) noexcept {
   std::memcpy(dst, overlay_.get(), static_cast<std::size_t>(w_) * h_);
   const Eigen::Isometry3d probe_to_base = flange_to_base * sim_->config().probe_to_flange;
   if (water_) prepare_water(probe_to_base, frame_index);
-  cast_rays(probe_to_base);
+  cast_rays(probe_to_base, with_removed);
   blur_beams();
   const float* al = aline_.get();
   const std::size_t S = static_cast<std::size_t>(samples_);

@@ -62,10 +62,12 @@ class FanRenderer {
   // Renders the scene at scan time t_s (the probe at Trajectory::flange_to_base(t_s)) into dst
   // (width() * height() bytes). frame_index keys the speckle and noise draws and the water
   // column (its members are where they are at the frame's time, Simulation::frame_time_ns).
+  // A removed object (SimSceneConfig::remove) is drawn while t_s < remove_at_s.
   void render(double t_s, std::uint64_t frame_index, std::uint8_t* dst) noexcept;
-  // The same for an explicit pose (tests, tools).
+  // The same for an explicit pose (tests, tools); with_removed: a removed object is drawn (the
+  // scene at the start of the scan), else the scene at its end.
   void render_pose(const Eigen::Isometry3d& flange_to_base, std::uint64_t frame_index,
-                   std::uint8_t* dst) noexcept;
+                   std::uint8_t* dst, bool with_removed = true) noexcept;
 
   int width() const { return w_; }
   int height() const { return h_; }
@@ -116,7 +118,7 @@ class FanRenderer {
     std::uint32_t offset;  // A-line element of the (beam, sample) corner
     float wb, wr;          // weights of beam + 1, sample + 1
   };
-  void cast_rays(const Eigen::Isometry3d& probe_to_base) noexcept;
+  void cast_rays(const Eigen::Isometry3d& probe_to_base, bool with_removed) noexcept;
   void prepare_water(const Eigen::Isometry3d& probe_to_base, std::uint64_t frame_index) noexcept;
   struct Echo {
     double j, amp;  // A-line sample, amplitude

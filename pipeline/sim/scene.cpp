@@ -69,6 +69,13 @@ bool ray_box(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Al
 
 Scene::Scene(const SimSceneConfig& cfg, std::uint64_t seed, const std::string& base_dir)
     : cfg_(cfg), bed_(cfg, seed) {
+  if (!cfg.remove.empty()) {
+    const int id = sim_object_id(cfg, cfg.remove);
+    if (id < 0 || !(cfg.remove_at_s >= 0))
+      throw std::invalid_argument("sim.scene.remove: '" + cfg.remove +
+                                  "' is not an object of the scene, or remove_at_s < 0");
+    removed_ = static_cast<std::uint8_t>(id);
+  }
   place_procedural(cfg);
   load_user_meshes(cfg, base_dir);
   objects_box_.setEmpty();
@@ -193,7 +200,7 @@ double Scene::user_meshes_sdf(const Eigen::Vector3d& p, int* mesh,
   double best = kInf;
   for (std::size_t i = 0; i < meshes_.size(); ++i) {
     const SceneMesh& m = meshes_[i];
-    if (m.procedural) continue;
+    if (m.procedural || m.object == removed_) continue;
     if (m.bvh.bounds().exteriorDistance(p) >= best) continue;
     std::uint32_t f = 0;
     const double d = m.bvh.closest(p, best, &f, nullptr);
@@ -212,7 +219,9 @@ double Scene::user_meshes_sdf(const Eigen::Vector3d& p, int* mesh,
 bool Scene::inside_user_mesh(const Eigen::Vector3d& p, int skip) const noexcept {
   for (std::size_t i = 0; i < meshes_.size(); ++i) {
     const SceneMesh& m = meshes_[i];
-    if (m.procedural || static_cast<int>(i) == skip || !m.bvh.bounds().contains(p)) continue;
+    if (m.procedural || m.object == removed_ || static_cast<int>(i) == skip ||
+        !m.bvh.bounds().contains(p))
+      continue;
     if (m.bvh.crossings(p, kParityDir) & 1) return true;
   }
   return false;
@@ -223,6 +232,7 @@ double Scene::objects_sdf(const Eigen::Vector3d& p, int* nearest) const noexcept
   int arg = -1;
   for (std::size_t i = 0; i < prims_.size(); ++i) {
     const SdfPrimitive& s = prims_[i];
+    if (prim_object_[i] == removed_) continue;
     // sdf >= |p - c| - R: a primitive whose bounding sphere is further than the best is skipped.
     if ((p - s.bound_centre).norm() - s.bound_radius >= best) continue;
     const double d = s.sdf(p);
@@ -272,7 +282,7 @@ int Scene::object_at(const Eigen::Vector3d& p) const noexcept {
 }
 
 bool Scene::cast_objects(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
-                         double t_max, RayHit* hit) const noexcept {
+                         double t_max, std::uint8_t skip, RayHit* hit) const noexcept {
   if (prims_.empty() && meshes_.empty()) return false;
   double b0 = t_min, b1 = t_max;
   if (!ray_box(o, d, objects_box_, &b0, &b1)) return false;
@@ -283,6 +293,7 @@ bool Scene::cast_objects(const Eigen::Vector3d& o, const Eigen::Vector3d& d, dou
     int arg = -1;
     for (std::size_t i = 0; i < prims_.size(); ++i) {
       double t;
+      if (prim_object_[i] == skip) continue;
       if (prims_[i].intersect(o, d, b0, best, &t) && t <= best) {
         best = t;
         arg = static_cast<int>(i);
@@ -301,7 +312,7 @@ bool Scene::cast_objects(const Eigen::Vector3d& o, const Eigen::Vector3d& d, dou
   }
   for (const SceneMesh& m : meshes_) {
     BvhHit h;
-    if (!m.bvh.intersect(o, d, b0, best, &h)) continue;
+    if (m.object == skip || !m.bvh.intersect(o, d, b0, best, &h)) continue;
     if (m.procedural) {
       // The BVH finds the face; Newton steps on its primitive's exact SDF put the hit on the
       // true surface (the chords lie up to mesh_tolerance_m inside it), the SDF gradient gives
@@ -378,7 +389,7 @@ bool Scene::cast_walls(const Eigen::Vector3d& o, const Eigen::Vector3d& d, doubl
 }
 
 void Scene::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max,
-                 RayCast* out) const noexcept {
+                 RayCast* out, bool with_removed) const noexcept {
   *out = RayCast{};
   RayHit bed;
   double tb;
@@ -391,7 +402,8 @@ void Scene::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_mi
   }
   const double limit = bed.hit ? bed.t : t_max;
   RayHit obj, wall;
-  cast_objects(o, d, t_min, limit, &obj);
+  // kObjectNone matches no object: nothing is skipped.
+  cast_objects(o, d, t_min, limit, with_removed ? kObjectNone : removed_, &obj);
   cast_walls(o, d, t_min, obj.hit ? obj.t : limit, &wall);
   if (wall.hit) {
     out->first = wall;  // nothing lies behind a wall
@@ -405,7 +417,8 @@ void Scene::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_mi
 
 bool Scene::on_union_surface(const Eigen::Vector3d& q, int own, int own_mesh) const noexcept {
   for (std::size_t j = 0; j < prims_.size(); ++j)
-    if (static_cast<int>(j) != own && prims_[j].sdf(q) < 0) return false;
+    if (static_cast<int>(j) != own && prim_object_[j] != removed_ && prims_[j].sdf(q) < 0)
+      return false;
   if (inside_user_mesh(q, own_mesh)) return false;
   if (bed_.signed_distance(q) < 0) return false;
   if (walls_sdf(q) < 0 || q.z() > cfg_.water_level_m) return false;
@@ -419,6 +432,7 @@ std::vector<TruthPoint> Scene::sample_surface(double s) const {
   // along the (exact) gradient: about one point per spacing^2 of area.
   for (std::size_t i = 0; i < prims_.size(); ++i) {
     const SdfPrimitive& prim = prims_[i];
+    if (prim_object_[i] == removed_) continue;  // the truth is the scene at the end
     Eigen::Vector3d lo, hi;
     prim.bounds(&lo, &hi);
     lo.array() -= s;
@@ -440,7 +454,7 @@ std::vector<TruthPoint> Scene::sample_surface(double s) const {
   // for slivers: at most 3 spacings along the longest edge), one point at each centroid.
   for (std::size_t mi = 0; mi < meshes_.size(); ++mi) {
     const SceneMesh& m = meshes_[mi];
-    if (m.procedural) continue;
+    if (m.procedural || m.object == removed_) continue;
     for (std::size_t f = 0; f < m.mesh.faces.size(); ++f) {
       const Eigen::Vector3d& a = m.mesh.vertices[m.mesh.faces[f][0]];
       const Eigen::Vector3d e1 = m.mesh.vertices[m.mesh.faces[f][1]] - a;

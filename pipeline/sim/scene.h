@@ -13,6 +13,10 @@
 //  - cast: first hit of a ray, and the bed behind an object (for the acoustic shadow).
 //  - sample_surface: points on the union surface with labels (the ground truth).
 //
+//
+// A removed object (SimSceneConfig::remove): every query describes the scene at the end of the
+// scan, without it, except cast(..., with_removed = true), the frames before its removal.
+//
 // Contract: built once on the main thread (allocates, may throw std::invalid_argument), then
 // immutable; every const member is noexcept where marked, allocation-free (but
 // sample_surface) and safe to call from any number of threads at once.
@@ -85,9 +89,16 @@ class Scene {
   bool inside(const Eigen::Vector3d& p) const noexcept { return signed_distance(p) < 0; }
 
   // Ray o + t d, d unit, t in [t_min, t_max]. Hits are exact to 1e-8 m for objects and walls
-  // and 1e-6 m (vertical) for the bed.
+  // and 1e-6 m (vertical) for the bed. with_removed: the removed object is still there.
   void cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max,
-            RayCast* out) const noexcept;
+            RayCast* out, bool with_removed = false) const noexcept;
+  // The removed object's id (kObjectNone: none) and the scan time it goes, seconds.
+  std::uint8_t removed_object() const { return removed_; }
+  double removed_at_s() const { return cfg_.remove_at_s; }
+  // Whether the removed object is still in the tank at scan time t_s.
+  bool removed_present(double t_s) const noexcept {
+    return removed_ != kObjectNone && t_s < cfg_.remove_at_s;
+  }
 
   // Points on the union surface about spacing_m apart (shell-projection for the objects, a
   // grid for bed and walls); points buried in another solid are left out.
@@ -113,7 +124,7 @@ class Scene {
   void load_user_meshes(const SimSceneConfig& cfg, const std::string& base_dir);
   double walls_sdf(const Eigen::Vector3d& p) const noexcept;
   bool cast_objects(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max,
-                    RayHit* hit) const noexcept;
+                    std::uint8_t skip, RayHit* hit) const noexcept;
   bool cast_walls(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max,
                   RayHit* hit) const noexcept;
   bool on_union_surface(const Eigen::Vector3d& q, int own_primitive,
@@ -125,6 +136,7 @@ class Scene {
   std::vector<std::uint8_t> prim_object_;
   std::vector<SceneMesh> meshes_;
   Eigen::AlignedBox3d objects_box_;
+  std::uint8_t removed_ = kObjectNone;  // left out of every query but cast(with_removed)
 };
 
 }  // namespace echosight

@@ -7,6 +7,18 @@ namespace echosight {
 
 SimConfig default_sim_config() { return SimConfig{}; }
 
+int sim_object_id(const SimSceneConfig& s, const std::string& name) {
+  if (name == "airplane") return s.airplane ? 1 : -1;
+  if (name == "ship") return s.ship ? 2 : -1;
+  if (name.rfind("mesh_", 0) != 0 || name.size() < 6 || name.size() > 8) return -1;
+  int i = 0;
+  for (std::size_t k = 5; k < name.size(); ++k) {
+    if (name[k] < '0' || name[k] > '9') return -1;
+    i = 10 * i + (name[k] - '0');
+  }
+  return i < static_cast<int>(s.meshes.size()) ? 3 + i : -1;
+}
+
 SimConfig quick_sim_config() {
   SimConfig c;
   c.trajectory.grid_passes = 1;
@@ -120,6 +132,15 @@ std::string SimConfig::validate() const {
       e << k << ": labels must be in 0..255 (label -1: from the file); ";
   }
   if (s.meshes.size() > 250) e << "sim.scene: at most 250 meshes; ";
+  if (!s.remove.empty() && sim_object_id(s, s.remove) < 0)
+    e << "sim.scene.remove: '" << s.remove
+      << "' is not an object of the scene (\"airplane\" or \"ship\" when on, \"mesh_N\" for a "
+         "configured sim.scene.mesh_N); ";
+  if (!s.remove.empty() && !(s.remove_at_s >= 0 && std::isfinite(s.remove_at_s)))
+    e << "sim.scene.remove_at_s: the scan time the object goes, >= 0 s, is needed with "
+         "sim.scene.remove; ";
+  if (s.remove.empty() && s.remove_at_s >= 0)
+    e << "sim.scene.remove_at_s is set but sim.scene.remove names no object; ";
 
   const SimTrajectoryConfig& t = trajectory;
   if (!pos(t.sweep_speed_mps)) e << "sim.trajectory.sweep_speed_mps must be > 0; ";

@@ -117,7 +117,20 @@ struct SimSceneConfig {
   double mesh_tolerance_m = 1e-5;  // tessellation chord error
 
   std::vector<SimMeshObject> meshes;  // user meshes (object ids 3, 4, ... in this order)
+
+  // A changing scene (issue 22 item 5, docs/accuracy.md "A changing scene"): the object named
+  // `remove` ("airplane", "ship" or "mesh_N"; empty: none) is taken out of the tank at scan
+  // time remove_at_s (frame time k / fps, >= 0 and before the scan's end): later frames get no
+  // echo from it and no shadow behind it. The ground truth (Scene's distance, labels and surface
+  // samples, truth_visible) is the scene at the end of the scan, without it: what the map
+  // should converge to.
+  std::string remove;
+  double remove_at_s = -1;
 };
+
+// The object id (scene.h: 1 airplane, 2 ship, 3 + i mesh_i) of the object `name` names when it
+// is in the scene `s`, else -1.
+int sim_object_id(const SimSceneConfig& s, const std::string& name);
 
 struct SimTrajectoryConfig {
   // Sweeps: straight passes along the sweep direction (base x rotated by sweep_yaw_deg), the

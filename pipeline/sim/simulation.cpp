@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "pipeline/sim/sim_random.h"
 
@@ -29,6 +30,11 @@ Simulation::Simulation(const SimConfig& cfg, int)
   frame_count_ =
       static_cast<std::uint64_t>(std::floor(trajectory_.duration_s() * cfg.fps + 1e-9)) + 1;
   const double last_frame_s = static_cast<double>(frame_count_ - 1) / cfg.fps;
+  // A removal no frame sees would leave truth (the scene at the end) and images disagreeing.
+  if (!cfg.scene.remove.empty() && cfg.scene.remove_at_s > last_frame_s)
+    throw std::invalid_argument("sim.scene.remove_at_s = " + std::to_string(cfg.scene.remove_at_s) +
+                                " s is after the scan's last frame (" +
+                                std::to_string(last_frame_s) + " s)");
   // A late-stamped frame (capture latency) still finds poses around its stamp.
   const double last_stamp_s = last_frame_s + std::max(0.0, cfg.video_delay_s);
   pose_count_ = static_cast<std::uint64_t>(
