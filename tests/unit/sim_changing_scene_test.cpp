@@ -64,6 +64,10 @@ Eigen::Vector3d mean_of(const Voxel& v) { return Eigen::Vector3d(v.mean[0], v.me
 using namespace sim_changing_scene_test;
 
 TEST(SimChangingScene, ARemovedAirplaneLeavesTheMapOnceItsPlaceIsScannedAgain) {
+  // Nine passes of whole-pipeline scan: about a minute under the sanitizers, where the renderer
+  // runs ~7x slower. The scene's removal code (casts with and without the removed object)
+  // runs there in TheRemovedObjectIsNotInTheTruth; the pass count is the plain build's check.
+  if (ECHOSIGHT_SANITIZER_RUN) GTEST_SKIP() << "the pass count is checked in the plain build";
   // Before: one pass with the airplane; its voxels (within 1.5 mm of its surface, 3 mm clear
   // of the gravel so the bed's own voxels beside it do not count).
   const SimConfig one = passes(1);
@@ -88,8 +92,8 @@ TEST(SimChangingScene, ARemovedAirplaneLeavesTheMapOnceItsPlaceIsScannedAgain) {
 
   // After: 1 + k passes, the airplane gone after the first. Gone: at most 1 % of its voxels
   // still output (single voxels the later passes graze). It is not yet gone after kPasses - 1
-  // and is after kPasses; under the sanitizers (the renderer ~7x slower) only the latter runs.
-  for (int k = ECHOSIGHT_SANITIZER_RUN ? kPasses : kPasses - 1; k <= kPasses; ++k) {
+  // and is after kPasses.
+  for (int k = kPasses - 1; k <= kPasses; ++k) {
     SimConfig s = passes(1 + k);
     s.scene.remove_at_s = after_first_pass_s(s);
     s.scene.remove = "airplane";
