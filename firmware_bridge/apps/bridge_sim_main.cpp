@@ -10,6 +10,7 @@
 
 #include "firmware_bridge/host/socketcan.h"
 #include "firmware_bridge/simulator/bridge_sim.h"
+#include "pipeline/apps/cli_parse.h"
 #include "pipeline/config/config.h"
 
 using namespace echosight;
@@ -55,7 +56,7 @@ int main(int argc, char** argv) {
       "NAME@SECONDS[:ARG], repeatable. NAME: bad_crc, repeat_counter, skip_counter, short_dlc,\n"
       "unknown_id, error_frame (ARG frames, default 1); bus_off, silence (ARG us, default\n"
       "500000); clock_step (ARG us, default 100000, may be negative)");
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
   const int outputs = (!log_path.empty()) + (fd >= 0) + (!iface.empty());
   if (outputs != 1) {
     std::fprintf(stderr, "echosight-bridge-sim: give exactly one of --log, --fd, --interface\n");

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "inference/completion/completion_dataset.h"
+#include "pipeline/apps/cli_parse.h"
 
 int main(int argc, char** argv) {
   using namespace echosight::completion;
@@ -32,7 +33,7 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   bool quiet = false;
   app.add_flag("--quiet", quiet, "no progress bar");
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
   for (int i = 0; i < argc; ++i) opt.command_line += (i ? " " : "") + std::string(argv[i]);
   for (const auto& path : meshes) {
     MeshLoadResult l = load_completion_mesh(path);

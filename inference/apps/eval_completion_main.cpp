@@ -11,6 +11,7 @@
 #include "inference/completion/mirror_symmetry.h"
 #include "inference/completion/mvpcc_kernel.h"
 #include "inference/weights_file.h"
+#include "pipeline/apps/cli_parse.h"
 
 int main(int argc, char** argv) {
   using namespace echosight::completion;
@@ -93,7 +94,7 @@ int main(int argc, char** argv) {
   ranged("--symmetry-subsample", &symmetry.mirror.subsample,
          "input points each candidate plane is scored on (the baseline uses 256)", std::size_t{1},
          std::size_t{1} << 20);
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
   auto fail = [](const std::string& e) {
     std::cerr << "echosight-eval-completion: " << e << "\n";
     return 1;

@@ -10,6 +10,7 @@
 #include "inference/dataset/scene.h"
 #include "inference/eval/scan_eval.h"
 #include "inference/eval/seg_eval.h"
+#include "pipeline/apps/cli_parse.h"
 
 namespace {
 // The end of either evaluation: the error (exit 1), or OUT/COMMAND.txt and the summary line.
@@ -79,7 +80,7 @@ int main(int argc, char** argv) {
                  "frame); default the whole cloud")
       ->expected(6);
   scan_opt->excludes(app.get_option("--data"));
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
   if (!scan.scan_dir.empty()) {
     for (std::size_t a = 0; a < 3 && roi.size() == 6; ++a) {
       scan.roi_min_m[a] = roi[a];

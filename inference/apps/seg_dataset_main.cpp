@@ -7,6 +7,7 @@
 #include "inference/dataset/dataset_generator.h"
 #include "inference/dataset/mesh_file.h"
 #include "inference/seg_classes.h"
+#include "pipeline/apps/cli_parse.h"
 
 int main(int argc, char** argv) {
   using namespace echosight::seg;
@@ -27,7 +28,7 @@ int main(int argc, char** argv) {
                  "extra part-labelled STL / OBJ / PLY meshes (labels as docs/file-formats.md "
                  "\"Scene meshes\": body, wing, tail, engine, hull, deck, superstructure, funnel)")
       ->check(CLI::ExistingFile);
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
   for (int i = 0; i < argc; ++i) opt.command_line += (i ? " " : "") + std::string(argv[i]);
   for (const auto& path : objs) {
     MeshFileLoad l = load_labelled_mesh_file(path);

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "inference/training/train_completion.h"
+#include "pipeline/apps/cli_parse.h"
 
 int main(int argc, char** argv) {
   using namespace echosight::completion;
@@ -58,7 +59,7 @@ int main(int argc, char** argv) {
                  "units) over the truth's foreground pixels to the loss preset's terms")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
   o.time_limit_s = 60.0 * time_limit_min;
   o.spec = preset == "paper" ? MvpccSpec::paper() : MvpccSpec::cpu();
   if (base > 0) o.spec.base = base;

@@ -8,6 +8,7 @@
 #include "inference/dataset/dataset_file.h"
 #include "inference/dataset/scene.h"
 #include "inference/training/train_seg.h"
+#include "pipeline/apps/cli_parse.h"
 
 int main(int argc, char** argv) {
   using namespace echosight::seg;
@@ -67,7 +68,7 @@ int main(int argc, char** argv) {
   bool no_rotate = false;
   app.add_flag("--no-rotate", no_rotate, "no random turn about z (on-the-fly augmentation)");
   app.add_flag("--unbalanced", unbalanced, "unit class weights instead of balanced ones");
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
   if (opt.adjust_logits && !opt.recalibrate_batch_norm) {
     std::cerr << "echosight-train-seg: --adjust-logits needs --recalibrate-bn\n";
     return 1;

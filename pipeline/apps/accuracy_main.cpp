@@ -8,6 +8,7 @@
 #include <fstream>
 #include <string>
 
+#include "pipeline/apps/cli_parse.h"
 #include "pipeline/eval/accuracy_benchmark.h"
 
 using namespace echosight;
@@ -43,7 +44,7 @@ int main(int argc, char** argv) {
   app.add_option("--set", overrides,
                  "override a config key after the scene file: section.key=value (TOML value), "
                  "repeatable; for tuning runs");
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
 
   if (list) {
     for (const AccuracyScene& s : accuracy_scenes())

@@ -16,6 +16,7 @@
 #include <sstream>
 #include <string>
 
+#include "pipeline/apps/cli_parse.h"
 #include "pipeline/apps/source_factory.h"
 #include "pipeline/calib/calibration_report.h"
 #include "pipeline/calib/surface_calibration.h"
@@ -117,7 +118,7 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(8, 1024));
   app.add_flag("-q,--quiet", quiet, "no progress lines on stderr");
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
 
   SurfaceCalibOptions opt;
   std::string bad;

@@ -16,6 +16,7 @@
 #include <iostream>
 #include <thread>
 
+#include "pipeline/apps/cli_parse.h"
 #include "pipeline/apps/dds_output.h"
 #include "pipeline/apps/igtl_output.h"
 #include "pipeline/apps/object_outputs.h"
@@ -220,7 +221,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 65535));
   app.add_flag("--no-realtime", no_realtime, "do not ask for SCHED_FIFO or mlockall");
   app.add_flag("-q,--quiet", quiet, "no progress line");
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
 
   if (!check_path.empty()) {
     const ConfigResult r = load_config(check_path);

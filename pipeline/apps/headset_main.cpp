@@ -17,6 +17,7 @@
 #include <sstream>
 #include <thread>
 
+#include "pipeline/apps/cli_parse.h"
 #include "pipeline/dds/dds_security.h"
 #include "pipeline/dds/topics.h"
 #include "pipeline/dds/wall_clock.h"
@@ -176,7 +177,7 @@ int main(int argc, char** argv) {
                  "taken (the soak's slow-subscriber fault)")
       ->check(CLI::Range(0.0, 10000.0))
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
 
   std::optional<Eigen::Isometry3d> viewer_cli;
   if (!viewer_pose_arg.empty()) {

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <string>
 
+#include "pipeline/apps/cli_parse.h"
 #include "pipeline/tools/mha_split.h"
 
 using namespace echosight;
@@ -34,7 +35,7 @@ int main(int argc, char** argv) {
       ->delimiter(',');
   app.add_option("--invalid-transform", o.invalid_transform,
                  "transform marked by --invalid (default ProbeToTracker)");
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
   try {
     const MhaSplitResult r = split_mha_recording(input, video, tracker, o);
     std::printf("%s: %zu frames; %s: %zu samples (%zu marked INVALID)\n", video.c_str(),

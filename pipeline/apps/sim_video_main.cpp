@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/apps/cli_parse.h"
 #include "pipeline/config/config.h"
 #include "pipeline/runtime/timed_spec.h"
 #include "pipeline/sim/sim_sources.h"
@@ -100,7 +101,7 @@ int main(int argc, char** argv) {
       "double (the next ARG frames, default 30, each sent twice: twice the rate), torn (one "
       "frame cut off half way, then the link drops and comes back 0.1 s later)");
   app.add_flag("-q,--quiet", quiet, "no summary line");
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
 
   std::vector<VideoFault> faults;
   for (const std::string& s : fault_args) {

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <string>
 
+#include "pipeline/apps/cli_parse.h"
 #include "pipeline/config/config.h"
 #include "pipeline/eval/temporal_calibration.h"
 #include "pipeline/eval/temporal_signals.h"
@@ -54,7 +55,7 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--out", out_path, "write a TOML snippet: [sync] time_offset_s = ...");
   app.add_option("--signals", signals_path, "write the two signals as CSV (kind,t_s,value)");
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
   if (!sim && mha_path.empty() && video_path.empty()) {
     std::fprintf(stderr,
                  "echosight-temporal-calib: give --sim, --mha FILE or --video-seq-file V "

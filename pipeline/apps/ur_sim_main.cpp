@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 
+#include "pipeline/apps/cli_parse.h"
 #include "pipeline/config/config.h"
 #include "pipeline/sim/rtde_robot_sim.h"
 
@@ -25,7 +26,7 @@ int main(int argc, char** argv) {
   app.add_option("--port", port, "TCP port")->capture_default_str();
   app.add_flag("--e-series", e_series,
                "report an e-Series controller (500 Hz) instead of CB3 (125 Hz)");
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
 
   ConfigResult cr = load_config(config_path);
   if (!cr.errors.empty()) {

@@ -25,6 +25,7 @@
 #include <thread>
 #include <vector>
 
+#include "pipeline/apps/cli_parse.h"
 #include "pipeline/runtime/clock.h"
 #include "tests/hil/rig_bus.h"
 #include "tests/hil/rig_process.h"
@@ -127,7 +128,7 @@ int main(int argc, char** argv) {
   app.add_option("--can", can_iface,
                  "put the bridge on this real or virtual CAN interface (e.g. vcan0, needs "
                  "SocketCAN) instead of the socketpair bus relay");
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
   if (!can_iface.empty()) {
     const int probe = ::socket(PF_CAN, SOCK_RAW, CAN_RAW);
     if (probe < 0) {
