@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 #include <thread>
@@ -268,4 +269,27 @@ TEST(CalibHealthPipeline, OffMeansNoThreadAndSaysSo) {
   p.start();
   p.join();
   EXPECT_NE(p.summary_json(0, "").find("\"enabled\": false"), std::string::npos);
+}
+
+// Broken [calib_health] values and a broken simulated knock are refused, each naming its key.
+TEST(CalibHealth, BadConfigKeysAreNamed) {
+  const std::string path = "/tmp/es_calib_health_bad.toml";
+  {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs(
+        "[calib_health]\ncell_m = 0\npasses = 1\ntrim = 0.95\nbaseline_mm = -1\n"
+        "turn_dg = 30\n[sim]\nprobe_knock_at_s = 2.0\nprobe_knock_mm = [0, 0, 500]\n"
+        "probe_knock_deg = [90, 0, 0]\n",
+        f);
+    std::fclose(f);
+  }
+  const ConfigResult bad = load_config(path);
+  std::string all;
+  for (const auto& e : bad.errors) all += e + "\n";
+  for (const char* key : {"calib_health.cell_m", "calib_health.passes", "calib_health.trim",
+                          "calib_health.baseline_mm", "did you mean calib_health.turn_deg",
+                          "sim.probe_knock_mm", "sim.probe_knock_deg"})
+    EXPECT_NE(all.find(key), std::string::npos) << key << " not named in\n" << all;
+  std::remove(path.c_str());
 }
