@@ -20,6 +20,20 @@ bool pair_usable(const MhaSequence& seq, std::size_t i, const MhaPoseOptions& o)
          seq.transform_lookup(i, o.reference).state == MhaTransform::State::kOk;
 }
 
+// The frames of `seq` that `usable` keeps: how many, and the span of their timestamps.
+template <typename Usable>
+std::size_t usable_span(const MhaSequence& seq, Usable&& usable, double* first_s, double* last_s) {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < seq.frame_count(); ++i) {
+    if (!usable(i)) continue;
+    const double t = seq.timestamp(i);
+    *first_s = n ? std::min(*first_s, t) : t;
+    *last_s = n ? std::max(*last_s, t) : t;
+    ++n;
+  }
+  return n;
+}
+
 }  // namespace
 
 MhaPairSummary check_mha_pair(const MhaSequence& video, const MhaSequence& tracker,
@@ -29,30 +43,17 @@ MhaPairSummary check_mha_pair(const MhaSequence& video, const MhaSequence& track
                              ": the video buffer has no images (DimSize 0 0 N is a tracker "
                              "buffer; are the video and tracker files swapped?)");
   MhaPairSummary s;
-  bool first = true;
-  for (std::size_t i = 0; i < video.frame_count(); ++i) {
-    if (!video.image_ok(i)) continue;
-    const double t = video.timestamp(i);
-    s.video_first_s = first ? t : std::min(s.video_first_s, t);
-    s.video_last_s = first ? t : std::max(s.video_last_s, t);
-    first = false;
-    ++s.video_frames;
-  }
+  s.video_frames = usable_span(
+      video, [&](std::size_t i) { return video.image_ok(i); }, &s.video_first_s, &s.video_last_s);
   if (s.video_frames == 0)
     throw std::runtime_error(video.path() + ": the video buffer has no frame with ImageStatus OK");
 
   // The names first: MhaPoseSource's message lists the transforms the file does have.
   (void)MhaPoseSource(tracker, poses);
   s.tracker_frames = tracker.frame_count();
-  first = true;
-  for (std::size_t i = 0; i < tracker.frame_count(); ++i) {
-    if (!pair_usable(tracker, i, poses)) continue;
-    const double t = tracker.timestamp(i);
-    s.tracker_first_s = first ? t : std::min(s.tracker_first_s, t);
-    s.tracker_last_s = first ? t : std::max(s.tracker_last_s, t);
-    first = false;
-    ++s.tracker_usable;
-  }
+  s.tracker_usable = usable_span(
+      tracker, [&](std::size_t i) { return pair_usable(tracker, i, poses); }, &s.tracker_first_s,
+      &s.tracker_last_s);
   if (s.tracker_usable == 0)
     throw std::runtime_error(tracker.path() + ": the tracker buffer has no frame where " +
                              poses.tool +
