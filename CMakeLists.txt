@@ -13,6 +13,9 @@ option(ECHOSIGHT_WERROR "Treat warnings as errors" OFF)
 set(ECHOSIGHT_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 'thread'")
 option(ECHOSIGHT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(ECHOSIGHT_BUILD_BENCH "Build bench/ (Google Benchmark, PCL and OctoMap anchors)" ON)
+# OFF: the benchmarks are configured but left out of `all`; `echosight_bench` (what bench/run
+# builds) still builds them. scripts/test sets it so that they compile during the soak.
+option(ECHOSIGHT_BENCH_IN_ALL "Build the benchmarks as part of all" ON)
 
 add_compile_options(-Wall -Wextra)
 if(ECHOSIGHT_WERROR)
@@ -65,7 +68,9 @@ if(ECHOSIGHT_BUILD_TESTS)
   add_subdirectory(${CMAKE_SOURCE_DIR}/tests/inference ${CMAKE_BINARY_DIR}/tests/inference)
   add_subdirectory(tests/cli)  # after every tool's directory: it tests their command lines
 endif()
-if(ECHOSIGHT_BUILD_BENCH)
+if(ECHOSIGHT_BUILD_BENCH AND ECHOSIGHT_BENCH_IN_ALL)
   add_subdirectory(bench)
+elseif(ECHOSIGHT_BUILD_BENCH)
+  add_subdirectory(bench EXCLUDE_FROM_ALL)
 endif()
 include(cmake/EchosightPackaging.cmake)  # install rules + CPack .deb (docs/operations.md)
