@@ -71,6 +71,7 @@ void read_sim_section(ConfigReader& r, SimConfig* s) {
   // A changing scene (issue 22 item 5): an object taken out mid-run; validate() checks the name.
   r.get("sim.scene.remove", &sc.remove);
   r.get("sim.scene.remove_at_s", &sc.remove_at_s, 0, 86400);
+  r.get("sim.scene.remove_after_pass", &sc.remove_after_pass, 1, 10000);
 
   SimTrajectoryConfig& t = s->trajectory;
   r.get("sim.trajectory.sweep_speed_mps", &t.sweep_speed_mps, 1e-4, 1.0);

@@ -54,6 +54,15 @@ const std::vector<AccuracyScene>& accuracy_scenes() {
        "particles, rising bubbles and two fish circling over the airplane", 0.80, 0.95, true},
       {"tuning_water", "evidence map tuning scene: 'tuning' in the water of particles_bubbles_fish",
        0.90, 0.95, false},
+      // Issue 22 item 5: the airplane goes after the first pass; the later passes must carve
+      // what the first one put in the map. Quick: mean 4.49 mm, completeness 0.889 (two short
+      // tilted passes after it: most of the airplane is still there); full size 0.235 mm, 0.998.
+      {"changing", "the airplane taken out after the first pass: the map must forget it", 5.0, 0.85,
+       true},
+      // Its validation twin, for settings that forget (docs/accuracy.md): quick 1.44 mm, 0.966.
+      {"tuning_changing",
+       "forgetting tuning scene: 'tuning' with the airplane taken out after the first pass", 1.8,
+       0.95, false},
   };
   return scenes;
 }

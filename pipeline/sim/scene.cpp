@@ -71,9 +71,12 @@ Scene::Scene(const SimSceneConfig& cfg, std::uint64_t seed, const std::string& b
     : cfg_(cfg), bed_(cfg, seed) {
   if (!cfg.remove.empty()) {
     const int id = sim_object_id(cfg, cfg.remove);
-    if (id < 0 || !(cfg.remove_at_s >= 0))
+    if (id < 0)
       throw std::invalid_argument("sim.scene.remove: '" + cfg.remove +
-                                  "' is not an object of the scene, or remove_at_s < 0");
+                                  "' is not an object of the scene");
+    if ((cfg.remove_at_s >= 0) == (cfg.remove_after_pass > 0))
+      throw std::invalid_argument(
+          "sim.scene.remove: set exactly one of remove_at_s and remove_after_pass");
     removed_ = static_cast<std::uint8_t>(id);
   }
   place_procedural(cfg);

@@ -95,6 +95,8 @@ class Scene {
   // The removed object's id (kObjectNone: none) and the scan time it goes, seconds.
   std::uint8_t removed_object() const { return removed_; }
   double removed_at_s() const { return cfg_.remove_at_s; }
+  // Simulation only, before the first query: the time remove_after_pass stands for.
+  void set_removed_at_s(double t_s) noexcept { cfg_.remove_at_s = t_s; }
   // Whether the removed object is still in the tank at scan time t_s.
   bool removed_present(double t_s) const noexcept {
     return removed_ != kObjectNone && t_s < cfg_.remove_at_s;

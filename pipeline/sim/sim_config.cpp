@@ -136,11 +136,14 @@ std::string SimConfig::validate() const {
     e << "sim.scene.remove: '" << s.remove
       << "' is not an object of the scene (\"airplane\" or \"ship\" when on, \"mesh_N\" for a "
          "configured sim.scene.mesh_N); ";
-  if (!s.remove.empty() && !(s.remove_at_s >= 0 && std::isfinite(s.remove_at_s)))
-    e << "sim.scene.remove_at_s: the scan time the object goes, >= 0 s, is needed with "
-         "sim.scene.remove; ";
-  if (s.remove.empty() && s.remove_at_s >= 0)
-    e << "sim.scene.remove_at_s is set but sim.scene.remove names no object; ";
+  const bool at_time = s.remove_at_s >= 0 && std::isfinite(s.remove_at_s);
+  const bool after_pass = s.remove_after_pass > 0;
+  if (!s.remove.empty() && at_time == after_pass)
+    e << "sim.scene.remove: set exactly one of sim.scene.remove_at_s (the scan time the object "
+         "goes, >= 0 s) and sim.scene.remove_after_pass (1 = after the first pass); ";
+  if (s.remove.empty() && (s.remove_at_s >= 0 || after_pass))
+    e << "sim.scene.remove_at_s or remove_after_pass is set but sim.scene.remove names no "
+         "object; ";
 
   const SimTrajectoryConfig& t = trajectory;
   if (!pos(t.sweep_speed_mps)) e << "sim.trajectory.sweep_speed_mps must be > 0; ";

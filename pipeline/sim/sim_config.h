@@ -126,6 +126,10 @@ struct SimSceneConfig {
   // should converge to.
   std::string remove;
   double remove_at_s = -1;
+  // Instead of a time: the middle of the transition after this pass of the trajectory (1 = the
+  // first pass; 0 = unset), which Simulation turns into remove_at_s. It follows the trajectory
+  // when its passes change length (echosight-accuracy --quick).
+  int remove_after_pass = 0;
 };
 
 // The object id (scene.h: 1 airplane, 2 ship, 3 + i mesh_i) of the object `name` names when it

@@ -19,6 +19,24 @@ SimTrajectoryConfig seeded(SimTrajectoryConfig t, std::uint64_t seed) {
   t.freehand_seed = seed;
   return t;
 }
+// The middle of the transition that follows the trajectory's pass-th pass: nothing looks while
+// the object goes, so every frame sees either the scene before or the scene after.
+double removal_after_pass(const Trajectory& tr, int pass) {
+  int passes = 0;
+  for (const Trajectory::Segment& g : tr.segments()) {
+    if (g.kind == Trajectory::Segment::Kind::kPass) {
+      ++passes;
+    } else if (passes == pass) {
+      return g.t0 + 0.5 * g.duration;
+    }
+  }
+  throw std::invalid_argument("sim.scene.remove_after_pass = " + std::to_string(pass) +
+                              ": the trajectory has " + std::to_string(passes) +
+                              " passes, and the removal needs a transition after the pass (at "
+                              "most " +
+                              std::to_string(std::max(0, passes - 1)) +
+                              "; a freehand trajectory has no passes)");
+}
 }  // namespace
 
 Simulation::Simulation(const SimConfig& cfg, int)
@@ -30,11 +48,16 @@ Simulation::Simulation(const SimConfig& cfg, int)
   frame_count_ =
       static_cast<std::uint64_t>(std::floor(trajectory_.duration_s() * cfg.fps + 1e-9)) + 1;
   const double last_frame_s = static_cast<double>(frame_count_ - 1) / cfg.fps;
+  if (cfg.scene.remove_after_pass > 0) {
+    const double t = removal_after_pass(trajectory_, cfg.scene.remove_after_pass);
+    cfg_.scene.remove_at_s = t;
+    scene_.set_removed_at_s(t);
+  }
   // A removal no frame sees would leave truth (the scene at the end) and images disagreeing.
-  if (!cfg.scene.remove.empty() && cfg.scene.remove_at_s > last_frame_s)
-    throw std::invalid_argument("sim.scene.remove_at_s = " + std::to_string(cfg.scene.remove_at_s) +
-                                " s is after the scan's last frame (" +
-                                std::to_string(last_frame_s) + " s)");
+  if (!cfg_.scene.remove.empty() && cfg_.scene.remove_at_s > last_frame_s)
+    throw std::invalid_argument(
+        "sim.scene.remove_at_s = " + std::to_string(cfg_.scene.remove_at_s) +
+        " s is after the scan's last frame (" + std::to_string(last_frame_s) + " s)");
   // A late-stamped frame (capture latency) still finds poses around its stamp.
   const double last_stamp_s = last_frame_s + std::max(0.0, cfg.video_delay_s);
   pose_count_ = static_cast<std::uint64_t>(

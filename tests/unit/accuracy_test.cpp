@@ -221,12 +221,16 @@ TEST_P(AccuracyScenes, QuickRunMeetsItsThresholds) {
   std::ifstream f(r.metrics_path);
   const std::string json((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   for (const char* k : {"accuracy_mean_mm", "accuracy_p95_mm", "completeness_2mm", "chamfer_l1_mm",
-                        "fscore_2mm", "outliers_5mm", "\"objects\"", "\"airplane\""})
+                        "fscore_2mm", "outliers_5mm", "\"objects\"", "\"bed_walls\""})
     EXPECT_NE(json.find(k), std::string::npos) << k;
+  // The truth is the tank at the end of the scan: in 'changing' it holds no airplane, and what
+  // the map still has of it is scored against the bed.
+  EXPECT_EQ(json.find("\"airplane\"") != std::string::npos, s->name != "changing") << json;
 }
 
 INSTANTIATE_TEST_SUITE_P(Quick, AccuracyScenes,
                          ::testing::Values("clean", "turbid", "buried", "tilt_only", "fast_offset",
                                            "fast_offset_calibrated", "freehand", "eseries_drops",
-                                           "tuning", "particles", "particles_bubbles_fish"),
+                                           "tuning", "particles", "particles_bubbles_fish",
+                                           "changing"),
                          [](const auto& info) { return info.param; });

@@ -93,9 +93,18 @@ TEST(RtdePoseSource, HandshakeRecipeAndPosesEqualTheTrajectory) {
     if (i) {
       EXPECT_GT(p.t_sample_ns, g.poses[i - 1].t_sample_ns);
     }
-    // Controller time back from the mapping: a whole number of 8 ms periods.
+    // Controller time back from the final mapping, in 8 ms periods. The estimator's offset is
+    // the lower envelope of (receive - controller) time, so it only falls as faster packets
+    // arrive: a sample mapped before such a packet lies later than the final mapping, never
+    // earlier. By how much depends on how late this process ran for the first packets (0.54 ms
+    // seen beside a compiler at SCHED_IDLE), so what is checked is the envelope's direction and
+    // that each sample still names its own period: one period per sample, and the truth pose
+    // looked up by it below. The estimator's
+    // accuracy is held on synthetic delays (RtdeClockOffset.*, CanClock.*).
     const double k = static_cast<double>(p.t_sample_ns - zero) / 8e6;
-    EXPECT_NEAR(k, std::round(k), 0.05) << i;
+    EXPECT_GT(k - std::round(k), -0.05) << i << ": mapped earlier than the final mapping";
+    const double k0 = static_cast<double>(g.poses[0].t_sample_ns - zero) / 8e6;
+    EXPECT_EQ(std::llround(k) - std::llround(k0), static_cast<long long>(i)) << i;
     const Eigen::Isometry3d truth = sim->trajectory().flange_to_base(std::round(k) * 0.008);
     worst_pos = std::max(worst_pos, (truth.translation() - Eigen::Vector3d(p.position_m)).norm());
     const Eigen::Quaterniond q(p.orientation_xyzw[3], p.orientation_xyzw[0], p.orientation_xyzw[1],

@@ -164,3 +164,37 @@ TEST(SimChangingScene, BadRemovalKeysAreRefusedByName) {
     EXPECT_NE(std::string(e.what()).find("sim.scene.remove_at_s"), std::string::npos);
   }
 }
+
+// remove_after_pass: the time follows the trajectory (the same transition as after_first_pass_s
+// for pass 1, a later one for pass 2), and a pass with no transition after it is refused.
+TEST(SimChangingScene, RemoveAfterPassNamesTheTransitionAfterThatPass) {
+  SimConfig s = passes(3);
+  const double first = after_first_pass_s(s);
+  s.scene.remove = "airplane";
+  s.scene.remove_after_pass = 1;
+  const auto one = Simulation::create(s);
+  EXPECT_DOUBLE_EQ(one->config().scene.remove_at_s, first);
+  EXPECT_DOUBLE_EQ(one->scene().removed_at_s(), first);
+  EXPECT_TRUE(one->scene().removed_present(first - 0.01));
+  EXPECT_FALSE(one->scene().removed_present(first));
+  s.scene.remove_after_pass = 2;
+  const auto two = Simulation::create(s);
+  EXPECT_GT(two->scene().removed_at_s(), first + 1.0) << "a whole pass later";
+  s.scene.remove_after_pass = 3;  // the last pass: nothing follows it
+  try {
+    Simulation::create(s);
+    ADD_FAILURE() << "a removal after the last pass must be refused";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("remove_after_pass = 3"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("3 passes"), std::string::npos) << e.what();
+  }
+  s.scene.remove_after_pass = 1;
+  s.scene.remove_at_s = 1;  // both: which one is meant?
+  EXPECT_NE(s.validate().find("exactly one"), std::string::npos);
+  // From TOML, as the accuracy scene sets it.
+  const ConfigResult cr = load_config_text(
+      "[sim.scene]\nremove = \"airplane\"\nremove_after_pass = 0\n", "changing.toml", ".");
+  ASSERT_FALSE(cr.errors.empty());
+  EXPECT_NE(cr.errors.front().find("sim.scene.remove_after_pass"), std::string::npos)
+      << cr.errors.front();
+}
