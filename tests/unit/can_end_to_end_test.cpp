@@ -15,6 +15,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <map>
@@ -199,7 +200,16 @@ TEST(CanEndToEnd, BridgeSimProgramOverASocketpair) {
     EXPECT_EQ(res, PoseSource::ReadResult::kEnd);
     EXPECT_EQ(poses, 501);  // 500 Hz for 1 s, both ends
     EXPECT_EQ(rejected, 0);
-    EXPECT_NEAR(seconds_from_ns(last - first), 1.0, 1e-3);
+    // The poses span the bridge's 1 s, mapped onto host time by the clock estimator as they
+    // arrive. Its offset is a lower envelope of (receive - bridge) time and only falls as
+    // faster frames come, so an early pose read late is mapped late and the span can only
+    // shrink: by 1.4 ms once beside a compiler at SCHED_IDLE (docs/testing.md). Never longer;
+    // shorter by at most 10 ms (the first frames 10 ms late on a socketpair: a real fault). The
+    // estimator's accuracy is held on synthetic delays (CanClock.*, RtdeClockOffset.*).
+    const double span = seconds_from_ns(last - first);
+    std::printf("[ bridge-sim ] %d poses mapped over %.6f s\n", poses, span);
+    EXPECT_LE(span, 1.0 + 1e-4);
+    EXPECT_GE(span, 1.0 - 10e-3);
   }
   int status = 0;
   ASSERT_EQ(waitpid(pid, &status, 0), pid);
