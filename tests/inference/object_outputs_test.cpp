@@ -141,7 +141,8 @@ TEST(ObjectOutputs, TheDefaultRunWritesTheLabelledAndCompletedObject) {
   const fs::path dir = fs::temp_directory_path() / "es_object_default_run";
   fs::remove_all(dir);
   const fs::path cfg = fs::temp_directory_path() / "es_object_quick.toml";
-  std::ofstream(cfg) << test::quick_scan_toml() << "[inference]\nbudget_s = 600\n"
+  std::ofstream(cfg) << test::quick_scan_toml("", test::kSanitizerPassLengthScaleForTheObject)
+                     << "[inference]\nbudget_s = 600\n"
                      << "[inference.completion]\nbudget_s = 600\n";
   const auto r = test::run_shell(std::string(ECHOSIGHTD_PATH) + " --config " + cfg.string() +
                                  " --fast -q --out " + dir.string());

@@ -222,7 +222,10 @@ TEST(SurfaceCalib, ASceneWithoutAStaticSurfaceIsRefused) {
   SweepRecord rec;
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> ux(200, 620), uy(150, 550);
-  for (int i = 0; i < 300; ++i) {
+  // 10 s of frames; 3.3 s under the sanitizers (the search over 12 000 scattered echoes took
+  // 13 s there), still 4000 echoes that coincide nowhere.
+  const int frames = ECHOSIGHT_SANITIZER_RUN ? 100 : 300;
+  for (int i = 0; i < frames; ++i) {
     const double t = i / 30.0;
     RecordedFrame f;
     f.t_s = t;

@@ -3,15 +3,19 @@
 // sanitizer builds render and run the kernels 7-10x slower than the plain build (echosightd
 // --fast on the quick preset, 2026-12-24: 3.7 s plain, 26 s under ASan/UBSan), and what these
 // tests check there (the files, counters, topics and signals of a run, memory and UB errors on
-// the way) holds on a shorter sweep: under the sanitizers they scan half the quick preset's
-// pass length. The plain build runs the quick preset as it ships.
+// the way) holds on a shorter sweep: under the sanitizers they scan a third of the quick
+// preset's pass length (half where the worker must find the airplane). The plain build runs the
+// quick preset as it ships.
 #include <string>
 
 #include "pipeline/sim/sim_config.h"
 
 namespace echosight::test {
 
-inline constexpr double kSanitizerPassLengthScale = 0.3;  // the quick preset: 0.6
+// A third of the quick preset's pass length (0.6). ObjectOutputs keeps half
+// (kSanitizerPassLengthScaleForTheObject): on a third the worker finds no airplane to label.
+inline constexpr double kSanitizerPassLengthScale = 0.2;
+inline constexpr double kSanitizerPassLengthScaleForTheObject = 0.3;
 
 inline SimConfig quick_scan() {
   SimConfig c = quick_sim_config();
@@ -21,11 +25,11 @@ inline SimConfig quick_scan() {
 
 // quick_scan() as echosightd config text: [sim] with preset "quick" and `sim_keys` (lines of
 // the [sim] table), then under the sanitizers the shorter passes ([sim.trajectory]).
-inline std::string quick_scan_toml(const std::string& sim_keys = "") {
+inline std::string quick_scan_toml(const std::string& sim_keys = "",
+                                   double sanitizer_scale = kSanitizerPassLengthScale) {
   std::string t = "[sim]\npreset = \"quick\"\n" + sim_keys;
   if (ECHOSIGHT_SANITIZER_RUN)
-    t +=
-        "[sim.trajectory]\npass_length_scale = " + std::to_string(kSanitizerPassLengthScale) + "\n";
+    t += "[sim.trajectory]\npass_length_scale = " + std::to_string(sanitizer_scale) + "\n";
   return t;
 }
 
