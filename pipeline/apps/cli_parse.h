@@ -6,8 +6,6 @@
 // would make a script's "was it a usage error?" test depend on the kind.
 #include <CLI/CLI.hpp>
 
-#include "pipeline/apps/cli_parse.h"
-
 namespace echosight {
 
 inline int cli_usage_exit(const CLI::App& app, const CLI::ParseError& e) {

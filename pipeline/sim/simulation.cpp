@@ -50,7 +50,9 @@ Simulation::Simulation(const SimConfig& cfg, int)
   const double last_frame_s = static_cast<double>(frame_count_ - 1) / cfg.fps;
   if (cfg.scene.remove_after_pass > 0) {
     const double t = removal_after_pass(trajectory_, cfg.scene.remove_after_pass);
+    // config() then names the time alone, so a Simulation made from it is the same one.
     cfg_.scene.remove_at_s = t;
+    cfg_.scene.remove_after_pass = 0;
     scene_.set_removed_at_s(t);
   }
   // A removal no frame sees would leave truth (the scene at the end) and images disagreeing.

@@ -177,6 +177,9 @@ TEST(SimChangingScene, RemoveAfterPassNamesTheTransitionAfterThatPass) {
   EXPECT_DOUBLE_EQ(one->scene().removed_at_s(), first);
   EXPECT_TRUE(one->scene().removed_present(first - 0.01));
   EXPECT_FALSE(one->scene().removed_present(first));
+  // Its config() holds the time alone: a Simulation made from it is the same.
+  EXPECT_EQ(one->config().scene.remove_after_pass, 0);
+  EXPECT_DOUBLE_EQ(Simulation::create(one->config())->scene().removed_at_s(), first);
   s.scene.remove_after_pass = 2;
   const auto two = Simulation::create(s);
   EXPECT_GT(two->scene().removed_at_s(), first + 1.0) << "a whole pass later";
