@@ -33,7 +33,7 @@ SegmentationWorker::SegmentationWorker(const SegmentationWorkerParams& params,
       completer_(std::move(completer)) {
   clusters_ = std::make_unique<ClusterFilter>(
       std::max(exchange ? exchange->capacity() : 0, final_map ? final_map->max_voxels() : 0),
-      params.min_cluster);
+      params.clusters);
   budget_miss_ = counters_.add_reason("budget_miss");
   too_small_ = counters_.add_reason("region_too_small");
   for (int a = 0; a < 3; ++a) use_roi_ = use_roi_ || params.roi_max_m[a] > params.roi_min_m[a];
@@ -63,7 +63,7 @@ bool SegmentationWorker::in_roi(const float* p) const noexcept {
 
 std::size_t SegmentationWorker::crop(const Voxel* voxels, const VoxelHash* map,
                                      std::size_t n) noexcept {
-  // What the glasses see: the output voxels in clusters of at least min_cluster (snapshots
+  // What the glasses see: the output voxels in the clusters the cues keep (snapshots
   // hold output voxels only; the final map is filtered by is_output in apply_map).
   const std::size_t kept = voxels ? clusters_->apply(voxels, n) : clusters_->apply_map(*map);
   const auto voxel = [&](std::size_t k) -> const Voxel& {

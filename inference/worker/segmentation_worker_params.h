@@ -1,9 +1,11 @@
 #pragma once
 // The segmentation worker's settings ([inference] in the config, docs/config.md), owned here and
 // filled by config/ from TOML: the worker, the completion it runs and the DDS output size their
-// buffers from it as it is, with no copy into another struct. Params-only: no code, no includes
-// beyond the standard library (cmake/layers.txt, layer params).
+// buffers from it as it is, with no copy into another struct. Params-only: no code, includes
+// beyond the standard library and other params headers (cmake/layers.txt, layer params).
 #include <string>
+
+#include "pipeline/voxel/occupancy_params.h"
 
 namespace echosight::seg {
 
@@ -36,9 +38,10 @@ struct SegmentationWorkerParams {
   long long min_region_points = 64;      // fewer: the cycle is skipped (counted)
   long long rotations = 4;  // test-time turns about z averaged per cycle (kernel work x this)
   CompletionParams completion;
-  // Not an [inference] key: the application sets it from voxel.occupancy.min_cluster, so the
-  // worker labels what the glasses see (cluster_filter.h; 1 = every output voxel).
-  int min_cluster = 1;
+  // Not an [inference] key: the application sets it from voxel.occupancy (min_cluster,
+  // min_persistent), so the worker labels what the glasses see (cluster_filter.h; the default:
+  // every output voxel).
+  ClusterCue clusters;
 };
 
 }  // namespace echosight::seg

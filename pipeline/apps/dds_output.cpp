@@ -18,7 +18,7 @@ DdsOutput::DdsOutput(const Config& config, Pipeline* pipeline) : pipeline_(pipel
   in.upstream = &pipeline->hash_stage();
   in.final_map = &pipeline->hash();
   in.probe_to_flange = config.probe_to_flange;
-  in.min_cluster = config.voxel.occupancy.enabled ? config.voxel.occupancy.min_cluster : 1;
+  in.clusters = cluster_cue(config.voxel.occupancy);
   publisher_ = std::make_unique<DdsPublisherStage>(p, in);
   pipeline->add_stage(publisher_.get(), config.thread("dds_publisher"));
   // Before the pipeline starts, so nothing is published yet: a scan that must reach the

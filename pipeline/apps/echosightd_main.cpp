@@ -130,7 +130,7 @@ std::unique_ptr<CheckpointWriter> add_checkpoints(const Config& cfg, const std::
                                                   Pipeline* pipeline) {
   auto w = std::make_unique<CheckpointWriter>(
       out_dir, cfg.output.checkpoint_s, pipeline->add_snapshot_exchange(true, 1), &pipeline->hash(),
-      &pipeline->hash_stage(), cfg.voxel.occupancy.enabled ? cfg.voxel.occupancy.min_cluster : 1);
+      &pipeline->hash_stage(), cluster_cue(cfg.voxel.occupancy));
   pipeline->add_stage(w.get(), cfg.thread("checkpoint"));
   const CheckpointWriter* c = w.get();
   const double period = cfg.output.checkpoint_s;

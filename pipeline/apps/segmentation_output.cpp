@@ -47,7 +47,7 @@ SegmentationOutput::SegmentationOutput(const Config& config, Pipeline* pipeline,
   latest_ = std::make_unique<LatestResults>(max_region, max_completed);
   sinks_ = std::make_unique<SinkTee>(results_.get(), latest_.get());
   Config::Inference params = c;
-  params.min_cluster = config.voxel.occupancy.enabled ? config.voxel.occupancy.min_cluster : 1;
+  params.clusters = cluster_cue(config.voxel.occupancy);
   worker_ = std::make_unique<SegmentationWorker>(
       params, std::move(kernel), pipeline->add_snapshot_exchange(), &pipeline->hash_stage(),
       &pipeline->hash(), sinks_.get(), std::move(completer));

@@ -413,6 +413,8 @@ void read_occupancy(ConfigReader& r, OccupancyParams* o) {
   r.get("voxel.occupancy.carve_radius_m", &o->carve_radius_m, 1e-5, 0.05);
   r.get("voxel.occupancy.max_ray_m", &o->max_ray_m, 1e-3, 100);
   r.get("voxel.occupancy.min_cluster", &o->min_cluster, 1, 1000000);
+  r.get("voxel.occupancy.min_persistent", &o->min_persistent, 0, 1000000);
+  r.get("voxel.occupancy.persistent_frames", &o->persistent_frames, 1, 1000000);
   if (!(o->threshold > o->clamp_min && o->threshold <= o->clamp_max))
     r.error("voxel.occupancy.threshold",
             "must lie in (clamp_min, clamp_max]: otherwise every voxel or none is output");

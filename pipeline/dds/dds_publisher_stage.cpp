@@ -109,7 +109,7 @@ DdsPublisherStage::DdsPublisherStage(const DdsPublisherParams& params, const Dds
   scene_msg_.data._buffer = reinterpret_cast<std::uint8_t*>(scene_points_.get());
   scene_msg_.data._maximum = static_cast<std::uint32_t>(scene_capacity_ * sizeof(ScenePoint));
   clusters_ = std::make_unique<ClusterFilter>(
-      std::max(scene_capacity_, exchange_ ? exchange_->capacity() : 0), in.min_cluster);
+      std::max(scene_capacity_, exchange_ ? exchange_->capacity() : 0), in.clusters);
   init_cloud(&seg_msg_, kLabelPointFields, label_fields_, kLabelPointStep);
   label_points_.reset(new LabelPoint[std::max<std::size_t>(params.segmentation_points, 1)]);
   seg_msg_.data._buffer = reinterpret_cast<std::uint8_t*>(label_points_.get());

@@ -49,7 +49,7 @@ struct DdsPublisherInputs {
   LatestValue<PipelineStatusMsg>* status = nullptr;  // the graph's status samples
   const Stage* upstream = nullptr;                   // the voxel hash stage (finished flag)
   const VoxelHash* final_map = nullptr;              // read in finish() once upstream finished
-  int min_cluster = 1;  // the scene holds clusters of at least this many voxels (cluster_filter.h)
+  ClusterCue clusters;  // the scene holds the clusters that pass these cues (cluster_filter.h)
   Eigen::Isometry3d probe_to_flange = Eigen::Isometry3d::Identity();
 };
 

@@ -45,20 +45,26 @@ const std::vector<AccuracyScene>& accuracy_scenes() {
       {"tuning", "echo filter tuning scene: seed 11, airplane moved and turned, the ship added",
        0.30, 0.95, false},
       // Issue 22: what floats in the water, scanned with the turbid-water profile (in the scene
-      // files). Quick figures 2026-12-24: particles mean 0.19 mm, completeness 0.972;
-      // particles_bubbles_fish 0.52 mm, 0.973 (the fish stay: they are there); tuning_water
-      // 0.62 mm, 0.981. Without the evidence map: 3.92 / 8.05 / 7.27 mm.
+      // files), held to the issue's outlier target (<= 0.5 % more than 5 mm off). Quick figures
+      // 2026-12-24 (the persistence cue on): particles mean 0.127 mm, completeness 0.972,
+      // outliers 0.00 %; particles_bubbles_fish 0.126 mm, 0.973, 0.00 %; tuning_water 0.148 mm,
+      // 0.981, 0.00 % (without the persistence cue 0.19 / 0.52 / 0.62 mm, the fish's outliers
+      // 1.66 % and 1.52 %; without the evidence map 3.92 / 8.05 / 7.27 mm).
       {"particles", "turbid water: a few dozen particle echoes per frame in front of the surfaces",
-       0.30, 0.95, true},
+       0.30, 0.95, true, 0.005},
       {"particles_bubbles_fish",
-       "particles, rising bubbles and two fish circling over the airplane", 0.80, 0.95, true},
+       "particles, rising bubbles and two fish circling over the airplane", 0.30, 0.95, true,
+       0.005},
       {"tuning_water", "evidence map tuning scene: 'tuning' in the water of particles_bubbles_fish",
-       0.90, 0.95, false},
+       0.30, 0.95, false, 0.005},
       // Issue 22 item 5: the airplane goes after the first pass; the later passes must carve
       // what the first one put in the map. Quick: mean 4.49 mm, completeness 0.889 (two short
       // tilted passes after it: most of the airplane is still there); full size 0.235 mm, 0.998.
       {"changing", "the airplane taken out after the first pass: the map must forget it", 5.0, 0.85,
        true},
+      // The validation twin of 'freehand', for the carving keys (docs/accuracy.md).
+      {"tuning_freehand", "carving tuning scene: 'tuning' scanned by the freehand-like wander",
+       0.30, 0.95, false},
       // Its validation twin, for settings that forget (docs/accuracy.md): quick 1.44 mm, 0.966.
       {"tuning_changing",
        "forgetting tuning scene: 'tuning' with the airplane taken out after the first pass", 1.8,

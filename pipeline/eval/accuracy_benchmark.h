@@ -24,6 +24,7 @@ struct AccuracyScene {
   double quick_max_mean_mm = 1.0;
   double quick_min_completeness = 0.8;
   bool in_table = true;  // false: the echo filter's tuning scene, kept out of docs/accuracy.md
+  double quick_max_outliers = 1.0;  // share of output voxels > 5 mm from the truth (1 = unbounded)
 };
 
 const std::vector<AccuracyScene>& accuracy_scenes();

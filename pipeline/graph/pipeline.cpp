@@ -403,14 +403,15 @@ void write_calib_health(JsonWriter& j, const CalibHealthStage* stage, const Cali
 
 }  // namespace
 
-std::vector<Voxel> Pipeline::output_voxels(std::size_t* left_out) const {
+std::vector<Voxel> Pipeline::output_voxels(std::size_t* left_out,
+                                           std::size_t* left_out_transient) const {
   // Straight from the final map (is_output, then the clusters): one copy, of what is kept.
-  const OccupancyParams& o = config_.voxel.occupancy;
-  ClusterFilter clusters(hash_->output_size(), o.enabled ? o.min_cluster : 1);
+  ClusterFilter clusters(hash_->output_size(), cluster_cue(config_.voxel.occupancy));
   const std::size_t n = clusters.apply_map(*hash_);
   std::vector<Voxel> out(n);
   for (std::size_t i = 0; i < n; ++i) out[i] = hash_->stored(clusters.kept()[i]);
-  if (left_out) *left_out = clusters.left_out();
+  if (left_out) *left_out = clusters.left_out() - clusters.left_out_transient();
+  if (left_out_transient) *left_out_transient = clusters.left_out_transient();
   return out;
 }
 
@@ -463,11 +464,12 @@ std::string Pipeline::summary_json(double wall_s, const std::string& config_path
   j.begin_object("voxels");
   // count: what cloud.ply holds; above_threshold: the map's output before the cluster cue;
   // stored: every voxel the map holds, output or not.
-  std::size_t small_clusters = 0;
-  const std::size_t written = output_voxels(&small_clusters).size();
+  std::size_t small_clusters = 0, transient_clusters = 0;
+  const std::size_t written = output_voxels(&small_clusters, &transient_clusters).size();
   j.value("count", static_cast<std::uint64_t>(written));
   j.value("above_threshold", static_cast<std::uint64_t>(hash_->output_size()));
   j.value("in_small_clusters", static_cast<std::uint64_t>(small_clusters));
+  j.value("in_transient_clusters", static_cast<std::uint64_t>(transient_clusters));
   j.value("stored", static_cast<std::uint64_t>(hash_->size()));
   j.value("created", static_cast<std::uint64_t>(hash_->size()));
   j.value("confirmed", hash_->confirmed());

@@ -65,10 +65,13 @@ class Pipeline {
   void print_stats(std::FILE* f) const;
   // summary.json (documented in docs/file-formats.md); after join().
   std::string summary_json(double wall_s, const std::string& config_path) const;
-  // What a finished run writes (cloud.ply / cloud.pcd): the map's output voxels in clusters of
-  // at least voxel.occupancy.min_cluster (cluster_filter.h), in insertion order; *left_out (if
-  // given) receives the output voxels of smaller clusters. Main thread, after join(); allocates.
-  std::vector<Voxel> output_voxels(std::size_t* left_out = nullptr) const;
+  // What a finished run writes (cloud.ply / cloud.pcd): the map's output voxels in clusters that
+  // pass the cluster cues (voxel.occupancy.min_cluster, min_persistent: cluster_filter.h), in
+  // insertion order; *left_out (if given) receives the output voxels of smaller clusters,
+  // *left_out_transient those of large enough clusters with too few persistent voxels. Main
+  // thread, after join(); allocates.
+  std::vector<Voxel> output_voxels(std::size_t* left_out = nullptr,
+                                   std::size_t* left_out_transient = nullptr) const;
 
   const VoxelHash& hash() const { return *hash_; }
   // Before start(): a checkpoint's voxels put back into the map (map_checkpoint.h), and the

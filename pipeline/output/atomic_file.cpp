@@ -14,7 +14,9 @@ AtomicFile::AtomicFile(std::string path)
     : path_(std::move(path)),
       tmp_(path_ + ".tmp"),
       dir_(std::filesystem::path(path_).parent_path().string()) {
-  if (dir_.empty()) dir_ = ".";
+  // assign(1, '.'), not = ".": GCC 12's -Wrestrict misreads the latter at -O2 (a known false
+  // positive, GCC bug 105329) and -Werror builds without unity sources stop on it.
+  if (dir_.empty()) dir_.assign(1, '.');
 }
 
 AtomicFile::~AtomicFile() {

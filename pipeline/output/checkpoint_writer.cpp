@@ -15,13 +15,13 @@ constexpr const char* kCloudComment =
 
 CheckpointWriter::CheckpointWriter(const std::string& dir, double period_s,
                                    VoxelSnapshotExchange* exchange, const VoxelHash* map,
-                                   const Stage* upstream, int min_cluster)
+                                   const Stage* upstream, const ClusterCue& cue)
     : Stage("checkpoint"),
       exchange_(exchange),
       map_(map),
       upstream_(upstream),
       period_ns_(ns_from_seconds(period_s)),
-      clusters_(exchange->capacity(), min_cluster),
+      clusters_(exchange->capacity(), cue),
       staging_(new char[kStagingBytes]),
       staging_size_(kStagingBytes),
       ply_(dir + "/cloud.ply"),

@@ -2,7 +2,7 @@
 // CheckpointWriter: a crash, an OOM kill or a power cut must not lose the survey. Every
 // period (`[output] checkpoint_s`) it asks the voxel hash stage for a copy of the whole map and
 // writes it to --out atomically (atomic_file.h): cloud.ply and cloud.pcd as a finished run
-// writes them (the output voxels in clusters of at least min_cluster; labels 0: the
+// writes them (the output voxels in the clusters the cluster cues keep; labels 0: the
 // segmentation's come with the run's final files), and map.ply, every stored voxel with its
 // evidence (map_checkpoint.h), from which `echosightd --resume DIR` goes on. After a crash the
 // folder holds the last complete checkpoint.
@@ -35,7 +35,7 @@ class CheckpointWriter final : public Stage {
   // map: the live map, read only for its voxel size and output test (is_output: settings
   // fixed at construction); upstream: the voxel hash stage (finished flag).
   CheckpointWriter(const std::string& dir, double period_s, VoxelSnapshotExchange* exchange,
-                   const VoxelHash* map, const Stage* upstream, int min_cluster);
+                   const VoxelHash* map, const Stage* upstream, const ClusterCue& cue);
 
   Step step() noexcept override;
   TimeNs idle_wait_ns() const noexcept override { return 50'000'000; }

@@ -29,6 +29,26 @@ struct OccupancyParams {
   // The spatial cue (cluster_filter.h): output voxels are published and written only when they
   // belong to a 26-connected cluster of at least this many output voxels. 1 = off.
   int min_cluster = 1;
+  // The persistence cue (cluster_filter.h): a cluster is output only when at least this many of
+  // its voxels are persistent, hit by frames at least persistent_frames apart (last - first
+  // frame). A static surface stays in the slice for a few frames as the sweep moves on, and
+  // later passes see it again; a fish or a bubble moves on, so no voxel of its trail is hit
+  // twice, however large the trail. 0 = off.
+  int min_persistent = 0;
+  int persistent_frames = 2;
 };
+
+// What the consumers' cluster filter needs (cluster_filter.h): both cues, off when the evidence
+// map is off (every voxel is output then).
+struct ClusterCue {
+  int min_cluster = 1;
+  int min_persistent = 0;
+  int persistent_frames = 2;
+  bool on() const noexcept { return min_cluster > 1 || min_persistent > 0; }
+};
+inline ClusterCue cluster_cue(const OccupancyParams& o) noexcept {
+  if (!o.enabled) return {};
+  return {o.min_cluster, o.min_persistent, o.persistent_frames};
+}
 
 }  // namespace echosight

@@ -412,11 +412,14 @@ TEST(NoAllocation, Y4mPipeSourceReadAllocatesNothing) {
 // The checkpoint writer (issue #24): a snapshot of the whole map written as map.ply, cloud.ply
 // and cloud.pcd through its staging buffer and the POSIX calls of AtomicFile, on its own
 // thread while the scan runs: nothing on the heap, twice (the second time replaces the files).
+// Both cluster cues on (size and persistence: every voxel hit in frames 1 and 3).
 TEST(NoAllocation, CheckpointWriterStepAllocatesNothing) {
   VoxelHash hash(1 << 16, 0.001, 0.75);
-  for (int i = 0; hash.size() < 30000; ++i)
-    (void)hash.insert(0.001f * float(i % 200), 0.001f * float(i / 200 % 200),
-                      0.001f * float(i / 40000), 10, 1);
+  for (std::uint32_t frame : {1u, 3u})
+    for (int i = 0; i < 30000; ++i)
+      (void)hash.insert(0.001f * float(i % 200), 0.001f * float(i / 200 % 200),
+                        0.001f * float(i / 40000), 10, frame);
+  ASSERT_EQ(hash.size(), 30000u);
   VoxelSnapshotExchange exchange(hash.max_voxels(), true, 1);
   struct Upstream final : Stage {
     Upstream() : Stage("upstream") {}
@@ -424,7 +427,8 @@ TEST(NoAllocation, CheckpointWriterStepAllocatesNothing) {
   } up;
   const std::string dir = std::filesystem::temp_directory_path() / "es_alloc_checkpoint";
   std::filesystem::create_directories(dir);
-  CheckpointWriter w(dir, 1e-6, &exchange, &hash, &up, 5);
+  CheckpointWriter w(dir, 1e-6, &exchange, &hash, &up,
+                     ClusterCue{.min_cluster = 5, .min_persistent = 20, .persistent_frames = 2});
   const std::uint64_t before = g_steady_allocations.load();
   for (std::uint64_t i = 1; i <= 2; ++i) {
     echosight::alloc_probe::tls_steady_stage = true;

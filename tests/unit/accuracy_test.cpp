@@ -216,6 +216,7 @@ TEST_P(AccuracyScenes, QuickRunMeetsItsThresholds) {
   EXPECT_GT(m.cloud_points, 1000u);
   EXPECT_LE(m.accuracy_mean_mm, s->quick_max_mean_mm);
   EXPECT_GE(m.completeness_tau, s->quick_min_completeness);
+  EXPECT_LE(m.outliers, s->quick_max_outliers);
   EXPECT_TRUE(std::filesystem::exists(r.metrics_path));
   EXPECT_GT(std::filesystem::file_size(r.figure_path), 10000u);
   std::ifstream f(r.metrics_path);

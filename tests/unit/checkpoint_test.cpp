@@ -102,7 +102,7 @@ TEST(CheckpointWriter, WritesTheWholeMapAndItsCloudAndTheMapRestoresExactly) {
   VoxelSnapshotExchange x(h.max_voxels(), true, 1);
   IdleStage up;
   const fs::path d = fresh_dir("es_checkpoint_writer");
-  CheckpointWriter w(d.string(), 1e-6, &x, &h, &up, 1);
+  CheckpointWriter w(d.string(), 1e-6, &x, &h, &up, ClusterCue{});
   EXPECT_FALSE(w.watched());
   one_checkpoint(w, x, h);
   ASSERT_EQ(w.written(), 1u) << w.error();
@@ -144,7 +144,7 @@ TEST(CheckpointWriter, AFailingFolderIsCountedAndNamedAndTheNextTryAgain) {
   fill(&h);
   VoxelSnapshotExchange x(h.max_voxels(), true, 1);
   IdleStage up;
-  CheckpointWriter w("/nonexistent-dir", 1e-6, &x, &h, &up, 1);
+  CheckpointWriter w("/nonexistent-dir", 1e-6, &x, &h, &up, ClusterCue{});
   one_checkpoint(w, x, h);
   EXPECT_EQ(w.written(), 0u);
   EXPECT_EQ(w.failed(), 1u);
@@ -163,7 +163,7 @@ TEST(MapCheckpoint, BadFilesAreRefusedWithThePlaceAndReason) {
   fill(&h);
   VoxelSnapshotExchange x(h.max_voxels(), true, 1);
   IdleStage up;
-  CheckpointWriter w(d.string(), 1e-6, &x, &h, &up, 1);
+  CheckpointWriter w(d.string(), 1e-6, &x, &h, &up, ClusterCue{});
   one_checkpoint(w, x, h);
   const std::string good = slurp(d / "map.ply");
   auto refused = [&](const std::string& bytes, const char* what) {

@@ -281,3 +281,57 @@ TEST(EvidenceMap, TheClusterCueKeepsClustersAndDropsStreaks) {
   ASSERT_EQ(map_filter.apply_map(h), 3u);
   EXPECT_EQ(map_filter.kept()[0], 3u) << "indices into stored()";
 }
+
+TEST(EvidenceMap, ThePersistenceCueDropsATrailThatNoFrameSawTwice) {
+  // A static patch seen while the slice passes over it (each voxel hit by frames f, f+1, f+2)
+  // and a fish's trail of the same size beside it: as the fish moves, each voxel of its trail is
+  // hit by one frame only, the next voxel by the next frame. The size cue keeps both; the
+  // persistence cue keeps the patch alone.
+  std::vector<Voxel> v;
+  const auto add = [&v](std::int64_t x, std::int64_t y, std::uint32_t first, std::uint32_t last) {
+    Voxel a;
+    ASSERT_TRUE(VoxelHash::pack_key(x, y, 0, &a.key));
+    a.first_frame = first;
+    a.last_frame = last;
+    v.push_back(a);
+  };
+  for (int x = 0; x < 10; ++x)
+    for (int y = 0; y < 10; ++y) add(x, y, 10 + x, 12 + x);  // the patch: spans of 2 frames
+  for (int x = 0; x < 10; ++x)
+    for (int y = 0; y < 10; ++y) add(30 + x, y, 50 + x, 50 + x + (y == 0));  // the trail
+  ClusterFilter size_only(v.size(), 5);
+  EXPECT_EQ(size_only.apply(v.data(), v.size()), 200u);
+  const ClusterCue cue{.min_cluster = 5, .min_persistent = 20, .persistent_frames = 2};
+  ClusterFilter persistence(v.size(), cue);
+  ASSERT_EQ(persistence.apply(v.data(), v.size()), 100u);
+  for (std::size_t i = 0; i < 100; ++i) EXPECT_EQ(persistence.kept()[i], i);
+  EXPECT_EQ(persistence.left_out(), 100u);
+  EXPECT_EQ(persistence.left_out_transient(), 100u) << "a large cluster, left out as transient";
+  // Persistence counts per cluster: 19 persistent voxels are one too few, 20 are enough,
+  // wherever they sit in it.
+  for (int k = 0; k < 19; ++k) v[100 + 5 * k].last_frame = v[100 + 5 * k].first_frame + 2;
+  EXPECT_EQ(persistence.apply(v.data(), v.size()), 100u);
+  v[199].last_frame = v[199].first_frame + 5;
+  EXPECT_EQ(persistence.apply(v.data(), v.size()), 200u);
+  EXPECT_EQ(persistence.left_out_transient(), 0u);
+  // persistent_frames = 3: the patch's spans of 2 no longer count.
+  ClusterFilter longer(v.size(),
+                       ClusterCue{.min_cluster = 1, .min_persistent = 20, .persistent_frames = 3});
+  EXPECT_EQ(longer.apply(v.data(), v.size()), 0u) << "the trail has 1 span >= 3, the patch none";
+  // The cue also works with the size cue off (min_cluster 1), and refuses nonsense.
+  EXPECT_THROW(ClusterFilter(10, ClusterCue{.min_cluster = 1, .min_persistent = -1}),
+               std::invalid_argument);
+  EXPECT_THROW(
+      ClusterFilter(10, ClusterCue{.min_cluster = 1, .min_persistent = 1, .persistent_frames = 0}),
+      std::invalid_argument);
+}
+
+TEST(EvidenceMap, ClusterCueFollowsTheOccupancyParams) {
+  OccupancyParams o;
+  EXPECT_FALSE(cluster_cue(o).on()) << "both cues off by default";
+  o.min_persistent = 20;
+  EXPECT_TRUE(cluster_cue(o).on());
+  EXPECT_EQ(cluster_cue(o).min_persistent, 20);
+  o.enabled = false;
+  EXPECT_FALSE(cluster_cue(o).on()) << "no evidence map: every voxel is output";
+}

@@ -126,9 +126,12 @@ TEST(PlusNwireRealData, WireEchoesLieOnThePhantomsWires) {
 
 // Issue #22: the evidence map's carving must not eat thin structures: every wire keeps its
 // voxels (against the same run with the map off), with the example's clear-water settings
-// (carving, no cues); with the turbid-water defaults (the shadow cue, threshold 0.5, clusters
-// of 5, 1 mm carve radius: systemd/examples/turbid-water.toml) every wire is still there, with
-// fewer voxels.
+// (carving, no cues); with the turbid-water profile for a single sweep (the shadow cue,
+// threshold 0.5, clusters of 5, 1 mm carve radius: systemd/examples/turbid-water.toml with
+// min_persistent = 0, as that file says for a scan that sees each place once) every wire is still
+// there, with fewer voxels. The whole profile's persistence cue asks for a second look that this
+// one sweep does not give: wires 0, 1 and 4 keep their voxels, 2, 3 and 5 are left out as
+// transient (docs/accuracy.md); the test holds that split, so a cost beyond it shows.
 TEST(PlusNwireRealData, TheEvidenceMapKeepsEveryWire) {
   const PlusConfigXml xml = PlusConfigXml::load(
       kData + "PlusDeviceSet_NwirePhantomFreehand_vtkVolumeReconstructorTest2.xml");
@@ -140,17 +143,32 @@ TEST(PlusNwireRealData, TheEvidenceMapKeepsEveryWire) {
   const ConfigResult profile =
       load_config(ECHOSIGHT_SOURCE_DIR "/systemd/examples/turbid-water.toml");
   ASSERT_TRUE(profile.errors.empty()) << profile.errors[0];
-  Config turbid = on;
-  turbid.echo.look_past_grey = profile.config.echo.look_past_grey;
-  turbid.voxel.occupancy = profile.config.voxel.occupancy;
-  ASSERT_GT(turbid.echo.look_past_grey, 0) << "the profile turns the cues on";
-  ASSERT_GT(turbid.voxel.occupancy.min_cluster, 1);
-  const Fit a = run(on, wires), b = run(off, wires), t = run(turbid, wires);
-  ASSERT_EQ(t.per_wire.size(), wires.size());
-  std::printf("turbid-water profile: %zu voxels, median %.2f mm, %.1f%% within 3 mm\n", t.voxels,
-              t.median_mm, 100 * t.within_3mm);
+  Config survey = on;
+  survey.echo.look_past_grey = profile.config.echo.look_past_grey;
+  survey.voxel.occupancy = profile.config.voxel.occupancy;
+  ASSERT_GT(survey.echo.look_past_grey, 0) << "the profile turns the cues on";
+  ASSERT_GT(survey.voxel.occupancy.min_cluster, 1);
+  ASSERT_GT(survey.voxel.occupancy.min_persistent, 0);
+  Config turbid = survey;
+  turbid.voxel.occupancy.min_persistent = 0;
+  const Fit a = run(on, wires), b = run(off, wires), t = run(turbid, wires), s = run(survey, wires);
+  ASSERT_EQ(s.per_wire.size(), wires.size());
+  std::printf("whole profile (persistence on): %zu voxels, median %.2f mm, %.1f%% within 3 mm\n",
+              s.voxels, s.median_mm, 100 * s.within_3mm);
   for (std::size_t w = 0; w < wires.size(); ++w) {
-    std::printf("wire %zu: %d voxels with the turbid-water profile\n", w, t.per_wire[w]);
+    std::printf("wire %zu: %d voxels with the whole profile\n", w, s.per_wire[w]);
+    if (w == 0 || w == 1 || w == 4) {
+      EXPECT_GE(s.per_wire[w], 0.4 * b.per_wire[w]) << "wire " << w << " lost to the cues";
+    }
+  }
+  EXPECT_LT(s.median_mm, 0.8);
+  EXPECT_GT(s.within_3mm, 0.85);
+  ASSERT_EQ(t.per_wire.size(), wires.size());
+  std::printf(
+      "single-sweep profile (persistence off): %zu voxels, median %.2f mm, %.1f%% within 3 mm\n",
+      t.voxels, t.median_mm, 100 * t.within_3mm);
+  for (std::size_t w = 0; w < wires.size(); ++w) {
+    std::printf("wire %zu: %d voxels with the single-sweep profile\n", w, t.per_wire[w]);
     EXPECT_GE(t.per_wire[w], 0.4 * b.per_wire[w]) << "wire " << w << " lost to the cues";
   }
   EXPECT_LT(t.median_mm, 0.8);
