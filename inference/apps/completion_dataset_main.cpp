@@ -29,6 +29,11 @@ int main(int argc, char** argv) {
   app.add_option("--shift", opt.pair.shift,
                  "vertex shifting sigma, share of the bounding-box diagonal")
       ->capture_default_str();
+  app.add_option("--airplanes", opt.airplanes,
+                 "procedural airplane layouts: classic (the shipped weights' generator), seen, "
+                 "unseen, all (docs/segmentation.md \"Airplane layouts and family mixes\")")
+      ->check(CLI::IsMember({"classic", "seen", "unseen", "all"}))
+      ->capture_default_str();
   app.add_option("--mesh", meshes, "extra STL / OBJ / PLY meshes (family 2)")
       ->check(CLI::ExistingFile);
   bool quiet = false;

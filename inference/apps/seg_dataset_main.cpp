@@ -24,6 +24,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--points", opt.points, "points per cloud")->capture_default_str();
   app.add_option("--edge", opt.edge, "procedural triangle size in metres")->capture_default_str();
+  app.add_option("--airplanes", opt.airplanes,
+                 "procedural airplane layouts: classic (the shipped weights' generator), seen "
+                 "(under-wing / pylon engines, conventional / T tails, low / mid wings), unseen "
+                 "(rear-fuselage / propeller engines, V / twin tails, high wings), all; each mix "
+                 "also breaks parts off and fouls 15 % of them (docs/segmentation.md)")
+      ->check(CLI::IsMember({"classic", "seen", "unseen", "all"}))
+      ->capture_default_str();
   app.add_option("--mesh,--obj", objs,
                  "extra part-labelled STL / OBJ / PLY meshes (labels as docs/file-formats.md "
                  "\"Scene meshes\": body, wing, tail, engine, hull, deck, superstructure, funnel)")

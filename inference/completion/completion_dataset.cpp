@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "inference/completion/completion_dataset_file.h"
+#include "inference/dataset/airplane_layouts.h"
 #include "inference/dataset/dataset_generator.h"
 #include "inference/dataset/procedural_shapes.h"
 #include "pipeline/sim/mesh_io.h"
@@ -20,10 +21,12 @@ std::uint64_t completion_object_seed(std::uint64_t seed, std::size_t id) {
 }
 
 seg::LabelledMesh dataset_object(const CompletionDatasetOptions& opt, std::size_t id,
-                                 seg::DatasetRng& rng, std::uint8_t* family) {
+                                 seg::DatasetRng& rng, std::uint8_t* family,
+                                 const seg::AirplaneMix* mix) {
   if (id < opt.objects) {
     *family = static_cast<std::uint8_t>(id % 2);
-    return id % 2 == 0 ? seg::random_airplane(rng, opt.edge) : seg::random_ship(rng, opt.edge);
+    return id % 2 == 0 ? seg::procedural_airplane(rng, opt.edge, mix)
+                       : seg::random_ship(rng, opt.edge);
   }
   *family = 2;
   return opt.meshes[id - opt.objects];
@@ -57,6 +60,8 @@ CompletionDatasetSummary generate_completion_dataset(
     sum.error = "image size must be 8..1024 and at least one input size given";
     return sum;
   }
+  const seg::AirplaneMix* mix = seg::airplane_mix_option(opt.airplanes, &sum.error);
+  if (!sum.error.empty()) return sum;
   const std::size_t total = opt.objects + opt.meshes.size();
   const std::vector<std::uint8_t> split = seg::split_objects(total, opt.seed);
   const char* names[3] = {"train.escmp", "val.escmp", "test.escmp"};
@@ -83,7 +88,7 @@ CompletionDatasetSummary generate_completion_dataset(
     if (opt.splits[s]) {
       seg::DatasetRng rng(completion_object_seed(opt.seed, id));
       std::uint8_t family = 0;
-      const seg::LabelledMesh mesh = dataset_object(opt, id, rng, &family);
+      const seg::LabelledMesh mesh = dataset_object(opt, id, rng, &family, mix);
       for (std::size_t n : opt.input_sizes) {
         PairResult p = make_training_pair(mesh, n, rig, opt.pair, rng);
         if (!p.error.empty()) {

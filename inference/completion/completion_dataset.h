@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "inference/completion/training_pairs.h"
+#include "inference/dataset/airplane_layouts.h"
 #include "inference/dataset/labelled_mesh.h"
 
 namespace echosight::completion {
@@ -25,8 +26,11 @@ struct CompletionDatasetOptions {
   float edge = 0.004f;  // procedural triangle size, metres
   PairOptions pair;
   std::vector<seg::LabelledMesh> meshes;  // extra objects (family 2), after the procedural ones
-  bool splits[3] = {true, true, true};    // train, val, test
-  std::string command_line;               // written to out_dir/COMMAND.txt
+  // The procedural airplanes: "classic" (the shipped weights' datasets) or a layout mix of
+  // inference/dataset/airplane_layouts.h ("seen", "unseen", "all").
+  std::string airplanes = "classic";
+  bool splits[3] = {true, true, true};  // train, val, test
+  std::string command_line;             // written to out_dir/COMMAND.txt
 };
 
 struct CompletionDatasetSummary {
@@ -42,9 +46,11 @@ CompletionDatasetSummary generate_completion_dataset(
     const std::function<void(std::size_t, std::size_t)>& progress);
 
 // The mesh of object `id` (procedural for id < opt.objects, else opt.meshes[id - objects]) and
-// its family; the generator's per-object random stream continues from `rng`.
+// its family; the generator's per-object random stream continues from `rng`. mix: the airplanes'
+// layout mix (airplane_mix_option(opt.airplanes)); nullptr is the classic generator.
 seg::LabelledMesh dataset_object(const CompletionDatasetOptions& opt, std::size_t id,
-                                 seg::DatasetRng& rng, std::uint8_t* family);
+                                 seg::DatasetRng& rng, std::uint8_t* family,
+                                 const seg::AirplaneMix* mix = nullptr);
 std::uint64_t completion_object_seed(std::uint64_t seed, std::size_t id);
 
 // A simulator mesh (pipeline/sim/mesh_io.h) as a LabelledMesh.

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "inference/dataset/airplane_layouts.h"
 #include "inference/dataset/dataset_file.h"
 #include "inference/dataset/procedural_shapes.h"
 #include "inference/dataset/scene.h"
@@ -48,6 +49,8 @@ DatasetSummary generate_dataset(const DatasetOptions& opt,
     sum.error = opt.out_dir + ": cannot create (" + ec.message() + ")";
     return sum;
   }
+  const AirplaneMix* mix = airplane_mix_option(opt.airplanes, &sum.error);
+  if (!sum.error.empty()) return sum;
   const std::size_t total = opt.objects + opt.meshes.size();
   const std::vector<std::uint8_t> split = split_objects(total, opt.seed);
   DatasetWriter writers[3];
@@ -69,7 +72,8 @@ DatasetSummary generate_dataset(const DatasetOptions& opt,
     const LabelledMesh* mesh = nullptr;
     if (id < opt.objects) {
       family = static_cast<std::uint8_t>(id % 2);
-      generated = family == 0 ? random_airplane(rng, opt.edge) : random_ship(rng, opt.edge);
+      generated =
+          family == 1 ? random_ship(rng, opt.edge) : procedural_airplane(rng, opt.edge, mix);
       mesh = &generated;
     } else {
       mesh = &opt.meshes[id - opt.objects];
@@ -106,10 +110,10 @@ DatasetSummary generate_dataset(const DatasetOptions& opt,
   }
   std::ofstream(opt.out_dir + "/COMMAND.txt") << opt.command_line << "\n";
   std::ofstream js(opt.out_dir + "/dataset.json");
-  js << "{\n  \"seed\": " << opt.seed << ",\n  \"objects\": " << total
-     << ",\n  \"points\": " << opt.points << ",\n  \"samples\": {\"train\": " << sum.samples[0]
-     << ", \"val\": " << sum.samples[1] << ", \"test\": " << sum.samples[2]
-     << "},\n  \"train_label_counts\": {";
+  js << "{\n  \"seed\": " << opt.seed << ",\n  \"airplanes\": \"" << opt.airplanes
+     << "\",\n  \"objects\": " << total << ",\n  \"points\": " << opt.points
+     << ",\n  \"samples\": {\"train\": " << sum.samples[0] << ", \"val\": " << sum.samples[1]
+     << ", \"test\": " << sum.samples[2] << "},\n  \"train_label_counts\": {";
   for (int c = 0; c < kSegClassCount; ++c)
     js << (c ? ", " : "") << '"' << seg_class_name(c)
        << "\": " << sum.label_counts[static_cast<std::size_t>(c)];

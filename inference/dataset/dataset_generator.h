@@ -18,7 +18,10 @@ struct DatasetOptions {
   std::size_t points = 1024;
   float edge = 0.004f;               // procedural triangle size, metres
   std::vector<LabelledMesh> meshes;  // extra objects (family 2)
-  std::string command_line;          // written to out_dir/COMMAND.txt
+  // The procedural airplanes: "classic" (procedural_shapes.h random_airplane, the shipped
+  // weights' datasets) or a layout mix of airplane_layouts.h ("seen", "unseen", "all").
+  std::string airplanes = "classic";
+  std::string command_line;  // written to out_dir/COMMAND.txt
 };
 
 struct DatasetSummary {

@@ -68,4 +68,38 @@ void MeshBuilder::add_box(const Eigen::Vector3f& centre, const Eigen::Vector3f& 
   add_hexahedron(c, edge, label, to_object);
 }
 
+std::array<Eigen::Vector3f, 8> slab_corners(float x_le, float y0, float z0, float root_chord,
+                                            float tip_chord, float span, float sweep,
+                                            float dihedral, float thickness_ratio, float side) {
+  std::array<Eigen::Vector3f, 8> c;
+  for (int k = 0; k < 8; ++k) {
+    const bool tip = (k & 2) != 0, trailing = (k & 1) == 0, top = (k & 4) != 0;
+    const float chord = tip ? tip_chord : root_chord;
+    const float x = x_le - (tip ? sweep : 0.0f) - (trailing ? chord : 0.0f);
+    const float y = y0 + side * (tip ? span : 0.0f);
+    const float z = z0 + (tip ? span * std::tan(dihedral) : 0.0f) +
+                    (top ? 0.5f : -0.5f) * thickness_ratio * chord;
+    c[static_cast<std::size_t>(k)] = Eigen::Vector3f(x, y, z);
+  }
+  return c;
+}
+
+std::array<Eigen::Vector3f, 8> fin_corners(float x_le, float z0, float root_chord, float tip_chord,
+                                           float h, float sweep, float thickness) {
+  std::array<Eigen::Vector3f, 8> c;
+  for (int k = 0; k < 8; ++k) {
+    const bool trailing = (k & 1) == 0, left = (k & 2) != 0, tip = (k & 4) != 0;
+    const float chord = tip ? tip_chord : root_chord;
+    c[static_cast<std::size_t>(k)] =
+        Eigen::Vector3f(x_le - (tip ? sweep : 0.0f) - (trailing ? chord : 0.0f),
+                        (left ? 0.5f : -0.5f) * thickness, z0 + (tip ? h : 0.0f));
+  }
+  return c;
+}
+
+void rest_on_ground(LabelledMesh& m) {
+  float zmin = 1e30f;
+  for (const auto& v : m.vertices) zmin = std::min(zmin, v.z());
+  for (auto& v : m.vertices) v.z() -= zmin;
+}
 }  // namespace echosight::seg

@@ -40,4 +40,18 @@ class MeshBuilder {
 // Cells for a patch side of length `len` at cell size `edge` (at least 1).
 int cells_for(float len, float edge);
 
+// Shifts the mesh so its lowest vertex is at z = 0 (an object resting on the bed).
+void rest_on_ground(LabelledMesh& m);
+
+// Corners (add_hexahedron's order) of a wing-like slab: root chord at y = y0 (leading edge
+// x_le), tip at y0 + side * span, swept back by `sweep`, lifted by `dihedral` (rad), thickness
+// proportional to chord.
+std::array<Eigen::Vector3f, 8> slab_corners(float x_le, float y0, float z0, float root_chord,
+                                            float tip_chord, float span, float sweep,
+                                            float dihedral, float thickness_ratio, float side);
+// Corners of a vertical fin: root chord on z = z0 at leading edge x_le, height `h`, swept by
+// `sweep`.
+std::array<Eigen::Vector3f, 8> fin_corners(float x_le, float z0, float root_chord, float tip_chord,
+                                           float h, float sweep, float thickness);
+
 }  // namespace echosight::seg

@@ -12,44 +12,6 @@ namespace {
 constexpr float kPiF = 3.14159265358979f;
 auto lbl(SegClass c) { return static_cast<std::uint8_t>(c); }
 
-// Shifts the mesh so its lowest vertex is at z = 0.
-void rest_on_ground(LabelledMesh& m) {
-  float zmin = 1e30f;
-  for (const auto& v : m.vertices) zmin = std::min(zmin, v.z());
-  for (auto& v : m.vertices) v.z() -= zmin;
-}
-
-// A wing-like slab: root chord at y = y0 (leading edge x_le), tip at y0 + side*span, swept back
-// by `sweep`, lifted by `dihedral` (rad), thickness proportional to chord.
-std::array<Eigen::Vector3f, 8> slab(float x_le, float y0, float z0, float root_chord,
-                                    float tip_chord, float span, float sweep, float dihedral,
-                                    float thickness_ratio, float side) {
-  std::array<Eigen::Vector3f, 8> c;
-  for (int k = 0; k < 8; ++k) {
-    const bool tip = (k & 2) != 0, trailing = (k & 1) == 0, top = (k & 4) != 0;
-    const float chord = tip ? tip_chord : root_chord;
-    const float x = x_le - (tip ? sweep : 0.0f) - (trailing ? chord : 0.0f);
-    const float y = y0 + side * (tip ? span : 0.0f);
-    const float z = z0 + (tip ? span * std::tan(dihedral) : 0.0f) +
-                    (top ? 0.5f : -0.5f) * thickness_ratio * chord;
-    c[static_cast<std::size_t>(k)] = Eigen::Vector3f(x, y, z);
-  }
-  return c;
-}
-
-// A vertical fin: root chord on z = z0 at leading edge x_le, height `h`, swept by `sweep`.
-std::array<Eigen::Vector3f, 8> fin(float x_le, float z0, float root_chord, float tip_chord, float h,
-                                   float sweep, float thickness) {
-  std::array<Eigen::Vector3f, 8> c;
-  for (int k = 0; k < 8; ++k) {
-    const bool trailing = (k & 1) == 0, left = (k & 2) != 0, tip = (k & 4) != 0;
-    const float chord = tip ? tip_chord : root_chord;
-    c[static_cast<std::size_t>(k)] =
-        Eigen::Vector3f(x_le - (tip ? sweep : 0.0f) - (trailing ? chord : 0.0f),
-                        (left ? 0.5f : -0.5f) * thickness, z0 + (tip ? h : 0.0f));
-  }
-  return c;
-}
 }  // namespace
 
 LabelledMesh random_airplane(DatasetRng& rng, float edge) {
@@ -69,8 +31,8 @@ LabelledMesh random_airplane(DatasetRng& rng, float edge) {
   const float tr = rng.uniform(0.06f, 0.12f);
   for (float side : {1.0f, -1.0f})
     b.add_hexahedron(
-        slab(wing_x, side * 0.6f * r, wing_z, root, tip, span, sweep, dihedral, tr, side), edge,
-        lbl(SegClass::kWing));
+        slab_corners(wing_x, side * 0.6f * r, wing_z, root, tip, span, sweep, dihedral, tr, side),
+        edge, lbl(SegClass::kWing));
 
   // Tail: stabilisers and fin at the rear of the body.
   const float tail_root = L * rng.uniform(0.08f, 0.14f);
@@ -78,12 +40,12 @@ LabelledMesh random_airplane(DatasetRng& rng, float edge) {
   const float stab_span = L * rng.uniform(0.1f, 0.2f);
   const float stab_z = rng.chance(0.2) ? r * rng.uniform(0.8f, 1.6f) : r * rng.uniform(-0.1f, 0.3f);
   for (float side : {1.0f, -1.0f})
-    b.add_hexahedron(slab(tail_x, side * 0.3f * r, stab_z, tail_root, tail_root * 0.5f, stab_span,
-                          stab_span * rng.uniform(0.1f, 0.6f), 0.0f, 0.1f, side),
+    b.add_hexahedron(slab_corners(tail_x, side * 0.3f * r, stab_z, tail_root, tail_root * 0.5f,
+                                  stab_span, stab_span * rng.uniform(0.1f, 0.6f), 0.0f, 0.1f, side),
                      edge, lbl(SegClass::kTail));
   const float fin_h = L * rng.uniform(0.1f, 0.2f);
-  b.add_hexahedron(fin(tail_x, 0.5f * r, tail_root * 1.1f, tail_root * 0.5f, fin_h,
-                       fin_h * rng.uniform(0.3f, 1.0f), 0.012f * L),
+  b.add_hexahedron(fin_corners(tail_x, 0.5f * r, tail_root * 1.1f, tail_root * 0.5f, fin_h,
+                               fin_h * rng.uniform(0.3f, 1.0f), 0.012f * L),
                    edge, lbl(SegClass::kTail));
 
   // Engines: nacelles hung under the wings.

@@ -127,6 +127,37 @@ TEST(CompletionDataset, WritesReadsAndIsDeterministic) {
   EXPECT_EQ(r.samples[0].input[5], p.pair.input[1].z());
 }
 
+// Issue #26: the airplanes of a layout mix (airplane_layouts.h); the classic generator by default.
+TEST(CompletionDataset, TakesAnAirplaneMixAndRefusesAnUnknownOne) {
+  const fs::path a = scratch("mix_a"), b = scratch("mix_b");
+  CompletionDatasetOptions o = small(a, 3);
+  EXPECT_EQ(o.airplanes, "classic");
+  o.airplanes = "unseen";
+  const CompletionDatasetSummary s = generate_completion_dataset(o, {});
+  ASSERT_TRUE(s.error.empty()) << s.error;
+  EXPECT_EQ(s.samples[0] + s.samples[1] + s.samples[2], 20u);
+  ASSERT_TRUE(generate_completion_dataset(small(b, 3), {}).error.empty());
+  EXPECT_NE(slurp(a / "train.escmp"), slurp(b / "train.escmp")) << "other airplanes";
+  // The object of a stored sample is the mix's airplane of its seed.
+  const CompletionRead r = read_completion_dataset((a / "train.escmp").string());
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  std::string error;
+  const seg::AirplaneMix* mix = seg::airplane_mix_option("unseen", &error);
+  ASSERT_NE(mix, nullptr) << error;
+  for (const auto& sample : r.samples) {
+    if (sample.family != 0) continue;
+    seg::DatasetRng x(completion_object_seed(3, sample.object_id)),
+        y(completion_object_seed(3, sample.object_id));
+    std::uint8_t family = 9;
+    const seg::LabelledMesh m = dataset_object(o, sample.object_id, x, &family, mix);
+    EXPECT_EQ(family, 0);
+    EXPECT_EQ(m.vertices.size(), seg::procedural_airplane(y, o.edge, mix).vertices.size());
+    break;
+  }
+  o.airplanes = "jumbo";
+  EXPECT_NE(generate_completion_dataset(o, {}).error.find("jumbo"), std::string::npos);
+}
+
 TEST(CompletionDataset, RefusesCorruptTruncatedAndForeignFiles) {
   const fs::path d = scratch("corrupt");
   ASSERT_TRUE(generate_completion_dataset(small(d, 1), {}).error.empty());
