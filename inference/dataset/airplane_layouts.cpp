@@ -10,8 +10,9 @@
 namespace echosight::seg {
 
 namespace {
-constexpr float kPiF = 3.14159265358979f;
-auto lbl(SegClass c) { return static_cast<std::uint8_t>(c); }
+// Names of their own: a unity build puts this file beside procedural_shapes.cpp.
+constexpr float kLayoutPi = 3.14159265358979f;
+auto part(SegClass c) { return static_cast<std::uint8_t>(c); }
 
 template <class T>
 T pick(DatasetRng& rng, const std::vector<T>& from) {
@@ -33,17 +34,17 @@ void add_wing(MeshBuilder& b, const Wing& w, float side, float span, float edge)
   const float f = span / w.span;  // a wing broken off at f of its span ends there
   b.add_hexahedron(slab_corners(w.x_le, side * w.y0, w.z, w.root, w.chord_at(f), span, f * w.sweep,
                                 w.dihedral, w.thickness, side),
-                   edge, lbl(SegClass::kWing));
+                   edge, part(SegClass::kWing));
 }
 
 void add_propeller(MeshBuilder& b, const Eigen::Vector3f& hub, float blade, float width,
                    float phase, float edge) {
   for (int k = 0; k < 3; ++k) {
     const Eigen::Affine3f at = Eigen::Translation3f(hub) *
-                               Eigen::AngleAxisf(phase + static_cast<float>(k) * 2.0f * kPiF / 3.0f,
+                               Eigen::AngleAxisf(phase + static_cast<float>(k) * 2.0f * kLayoutPi / 3.0f,
                                                  Eigen::Vector3f::UnitX());
     b.add_box({0, 0, 0.5f * blade}, {0.15f * width, 0.5f * width, 0.5f * blade}, edge,
-              lbl(SegClass::kEngine), at);
+              part(SegClass::kEngine), at);
   }
 }
 
@@ -61,7 +62,7 @@ void add_fouling(MeshBuilder& b, DatasetRng& rng, int lumps, float L, float edge
     n = n.norm() > 0 ? n.normalized() : Eigen::Vector3f::UnitZ();
     const float len = L * rng.uniform(0.02f, 0.05f);
     const float radius = len * rng.uniform(0.25f, 0.45f);
-    const float yaw = rng.uniform(0.0f, 2.0f * kPiF);
+    const float yaw = rng.uniform(0.0f, 2.0f * kLayoutPi);
     b.add_spindle(len, radius, rng.uniform(2.0f, 4.0f), edge, clean.face_labels[i],
                   Eigen::Translation3f(centre + 0.3f * radius * n) *
                       Eigen::AngleAxisf(yaw, Eigen::Vector3f::UnitZ()));
@@ -162,7 +163,7 @@ LabelledMesh layout_airplane(DatasetRng& rng, float edge, const AirplaneLayout& 
   MeshBuilder b;
   const float L = rng.uniform(0.15f, 0.30f);
   const float r = L * rng.uniform(0.045f, 0.08f);
-  b.add_spindle(L, r, rng.uniform(3.0f, 8.0f), edge, lbl(SegClass::kBody));
+  b.add_spindle(L, r, rng.uniform(3.0f, 8.0f), edge, part(SegClass::kBody));
 
   // Wings: the classic generator's ranges; the height (and the dihedral that goes with it: high
   // wings droop, low wings rise) from the layout.
@@ -207,7 +208,7 @@ LabelledMesh layout_airplane(DatasetRng& rng, float edge, const AirplaneLayout& 
     for (float side : {1.0f, -1.0f})
       b.add_hexahedron(slab_corners(x_le, side * 0.3f * r, z, root_chord, root_chord * 0.5f,
                                     stab_span, stab_sweep, 0.0f, 0.1f, side),
-                       edge, lbl(SegClass::kTail));
+                       edge, part(SegClass::kTail));
   };
   switch (lay.tail) {
     case TailKind::kConventional:
@@ -215,14 +216,14 @@ LabelledMesh layout_airplane(DatasetRng& rng, float edge, const AirplaneLayout& 
       if (!fin_gone)
         b.add_hexahedron(fin_corners(tail_x, 0.5f * r, tail_root * 1.1f, tail_root * 0.5f, fin_h,
                                      fin_sweep, fin_t),
-                         edge, lbl(SegClass::kTail));
+                         edge, part(SegClass::kTail));
       break;
     case TailKind::kT:
       // The stabiliser on the fin's tip (its root chord there), so a broken fin takes it along.
       if (!fin_gone) {
         b.add_hexahedron(fin_corners(tail_x, 0.5f * r, tail_root * 1.1f, tail_root * 0.7f, fin_h,
                                      fin_sweep, fin_t),
-                         edge, lbl(SegClass::kTail));
+                         edge, part(SegClass::kTail));
         stabilisers(tail_x - fin_sweep, 0.5f * r + fin_h, tail_root * 0.7f);
       }
       break;
@@ -236,7 +237,7 @@ LabelledMesh layout_airplane(DatasetRng& rng, float edge, const AirplaneLayout& 
         b.add_hexahedron(
             slab_corners(tail_x, side * 0.2f * r, 0.4f * r, tail_root, tail_root * 0.5f,
                          1.2f * stab_span, stab_sweep, v, 0.1f, side),
-            edge, lbl(SegClass::kTail));
+            edge, part(SegClass::kTail));
       }
       break;
     }
@@ -250,7 +251,7 @@ LabelledMesh layout_airplane(DatasetRng& rng, float edge, const AirplaneLayout& 
         const float y = (k == 0 ? 1.0f : -1.0f) * (0.3f * r + stab_span);
         b.add_hexahedron(fin_corners(tail_x - stab_sweep, z - 0.3f * fin_h, tail_root * 0.6f,
                                      tail_root * 0.4f, 0.8f * fin_h, 0.3f * fin_sweep, fin_t),
-                         edge, lbl(SegClass::kTail),
+                         edge, part(SegClass::kTail),
                          Eigen::Affine3f(Eigen::Translation3f(0, y, 0)));
       }
       break;
@@ -266,8 +267,8 @@ LabelledMesh layout_airplane(DatasetRng& rng, float edge, const AirplaneLayout& 
   const float pylon_h = nac_r * rng.uniform(0.6f, 1.2f);
   const float rear_z = r * rng.uniform(0.2f, 0.5f);
   const float blade = nac_r * rng.uniform(2.0f, 3.0f);
-  const float phase = rng.uniform(0.0f, 2.0f * kPiF);
-  const auto engine = lbl(SegClass::kEngine);
+  const float phase = rng.uniform(0.0f, 2.0f * kLayoutPi);
+  const auto engine = part(SegClass::kEngine);
   for (int s = 0; s < 2; ++s) {
     const float side = s == 0 ? 1.0f : -1.0f;
     for (int e = 0; e < per_side; ++e) {

@@ -15,9 +15,10 @@
 
 using namespace echosight::seg;
 
+// Helper names of their own: a unity build joins this file with dataset_test.cpp.
 namespace {
 
-double fingerprint(const LabelledMesh& m) {
+double mesh_fingerprint(const LabelledMesh& m) {
   double s = 0;
   for (std::size_t i = 0; i < m.vertices.size(); ++i)
     s += (m.vertices[i].x() + 7.0 * m.vertices[i].y() + 13.0 * m.vertices[i].z()) *
@@ -32,7 +33,7 @@ struct Extent {
   std::size_t faces = 0;
 };
 // The bounding box of the vertices of faces labelled c.
-Extent extent_of(const LabelledMesh& m, SegClass c) {
+Extent part_extent(const LabelledMesh& m, SegClass c) {
   Extent e;
   for (std::size_t f = 0; f < m.faces.size(); ++f) {
     if (m.face_labels[f] != static_cast<std::uint8_t>(c)) continue;
@@ -45,11 +46,11 @@ Extent extent_of(const LabelledMesh& m, SegClass c) {
   return e;
 }
 
-std::set<int> labels_of(const LabelledMesh& m) {
+std::set<int> part_labels(const LabelledMesh& m) {
   return {m.face_labels.begin(), m.face_labels.end()};
 }
 
-AirplaneLayout layout(EngineMount e, TailKind t, WingHeight w) {
+AirplaneLayout make_layout(EngineMount e, TailKind t, WingHeight w) {
   AirplaneLayout l;
   l.engines = e;
   l.tail = t;
@@ -68,9 +69,9 @@ TEST(AirplaneLayouts, TheClassicGeneratorDrawsWhatItDrew) {
   for (int i = 0; i < 3; ++i) {
     const LabelledMesh m = random_airplane(rng, 0.004f);
     EXPECT_EQ(m.faces.size(), faces[i]);
-    EXPECT_NEAR(fingerprint(m), airplanes[i], 1e-6 * airplanes[i]) << "airplane " << i;
+    EXPECT_NEAR(mesh_fingerprint(m), airplanes[i], 1e-6 * airplanes[i]) << "airplane " << i;
   }
-  EXPECT_NEAR(fingerprint(random_ship(rng, 0.004f)), 78365.84439, 0.08);
+  EXPECT_NEAR(mesh_fingerprint(random_ship(rng, 0.004f)), 78365.84439, 0.08);
 }
 
 TEST(AirplaneLayouts, EveryLayoutHasItsPartsAndRestsOnTheGround) {
@@ -79,11 +80,11 @@ TEST(AirplaneLayouts, EveryLayoutHasItsPartsAndRestsOnTheGround) {
     for (TailKind t : {TailKind::kConventional, TailKind::kT, TailKind::kV, TailKind::kTwin})
       for (WingHeight w : {WingHeight::kLow, WingHeight::kMid, WingHeight::kHigh}) {
         DatasetRng rng(7);
-        const LabelledMesh m = layout_airplane(rng, 0.004f, layout(e, t, w));
+        const LabelledMesh m = layout_airplane(rng, 0.004f, make_layout(e, t, w));
         const std::string what =
             std::string(engine_mount_name(e)) + "/" + tail_kind_name(t) + "/" + wing_height_name(w);
         EXPECT_EQ(check_mesh(m), "") << what;
-        EXPECT_EQ(labels_of(m), (std::set<int>{1, 2, 3, 4})) << what;
+        EXPECT_EQ(part_labels(m), (std::set<int>{1, 2, 3, 4})) << what;
         float zmin = 1e9f;
         for (const auto& v : m.vertices) zmin = std::min(zmin, v.z());
         EXPECT_NEAR(zmin, 0, 1e-6) << what;
@@ -102,33 +103,33 @@ TEST(AirplaneLayouts, EnginesTailsAndWingsGoWhereTheLayoutSays) {
   // Rear-fuselage engines sit on the rear third of the body; propeller nacelles reach ahead of
   // the wing.
   {
-    const LabelledMesh m = make(layout(E::kRearFuselage, T::kT, W::kMid));
-    const Extent body = extent_of(m, SegClass::kBody), eng = extent_of(m, SegClass::kEngine);
+    const LabelledMesh m = make(make_layout(E::kRearFuselage, T::kT, W::kMid));
+    const Extent body = part_extent(m, SegClass::kBody), eng = part_extent(m, SegClass::kEngine);
     const float length = body.hi.x() - body.lo.x();
     EXPECT_LT(0.5f * (eng.lo.x() + eng.hi.x()), body.lo.x() + length / 3);
     EXPECT_GT(eng.lo.z(), 0.0f) << "beside the body, not under it";
-    const LabelledMesh p = make(layout(E::kPropeller, T::kConventional, W::kMid));
-    EXPECT_GT(extent_of(p, SegClass::kEngine).hi.x(), extent_of(p, SegClass::kWing).hi.x());
+    const LabelledMesh p = make(make_layout(E::kPropeller, T::kConventional, W::kMid));
+    EXPECT_GT(part_extent(p, SegClass::kEngine).hi.x(), part_extent(p, SegClass::kWing).hi.x());
   }
   // Pylons hang the engines further below the wing than under-wing mounts do.
   const auto gap_below_wing = [](const LabelledMesh& m) {
-    return extent_of(m, SegClass::kWing).lo.z() - extent_of(m, SegClass::kEngine).lo.z();
+    return part_extent(m, SegClass::kWing).lo.z() - part_extent(m, SegClass::kEngine).lo.z();
   };
-  EXPECT_GT(gap_below_wing(make(layout(E::kPylon, T::kConventional, W::kLow))),
-            gap_below_wing(make(layout(E::kUnderWing, T::kConventional, W::kLow))));
+  EXPECT_GT(gap_below_wing(make(make_layout(E::kPylon, T::kConventional, W::kLow))),
+            gap_below_wing(make(make_layout(E::kUnderWing, T::kConventional, W::kLow))));
   // High wings sit above low ones on the same body.
   const Extent body =
-      extent_of(make(layout(E::kUnderWing, T::kConventional, W::kHigh)), SegClass::kBody);
+      part_extent(make(make_layout(E::kUnderWing, T::kConventional, W::kHigh)), SegClass::kBody);
   const Extent high =
-      extent_of(make(layout(E::kUnderWing, T::kConventional, W::kHigh)), SegClass::kWing);
+      part_extent(make(make_layout(E::kUnderWing, T::kConventional, W::kHigh)), SegClass::kWing);
   const Extent low =
-      extent_of(make(layout(E::kUnderWing, T::kConventional, W::kLow)), SegClass::kWing);
+      part_extent(make(make_layout(E::kUnderWing, T::kConventional, W::kLow)), SegClass::kWing);
   EXPECT_GT(high.lo.z(), 0.5f * (body.lo.z() + body.hi.z())) << "a high wing's root above centre";
   EXPECT_LT(low.lo.z(), high.lo.z());
   // A T-tail's stabiliser is at the fin's top: the tail is widest up there; a V tail is wide
   // without a horizontal stabiliser; twin fins stand apart from the centre line.
-  const LabelledMesh tt = make(layout(E::kUnderWing, T::kT, W::kMid));
-  const Extent tail_t = extent_of(tt, SegClass::kTail);
+  const LabelledMesh tt = make(make_layout(E::kUnderWing, T::kT, W::kMid));
+  const Extent tail_t = part_extent(tt, SegClass::kTail);
   float top_width = 0;
   for (std::size_t f = 0; f < tt.faces.size(); ++f)
     if (tt.face_labels[f] == static_cast<std::uint8_t>(SegClass::kTail))
@@ -136,7 +137,8 @@ TEST(AirplaneLayouts, EnginesTailsAndWingsGoWhereTheLayoutSays) {
         if (tt.vertices[v].z() > tail_t.hi.z() - 0.01f)
           top_width = std::max(top_width, std::fabs(tt.vertices[v].y()));
   EXPECT_GT(top_width, 0.015f) << "stabiliser at the top of the fin";
-  const Extent twin = extent_of(make(layout(E::kUnderWing, T::kTwin, W::kMid)), SegClass::kTail);
+  const Extent twin =
+      part_extent(make(make_layout(E::kUnderWing, T::kTwin, W::kMid)), SegClass::kTail);
   EXPECT_GT(twin.hi.y(), 0.02f);
 }
 
@@ -149,19 +151,19 @@ TEST(AirplaneLayouts, DamageAndFoulingChangeTheShapeNotTheLabels) {
     return layout_airplane(rng, 0.004f, l);
   };
   const LabelledMesh whole = make(Damage::kNone, 0);
-  const Extent wing = extent_of(whole, SegClass::kWing);
-  const Extent broken = extent_of(make(Damage::kWingTip, 0), SegClass::kWing);
+  const Extent wing = part_extent(whole, SegClass::kWing);
+  const Extent broken = part_extent(make(Damage::kWingTip, 0), SegClass::kWing);
   EXPECT_LT(broken.hi.y() - broken.lo.y(), 0.95f * (wing.hi.y() - wing.lo.y()))
       << "one wing ends short";
-  EXPECT_LT(extent_of(make(Damage::kFin, 0), SegClass::kTail).hi.z(),
-            extent_of(whole, SegClass::kTail).hi.z())
+  EXPECT_LT(part_extent(make(Damage::kFin, 0), SegClass::kTail).hi.z(),
+            part_extent(whole, SegClass::kTail).hi.z())
       << "the fin is gone";
-  EXPECT_LT(extent_of(make(Damage::kEngine, 0), SegClass::kEngine).faces,
-            extent_of(whole, SegClass::kEngine).faces);
+  EXPECT_LT(part_extent(make(Damage::kEngine, 0), SegClass::kEngine).faces,
+            part_extent(whole, SegClass::kEngine).faces);
   const LabelledMesh fouled = make(Damage::kNone, 20);
   EXPECT_EQ(check_mesh(fouled), "");
   EXPECT_GT(fouled.faces.size(), whole.faces.size());
-  EXPECT_EQ(labels_of(fouled), labels_of(whole)) << "lumps take their part's label";
+  EXPECT_EQ(part_labels(fouled), part_labels(whole)) << "lumps take their part's label";
 }
 
 TEST(AirplaneLayouts, TheUnseenMixSharesNoKindWithTheSeenOne) {
@@ -181,8 +183,8 @@ TEST(AirplaneLayouts, TheUnseenMixSharesNoKindWithTheSeenOne) {
   // A seed gives the same layout and mesh; a layout draws from the mix's kinds only.
   DatasetRng a(5), b(5);
   const AirplaneLayout la = random_layout(a, *unseen), lb = random_layout(b, *unseen);
-  EXPECT_EQ(fingerprint(layout_airplane(a, 0.004f, la)),
-            fingerprint(layout_airplane(b, 0.004f, lb)));
+  EXPECT_EQ(mesh_fingerprint(layout_airplane(a, 0.004f, la)),
+            mesh_fingerprint(layout_airplane(b, 0.004f, lb)));
   DatasetRng r(9);
   for (int i = 0; i < 200; ++i) {
     const AirplaneLayout l = random_layout(r, *seen);
