@@ -40,30 +40,33 @@ void add_wing(MeshBuilder& b, const Wing& w, float side, float span, float edge)
 void add_propeller(MeshBuilder& b, const Eigen::Vector3f& hub, float blade, float width,
                    float phase, float edge) {
   for (int k = 0; k < 3; ++k) {
-    const Eigen::Affine3f at = Eigen::Translation3f(hub) *
-                               Eigen::AngleAxisf(phase + static_cast<float>(k) * 2.0f * kLayoutPi / 3.0f,
-                                                 Eigen::Vector3f::UnitX());
+    const Eigen::Affine3f at =
+        Eigen::Translation3f(hub) *
+        Eigen::AngleAxisf(phase + static_cast<float>(k) * 2.0f * kLayoutPi / 3.0f,
+                          Eigen::Vector3f::UnitX());
     b.add_box({0, 0, 0.5f * blade}, {0.15f * width, 0.5f * width, 0.5f * blade}, edge,
               part(SegClass::kEngine), at);
   }
 }
 
 void add_fouling(MeshBuilder& b, DatasetRng& rng, int lumps, float L, float edge) {
-  // Lumps on faces of the clean airplane (not on each other), each labelled as its face.
-  const LabelledMesh clean = b.mesh();
-  if (clean.faces.empty()) return;
+  // Lumps on faces of the clean airplane (not on each other), each labelled as its face: the
+  // builder only appends, so the first `clean` faces stay the airplane's.
+  const std::size_t clean = b.mesh().faces.size();
+  if (clean == 0) return;
   for (int k = 0; k < lumps; ++k) {
-    const auto i = static_cast<std::size_t>(rng.unit() * static_cast<double>(clean.faces.size()));
-    const auto& f = clean.faces[i];
-    const Eigen::Vector3f a = clean.vertices[f[0]], c1 = clean.vertices[f[1]],
-                          c2 = clean.vertices[f[2]];
+    const auto i = static_cast<std::size_t>(rng.unit() * static_cast<double>(clean));
+    const LabelledMesh& m = b.mesh();
+    const auto f = m.faces[i];
+    const Eigen::Vector3f a = m.vertices[f[0]], c1 = m.vertices[f[1]], c2 = m.vertices[f[2]];
+    const std::uint8_t label = m.face_labels[i];
     const Eigen::Vector3f centre = (a + c1 + c2) / 3.0f;
     Eigen::Vector3f n = (c1 - a).cross(c2 - a);
     n = n.norm() > 0 ? n.normalized() : Eigen::Vector3f::UnitZ();
     const float len = L * rng.uniform(0.02f, 0.05f);
     const float radius = len * rng.uniform(0.25f, 0.45f);
     const float yaw = rng.uniform(0.0f, 2.0f * kLayoutPi);
-    b.add_spindle(len, radius, rng.uniform(2.0f, 4.0f), edge, clean.face_labels[i],
+    b.add_spindle(len, radius, rng.uniform(2.0f, 4.0f), edge, label,
                   Eigen::Translation3f(centre + 0.3f * radius * n) *
                       Eigen::AngleAxisf(yaw, Eigen::Vector3f::UnitZ()));
   }
