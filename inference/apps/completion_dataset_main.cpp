@@ -31,8 +31,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--airplanes", opt.airplanes,
                  "procedural airplane layouts: classic (the shipped weights' generator), seen, "
-                 "unseen, all (docs/segmentation.md \"Airplane layouts and family mixes\")")
-      ->check(CLI::IsMember({"classic", "seen", "unseen", "all"}))
+                 "unseen, all, train_families, held_out_families (docs/segmentation.md "
+                 "\"Airplane layouts and family mixes\")")
+      ->check(CLI::IsMember(
+          {"classic", "seen", "unseen", "all", "train_families", "held_out_families"}))
       ->capture_default_str();
   app.add_option("--mesh", meshes, "extra STL / OBJ / PLY meshes (family 2)")
       ->check(CLI::ExistingFile);

@@ -27,9 +27,12 @@ int main(int argc, char** argv) {
   app.add_option("--airplanes", opt.airplanes,
                  "procedural airplane layouts: classic (the shipped weights' generator), seen "
                  "(under-wing / pylon engines, conventional / T tails, low / mid wings), unseen "
-                 "(rear-fuselage / propeller engines, V / twin tails, high wings), all; each mix "
-                 "also breaks parts off and fouls 15 % of them (docs/segmentation.md)")
-      ->check(CLI::IsMember({"classic", "seen", "unseen", "all"}))
+                 "(rear-fuselage / propeller engines, V / twin tails, high wings), all, "
+                 "train_families (36 of the 48 engine / wing / tail families), "
+                 "held_out_families (the other 12); each mix also breaks parts off and fouls "
+                 "15 % of them (docs/segmentation.md)")
+      ->check(CLI::IsMember(
+          {"classic", "seen", "unseen", "all", "train_families", "held_out_families"}))
       ->capture_default_str();
   app.add_option("--mesh,--obj", objs,
                  "extra part-labelled STL / OBJ / PLY meshes (labels as docs/file-formats.md "

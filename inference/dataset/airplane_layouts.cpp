@@ -124,21 +124,31 @@ const char* damage_name(Damage d) {
   return "?";
 }
 
+bool held_out_family(EngineMount e, WingHeight w, TailKind t) {
+  // A Latin-square pick: the tail index is the sum of the other two, modulo the 4 tails.
+  return static_cast<int>(t) == (static_cast<int>(e) + static_cast<int>(w)) % 4;
+}
+
 const AirplaneMix* find_airplane_mix(const std::string& name, std::string* error) {
   using E = EngineMount;
   using T = TailKind;
   using W = WingHeight;
+  using F = AirplaneMix::Families;
+  const std::vector<E> every_engine = {E::kUnderWing, E::kPylon, E::kRearFuselage, E::kPropeller};
+  const std::vector<T> every_tail = {T::kConventional, T::kT, T::kV, T::kTwin};
+  const std::vector<W> every_wing = {W::kLow, W::kMid, W::kHigh};
   static const std::vector<AirplaneMix> mixes = {
       {"seen", {E::kUnderWing, E::kPylon}, {T::kConventional, T::kT}, {W::kLow, W::kMid}},
       {"unseen", {E::kRearFuselage, E::kPropeller}, {T::kV, T::kTwin}, {W::kHigh}},
-      {"all",
-       {E::kUnderWing, E::kPylon, E::kRearFuselage, E::kPropeller},
-       {T::kConventional, T::kT, T::kV, T::kTwin},
-       {W::kLow, W::kMid, W::kHigh}},
+      {"all", every_engine, every_tail, every_wing},
+      {"train_families", every_engine, every_tail, every_wing, F::kTrain},
+      {"held_out_families", every_engine, every_tail, every_wing, F::kHeldOut},
   };
   for (const AirplaneMix& m : mixes)
     if (m.name == name) return &m;
-  if (error) *error = "unknown airplane mix \"" + name + "\" (known: classic, seen, unseen, all)";
+  if (error)
+    *error = "unknown airplane mix \"" + name +
+             "\" (known: classic, seen, unseen, all, train_families, held_out_families)";
   return nullptr;
 }
 
@@ -153,8 +163,20 @@ const AirplaneMix* airplane_mix_option(const std::string& name, std::string* err
 AirplaneLayout random_layout(DatasetRng& rng, const AirplaneMix& mix) {
   AirplaneLayout l;
   l.engines = pick(rng, mix.engines);
-  l.tail = pick(rng, mix.tails);
-  l.wing = pick(rng, mix.wings);
+  if (mix.families == AirplaneMix::Families::kAll) {
+    l.tail = pick(rng, mix.tails);
+    l.wing = pick(rng, mix.wings);
+  } else {
+    // Engines and wing first, then a tail the families allow with them: every kept family is
+    // drawn equally often (each (engines, wing) pair keeps 1 tail, or 3).
+    l.wing = pick(rng, mix.wings);
+    std::vector<TailKind> tails;
+    for (TailKind t : mix.tails)
+      if (held_out_family(l.engines, l.wing, t) ==
+          (mix.families == AirplaneMix::Families::kHeldOut))
+        tails.push_back(t);
+    l.tail = pick(rng, tails);
+  }
   const bool four = rng.chance(mix.four_engines);
   l.engines_per_side = four && l.engines != EngineMount::kRearFuselage ? 2 : 1;
   if (rng.chance(mix.damaged)) l.damage = static_cast<Damage>(rng.integer(1, 3));

@@ -45,15 +45,26 @@ struct AirplaneMix {
   std::vector<EngineMount> engines;
   std::vector<TailKind> tails;
   std::vector<WingHeight> wings;
+  // Which (engines, wing, tail) families the mix keeps: every one of its lists' combinations,
+  // only the held-out ones (held_out_family), or every one but those.
+  enum class Families : std::uint8_t { kAll, kHeldOut, kTrain };
+  Families families = Families::kAll;
   double four_engines = 0.3;  // chance of 2 a side where the mount allows it
   double damaged = 0.15;      // chance of one Damage (uniform over the three)
   double fouled = 0.15;       // chance of 10-40 lumps
 };
 
+// A family is one (engines, wing, tail) combination: 4 x 3 x 4 = 48 of them. The held-out
+// families are 12 of them, one tail for each (engines, wing) pair, chosen so that every kind
+// is in 3 (tails, engines) or 4 (wings) held-out families and in the training ones too: a
+// model trained on the other 36 has seen every part kind, never these airplanes.
+bool held_out_family(EngineMount e, WingHeight w, TailKind t);
 // The named mixes: "seen" (under-wing and pylon engines, conventional and T tails, low and mid
 // wings: what a model is trained on), "unseen" (rear-fuselage and propeller engines, V and twin
 // tails, high wings: none of seen's kinds, for a test split of a family mix the training never
-// saw) and "all". Any other name: nullptr, and *error names it and the known ones.
+// saw), "all", "train_families" (the 36 families that are not held out) and
+// "held_out_families" (the other 12). Any other name: nullptr, and *error names it and the
+// known ones.
 const AirplaneMix* find_airplane_mix(const std::string& name, std::string* error);
 
 AirplaneLayout random_layout(DatasetRng& rng, const AirplaneMix& mix);

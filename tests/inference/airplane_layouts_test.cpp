@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <tuple>
 
 #include "inference/dataset/dataset_generator.h"
 #include "inference/dataset/procedural_shapes.h"
@@ -191,6 +192,43 @@ TEST(AirplaneLayouts, TheUnseenMixSharesNoKindWithTheSeenOne) {
     EXPECT_TRUE(l.engines == EngineMount::kUnderWing || l.engines == EngineMount::kPylon);
     EXPECT_TRUE(l.wing != WingHeight::kHigh);
   }
+}
+
+TEST(AirplaneLayouts, HeldOutFamiliesAreTwelveAndTheTrainingMixNeverDrawsOne) {
+  // Every kind is held out in some families and trained on in others: a model trained on
+  // train_families has seen every part kind, never a held-out airplane.
+  int held_out = 0;
+  std::vector<int> engines(4), tails(4), wings(3);
+  for (int e = 0; e < 4; ++e)
+    for (int w = 0; w < 3; ++w)
+      for (int t = 0; t < 4; ++t)
+        if (held_out_family(static_cast<EngineMount>(e), static_cast<WingHeight>(w),
+                            static_cast<TailKind>(t))) {
+          ++held_out;
+          ++engines[e];
+          ++wings[w];
+          ++tails[t];
+        }
+  EXPECT_EQ(held_out, 12);
+  for (int n : engines) EXPECT_EQ(n, 3);
+  for (int n : tails) EXPECT_EQ(n, 3);
+  for (int n : wings) EXPECT_EQ(n, 4);
+  std::string error;
+  const AirplaneMix* train = find_airplane_mix("train_families", &error);
+  const AirplaneMix* test = find_airplane_mix("held_out_families", &error);
+  ASSERT_NE(train, nullptr);
+  ASSERT_NE(test, nullptr);
+  std::set<std::tuple<int, int, int>> drawn_train, drawn_test;
+  DatasetRng r(3);
+  for (int i = 0; i < 2000; ++i) {
+    const AirplaneLayout a = random_layout(r, *train), b = random_layout(r, *test);
+    EXPECT_FALSE(held_out_family(a.engines, a.wing, a.tail));
+    EXPECT_TRUE(held_out_family(b.engines, b.wing, b.tail));
+    drawn_train.insert({int(a.engines), int(a.wing), int(a.tail)});
+    drawn_test.insert({int(b.engines), int(b.wing), int(b.tail)});
+  }
+  EXPECT_EQ(drawn_train.size(), 36u) << "every training family is drawn";
+  EXPECT_EQ(drawn_test.size(), 12u) << "every held-out family is drawn";
 }
 
 TEST(AirplaneLayouts, TheDatasetGeneratorTakesAMixAndRefusesAnUnknownOne) {
