@@ -412,6 +412,8 @@ void read_occupancy(ConfigReader& r, OccupancyParams* o) {
   r.get("voxel.occupancy.carve_margin_m", &o->carve_margin_m, 0, 0.1);
   r.get("voxel.occupancy.carve_radius_m", &o->carve_radius_m, 1e-5, 0.05);
   r.get("voxel.occupancy.max_ray_m", &o->max_ray_m, 1e-3, 100);
+  r.get("voxel.occupancy.graze_run", &o->graze_run, 0, kMaxGrazeRun);
+  r.get("voxel.occupancy.graze_recent_frames", &o->graze_recent_frames, 0, 1000000000);
   r.get("voxel.occupancy.min_cluster", &o->min_cluster, 1, 1000000);
   r.get("voxel.occupancy.min_persistent", &o->min_persistent, 0, 1000000);
   r.get("voxel.occupancy.persistent_frames", &o->persistent_frames, 1, 1000000);

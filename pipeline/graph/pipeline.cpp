@@ -494,6 +494,7 @@ std::string Pipeline::summary_json(double wall_s, const std::string& config_path
   j.value("rays_clipped", cc.rays_clipped);
   j.value("voxels_visited", cc.voxels_visited);
   j.value("voxel_updates", cc.voxel_updates);
+  j.value("voxels_grazed", cc.voxels_grazed);
   write_histogram(j, "carve_time", hash_stage_->carve_time);
   j.end_object();
 

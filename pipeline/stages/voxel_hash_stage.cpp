@@ -45,6 +45,7 @@ CarveCounts VoxelHashStage::carve_counts() const noexcept {
   c.rays_clipped = rays_clipped_.load(std::memory_order_relaxed);
   c.voxels_visited = visited_.load(std::memory_order_relaxed);
   c.voxel_updates = updates_.load(std::memory_order_relaxed);
+  c.voxels_grazed = grazed_.load(std::memory_order_relaxed);
   return c;
 }
 
@@ -81,6 +82,7 @@ Stage::Step VoxelHashStage::step() noexcept {
     bump(rays_clipped_, k.rays_clipped);
     bump(visited_, k.voxels_visited);
     bump(updates_, k.voxel_updates);
+    bump(grazed_, k.voxels_grazed);
     carve_time.record(monotonic_ns() - t1);
   }
   hash_->note_capture(p->header.t_capture_ns);

@@ -87,7 +87,7 @@ class VoxelHashStage final : public Stage {
   RayCarver* carver_ = nullptr;
   std::uint32_t frame_offset_ = 0;
   std::atomic<std::uint64_t> rays_{0}, rays_non_finite_{0}, rays_clipped_{0}, visited_{0},
-      updates_{0};
+      updates_{0}, grazed_{0};
 };
 
 }  // namespace echosight

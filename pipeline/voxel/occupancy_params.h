@@ -9,6 +9,8 @@
 // and may still be confirmed.
 namespace echosight {
 
+inline constexpr int kMaxGrazeRun = 16;  // the largest graze_run (voxels)
+
 struct OccupancyParams {
   bool enabled = true;      // false: every voxel is output and nothing is carved
   float hit = 0.85f;        // log-odds per frame with an echo in the voxel (p = 0.70)
@@ -23,6 +25,16 @@ struct OccupancyParams {
   // voxel's points: a beam that cuts a voxel's corner says nothing about a surface point at the
   // far side of it (grazing surfaces, thin wires). About half the beam width.
   double carve_radius_m = 0.0005;
+  // The grazing cue: a beam that passes within carve_radius_m of this many stored voxels in a
+  // row (one empty cell between them allowed) runs along a surface, not through it, and carves
+  // none of them. A beam crossing a surface, a particle or a fish's trail passes one or two
+  // such voxels; one at a grazing angle theta to a surface passes about 1 / sin(theta). 0 = off
+  // (the turbid-water profile: a particle's streak along a beam is such a row too).
+  int graze_run = 2;
+  // ... and only when one voxel of the row was hit this few frames ago or fewer: grazing beams
+  // say nothing new about a surface that other beams see now, but a surface nobody has seen
+  // for longer (an object taken away) is carved by them as by any other beam. 0 = any age.
+  int graze_recent_frames = 200;
   // Longer beams are clipped to this length (and counted): a ray beyond the map's extent or a
   // broken pose never walks the whole key range.
   double max_ray_m = 0.5;

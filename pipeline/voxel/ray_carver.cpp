@@ -30,12 +30,18 @@ RayCarver::RayCarver(const OccupancyParams& p, double voxel_size_m)
       inv_voxel_(1.0 / voxel_size_m),
       margin_(p.carve_margin_m),
       radius2_(p.carve_radius_m * p.carve_radius_m),
-      max_ray_(p.max_ray_m) {
+      max_ray_(p.max_ray_m),
+      graze_run_(p.graze_run),
+      graze_recent_(static_cast<std::uint32_t>(p.graze_recent_frames)) {
   if (!(voxel_size_m > 0) || !std::isfinite(voxel_size_m))
     throw std::invalid_argument("voxel.size_m must be positive");
   if (!(p.carve_margin_m >= 0) || !(p.carve_radius_m > 0) || !(p.max_ray_m > 0))
     throw std::invalid_argument(
         "voxel.occupancy: carve_margin_m >= 0, carve_radius_m > 0 and max_ray_m > 0 needed");
+  if (p.graze_run < 0 || p.graze_run > kMaxGrazeRun)
+    throw std::invalid_argument("voxel.occupancy.graze_run must lie in [0, 16]");
+  if (p.graze_recent_frames < 0)
+    throw std::invalid_argument("voxel.occupancy.graze_recent_frames must be >= 0");
 }
 
 CarveCounts RayCarver::carve(VoxelHash* map, const BeamRay* rays, std::uint32_t n,
@@ -47,6 +53,7 @@ CarveCounts RayCarver::carve(VoxelHash* map, const BeamRay* rays, std::uint32_t 
   totals_.rays_clipped += c.rays_clipped;
   totals_.voxels_visited += c.voxels_visited;
   totals_.voxel_updates += c.voxel_updates;
+  totals_.voxels_grazed += c.voxels_grazed;
   return c;
 }
 
@@ -104,7 +111,24 @@ void RayCarver::carve_one(VoxelHash* map, const BeamRay& r, std::uint32_t frame,
     }
   }
   const double stop_m = t_end * voxel_size_;
+  // The voxels the beam passes close to, in a row (the grazing cue): spared when the row
+  // reaches graze_run and one of them was hit within graze_recent_frames (the surface is being
+  // seen now), carved otherwise. Without the cue every row has length 1.
+  Voxel* row[kMaxGrazeRun];
+  int row_n = 0, row_gap = 0;
+  bool grazing = false, recent = false;
+  const auto carve_held = [&]() noexcept {
+    for (int i = 0; i < row_n; ++i)
+      if (map->apply_miss(row[i], frame)) ++c->voxel_updates;
+    row_n = 0;
+  };
+  const auto end_row = [&]() noexcept {
+    carve_held();
+    row_gap = 0;
+    grazing = recent = false;
+  };
   for (;;) {
+    bool near = false;
     std::uint64_t key;
     ++c->voxels_visited;
     if (map->block_may_hold(ix[0], ix[1], ix[2]) &&
@@ -117,17 +141,35 @@ void RayCarver::carve_one(VoxelHash* map, const BeamRay& r, std::uint32_t frame,
           along += w[a] * d[a];
           w2 += w[a] * w[a];
         }
-        if (along >= 0 && along <= stop_m && w2 - along * along <= radius2_ &&
-            map->apply_miss(v, frame))
-          ++c->voxel_updates;
+        if (along >= 0 && along <= stop_m && w2 - along * along <= radius2_) {
+          near = true;
+          if (graze_run_ == 0) {
+            if (map->apply_miss(v, frame)) ++c->voxel_updates;
+          } else if (grazing) {
+            ++c->voxels_grazed;  // the row is long enough already: no need to hold it
+          } else {
+            row[row_n++] = v;
+            recent = recent || graze_recent_ == 0 || frame - v->last_frame <= graze_recent_;
+            if (row_n >= graze_run_ && recent) {
+              grazing = true;
+              c->voxels_grazed += static_cast<std::uint64_t>(row_n);
+              row_n = 0;
+            } else if (row_n == kMaxGrazeRun) {
+              carve_held();  // a long row of a surface nobody saw lately: carved as it goes
+            }
+          }
+        }
       }
     }
+    if (graze_run_ > 0 && !near && (row_n > 0 || grazing) && ++row_gap > 1) end_row();
+    if (near) row_gap = 0;
     const int a =
         t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
     if (t_max[a] > t_end) break;
     ix[a] += step[a];
     t_max[a] += t_delta[a];
   }
+  end_row();
 }
 
 }  // namespace echosight

@@ -8,7 +8,12 @@
 //   - only where the beam passes within carve_radius_m of the voxel's mean point, before that
 //     point: a beam cutting a voxel's corner, or ending just short of a grazing surface's
 //     points, says nothing about them;
-//   - once per voxel per frame, and never a voxel hit in the same frame (VoxelHash::apply_miss).
+//   - once per voxel per frame, and never a voxel hit in the same frame (VoxelHash::apply_miss);
+//   - with graze_run > 0, not where the beam passes that many such voxels in a row, one of
+//     them hit within graze_recent_frames: it runs along a surface that is being seen (a
+//     freehand probe's beams graze surfaces at all angles); a surface nobody has seen lately
+//     (an object taken away) is carved as before.
+// A run is held in a fixed array of kMaxGrazeRun voxels until it ends.
 // Voxels that were never hit are not stored: a miss on empty water changes nothing, so a beam
 // costs a block-bit test per voxel it crosses (VoxelHash::block_may_hold), a hash probe only
 // in 4x4x4 blocks that hold voxels, and an update only where the probe finds one.
@@ -32,6 +37,7 @@ struct CarveCounts {
   std::uint64_t voxels_visited = 0;   // voxels the rays crossed (a block-bit test each, a
                                       // hash probe where the block holds voxels)
   std::uint64_t voxel_updates = 0;    // misses applied
+  std::uint64_t voxels_grazed = 0;    // left uncarved by the grazing cue (graze_run)
 };
 
 class RayCarver {
@@ -46,6 +52,8 @@ class RayCarver {
   void carve_one(VoxelHash* map, const BeamRay& r, std::uint32_t frame, CarveCounts* c) noexcept;
   double voxel_size_, inv_voxel_;
   double margin_, radius2_, max_ray_;
+  int graze_run_;
+  std::uint32_t graze_recent_;
   CarveCounts totals_;
 };
 

@@ -265,12 +265,14 @@ TEST(Config, EvidenceMapKeysAreReadAndBadOnesNamed) {
   EXPECT_TRUE(d.voxel.occupancy.enabled) << "the evidence map is on by default";
   EXPECT_EQ(d.voxel.occupancy.min_cluster, 1) << "the turbid-water cues are off by default";
   EXPECT_EQ(d.voxel.occupancy.min_persistent, 0);
+  EXPECT_EQ(d.voxel.occupancy.graze_run, 2) << "the clear-water grazing cue is on";
+  EXPECT_EQ(d.voxel.occupancy.graze_recent_frames, 200);
   EXPECT_EQ(d.echo.look_past_grey, 0.0);
   const ConfigResult ok = load_config(write_temp(
       "es_cfg_occ.toml",
       "[echo]\nlook_past_grey = 20\n[voxel.occupancy]\nhit = 1.0\nmiss = -0.5\nthreshold = 0.5\n"
       "carve_margin_m = 0.002\ncarve_radius_m = 0.001\nmin_cluster = 5\nmax_ray_m = 0.3\n"
-      "min_persistent = 20\npersistent_frames = 4\n"));
+      "min_persistent = 20\npersistent_frames = 4\ngraze_run = 3\ngraze_recent_frames = 50\n"));
   ASSERT_TRUE(ok.errors.empty()) << ok.errors.front();
   EXPECT_FLOAT_EQ(ok.config.voxel.occupancy.hit, 1.0f);
   EXPECT_FLOAT_EQ(ok.config.voxel.occupancy.miss, -0.5f);
@@ -279,19 +281,24 @@ TEST(Config, EvidenceMapKeysAreReadAndBadOnesNamed) {
   EXPECT_EQ(ok.config.voxel.occupancy.min_cluster, 5);
   EXPECT_EQ(ok.config.voxel.occupancy.min_persistent, 20);
   EXPECT_EQ(ok.config.voxel.occupancy.persistent_frames, 4);
+  EXPECT_EQ(ok.config.voxel.occupancy.graze_run, 3);
+  EXPECT_EQ(ok.config.voxel.occupancy.graze_recent_frames, 50);
   EXPECT_DOUBLE_EQ(ok.config.echo.look_past_grey, 20);
   const ConfigResult bad = load_config(
       write_temp("es_cfg_occ_bad.toml",
                  "[echo]\nlook_past_grey = -1\n[voxel.occupancy]\nmiss = 0.4\nthreshold = 9\n"
-                 "min_cluster = 0\nmin_persistent = -3\npersistent_frames = 0\n"));
+                 "min_cluster = 0\nmin_persistent = -3\npersistent_frames = 0\ngraze_run = "
+                 "17\ngraze_recent_frames = -1\n"));
   std::string all;
   for (const auto& e : bad.errors) all += e + "\n";
   for (const char* key : {"echo.look_past_grey", "voxel.occupancy.miss",
                           "voxel.occupancy.threshold", "voxel.occupancy.min_cluster",
-                          "voxel.occupancy.min_persistent", "voxel.occupancy.persistent_frames"})
+                          "voxel.occupancy.min_persistent", "voxel.occupancy.persistent_frames",
+                          "voxel.occupancy.graze_run", "voxel.occupancy.graze_recent_frames"})
     EXPECT_NE(all.find(key), std::string::npos) << key << " in\n" << all;
   const ConfigResult profile =
       load_config(ECHOSIGHT_SOURCE_DIR "/systemd/examples/turbid-water.toml");
   ASSERT_TRUE(profile.errors.empty()) << profile.errors.front();
   EXPECT_EQ(profile.config.voxel.occupancy.min_cluster, 5);
+  EXPECT_EQ(profile.config.voxel.occupancy.graze_run, 0);
 }

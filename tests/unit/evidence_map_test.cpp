@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <vector>
 
 #include "pipeline/echo/back_projector.h"
@@ -334,4 +335,54 @@ TEST(EvidenceMap, ClusterCueFollowsTheOccupancyParams) {
   EXPECT_EQ(cluster_cue(o).min_persistent, 20);
   o.enabled = false;
   EXPECT_FALSE(cluster_cue(o).on()) << "no evidence map: every voxel is output";
+}
+
+// The grazing cue: a beam running along a surface seen lately carves none of it; a beam across
+// a surface or through particles, or along a surface nobody saw for graze_recent_frames,
+// carves as before.
+TEST(EvidenceMap, TheGrazingCueSparesASurfaceABeamRunsAlongButNotOneItCrosses) {
+  OccupancyParams o = evidence_test::mechanism();
+  ASSERT_EQ(o.graze_run, 2) << "the default";
+  VoxelHash h(4096, 0.001, 0.75, o);
+  RayCarver c(o, 0.001);
+  // A flat surface at z = 30.5 mm, 40 voxels along x, and two particles 5 mm apart on a line.
+  for (int i = 0; i < 40; ++i)
+    hit(&h, 0.0005f + 0.001f * static_cast<float>(i), 0.0005f, 0.0305f, 1);
+  hit(&h, 0.0505f, 0.0005f, 0.0105f, 1);
+  hit(&h, 0.0505f, 0.0005f, 0.0155f, 1);
+  ASSERT_EQ(h.size(), 42u);
+  // A beam of a freehand probe running along the surface (no echo up to its end): spared.
+  const BeamRay along = ray(-0.005f, 0.0005f, 0.0305f, 0.045f, 0.0005f, 0.0305f, false);
+  c.carve(&h, &along, 1, 2);
+  EXPECT_EQ(c.totals().voxel_updates, 0u);
+  EXPECT_EQ(c.totals().voxels_grazed, 40u);
+  // A beam crossing the surface, and one down through both particles: each voxel is a row of
+  // one, so each is carved.
+  const BeamRay across = ray(0.0105f, 0.0005f, 0.f, 0.0105f, 0.0005f, 0.08f, false);
+  const BeamRay particles = ray(0.0505f, 0.0005f, 0.f, 0.0505f, 0.0005f, 0.08f, false);
+  c.carve(&h, &across, 1, 3);
+  c.carve(&h, &particles, 1, 3);
+  EXPECT_EQ(c.totals().voxel_updates, 3u);
+  EXPECT_EQ(c.totals().voxels_grazed, 40u);
+  // Long after the surface was last seen (an object taken away), the same beam carves it.
+  ASSERT_EQ(o.graze_recent_frames, 200) << "the default";
+  c.carve(&h, &along, 1, 1 + 200);
+  EXPECT_EQ(c.totals().voxels_grazed, 80u) << "seen 200 frames ago: still being seen";
+  c.carve(&h, &along, 1, 1 + 201);
+  EXPECT_EQ(c.totals().voxels_grazed, 80u);
+  EXPECT_EQ(c.totals().voxel_updates, 3u + 40u);
+  // Off (the turbid-water profile): the beam along the surface carves every voxel it passes.
+  o.graze_run = 0;
+  VoxelHash h0(4096, 0.001, 0.75, o);
+  RayCarver c0(o, 0.001);
+  for (int i = 0; i < 40; ++i)
+    hit(&h0, 0.0005f + 0.001f * static_cast<float>(i), 0.0005f, 0.0305f, 1);
+  c0.carve(&h0, &along, 1, 2);
+  EXPECT_EQ(c0.totals().voxel_updates, 40u);
+  EXPECT_EQ(c0.totals().voxels_grazed, 0u);
+  o.graze_run = kMaxGrazeRun + 1;
+  EXPECT_THROW(RayCarver(o, 0.001), std::invalid_argument);
+  o.graze_run = 2;
+  o.graze_recent_frames = -1;
+  EXPECT_THROW(RayCarver(o, 0.001), std::invalid_argument);
 }

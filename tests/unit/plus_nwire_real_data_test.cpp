@@ -9,6 +9,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 #include <vector>
 
@@ -63,14 +64,52 @@ double distance_to_wires(const Eigen::Vector3d& p, const std::vector<Wire>& wire
   return best;
 }
 
+// The phantom's two plates, which the wires are strung between: the planes of the wires'
+// EndPointFront and EndPointBack (phantom y = 0 and 40 mm), as wide as the phantom's landmarks
+// (x from -25 to 95 mm). The definition gives no height, so the planes are unbounded in z.
+struct Plates {
+  Eigen::Matrix4d reference_to_phantom;
+  double y_front = 0, y_back = 0, x_min = 0, x_max = 0;
+};
+
+Plates plates_of(const PlusConfigXml& xml) {
+  const PlusConfigXml::Element* reg = xml.find_element("Registration");
+  std::istringstream m(*reg->attribute("MatrixValue"));
+  Eigen::Matrix4d phantom_to_reference;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m >> phantom_to_reference(r, c);
+  Plates p;
+  p.reference_to_phantom = phantom_to_reference.inverse();
+  p.y_front = 1e9, p.y_back = -1e9, p.x_min = 1e9, p.x_max = -1e9;
+  for (const auto& e : xml.elements()) {
+    if (e.name == "Wire") {
+      p.y_front = std::min(p.y_front, parse3(*e.attribute("EndPointFront")).y());
+      p.y_back = std::max(p.y_back, parse3(*e.attribute("EndPointBack")).y());
+    } else if (e.name == "Landmark") {
+      const double x = parse3(*e.attribute("Position")).x();
+      p.x_min = std::min(p.x_min, x);
+      p.x_max = std::max(p.x_max, x);
+    }
+  }
+  return p;
+}
+
+double distance_to_plates(const Eigen::Vector3d& reference_mm, const Plates& p) {
+  const Eigen::Vector3d q = (p.reference_to_phantom * reference_mm.homogeneous()).head<3>();
+  const double dx = std::max({p.x_min - q.x(), q.x() - p.x_max, 0.0});
+  const double dy = std::min(std::fabs(q.y() - p.y_front), std::fabs(q.y() - p.y_back));
+  return std::hypot(dx, dy);
+}
+
 struct Fit {
   std::size_t voxels = 0;
   std::uint64_t used = 0;
   double median_mm = 0, within_3mm = 0;
-  std::vector<int> per_wire;  // output voxels within 3 mm of each wire (nearest wire)
+  double within_3mm_of_phantom = 0;  // of a wire or a plate
+  std::vector<int> per_wire;         // output voxels within 3 mm of each wire (nearest wire)
 };
 
-Fit run(Config cfg, const std::vector<Wire>& wires) {
+Fit run(Config cfg, const std::vector<Wire>& wires, const Plates* plates = nullptr) {
   cfg.frames.path = kData + "NwirePhantomFreehand.igs.mha";
   cfg.poses.path = cfg.frames.path;
   Sources src = make_sources(cfg);
@@ -80,15 +119,18 @@ Fit run(Config cfg, const std::vector<Wire>& wires) {
   Fit f;
   f.used = p.frame_totals().used;
   std::vector<double> d;
+  std::size_t on_phantom = 0;
   for (const Voxel& v : p.output_voxels()) {  // what cloud.ply holds
     const Eigen::Vector3d q = 1e3 * Eigen::Vector3d(v.mean[0], v.mean[1], v.mean[2]);
     d.push_back(distance_to_wires(q, wires));
+    if (d.back() < 3.0 || (plates && distance_to_plates(q, *plates) < 3.0)) ++on_phantom;
     f.per_wire.resize(wires.size());
     for (std::size_t w = 0; w < wires.size(); ++w)
       if (distance_to_wires(q, {wires[w]}) == d.back() && d.back() < 3.0) ++f.per_wire[w];
   }
   f.voxels = d.size();
   if (d.empty()) return f;
+  f.within_3mm_of_phantom = static_cast<double>(on_phantom) / d.size();
   std::sort(d.begin(), d.end());
   f.median_mm = d[d.size() / 2];
   f.within_3mm =
@@ -110,18 +152,24 @@ TEST(PlusNwireRealData, WireEchoesLieOnThePhantomsWires) {
       kData + "PlusDeviceSet_NwirePhantomFreehand_vtkVolumeReconstructorTest2.xml");
   const std::vector<Wire> wires = wires_in_reference(xml);
   ASSERT_EQ(wires.size(), 6u);
-  const Fit f = run(nwire_config(), wires);
+  const Plates plates = plates_of(xml);
+  ASSERT_EQ(plates.y_front, 0.0);
+  ASSERT_EQ(plates.y_back, 40.0);
+  const Fit f = run(nwire_config(), wires, &plates);
   std::printf(
       "N-wire: %llu frames used, %zu voxels, median distance to the wires %.2f mm, %.1f%% within 3 "
-      "mm\n",
-      static_cast<unsigned long long>(f.used), f.voxels, f.median_mm, 100 * f.within_3mm);
+      "mm, %.1f%% within 3 mm of a wire or a plate\n",
+      static_cast<unsigned long long>(f.used), f.voxels, f.median_mm, 100 * f.within_3mm,
+      100 * f.within_3mm_of_phantom);
   EXPECT_EQ(f.used, 97u) << "every frame of the recording has wire echoes";
   EXPECT_GT(f.voxels, 300u);
-  // README.md's figures: median 0.70 mm, 89.3 % within 3 mm (evidence map, 2026-12-24; 0.72 /
-  // 89.6 % with every voxel output); the pipeline is
-  // deterministic on a recording, so the bounds sit just beyond them.
+  // README.md's figures: median 0.71 mm, 89.4 % within 3 mm of the wires (evidence map,
+  // 2026-12-24; 0.72 / 89.6 % with every voxel output), 100 % within 3 mm of a wire or a plate:
+  // the rest is the back plate's echo (docs/accuracy.md). The pipeline is deterministic on a
+  // recording, so the bounds sit just beyond them.
   EXPECT_LT(f.median_mm, 0.8);
   EXPECT_GT(f.within_3mm, 0.88);
+  EXPECT_GE(f.within_3mm_of_phantom, 0.995);
 }
 
 // Issue #22: the evidence map's carving must not eat thin structures: every wire keeps its
@@ -195,9 +243,12 @@ TEST(PlusNwireRealData, NegativeControlAWrongCalibrationMissesTheWires) {
   const Eigen::Vector4d c0 = cfg.image_to_probe.matrix().col(0);
   cfg.image_to_probe.matrix().col(0) = cfg.image_to_probe.matrix().col(1);
   cfg.image_to_probe.matrix().col(1) = c0;
-  const Fit f = run(cfg, wires);
-  std::printf("N-wire, x/y swapped: median %.2f mm, %.1f%% within 3 mm\n", f.median_mm,
-              100 * f.within_3mm);
+  const Plates plates = plates_of(xml);
+  const Fit f = run(cfg, wires, &plates);
+  std::printf(
+      "N-wire, x/y swapped: median %.2f mm, %.1f%% within 3 mm, %.1f%% of a wire or a plate\n",
+      f.median_mm, 100 * f.within_3mm, 100 * f.within_3mm_of_phantom);
   EXPECT_GT(f.voxels, 300u);
   EXPECT_LT(f.within_3mm, 0.3) << "the check must be able to fail";
+  EXPECT_LT(f.within_3mm_of_phantom, 0.5) << "the plates' planes do not catch a misplaced cloud";
 }

@@ -54,8 +54,10 @@ test::RunOut run(const SimConfig& s) {
   return test::run_once(cfg, /*pace=*/false);
 }
 
-// The passes it takes (docs/accuracy.md "A changing scene"), measured: 7.
-constexpr int kPasses = 7;
+// The passes it takes (docs/accuracy.md "A changing scene"), measured: 8 (7 without the grazing
+// cue: in the first passes after the removal the airplane was seen lately, and beams running
+// along its old surfaces spare them).
+constexpr int kPasses = 8;
 
 Eigen::Vector3d mean_of(const Voxel& v) { return Eigen::Vector3d(v.mean[0], v.mean[1], v.mean[2]); }
 
