@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "inference/completion/completion_dataset.h"
+#include "inference/dataset/airplane_layouts.h"
 #include "pipeline/apps/cli_parse.h"
 
 int main(int argc, char** argv) {
@@ -33,8 +34,7 @@ int main(int argc, char** argv) {
                  "procedural airplane layouts: classic (the shipped weights' generator), seen, "
                  "unseen, all, train_families, held_out_families (docs/segmentation.md "
                  "\"Airplane layouts and family mixes\")")
-      ->check(CLI::IsMember(
-          {"classic", "seen", "unseen", "all", "train_families", "held_out_families"}))
+      ->check(CLI::IsMember(echosight::seg::airplane_mix_names()))
       ->capture_default_str();
   app.add_option("--mesh", meshes, "extra STL / OBJ / PLY meshes (family 2)")
       ->check(CLI::ExistingFile);

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "inference/dataset/airplane_layouts.h"
 #include "inference/dataset/dataset_generator.h"
 #include "inference/dataset/mesh_file.h"
 #include "inference/seg_classes.h"
@@ -31,8 +32,7 @@ int main(int argc, char** argv) {
                  "train_families (36 of the 48 engine / wing / tail families), "
                  "held_out_families (the other 12); each mix also breaks parts off and fouls "
                  "15 % of them (docs/segmentation.md)")
-      ->check(CLI::IsMember(
-          {"classic", "seen", "unseen", "all", "train_families", "held_out_families"}))
+      ->check(CLI::IsMember(airplane_mix_names()))
       ->capture_default_str();
   app.add_option("--mesh,--obj", objs,
                  "extra part-labelled STL / OBJ / PLY meshes (labels as docs/file-formats.md "

@@ -129,7 +129,8 @@ bool held_out_family(EngineMount e, WingHeight w, TailKind t) {
   return static_cast<int>(t) == (static_cast<int>(e) + static_cast<int>(w)) % 4;
 }
 
-const AirplaneMix* find_airplane_mix(const std::string& name, std::string* error) {
+namespace {
+const std::vector<AirplaneMix>& named_mixes() {
   using E = EngineMount;
   using T = TailKind;
   using W = WingHeight;
@@ -144,11 +145,24 @@ const AirplaneMix* find_airplane_mix(const std::string& name, std::string* error
       {"train_families", every_engine, every_tail, every_wing, F::kTrain},
       {"held_out_families", every_engine, every_tail, every_wing, F::kHeldOut},
   };
-  for (const AirplaneMix& m : mixes)
+  return mixes;
+}
+}  // namespace
+
+std::vector<std::string> airplane_mix_names() {
+  std::vector<std::string> names = {"classic"};
+  for (const AirplaneMix& m : named_mixes()) names.push_back(m.name);
+  return names;
+}
+
+const AirplaneMix* find_airplane_mix(const std::string& name, std::string* error) {
+  for (const AirplaneMix& m : named_mixes())
     if (m.name == name) return &m;
-  if (error)
-    *error = "unknown airplane mix \"" + name +
-             "\" (known: classic, seen, unseen, all, train_families, held_out_families)";
+  if (error) {
+    std::string known;
+    for (const std::string& n : airplane_mix_names()) known += (known.empty() ? "" : ", ") + n;
+    *error = "unknown airplane mix \"" + name + "\" (known: " + known + ")";
+  }
   return nullptr;
 }
 

@@ -66,6 +66,8 @@ bool held_out_family(EngineMount e, WingHeight w, TailKind t);
 // "held_out_families" (the other 12). Any other name: nullptr, and *error names it and the
 // known ones.
 const AirplaneMix* find_airplane_mix(const std::string& name, std::string* error);
+// Every name the generators' --airplanes takes: "classic", then the named mixes.
+std::vector<std::string> airplane_mix_names();
 
 AirplaneLayout random_layout(DatasetRng& rng, const AirplaneMix& mix);
 // The airplane of a layout; sizes and angles drawn from rng as the classic generator's ranges.

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace echosight {
 namespace {
@@ -39,7 +40,8 @@ RayCarver::RayCarver(const OccupancyParams& p, double voxel_size_m)
     throw std::invalid_argument(
         "voxel.occupancy: carve_margin_m >= 0, carve_radius_m > 0 and max_ray_m > 0 needed");
   if (p.graze_run < 0 || p.graze_run > kMaxGrazeRun)
-    throw std::invalid_argument("voxel.occupancy.graze_run must lie in [0, 16]");
+    throw std::invalid_argument("voxel.occupancy.graze_run must lie in [0, " +
+                                std::to_string(kMaxGrazeRun) + "]");
   if (p.graze_recent_frames < 0)
     throw std::invalid_argument("voxel.occupancy.graze_recent_frames must be >= 0");
 }

@@ -36,13 +36,19 @@ Eigen::Vector3d parse3(const std::string& s) {
   return v;
 }
 
-std::vector<Wire> wires_in_reference(const PlusConfigXml& xml) {
+// The definition's PhantomToPhantomReference registration.
+Eigen::Matrix4d phantom_to_reference_of(const PlusConfigXml& xml) {
   const PlusConfigXml::Element* reg = xml.find_element("Registration");
   EXPECT_NE(reg, nullptr);
   std::istringstream m(*reg->attribute("MatrixValue"));
   Eigen::Matrix4d phantom_to_reference;
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) m >> phantom_to_reference(r, c);
+  return phantom_to_reference;
+}
+
+std::vector<Wire> wires_in_reference(const PlusConfigXml& xml) {
+  const Eigen::Matrix4d phantom_to_reference = phantom_to_reference_of(xml);
   std::vector<Wire> w;
   for (const auto& e : xml.elements()) {
     if (e.name != "Wire") continue;
@@ -73,13 +79,8 @@ struct Plates {
 };
 
 Plates plates_of(const PlusConfigXml& xml) {
-  const PlusConfigXml::Element* reg = xml.find_element("Registration");
-  std::istringstream m(*reg->attribute("MatrixValue"));
-  Eigen::Matrix4d phantom_to_reference;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) m >> phantom_to_reference(r, c);
   Plates p;
-  p.reference_to_phantom = phantom_to_reference.inverse();
+  p.reference_to_phantom = phantom_to_reference_of(xml).inverse();
   p.y_front = 1e9, p.y_back = -1e9, p.x_min = 1e9, p.x_max = -1e9;
   for (const auto& e : xml.elements()) {
     if (e.name == "Wire") {
