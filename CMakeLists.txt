@@ -43,6 +43,9 @@ endif()
 function(echosight_inline_under_sanitizers target)
   if(ECHOSIGHT_SANITIZE MATCHES "undefined" AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     target_compile_options(${target} PRIVATE -O2 "SHELL:-mllvm -inline-threshold=1000")
+    # Eigen's index and size assertions (off in the shipped NDEBUG build) keep its accessors
+    # too large to inline; ASan and UBSan still instrument the code, our asserts stay on.
+    target_compile_definitions(${target} PRIVATE EIGEN_NO_DEBUG)
   endif()
 endfunction()
 

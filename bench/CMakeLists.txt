@@ -57,7 +57,7 @@ else()
 endif()
 
 add_executable(echosight_bench_e2e e2e_latency.cpp)
-target_link_libraries(echosight_bench_e2e PRIVATE echosight_bench_common CLI11::CLI11)
+target_link_libraries(echosight_bench_e2e PRIVATE echosight_bench_common echosight_cli)
 
 add_executable(echosight_bench_report report.cpp)
 
@@ -92,6 +92,6 @@ endif()
 
 # DDS publish-to-receive latency against ddsperf (issue #5; needs cyclonedds-tools for ddsperf).
 add_executable(echosight_bench_dds dds_latency.cpp)
-target_link_libraries(echosight_bench_dds PRIVATE echosight_bench_common echosight_dds CLI11::CLI11)
+target_link_libraries(echosight_bench_dds PRIVATE echosight_bench_common echosight_dds echosight_cli)
 target_compile_definitions(echosight_bench_dds PRIVATE ECHOSIGHT_DDS_PROFILE="${ECHOSIGHT_DDS_LOOPBACK_PROFILE}")
 add_dependencies(echosight_bench echosight_bench_dds)

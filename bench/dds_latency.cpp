@@ -34,7 +34,6 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -49,6 +48,7 @@
 #include <vector>
 
 #include "bench/bench_common.h"
+#include "pipeline/cli/cli_app.h"
 #include "pipeline/dds/point_layout.h"
 #include "pipeline/dds/topics.h"
 #include "pipeline/dds/wall_clock.h"
@@ -610,7 +610,7 @@ void emit_write(const std::string& out_dir, const std::string& stem, const Stats
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  cli::App app{
       "echosight_bench_dds: publish-to-receive latency over DDS on loopback for per-frame batches "
       "and 10k / 100k\n"
       "point scenes, a late-joining reader of a 100k scene, per-frame batches while scenes flow, "
@@ -626,14 +626,14 @@ int main(int argc, char** argv) {
   app.add_option("--case", only,
                  "run only these cases (frame, scene10k, scene100k, late_join_scene100k, "
                  "frame_with_scenes); default all")
-      ->check(CLI::IsMember(names));
+      ->check(cli::IsMember(names));
   app.add_option("--out", out_dir, "write DIR/dds_*.json (created if missing)");
   app.add_option("--domain", domain, "DDS domain for the bench (ddsperf uses domain+1)")
       ->capture_default_str();
   app.add_option("--receive", receive_idx, "internal: run as the receiver of case N");
   app.add_flag("--echo", echo, "internal: the receiver writes every sample back");
   app.add_option("--result", result, "internal: the receiver's result file");
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
   if (!std::getenv("CYCLONEDDS_URI")) setenv("CYCLONEDDS_URI", "file://" ECHOSIGHT_DDS_PROFILE, 1);
   if (receive_idx >= 0) {
     if (receive_idx >= static_cast<int>(std::size(kCases))) return 2;

@@ -11,7 +11,6 @@
 // (carving on: ours); --carving on / off runs one of them alone. The latency ends when the
 // frame's points are in the hash, before that frame's carving: carving shows in it only as the
 // wait of the frames behind a slow one, which is what the comparison is for.
-#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cinttypes>
 #include <cstdio>
@@ -20,6 +19,7 @@
 
 #include "bench/bench_common.h"
 #include "pipeline/apps/source_factory.h"
+#include "pipeline/cli/cli_app.h"
 #include "pipeline/config/config.h"
 #include "pipeline/graph/pipeline.h"
 #include "pipeline/runtime/clock.h"
@@ -114,7 +114,7 @@ std::optional<E2eRun> run_pipeline(Config cfg, bool carving, bool realtime, doub
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  cli::App app{
       "echosight_bench_e2e: end-to-end latency (frame and poses available -> points in the hash) "
       "of the\n"
       "real pipeline on the simulator at 60 frames/s, real-time pacing, with the evidence map's "
@@ -129,20 +129,20 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration,
                  "seconds to run each pass at most (the quick scan lasts ~12 s)")
       ->capture_default_str()
-      ->check(CLI::Range(1.0, 600.0));
+      ->check(cli::Range(1.0, 600.0));
   app.add_option("--fps", fps, "simulated frame rate")
       ->capture_default_str()
-      ->check(CLI::Range(1.0, 1000.0));
+      ->check(cli::Range(1.0, 1000.0));
   app.add_option("--seed", seed, "simulator seed")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeNumber);
   app.add_option("--carving", carving,
                  "both: carving off (anchor carving_off) then on (ours); on / off: that pass alone "
                  "(ours)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"both", "on", "off"}));
+      ->check(cli::IsMember({"both", "on", "off"}));
   app.add_flag("--no-realtime", no_realtime, "do not ask for SCHED_FIFO or mlockall");
-  CLI11_PARSE(app, argc, argv);
+  ECHOSIGHT_CLI_PARSE(app, argc, argv);
 
   ConfigResult cr = load_config("");
   if (!cr.errors.empty()) {

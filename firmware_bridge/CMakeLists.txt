@@ -31,5 +31,5 @@ endif()
 # The bridge simulator (docs/can-protocol.md): plays the configured scan as the bridge would.
 add_executable(echosight-bridge-sim apps/bridge_sim_main.cpp)
 target_link_libraries(echosight-bridge-sim PRIVATE echosight_bridge_sim echosight_compose
-                                                   CLI11::CLI11)
+                                                   echosight_cli)
 install(TARGETS echosight-bridge-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

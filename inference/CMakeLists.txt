@@ -5,9 +5,9 @@ echosight_layer_library(inference)
 echosight_inline_under_sanitizers(echosight_inference)
 
 add_executable(echosight-seg-dataset apps/seg_dataset_main.cpp)
-target_link_libraries(echosight-seg-dataset PRIVATE echosight_inference CLI11::CLI11)
+target_link_libraries(echosight-seg-dataset PRIVATE echosight_inference echosight_cli)
 add_executable(echosight-eval-seg apps/eval_seg_main.cpp)
-target_link_libraries(echosight-eval-seg PRIVATE echosight_inference CLI11::CLI11)
+target_link_libraries(echosight-eval-seg PRIVATE echosight_inference echosight_cli)
 install(TARGETS echosight-seg-dataset echosight-eval-seg RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # Multi-view point cloud completion (issue #7, docs/completion.md): views, training pairs,
@@ -15,9 +15,9 @@ install(TARGETS echosight-seg-dataset echosight-eval-seg RUNTIME DESTINATION ${C
 echosight_layer_library(completion)
 echosight_inline_under_sanitizers(echosight_completion)
 add_executable(echosight-completion-dataset apps/completion_dataset_main.cpp)
-target_link_libraries(echosight-completion-dataset PRIVATE echosight_completion CLI11::CLI11)
+target_link_libraries(echosight-completion-dataset PRIVATE echosight_completion echosight_cli)
 add_executable(echosight-eval-completion apps/eval_completion_main.cpp)
-target_link_libraries(echosight-eval-completion PRIVATE echosight_completion CLI11::CLI11)
+target_link_libraries(echosight-eval-completion PRIVATE echosight_completion echosight_cli)
 install(TARGETS echosight-completion-dataset echosight-eval-completion
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
@@ -54,10 +54,10 @@ if(_es_torch)
   # Torch's headers warn under -Wextra; they are system headers here.
   target_include_directories(echosight_training SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
   add_executable(echosight-train-seg apps/train_seg_main.cpp)
-  target_link_libraries(echosight-train-seg PRIVATE echosight_training CLI11::CLI11)
+  target_link_libraries(echosight-train-seg PRIVATE echosight_training echosight_cli)
   install(TARGETS echosight-train-seg RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   add_executable(echosight-train-completion apps/train_completion_main.cpp)
-  target_link_libraries(echosight-train-completion PRIVATE echosight_training CLI11::CLI11)
+  target_link_libraries(echosight-train-completion PRIVATE echosight_training echosight_cli)
   install(TARGETS echosight-train-completion RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
 

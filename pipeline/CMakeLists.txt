@@ -5,6 +5,8 @@
 echosight_layer_library(runtime)
 target_compile_definitions(echosight_runtime PUBLIC EIGEN_DONT_PARALLELIZE)
 target_link_libraries(echosight_runtime PUBLIC Eigen3::Eigen Threads::Threads)
+echosight_layer_library(cli)
+target_link_libraries(echosight_cli PRIVATE CLI11::CLI11)
 echosight_layer_library(geometry)
 target_link_libraries(echosight_geometry PUBLIC Eigen3::Eigen)
 # MCAP recordings: zstd-compressed chunks (Debian libzstd-dev).
@@ -60,13 +62,13 @@ target_link_libraries(echosight_core INTERFACE echosight_compose echosight_tools
 # --- applications (pipeline/apps) ---
 add_executable(echosightd apps/echosightd_main.cpp)
 target_link_libraries(echosightd PRIVATE echosight_compose echosight_outputs echosight_tools
-                                         echosight_service CLI11::CLI11)
+                                         echosight_service echosight_cli)
 # The UR RTDE robot simulator (docs/ur-rtde.md).
 add_executable(echosight-ur-sim apps/ur_sim_main.cpp)
-target_link_libraries(echosight-ur-sim PRIVATE echosight_compose CLI11::CLI11)
+target_link_libraries(echosight-ur-sim PRIVATE echosight_compose echosight_cli)
 # The simulated scanner's video output on a pipe (docs/simulator.md, "Video output").
 add_executable(echosight-sim-video apps/sim_video_main.cpp)
-target_link_libraries(echosight-sim-video PRIVATE echosight_tools echosight_config CLI11::CLI11)
+target_link_libraries(echosight-sim-video PRIVATE echosight_tools echosight_config echosight_cli)
 install(TARGETS echosightd echosight-ur-sim echosight-sim-video RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # At the top of the build tree, where the README's commands, the tests and the tools find them.
 set_target_properties(echosightd echosight-ur-sim echosight-sim-video PROPERTIES
@@ -74,7 +76,7 @@ set_target_properties(echosightd echosight-ur-sim echosight-sim-video PROPERTIES
 
 # The glasses-side reference subscriber (docs/dds.md).
 add_executable(echosight-headset apps/headset_main.cpp)
-target_link_libraries(echosight-headset PRIVATE echosight_headset CLI11::CLI11)
+target_link_libraries(echosight-headset PRIVATE echosight_headset echosight_cli)
 install(TARGETS echosight-headset RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 find_package(OpenCV QUIET COMPONENTS highgui)
 if(OpenCV_highgui_FOUND OR TARGET opencv_highgui)
@@ -87,7 +89,7 @@ set_target_properties(echosight-headset PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CM
 # Evaluation tools (issue 3): the accuracy benchmark and the temporal calibration; scenes in
 # pipeline/eval/scenes.
 add_executable(echosight-accuracy apps/accuracy_main.cpp)
-target_link_libraries(echosight-accuracy PRIVATE echosight_eval CLI11::CLI11)
+target_link_libraries(echosight-accuracy PRIVATE echosight_eval echosight_cli)
 target_compile_definitions(echosight-accuracy PRIVATE
   ECHOSIGHT_SCENES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/eval/scenes")
 add_dependencies(echosight-accuracy echosightd)
@@ -96,19 +98,19 @@ install(TARGETS echosight-accuracy RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 set_target_properties(echosight-accuracy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
 add_executable(echosight-temporal-calib apps/temporal_calib_main.cpp)
-target_link_libraries(echosight-temporal-calib PRIVATE echosight_eval CLI11::CLI11)
+target_link_libraries(echosight-temporal-calib PRIVATE echosight_eval echosight_cli)
 set_target_properties(echosight-temporal-calib PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 install(TARGETS echosight-temporal-calib RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # PLUS's two-file form from a one-file recording (docs/file-formats.md).
 add_executable(echosight-mha-split apps/mha_split_main.cpp)
-target_link_libraries(echosight-mha-split PRIVATE echosight_tools CLI11::CLI11)
+target_link_libraries(echosight-mha-split PRIVATE echosight_tools echosight_cli)
 set_target_properties(echosight-mha-split PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 install(TARGETS echosight-mha-split RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # Calibration from the scan itself (issue #25, docs/calibration.md): time offset, hand-eye and
 # image scale on any configured source.
 add_executable(echosight-calibrate apps/calibrate_main.cpp)
-target_link_libraries(echosight-calibrate PRIVATE echosight_compose echosight_calib CLI11::CLI11)
+target_link_libraries(echosight-calibrate PRIVATE echosight_compose echosight_calib echosight_cli)
 set_target_properties(echosight-calibrate PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 install(TARGETS echosight-calibrate RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

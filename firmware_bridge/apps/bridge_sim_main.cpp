@@ -4,20 +4,19 @@
 // CAN interface (--interface can0, where the kernel has AF_CAN), the last two in real time.
 #include <unistd.h>
 
-#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <ctime>
 
 #include "firmware_bridge/host/socketcan.h"
 #include "firmware_bridge/simulator/bridge_sim.h"
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 #include "pipeline/config/config.h"
 
 using namespace echosight;
 using namespace echosight::can;
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  cli::App app{
       "echosight-bridge-sim: the CAN bridge firmware core playing echosight's simulated scan:\n"
       "poses (125/500 Hz, classic 4-frame or CAN FD), frame-sync pulses at the video rate, time\n"
       "sync, heartbeat, with fault injection. See docs/can-protocol.md."};
@@ -28,17 +27,17 @@ int main(int argc, char** argv) {
   std::vector<std::string> faults;
   app.add_option("--config", config_path,
                  "echosightd config whose [sim] table and rig define the scan")
-      ->check(CLI::ExistingFile);
+      ->check(cli::ExistingFile);
   app.add_option("--log", log_path,
                  "write the traffic as a candump log to FILE ('-': stdout), without pacing");
   app.add_option("--fd", fd,
                  "send over this inherited socket (AF_UNIX SOCK_SEQPACKET or CAN), in real time");
   app.add_option("--interface", iface, "send on this CAN interface (needs AF_CAN), in real time");
   app.add_option("--duration", duration, "seconds of traffic (0: the whole scan plus 0.2 s)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeNumber);
   app.add_option("--pose-rate", pose_rate,
                  "pose rate, Hz: 125 (CB3-like) or 500 (0: sim.pose_rate_hz)")
-      ->check(CLI::IsMember({0, 125, 500}));
+      ->check(cli::IsMember({0, 125, 500}));
   app.add_flag("--can-fd", can_fd,
                "send poses as one CAN FD frame (PoseFd) instead of 4 classic frames");
   app.add_option("--drift-ppm", drift_ppm, "bridge clock rate error, ppm")->capture_default_str();

@@ -1,16 +1,15 @@
 // echosight-completion-dataset: writes the multi-view completion dataset (docs/file-formats.md,
 // "Completion dataset"; docs/completion.md).
-#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
 
 #include "inference/completion/completion_dataset.h"
 #include "inference/dataset/airplane_layouts.h"
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 
 int main(int argc, char** argv) {
   using namespace echosight::completion;
-  CLI::App app{
+  echosight::cli::App app{
       "Writes the multi-view completion dataset: procedural airplanes and ships (and any "
       "--mesh STL/OBJ/PLY), each turned, sliced by a random plane through its centroid, "
       "vertex-shifted and down-sampled to each --points size; ground truth = the mesh ray cast "
@@ -34,10 +33,10 @@ int main(int argc, char** argv) {
                  "procedural airplane layouts: classic (the shipped weights' generator), seen, "
                  "unseen, all, train_families, held_out_families (docs/segmentation.md "
                  "\"Airplane layouts and family mixes\")")
-      ->check(CLI::IsMember(echosight::seg::airplane_mix_names()))
+      ->check(echosight::cli::IsMember(echosight::seg::airplane_mix_names()))
       ->capture_default_str();
   app.add_option("--mesh", meshes, "extra STL / OBJ / PLY meshes (family 2)")
-      ->check(CLI::ExistingFile);
+      ->check(echosight::cli::ExistingFile);
   bool quiet = false;
   app.add_flag("--quiet", quiet, "no progress bar");
   ECHOSIGHT_CLI_PARSE(app, argc, argv);

@@ -1,6 +1,5 @@
 // echosight-eval-completion: scores completion on a completion test split; writes
 // OUT/metrics.json, OUT/views.png and OUT/COMMAND.txt (docs/completion.md).
-#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -11,11 +10,11 @@
 #include "inference/completion/mirror_symmetry.h"
 #include "inference/completion/mvpcc_kernel.h"
 #include "inference/weights_file.h"
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 
 int main(int argc, char** argv) {
   using namespace echosight::completion;
-  CLI::App app{
+  echosight::cli::App app{
       "Scores multi-view completion on DATA/test.escmp against two baselines (the input itself; "
       "mirror symmetry about the input's best plane): OUT/metrics.json (CD-L1 x1000, CD-L2 "
       "x1000, F-score at 1 % of the truth's bounding-box diagonal, per method and per input "
@@ -57,13 +56,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--threshold", back.threshold,
                  "foreground threshold of the inpainted views (encoded distance from 0)")
-      ->check(CLI::Range(0.0f, 1.8f))  // |encoded| <= sqrt 3
+      ->check(echosight::cli::Range(0.0f, 1.8f))  // |encoded| <= sqrt 3
       ->capture_default_str();
   app.add_option("--erosion", back.erosion, "mask erosion passes")
-      ->check(CLI::Range(0, 16))
+      ->check(echosight::cli::Range(0, 16))
       ->capture_default_str();
   app.add_option("--sor-k", back.sor_k, "outlier removal neighbours (0: off)")
-      ->check(CLI::Range(0, 64))
+      ->check(echosight::cli::Range(0, 64))
       ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress bar");
   SymmetryOptions symmetry;  // the worker's defaults too
@@ -73,7 +72,7 @@ int main(int argc, char** argv) {
                "gaps; 'network_alone' is then scored too (docs/completion.md)")
       ->capture_default_str();
   auto ranged = [&app](const char* name, auto* value, const char* help, auto lo, auto hi) {
-    app.add_option(name, *value, help)->check(CLI::Range(lo, hi))->capture_default_str();
+    app.add_option(name, *value, help)->check(echosight::cli::Range(lo, hi))->capture_default_str();
   };
   ranged("--symmetry-gap", &symmetry.gap,
          "a network point joins only when farther than this from every input point and kept "

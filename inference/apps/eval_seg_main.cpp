@@ -1,7 +1,6 @@
 // echosight-eval-seg: evaluates a weight file with the Eigen kernel on a dataset's test split
 // (OUT/metrics.json, OUT/clouds.png, OUT/COMMAND.txt), or with --scan on the voxels of a
 // simulated echosightd run labelled from the simulator's truth (OUT/metrics.json, COMMAND.txt).
-#include <CLI/CLI.hpp>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -10,7 +9,7 @@
 #include "inference/dataset/scene.h"
 #include "inference/eval/scan_eval.h"
 #include "inference/eval/seg_eval.h"
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 
 namespace {
 // The end of either evaluation: the error (exit 1), or OUT/COMMAND.txt and the summary line.
@@ -31,7 +30,7 @@ int finish(const std::string& error, const std::string& out, int argc, char** ar
 
 int main(int argc, char** argv) {
   using namespace echosight::seg;
-  CLI::App app{
+  echosight::cli::App app{
       "Evaluates PointNet segmentation weights (the Eigen kernel) on DATA/test.esseg: "
       "OUT/metrics.json (per-class accuracy and IoU, class mean, overall, mIoU, test-set "
       "size) and OUT/clouds.png (truth | prediction of a few clouds). With --scan DIR: the "
@@ -39,7 +38,9 @@ int main(int argc, char** argv) {
       "and segmented as the worker does: OUT/metrics.json."};
   std::string weights, out, data, variants = "partial";
   std::size_t pictures = 4;
-  app.add_option("--weights", weights, "weight file (.esw)")->required()->check(CLI::ExistingFile);
+  app.add_option("--weights", weights, "weight file (.esw)")
+      ->required()
+      ->check(echosight::cli::ExistingFile);
   app.add_option("--out", out, "output folder")->required();
   std::uint64_t seed = 1;
   std::size_t count = 1000;
@@ -53,7 +54,7 @@ int main(int argc, char** argv) {
   app.add_option(
          "--variants", variants,
          "test clouds: partial (sliced, one-side, buried: Table 1's protocol), complete, all")
-      ->check(CLI::IsMember({"all", "complete", "partial"}))
+      ->check(echosight::cli::IsMember({"all", "complete", "partial"}))
       ->capture_default_str();
   app.add_option("--pictures", pictures, "clouds drawn in clouds.png")->capture_default_str();
   int rotations = 4;
@@ -61,7 +62,7 @@ int main(int argc, char** argv) {
                  "test-time turns about z: the mean of the kernel's logits over R turned copies "
                  "of each cloud; the default is the worker's ([inference] rotations), 1 is a "
                  "single pass")
-      ->check(CLI::Range(1, 64))
+      ->check(echosight::cli::Range(1, 64))
       ->capture_default_str();
   ScanEvalOptions scan;
   std::vector<double> roi;
@@ -69,11 +70,11 @@ int main(int argc, char** argv) {
       app.add_option("--scan", scan.scan_dir,
                      "echosightd --out folder of a simulated run (cloud.ply, truth_surface.ply): "
                      "score its voxels instead of a dataset")
-          ->check(CLI::ExistingDirectory);
+          ->check(echosight::cli::ExistingDirectory);
   app.add_option("--truth-radius", scan.truth_radius_m,
                  "with --scan: a voxel takes the part label of the nearest truth sample within "
                  "this (metres), else 'none'")
-      ->check(CLI::PositiveNumber)
+      ->check(echosight::cli::PositiveNumber)
       ->capture_default_str();
   app.add_option("--roi", roi,
                  "with --scan: region of interest xmin ymin zmin xmax ymax zmax (metres, base "

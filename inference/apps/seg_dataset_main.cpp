@@ -1,6 +1,5 @@
 // echosight-seg-dataset: writes the labelled segmentation dataset (docs/file-formats.md,
 // "Segmentation dataset").
-#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
 
@@ -8,11 +7,11 @@
 #include "inference/dataset/dataset_generator.h"
 #include "inference/dataset/mesh_file.h"
 #include "inference/seg_classes.h"
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 
 int main(int argc, char** argv) {
   using namespace echosight::seg;
-  CLI::App app{
+  echosight::cli::App app{
       "Writes a PointNet segmentation dataset: procedural airplanes and ships on a seabed with "
       "clutter and noise, in four variants each (complete, sliced, one-side, buried), sampled to "
       "N points by farthest point sampling, split 60/10/30 by object. Files: DIR/train.esseg, "
@@ -32,12 +31,12 @@ int main(int argc, char** argv) {
                  "train_families (36 of the 48 engine / wing / tail families), "
                  "held_out_families (the other 12); each mix also breaks parts off and fouls "
                  "15 % of them (docs/segmentation.md)")
-      ->check(CLI::IsMember(airplane_mix_names()))
+      ->check(echosight::cli::IsMember(airplane_mix_names()))
       ->capture_default_str();
   app.add_option("--mesh,--obj", objs,
                  "extra part-labelled STL / OBJ / PLY meshes (labels as docs/file-formats.md "
                  "\"Scene meshes\": body, wing, tail, engine, hull, deck, superstructure, funnel)")
-      ->check(CLI::ExistingFile);
+      ->check(echosight::cli::ExistingFile);
   ECHOSIGHT_CLI_PARSE(app, argc, argv);
   for (int i = 0; i < argc; ++i) opt.command_line += (i ? " " : "") + std::string(argv[i]);
   for (const auto& path : objs) {

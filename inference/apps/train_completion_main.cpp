@@ -1,14 +1,13 @@
 // echosight-train-completion: trains the multi-view completion network (docs/completion.md).
-#include <CLI/CLI.hpp>
 #include <fstream>
 #include <iostream>
 
 #include "inference/training/train_completion.h"
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 
 int main(int argc, char** argv) {
   using namespace echosight::completion;
-  CLI::App app{
+  echosight::cli::App app{
       "Trains the multi-view completion network (shared encoder per view, fusion, shared "
       "decoder, PatchGAN discriminator) on DATA/train.escmp, validating on DATA/val.escmp. "
       "Writes OUT/best.esw (lowest validation MSE), OUT/last.esw, OUT/train_log.csv, "
@@ -17,16 +16,16 @@ int main(int argc, char** argv) {
   std::string data, preset = "cpu", loss = "results";
   app.add_option("--data", data, "dataset folder (echosight-completion-dataset --out)")
       ->required()
-      ->check(CLI::ExistingDirectory);
+      ->check(echosight::cli::ExistingDirectory);
   app.add_option("--out", o.out_dir, "output folder")->required();
   app.add_option("--preset", preset, "network size: cpu (128 x 128, base 16) or paper (256, 64)")
-      ->check(CLI::IsMember({"cpu", "paper"}))
+      ->check(echosight::cli::IsMember({"cpu", "paper"}))
       ->capture_default_str();
   app.add_option("--loss", loss,
                  "loss weights: results (the paper's best: object 3, MSE 2, adversarial 10, "
                  "feature matching 10), methods (the paper's: MSE 5, adversarial 40, Sobel 500) "
                  "or l1 (ours, shipped: L1 alone; docs/completion.md says why)")
-      ->check(CLI::IsMember({"results", "methods", "l1"}))
+      ->check(echosight::cli::IsMember({"results", "methods", "l1"}))
       ->capture_default_str();
   app.add_option("--epochs", o.epochs, "epochs")->capture_default_str();
   app.add_option("--batch", o.batch, "objects per batch (x 4 views)")->capture_default_str();
@@ -38,26 +37,26 @@ int main(int argc, char** argv) {
   app.add_option("--init", o.init_weights,
                  "start the generator from this weight file (a checkpoint of the same "
                  "architecture; the discriminator and optimiser start afresh)")
-      ->check(CLI::ExistingFile);
+      ->check(echosight::cli::ExistingFile);
   int base = 0;
   app.add_option("--base", base, "first encoder width instead of the preset's (0: the preset's)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(echosight::cli::NonNegativeNumber);
   double time_limit_min = 0;
   app.add_option("--time-limit-min", time_limit_min,
                  "wall-clock budget: no epoch is started that would end after it (0: none)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(echosight::cli::NonNegativeNumber)
       ->capture_default_str();
   double pixel_scale = 255;
   app.add_option("--pixel-scale", pixel_scale,
                  "the pixel terms (MSE, Sobel, object) are squared errors of views scaled by "
                  "this: 255 = 8-bit pixel values, as the paper's images; 1 = the [0, 1] views")
-      ->check(CLI::PositiveNumber)
+      ->check(echosight::cli::PositiveNumber)
       ->capture_default_str();
   double depth_weight = 0;
   app.add_option("--depth-weight", depth_weight,
                  "adds this times the mean absolute depth error (along each view's axis, 8-bit "
                  "units) over the truth's foreground pixels to the loss preset's terms")
-      ->check(CLI::NonNegativeNumber)
+      ->check(echosight::cli::NonNegativeNumber)
       ->capture_default_str();
   ECHOSIGHT_CLI_PARSE(app, argc, argv);
   o.time_limit_s = 60.0 * time_limit_min;

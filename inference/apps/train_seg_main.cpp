@@ -1,6 +1,5 @@
 // echosight-train-seg: trains the PointNet segmentation network on a dataset written by
 // echosight-seg-dataset; writes OUT/best.esw, OUT/last.esw, OUT/train_log.csv, OUT/COMMAND.txt.
-#include <CLI/CLI.hpp>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -8,11 +7,11 @@
 #include "inference/dataset/dataset_file.h"
 #include "inference/dataset/scene.h"
 #include "inference/training/train_seg.h"
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 
 int main(int argc, char** argv) {
   using namespace echosight::seg;
-  CLI::App app{
+  echosight::cli::App app{
       "Trains the PointNet segmentation network (libtorch, CPU) on DATA/train.esseg, "
       "validating on DATA/val.esseg; checkpoints OUT/last.esw every epoch, OUT/best.esw "
       "at the best validation class mean; log OUT/train_log.csv."};
@@ -22,12 +21,12 @@ int main(int argc, char** argv) {
   app.add_option("--data", data, "dataset folder (echosight-seg-dataset --out)")->required();
   app.add_option("--out", out, "output folder")->required();
   app.add_option("--preset", preset, "network widths: cpu or paper")
-      ->check(CLI::IsMember({"cpu", "paper"}))
+      ->check(echosight::cli::IsMember({"cpu", "paper"}))
       ->capture_default_str();
   app.add_option("--variants", variants,
                  "training/validation samples: all, complete (complete shapes only) or partial "
                  "(sliced, one-side, buried)")
-      ->check(CLI::IsMember({"all", "complete", "partial"}))
+      ->check(echosight::cli::IsMember({"all", "complete", "partial"}))
       ->capture_default_str();
   app.add_option("--epochs", opt.epochs)->capture_default_str();
   app.add_option("--batch", opt.batch)->capture_default_str();
@@ -40,7 +39,7 @@ int main(int argc, char** argv) {
   app.add_option("--train-points", opt.train_points,
                  "points per training cloud, a fresh random subset each batch (0: all); "
                  "validation uses whole clouds")
-      ->check(CLI::NonNegativeNumber)
+      ->check(echosight::cli::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--seed", opt.seed)->capture_default_str();
   app.add_option("--init", opt.init_weights,
@@ -51,13 +50,13 @@ int main(int argc, char** argv) {
   app.add_option("--time-limit-min", time_limit_min,
                  "wall-clock budget: no epoch is started that would end after it, with one "
                  "epoch's time kept back for --recalibrate-bn when given (0: none)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(echosight::cli::NonNegativeNumber)
       ->capture_default_str();
   int skip = -1;
   app.add_option("--skip", skip,
                  "mlp2 layers whose outputs join mlp1's in the local feature (default: the "
                  "preset's, 2 for cpu and 0 for paper; at most the preset's mlp2 layers - 1)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(echosight::cli::NonNegativeNumber);
   app.add_flag("--recalibrate-bn", opt.recalibrate_batch_norm,
                "after the epochs, re-estimate the batch norms' statistics on whole training "
                "clouds (best epoch's weights, or --init's with --epochs 0); writes "

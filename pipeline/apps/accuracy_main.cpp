@@ -2,13 +2,12 @@
 //   echosight-accuracy --list
 //   echosight-accuracy --scene NAME --out DIR [--quick]
 //   echosight-accuracy --all --out DIR [--quick]      every table scene into DIR/NAME, + table.md
-#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 #include "pipeline/eval/accuracy_benchmark.h"
 
 using namespace echosight;
@@ -24,7 +23,7 @@ std::string exe_dir() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  cli::App app{
       "echosight-accuracy: run a benchmark scene through echosightd and score the cloud "
       "against the simulator's ground truth (metrics.json + accuracy.png)"};
   bool list = false, quick = false, all = false;
@@ -40,7 +39,7 @@ int main(int argc, char** argv) {
   app.add_option("--echosightd", echosightd, "the daemon to run (default: next to this tool)");
   app.add_option("--tau-mm", tau_mm,
                  "distance threshold of completeness / F-score (keys stay *_2mm)")
-      ->check(CLI::PositiveNumber);
+      ->check(cli::PositiveNumber);
   app.add_option("--set", overrides,
                  "override a config key after the scene file: section.key=value (TOML value), "
                  "repeatable; for tuning runs");

@@ -8,7 +8,6 @@
 //                                                       PLUS's two-file form as the sources
 // Exit status: 0 reliable (--check: consistent), 3 not reliable (names what is missing),
 // 4 --check: recalibration would pay, 1 error, 2 usage.
-#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -16,11 +15,11 @@
 #include <sstream>
 #include <string>
 
-#include "pipeline/apps/cli_parse.h"
 #include "pipeline/apps/source_factory.h"
 #include "pipeline/calib/calibration_report.h"
 #include "pipeline/calib/surface_calibration.h"
 #include "pipeline/calib/sweep_record.h"
+#include "pipeline/cli/cli_app.h"
 #include "pipeline/config/config.h"
 #include "pipeline/geometry/angles.h"
 #include "pipeline/sim/simulation.h"
@@ -62,7 +61,7 @@ bool parse_params(const std::string& list, std::array<bool, kCalibParams>* on, s
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  cli::App app{
       "echosight-calibrate: sync.time_offset_s, calibration.probe_to_flange (6 DoF) and "
       "optionally mm_per_px from a sweep over a flat bottom (or a static scene seen from "
       "several directions), on the frame and pose sources of an echosightd config (default: "
@@ -100,23 +99,23 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration,
                  "record this many seconds of sweep (default: the whole source; live sources "
                  "60 s)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeNumber);
   app.add_option("--cell", cell,
                  "a plane per cell of this size (m) instead of one plane: a static scene that is "
                  "flat over each cell")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeNumber);
   app.add_option("--max-thickness", max_thickness_mm,
                  "refuse the estimate when the surface is thicker than this after the fit (mm, "
                  "rms): the scene does not fit the model and would bias it")
       ->capture_default_str()
-      ->check(CLI::Range(0.01, 10.0));
+      ->check(cli::Range(0.01, 10.0));
   app.add_option("--time-search", time_search,
                  "search the time offset over the configured one +- this (s; 0: no search)")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 2.0));
+      ->check(cli::Range(0.0, 2.0));
   app.add_option("--max-echoes", max_echoes, "echoes kept per frame (evenly over the beams)")
       ->capture_default_str()
-      ->check(CLI::Range(8, 1024));
+      ->check(cli::Range(8, 1024));
   app.add_flag("-q,--quiet", quiet, "no progress lines on stderr");
   ECHOSIGHT_CLI_PARSE(app, argc, argv);
 

@@ -4,7 +4,6 @@
 #include <signal.h>
 #include <unistd.h>
 
-#include <CLI/CLI.hpp>
 #include <atomic>
 #include <cinttypes>
 #include <csignal>
@@ -16,7 +15,6 @@
 #include <iostream>
 #include <thread>
 
-#include "pipeline/apps/cli_parse.h"
 #include "pipeline/apps/dds_output.h"
 #include "pipeline/apps/igtl_output.h"
 #include "pipeline/apps/object_outputs.h"
@@ -24,6 +22,7 @@
 #include "pipeline/apps/run_outputs.h"
 #include "pipeline/apps/segmentation_output.h"
 #include "pipeline/apps/source_factory.h"
+#include "pipeline/cli/cli_app.h"
 #include "pipeline/config/config.h"
 #include "pipeline/graph/pipeline.h"
 #include "pipeline/output/checkpoint_writer.h"
@@ -168,7 +167,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "echosightd: cannot route signals to the main thread: %s\n",
                  std::strerror(e));
 
-  CLI::App app{
+  cli::App app{
       "echosightd: turns a robot-held ultrasound probe's fan images and probe poses into a live 3D "
       "point\n"
       "cloud. With no --config it runs the built-in simulated tank scan at the scanner's real "
@@ -184,17 +183,17 @@ int main(int argc, char** argv) {
   int dds_domain = -1;
   app.add_option("--config", config_path,
                  "TOML config: sources, rig geometry, calibration, stages, threads")
-      ->check(CLI::ExistingFile);
+      ->check(cli::ExistingFile);
   app.add_option("--out", out_dir,
                  "folder for cloud.ply, cloud.pcd, summary.json (created if missing)")
       ->capture_default_str();
   app.add_option("--check-config", check_path,
                  "validate a config file, print every problem, and exit (0 = valid)");
   app.add_option("--duration", duration, "stop after SECONDS (default: at the end of the source)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeNumber);
   app.add_flag("--fast", fast, "replay as fast as the pipeline allows (no pacing, no SCHED_FIFO)");
   app.add_option("--seed", seed, "simulator seed (overrides sim.seed)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeNumber);
   app.add_option(
       "--pose-source", pose_source,
       "rtde://HOST[:PORT]: poses from a Universal Robots controller (docs/ur-rtde.md);\n"
@@ -202,23 +201,23 @@ int main(int argc, char** argv) {
       "(docs/can-protocol.md). Overrides poses.*");
   app.add_option("--dds-domain", dds_domain,
                  "publish on DDS domain N (sets dds.enabled; docs/dds.md)")
-      ->check(CLI::Range(0, 232));
+      ->check(cli::Range(0, 232));
   app.add_option("--resume", resume_dir,
                  "go on with the map of an earlier run from its checkpoint DIR/map.ply (written "
                  "every output.checkpoint_s; docs/operations.md)")
-      ->check(CLI::ExistingDirectory);
+      ->check(cli::ExistingDirectory);
   app.add_option("--record", record_path,
                  "record the session to FILE.mcap: frames, poses, points, scenes, status and the "
                  "config, as ROS 2 messages (sets record.path; docs/file-formats.md)");
   app.add_option("--replay", replay_path,
                  "replay a session recorded with --record, with its recorded config (both sources "
                  "read FILE.mcap; --fast: as fast as the pipeline allows)")
-      ->check(CLI::ExistingFile)
+      ->check(cli::ExistingFile)
       ->excludes(app.get_option("--config"));
   app.add_option("--igtl-port", igtl_port,
                  "serve the fan image, probe pose and map to 3D Slicer over OpenIGTLink on this "
                  "TCP port (sets igtl.enabled; 0: any free port, logged; docs/operations.md)")
-      ->check(CLI::Range(0, 65535));
+      ->check(cli::Range(0, 65535));
   app.add_flag("--no-realtime", no_realtime, "do not ask for SCHED_FIFO or mlockall");
   app.add_flag("-q,--quiet", quiet, "no progress line");
   ECHOSIGHT_CLI_PARSE(app, argc, argv);

@@ -6,7 +6,6 @@
 // DIR/view_*.png and DIR/latency.json (formats: docs/file-formats.md).
 #include <signal.h>
 
-#include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -17,7 +16,7 @@
 #include <sstream>
 #include <thread>
 
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 #include "pipeline/dds/dds_security.h"
 #include "pipeline/dds/topics.h"
 #include "pipeline/dds/wall_clock.h"
@@ -101,7 +100,7 @@ double ms_since(const builtin_interfaces_msg_dds__Time_& stamp) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  cli::App app{
       "echosight-headset: glasses-side reference subscriber. Receives the scene, per-frame points "
       "and probe pose\n"
       "from echosightd over DDS, renders the view from the viewer's pose to PNG (or a window), "
@@ -117,10 +116,10 @@ int main(int argc, char** argv) {
   app.add_option("--out", out_dir, "folder for scene.ply, view_*.png, latency.json (created)")
       ->capture_default_str();
   app.add_option("--duration", duration, "seconds to run (SIGINT/SIGTERM end it early)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(cli::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--domain", domain, "DDS domain id")
-      ->check(CLI::Range(0, 232))
+      ->check(cli::Range(0, 232))
       ->capture_default_str();
   app.add_option("--viewer-pose", viewer_pose_arg,
                  "x,y,z,qx,qy,qz,qw: camera-to-base pose of the viewer, optical convention (z "
@@ -130,21 +129,21 @@ int main(int argc, char** argv) {
   app.add_option("--overhead-height", overhead_m, "default viewer: metres above the scene centre")
       ->capture_default_str();
   app.add_option("--width", width, "image width, pixels")
-      ->check(CLI::Range(16, 8192))
+      ->check(cli::Range(16, 8192))
       ->capture_default_str();
   app.add_option("--height", height, "image height, pixels")
-      ->check(CLI::Range(16, 8192))
+      ->check(cli::Range(16, 8192))
       ->capture_default_str();
   app.add_option("--fov", fov, "horizontal field of view, degrees")
-      ->check(CLI::Range(1.0, 170.0))
+      ->check(cli::Range(1.0, 170.0))
       ->capture_default_str();
   app.add_option("--png-period", png_period,
                  "seconds between view_NNNN.png frames (0: only the final one)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(cli::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--colour", colour_arg,
                  "auto (label when labelled, else intensity) | intensity | label")
-      ->check(CLI::IsMember({"auto", "intensity", "label"}))
+      ->check(cli::IsMember({"auto", "intensity", "label"}))
       ->capture_default_str();
   app.add_flag("--hide-probe", hide_probe, "do not draw the probe (as --layers without probe)");
   app.add_option("--layers", layers_arg,
@@ -175,7 +174,7 @@ int main(int argc, char** argv) {
   app.add_option("--slow-ms", slow_ms,
                  "act as a slow subscriber: spend this many milliseconds on every frame batch "
                  "taken (the soak's slow-subscriber fault)")
-      ->check(CLI::Range(0.0, 10000.0))
+      ->check(cli::Range(0.0, 10000.0))
       ->capture_default_str();
   ECHOSIGHT_CLI_PARSE(app, argc, argv);
 

@@ -3,17 +3,16 @@
 // docs/file-formats.md), optionally with the tracker at another rate or with INVALID samples:
 //   echosight-mha-split IN.mha --video VIDEO.mha --tracker TRACKER.mha
 //                       [--tracker-upsample N] [--tracker-stride K] [--invalid 3,40,41]
-#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <string>
 
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 #include "pipeline/tools/mha_split.h"
 
 using namespace echosight;
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  cli::App app{
       "echosight-mha-split: write a one-file PLUS sequence metafile as PLUS's two-file form "
       "(a video buffer without transforms, a tracker buffer with DimSize 0 0 N and no images), "
       "as PLUS's TemporalCalibration reads them (--video-seq-file / --tracker-seq-file)"};
@@ -25,10 +24,10 @@ int main(int argc, char** argv) {
   app.add_option("--tracker-upsample", o.tracker_upsample,
                  "tracker samples per frame interval: N - 1 interpolated samples between "
                  "consecutive frames (default 1)")
-      ->check(CLI::Range(1, 100));
+      ->check(cli::Range(1, 100));
   app.add_option("--tracker-stride", o.tracker_stride,
                  "keep every K-th tracker sample (after upsampling; default 1)")
-      ->check(CLI::Range(1, 1000));
+      ->check(cli::Range(1, 1000));
   app.add_option("--invalid", o.invalid,
                  "tracker samples (output indices) whose --invalid-transform status becomes "
                  "INVALID")

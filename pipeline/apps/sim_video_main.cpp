@@ -8,13 +8,12 @@
 #include <signal.h>
 #include <time.h>
 
-#include <CLI/CLI.hpp>
 #include <atomic>
 #include <cstdio>
 #include <string>
 #include <vector>
 
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 #include "pipeline/config/config.h"
 #include "pipeline/runtime/timed_spec.h"
 #include "pipeline/sim/sim_sources.h"
@@ -66,7 +65,7 @@ void sleep_until(TimeNs t) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  cli::App app{
       "echosight-sim-video: the simulated scanner's video output. Writes the scan's frames as a\n"
       "YUV4MPEG2 stream (what OpenCV / FFmpeg read) to a named pipe in real time, or to a file\n"
       "unpaced. Pair it with echosight-bridge-sim on the same --start-ns. See docs/simulator.md."};
@@ -78,7 +77,7 @@ int main(int argc, char** argv) {
   bool quiet = false;
   app.add_option("--config", config_path,
                  "echosightd config whose [sim] table and rig define the scan")
-      ->check(CLI::ExistingFile);
+      ->check(cli::ExistingFile);
   app.add_option("--out", out, "a FIFO (paced, as a capture device) or a file (unpaced)")
       ->required();
   app.add_option("--start-ns", start_ns,
@@ -86,15 +85,15 @@ int main(int argc, char** argv) {
                  "simulator the same");
   app.add_option("--latency-ms", latency_ms,
                  "capture latency: frame k leaves this long after pulse k")
-      ->check(CLI::Range(0.0, 1000.0))
+      ->check(cli::Range(0.0, 1000.0))
       ->capture_default_str();
   app.add_option("--render-ahead", render_ahead,
                  "frames rendered ahead of the one being sent (a render thread; each holds one "
                  "frame of memory), so a slow frame does not make the output late")
-      ->check(CLI::Range(1, 1024))
+      ->check(cli::Range(1, 1024))
       ->capture_default_str();
   app.add_option("--duration", duration, "seconds of video (0: the whole scan)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeNumber);
   app.add_option(
       "--fault", fault_args,
       "NAME@SECONDS[:ARG], repeatable. stall (no frames for ARG s, default 1: they are lost), "

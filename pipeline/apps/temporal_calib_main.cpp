@@ -4,12 +4,11 @@
 //   echosight-temporal-calib --mha FILE [--config FILE]            a PLUS recording
 //   echosight-temporal-calib --video-seq-file V.mha --tracker-seq-file T.mha [--config FILE]
 //                                                PLUS's two-file form (as its TemporalCalibration)
-#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <fstream>
 #include <string>
 
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 #include "pipeline/config/config.h"
 #include "pipeline/eval/temporal_calibration.h"
 #include "pipeline/eval/temporal_signals.h"
@@ -19,7 +18,7 @@
 using namespace echosight;
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  cli::App app{
       "echosight-temporal-calib: estimate the video-to-pose time offset from a scan of a "
       "flat bottom (PLUS TemporalCalibrationAlgo method); prints sync.time_offset_s"};
   bool sim = false;
@@ -52,7 +51,7 @@ int main(int argc, char** argv) {
   app.add_option("--reference", reference,
                  "--mha / --tracker-seq-file: reference transform ('' = tool as is)");
   app.add_option("--max-lag", max_lag, "search +- this many seconds (default 0.5)")
-      ->check(CLI::PositiveNumber);
+      ->check(cli::PositiveNumber);
   app.add_option("--out", out_path, "write a TOML snippet: [sync] time_offset_s = ...");
   app.add_option("--signals", signals_path, "write the two signals as CSV (kind,t_s,value)");
   ECHOSIGHT_CLI_PARSE(app, argc, argv);

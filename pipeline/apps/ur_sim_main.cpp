@@ -4,24 +4,23 @@
 // The controller clock starts at the first client's START (see rtde_robot_sim.h).
 #include <signal.h>
 
-#include <CLI/CLI.hpp>
 #include <cstdio>
 
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 #include "pipeline/config/config.h"
 #include "pipeline/sim/rtde_robot_sim.h"
 
 using namespace echosight;
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  cli::App app{
       "echosight-ur-sim: a Universal Robots RTDE server playing echosight's simulated scan"};
   std::string config_path, bind = "127.0.0.1";
   int port = 30004;
   bool e_series = false;
   app.add_option("--config", config_path,
                  "echosightd config whose [sim] table and rig define the scan")
-      ->check(CLI::ExistingFile);
+      ->check(cli::ExistingFile);
   app.add_option("--bind", bind, "address to listen on")->capture_default_str();
   app.add_option("--port", port, "TCP port")->capture_default_str();
   app.add_flag("--e-series", e_series,

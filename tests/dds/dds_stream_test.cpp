@@ -1,6 +1,9 @@
 // The daemon and an independent subscriber process (echosight-headset) on loopback, as deployed:
-// every per-frame batch arrives, in order; a late joiner gets the current scene; a subscriber
-// killed and restarted leaves the daemon unaffected; no subscriber at all also works.
+// every per-frame batch arrives, in order; no subscriber at all also works (DdsStream). What
+// other subscribers do leaves the daemon unaffected: a late joiner gets the current scene, one
+// killed and restarted or one too slow to keep up costs the daemon nothing (DdsSubscribers).
+// Two suites so that the wall-clock group, which runs two at a time (scripts/test), can share
+// them out.
 #include <gtest/gtest.h>
 #include <signal.h>
 
@@ -124,7 +127,7 @@ TEST(DdsStream, EveryFrameBatchArrivesInOrderAt60FramesPerSecond) {
   EXPECT_GE(lines, kStreamSeconds - 3) << "about one status a second";
 }
 
-TEST(DdsStream, LateJoinerGetsTheCurrentScene) {
+TEST(DdsSubscribers, LateJoinerGetsTheCurrentScene) {
   const int domain = 12;
   const std::string dir = fresh_dir("late");
   const std::string cfg = write_config(dir, domain, "scene_rate_hz = 2.0\n");
@@ -148,7 +151,7 @@ TEST(DdsStream, LateJoinerGetsTheCurrentScene) {
                                                        << lat;
 }
 
-TEST(DdsStream, SubscriberKilledAndRestartedLeavesTheDaemonUnaffected) {
+TEST(DdsSubscribers, SubscriberKilledAndRestartedLeavesTheDaemonUnaffected) {
   const int domain = 13;
   const std::string dir = fresh_dir("restart");
   const std::string cfg = write_config(dir, domain, "match_wait_s = 20.0\n");
@@ -252,7 +255,7 @@ TEST(DdsStream, FrameTraceSplitsEveryBatchByStage) {
 
 // A subscriber that cannot keep up (it spends 50 ms on every batch of a 60 frames/s stream)
 // falls behind on its own: the daemon skips nothing and a steady subscriber still gets all.
-TEST(DdsStream, SlowSubscriberSlowsNeitherTheDaemonNorASteadySubscriber) {
+TEST(DdsSubscribers, SlowSubscriberSlowsNeitherTheDaemonNorASteadySubscriber) {
   const int domain = 18;
   const std::string dir = fresh_dir("slow");
   const std::string cfg = write_config(dir, domain, "match_wait_s = 20.0\n");

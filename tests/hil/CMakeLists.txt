@@ -2,7 +2,7 @@
 add_executable(echosight-hil-soak soak_main.cpp soak_report.cpp soak_latency.cpp soak_plot.cpp rig_process.cpp
                                   rig_bus.cpp)
 target_include_directories(echosight-hil-soak PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(echosight-hil-soak PRIVATE echosight_core CLI11::CLI11)
+target_link_libraries(echosight-hil-soak PRIVATE echosight_core echosight_cli)
 add_dependencies(echosight-hil-soak echosightd echosight-headset echosight-bridge-sim
                  echosight-sim-video)
 # The allocation counter the soak preloads into echosightd (alloc_count_preload.cpp). Not in

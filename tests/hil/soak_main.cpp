@@ -12,7 +12,6 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <CLI/CLI.hpp>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -25,7 +24,7 @@
 #include <thread>
 #include <vector>
 
-#include "pipeline/apps/cli_parse.h"
+#include "pipeline/cli/cli_app.h"
 #include "pipeline/runtime/clock.h"
 #include "tests/hil/rig_bus.h"
 #include "tests/hil/rig_process.h"
@@ -106,7 +105,7 @@ void write_rig_config(const std::string& path, const std::string& fifo,
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
+  cli::App app{
       "tests/hil/soak: the hardware-in-loop soak of the whole rig with faults on a schedule.\n"
       "Writes DIR/report.json, report.md and PNG plots; exits 0 when every criterion passes.\n"
       "See docs/hil-soak.md."};
@@ -115,10 +114,10 @@ int main(int argc, char** argv) {
   bool no_inference = false, no_faults = false;
   app.add_option("--duration", duration, "seconds of soak (faults are placed in proportion)")
       ->required()
-      ->check(CLI::Range(60.0, 86400.0));
+      ->check(cli::Range(60.0, 86400.0));
   app.add_option("--out", out, "output folder (created)")->required();
   app.add_option("--fps", fps, "scanner frame rate")
-      ->check(CLI::Range(5.0, 120.0))
+      ->check(cli::Range(5.0, 120.0))
       ->capture_default_str();
   app.add_option("--build", build, "build folder holding the programs")->required();
   app.add_option("--source", source, "source tree (profiles, shipped weights)")->required();
