@@ -26,6 +26,7 @@
 #include "pipeline/mcap/mcap_reader.h"
 #include "tests/unit/plus_test_data.h"
 #include "tests/unit/shell.h"
+#include "tests/unit/test_scans.h"
 
 namespace fs = std::filesystem;
 using echosight::test::run_shell;
@@ -43,15 +44,17 @@ const std::string kDaemon = ECHOSIGHTD_PATH;
 
 // Half the quick scan (about 5 s at 60 frames/s): enough chunks for every case. The sanitizer
 // suites, where the renderer runs ~7x slower, scan a quarter (about 150 frames) unless a test
-// needs the file to grow past a size.
+// needs the file to grow past a size, with one ray across the slice (tests/unit/test_scans.h).
 constexpr double kHalfQuickScan = 0.3;
 constexpr double kTestPassScale = ECHOSIGHT_SANITIZER_RUN ? 0.15 : kHalfQuickScan;
 
 std::string quick_config(const fs::path& d, const std::string& extra = "",
                          double pass_scale = kTestPassScale) {
   const fs::path cfg = d / "c.toml";
-  std::ofstream(cfg) << "[sim]\npreset = \"quick\"\n[sim.trajectory]\npass_length_scale = "
-                     << pass_scale << "\n[inference]\nenabled = false\n"
+  std::ofstream(cfg) << "[sim]\npreset = \"quick\"\n"
+                     << echosight::test::sanitizer_render_toml()
+                     << "[sim.trajectory]\npass_length_scale = " << pass_scale
+                     << "\n[inference]\nenabled = false\n"
                      << extra;
   return cfg.string();
 }
