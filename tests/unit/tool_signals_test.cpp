@@ -30,9 +30,21 @@ struct Case {
   int status;           // expected exit status after SIGTERM
 };
 
-// Starts the command, sends SIGTERM after 1 s, and reports how it ended.
+// Starts the command, sends SIGTERM after 1 s, and reports how it ended. A program that
+// handles SIGTERM (expected status not 143) gets it only once its handler is in place
+// (SIGTERM's bit, 0x4000, in SigCgt of one of its threads' /proc status, or in SigBlk for a
+// thread that takes its signals with sigwait; up to 120 s): its start-up (building a
+// simulation, say) can take longer than a second on a loaded machine, and a signal that came
+// before the handler would end it by the default action (143), which says nothing about the
+// program. Counted events, not a time bound: the 1 s only puts the signal mid-job.
 std::string terminate_after_a_second(const Case& c, const std::string& dir) {
+  const std::string wait_for_handler =
+      c.status == 143 ? std::string()
+                      : "for i in $(seq 12000); do m=$(cat /proc/$pid/task/*/status 2>/dev/null | "
+                        "awk '/^Sig(Cgt|Blk):/{printf \"0x%s|\", $2}'); [ -n \"$m\" ] || break; "
+                        "[ $(( (${m}0) & 0x4000 )) -ne 0 ] && break; sleep 0.01; done; ";
   return run("cd " + dir + " && (" + c.command + " > tool.log 2>&1 & pid=$!; sleep 1; " +
+             wait_for_handler +
              "kill -0 $pid 2>/dev/null || echo ended-before-the-signal; kill -TERM $pid; " +
              "for i in $(seq 1000); do kill -0 $pid 2>/dev/null || break; sleep 0.01; done; " +
              "kill -0 $pid 2>/dev/null && { echo still-running-10s-after-SIGTERM; " +
