@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <thread>
@@ -23,6 +24,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
+constexpr double kNoMissBudgetS = 3600;  // the config's largest (pipeline/config/config.cpp)
+
 // The quick simulated scan, unpaced, published on DDS domain `domain`, with the segmentation
 // worker on the weight file `weights`.
 Config worker_config(int domain, const fs::path& weights) {
@@ -37,7 +40,12 @@ Config worker_config(int domain, const fs::path& weights) {
   cfg.inference.enabled = true;
   cfg.inference.weights = weights.string();
   cfg.inference.cycle_period_s = 0.05;
-  cfg.inference.budget_s = 10;
+  // These tests check the topics, not the budget: the largest budget the config allows (an hour)
+  // is one no machine misses, so the worker's last cycle, on the final map, always publishes
+  // (and completes) however slowly the machine runs. With 10 s budgets, one ASan run in a slow
+  // spell of the VM completed nothing (2026-12-25); at the last cycle only the budget (a miss,
+  // or a skip on the expected time) can stop a completion of a large enough object.
+  cfg.inference.budget_s = kNoMissBudgetS;
   cfg.inference.completion.enabled = false;  // the completion test turns it on
   return cfg;
 }
@@ -139,7 +147,7 @@ TEST(SegmentationDds, CompletedObjectArrivesOnItsTopic) {
   Config cfg = worker_config(22, w);
   cfg.inference.completion.enabled = true;
   cfg.inference.completion.weights = g.string();
-  cfg.inference.completion.budget_s = 10;
+  cfg.inference.completion.budget_s = kNoMissBudgetS;
 
   Participant p(22);
   Topic done_t(p, &echosight_msg_dds__CompletedObjects__desc, kCompletedObjectsTopic);
@@ -195,6 +203,15 @@ TEST(SegmentationDds, CompletedObjectArrivesOnItsTopic) {
     });
   };
   drain_until_done(pipeline, drain, [&] { return samples != 0; });
+  const seg::SegmentationWorker& wk = so.worker();
+  std::printf(
+      "[ completion ] cycles %llu, published %llu, object points %llu, completions %llu, "
+      "skipped %llu, budget misses %llu, last completion %.1f ms\n",
+      static_cast<unsigned long long>(wk.cycles()), static_cast<unsigned long long>(wk.published()),
+      static_cast<unsigned long long>(wk.object_points()),
+      static_cast<unsigned long long>(wk.completions()),
+      static_cast<unsigned long long>(wk.completions_skipped()),
+      static_cast<unsigned long long>(wk.completion_budget_misses()), wk.completion_s() * 1e3);
   EXPECT_GE(so.worker().completions(), 1u);
   EXPECT_EQ(out.publisher().completions_published(), so.worker().completions());
   EXPECT_EQ(out.publisher().write_errors(), 0u);
