@@ -1,5 +1,7 @@
 #include "firmware_bridge/host/bridge_link.h"
 
+#include <algorithm>
+
 namespace echosight::can {
 
 namespace {
@@ -40,6 +42,7 @@ bool BridgeLink::pop(Entry* out) noexcept {
     TimeNs host = 0;
     const TimeNs bridge_ns = static_cast<TimeNs>(out->bridge_us) * 1000;
     const bool mapped = clock_.to_host(bridge_ns, &host);
+    if (mapped) host = monotone(bridge_ns, host);
     if (out->trigger) {
       if (mapped) triggers_->put(out->pose.seq, host);
       continue;
@@ -48,6 +51,29 @@ bool BridgeLink::pop(Entry* out) noexcept {
     return true;
   }
   return false;
+}
+
+TimeNs BridgeLink::monotone(TimeNs bridge_ns, TimeNs estimate_ns) noexcept {
+  if (!have_mapped_ || clock_.resets() != mapped_resets_) {  // a new bridge clock starts afresh
+    have_mapped_ = true;
+    mapped_resets_ = clock_.resets();
+    last_bridge_ns_ = bridge_ns;
+    last_host_ns_ = estimate_ns;
+    return estimate_ns;
+  }
+  // An entry a little behind the last one (a pose sampled just before the pulse queued ahead of
+  // it) goes on the same line, and does not move it.
+  if (bridge_ns < last_bridge_ns_)
+    return std::max(estimate_ns, last_host_ns_ - (last_bridge_ns_ - bridge_ns));
+  const TimeNs floor =
+      last_host_ns_ +
+      static_cast<TimeNs>(static_cast<double>(bridge_ns - last_bridge_ns_) * (1.0 - kSlewFraction));
+  const TimeNs host = std::max(estimate_ns, floor);
+  if (host - estimate_ns > kSlewCounted)
+    slewed_.store(slewed_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+  last_bridge_ns_ = bridge_ns;
+  last_host_ns_ = host;
+  return host;
 }
 
 void BridgeLink::handle(const CanFrame& f, TimeNs rx_ns) noexcept {
@@ -126,6 +152,7 @@ std::vector<std::pair<std::string, std::uint64_t>> BridgeLink::counters() const 
       {"bridge_tx_errors", v(s.bridge_tx_errors)},
       {"clock_steps_back", v(s.clock_steps_back)},
       {"clock_resets", clock_resets_.load(std::memory_order_relaxed)},
+      {"clock_slewed", slewed_.load(std::memory_order_relaxed)},
       {"queue_overflows", overflows_.load(std::memory_order_relaxed)},
   };
   for (int r = 1; r < static_cast<int>(CanReject::kCount); ++r)

@@ -7,6 +7,16 @@
 // pulses onto the host clock, record pulses in the TriggerTable, and queue what the pose
 // reader must see: poses, and rejections of pose frames (as PoseReject). Rejections of any
 // frame are counted by reason in the decoder's stats; counters() lists everything.
+// The mapping handed on never steps back: the estimate falls when a frame comes through
+// faster than all before it, and if the first frames were all read late (a reader starved at
+// start-up) it falls by as much as they were late (about 80 ms beside three busy loops,
+// 2026-12-25). Stepping back would put later poses before earlier ones (refused as
+// out_of_order) and frame pulses before the previous frame's (bad_timestamp). Instead the
+// mapped times run at half the bridge clock's rate until they meet the estimate again (80 ms
+// in 0.16 s of bridge time: quickly, because until then a live capture's frames arrive before
+// their pulses' mapped times); poses and pulses go through the same mapping, in the order
+// they came, so a frame and the poses around it still agree. Entries mapped more than 0.1 ms
+// after the estimate are counted (`clock_slewed`).
 //
 // Contract: one thread calls handle() / pop(); counters() from any thread. Fixed-size state.
 #include <cstdint>
@@ -56,6 +66,10 @@ class BridgeLink {
 
  private:
   void push(const Entry& e) noexcept;
+  // The host time handed on for bridge time bridge_ns, given the estimate's (see the top).
+  TimeNs monotone(TimeNs bridge_ns, TimeNs estimate_ns) noexcept;
+  static constexpr double kSlewFraction = 0.5;  // the rate given up while catching up
+  static constexpr TimeNs kSlewCounted = 100'000;
 
   CanDecoder decoder_;
   ClockOffsetEstimator clock_;
@@ -63,7 +77,11 @@ class BridgeLink {
   Entry queue_[kQueue];
   int head_ = 0, count_ = 0;
   std::uint64_t frame_no_ = 0;
-  TimeNs pose_rx_ns_ = 0;  // receive stamp of the current classic pose's PoseTime
+  TimeNs pose_rx_ns_ = 0;     // receive stamp of the current classic pose's PoseTime
+  bool have_mapped_ = false;  // the last entry mapped, under the estimate of mapped_resets_
+  TimeNs last_bridge_ns_ = 0, last_host_ns_ = 0;
+  std::uint64_t mapped_resets_ = 0;
+  std::atomic<std::uint64_t> slewed_{0};
   std::atomic<std::uint64_t> overflows_{0}, clock_resets_{0}, bus_off_{0};
 };
 

@@ -28,6 +28,11 @@
 //   both completion.budget_s and the time left before the next cycle is due (else counted
 //   completion_skipped); one that took longer than completion.budget_s is counted
 //   (completion_budget_miss) and not published. Segmentation keeps its own budget and period.
+// - Not watched by the stall detector (watched() false): a cycle's compute is cut off by
+//   nothing, only counted as a miss when it overran, and on a starved core (the acquisition
+//   stages busy flat out beside it) one cycle with completion took over 1 s (Watchdog.*,
+//   2026-12-25). A slow worker costs the glasses a late result, never the scan: it must not get
+//   systemd to restart the daemon. Its health shows in the status (cycles, budget misses).
 // - Finishes when the upstream stage has finished; finish() then runs one last cycle on the
 //   final map (read directly: the hash stage no longer writes it), so a short run still
 //   publishes its result (and its completion, budget permitting, whatever the period).
@@ -58,6 +63,7 @@ class SegmentationWorker final : public Stage {
   Step step() noexcept override;
   void finish() noexcept override;
   TimeNs idle_wait_ns() const noexcept override { return 2'000'000; }
+  bool watched() const noexcept override { return false; }
 
   // Counters (any thread).
   std::uint64_t cycles() const noexcept { return counters_.in(); }

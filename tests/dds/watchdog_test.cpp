@@ -3,6 +3,10 @@
 // once the pipeline runs; WATCHDOG=1 keeps coming while the pipeline is busy flat out; a stage
 // made to hang (the ECHOSIGHT_TEST_HANG_STAGE hook) stops the pings, which is what trips
 // systemd's WatchdogSec.
+// These check the daemon's wiring by what arrives and in which order, not by when: the schedule
+// itself (a ping each half period, the stall limit to the tick, recovery) is held on a simulated
+// clock by ServiceNotifier.* (service_notifier_test.cpp), and the rig's real ping gaps, under
+// systemd's 2 s, by the soak's `watchdog_never_trips` (docs/hil-soak.md).
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/socket.h>
@@ -113,18 +117,16 @@ TEST(Watchdog, PingsWhileBusyAndStopsWhenAStageHangs) {
   for (const auto& x : m) all += std::to_string(x.t_s) + " " + x.text + "\n";
   // (Another stage blocked behind the hung one may be named in between; the hung one comes first.)
   ASSERT_GE(stuck.size(), 1u) << all << slurp(dir + "/daemon.log");
-  // The hook fires 3 s after the pipeline starts (just before READY): the stall is reported
-  // once the 1 s stall limit has passed, not before, and not much later.
-  EXPECT_GT(stuck[0] - ready[0], 3.0 + 1.0 - 0.3);
-  EXPECT_LT(stuck[0] - ready[0], 3.0 + 1.0 + 1.0);
-  ASSERT_GE(pings.size(), 3u) << "pings while the pipeline runs\n" << slurp(dir + "/daemon.log");
-  // Healthy until then: no gap between pings over 1.6 s; after it, no ping at all.
-  double prev = ready[0];
+  EXPECT_GT(stuck[0], ready[0]);
+  // The hook fires 3 s after the pipeline starts (just before READY), and the pings come each
+  // second while it is healthy (READY's own and at least two more); once the stall is reported,
+  // none: three seconds of silence were collected after it, past systemd's 2 s WatchdogSec.
+  std::size_t healthy = 0;
   for (double t : pings) {
-    EXPECT_LT(t, stuck[0]) << "ping after the stage hung";
-    EXPECT_LT(t - prev, 1.6) << "ping gap while healthy at " << t << " s";
-    prev = t;
+    EXPECT_LT(t, stuck[0]) << "ping after the stage hung\n" << all;
+    healthy += t < stuck[0];
   }
+  EXPECT_GE(healthy, 3u) << "pings while the pipeline runs\n" << all << slurp(dir + "/daemon.log");
   EXPECT_NE(slurp(dir + "/daemon.log").find("echo_filter made no progress"), std::string::npos)
       << slurp(dir + "/daemon.log");
 }
@@ -142,16 +144,16 @@ TEST(Watchdog, KeepsPingingWhileTheStagesAreBusyFlatOut) {
       {ECHOSIGHTD_PATH, "--config", cfg, "--out", dir + "/d", "--fast", "--duration", "6", "-q"},
       dir + "/daemon.log", notify_env(sock));
   std::vector<Message> m;
-  ns.collect(5.0, t0, &m);
+  // The whole run (6 s once the pipeline runs), however long its start-up takes.
+  for (int i = 0; i < 120 && daemon.running(); ++i) ns.collect(0.5, t0, &m);
   EXPECT_EQ(daemon.wait(60), 0) << slurp(dir + "/daemon.log");
+  ns.collect(0.2, t0, &m);
   const auto ready = times_of(m, "READY=1");
   const auto pings = times_of(m, "WATCHDOG=1");
   ASSERT_EQ(ready.size(), 1u) << slurp(dir + "/daemon.log");
-  ASSERT_GE(pings.size(), 3u) << slurp(dir + "/daemon.log");
-  double prev = ready[0];
-  for (double t : pings) {
-    EXPECT_LT(t - prev, 1.6) << "ping gap while busy at " << t << " s";
-    prev = t;
-  }
-  EXPECT_LT(5.0 - pings.back(), 1.6) << "pings continue to the end of the window";
+  // A busy stage steps continually, so none is taken for a stuck one: the pings keep coming
+  // (one a second over the 6 s: READY's own and at least four more) and no stall is reported.
+  EXPECT_GE(pings.size(), 5u) << slurp(dir + "/daemon.log");
+  for (const Message& x : m)
+    EXPECT_NE(x.text.rfind("STATUS=stage", 0), 0u) << x.t_s << " s: " << x.text;
 }

@@ -182,6 +182,9 @@ TEST(SegmentationWorker, BudgetMissIsCountedAndTheCycleSkipped) {
   EXPECT_EQ(w->published(), 0u);
   EXPECT_TRUE(r.sink.labels.empty()) << "a missed cycle publishes nothing";
   EXPECT_GT(w->budget_used(), 1.0);
+  // A cycle that overruns is slow, not stuck: the stall detector leaves the worker alone, so a
+  // starved worker never gets the scan restarted by systemd's watchdog.
+  EXPECT_FALSE(w->watched());
 }
 
 TEST(SegmentationWorker, RegionOfInterestAndTooSmallRegions) {

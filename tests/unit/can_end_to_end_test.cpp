@@ -135,6 +135,12 @@ TEST(CanEndToEnd, BridgeOverSocketpairReconstructsTheDirectRunsCloud) {
   ::close(sv[0]);
   ::close(sv[1]);
   expect_same_cloud(direct, r, "socketpair");
+  // Entries mapped on the slew (BridgeLink): 0 on a quiet machine; beside busy loops the first
+  // frames are read late and the estimate steps back later, which these absorb.
+  const std::size_t slewed = r.summary.find("\"clock_slewed\": ");
+  ASSERT_NE(slewed, std::string::npos) << r.summary;
+  std::printf("[ can socketpair ] %s\n",
+              r.summary.substr(slewed, r.summary.find_first_of(",}", slewed) - slewed).c_str());
   EXPECT_NE(r.summary.find("\"pose_source\": \"can\""), std::string::npos);
   EXPECT_NE(r.summary.find("\"source_counters\""), std::string::npos);
   EXPECT_NE(r.summary.find("\"rejected_bad_crc\": 0"), std::string::npos) << r.summary;
