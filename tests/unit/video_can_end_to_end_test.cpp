@@ -5,6 +5,7 @@
 // arrived after (PulseMatchedFrameSource). The cloud must be the direct simulator run's, and
 // the capture faults (a stall, frames sent twice, a frame torn off by a dropped link) must
 // each show in the counters, with no frame unaccounted for.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <spawn.h>
 #include <sys/socket.h>
@@ -52,10 +53,14 @@ std::string write_rig_config(const std::string& dir, const std::string& fifo) {
   return path;
 }
 
-pid_t spawn_rig_process(std::vector<std::string> args, int fd_as_3) {
+pid_t spawn_rig_process(std::vector<std::string> args, int fd_as_3,
+                        const std::string& stderr_path = "") {
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
   if (fd_as_3 >= 0) posix_spawn_file_actions_adddup2(&fa, fd_as_3, 3);
+  if (!stderr_path.empty())
+    posix_spawn_file_actions_addopen(&fa, 2, stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                     0644);
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -77,9 +82,25 @@ std::uint64_t summary_counter(const std::string& summary, const std::string& key
   return at == std::string::npos ? ~0ULL : std::stoull(summary.substr(at + k.size()));
 }
 
+// A count from echosight-sim-video's closing line ("..., 3 late, 0 dropped with the pipe
+// full, ..."): the number before `what`, or ~0 if the line is not there.
+std::uint64_t sim_video_count(const std::string& log, const std::string& what) {
+  const std::size_t at = log.find(" " + what);
+  if (at == std::string::npos) return ~0ULL;
+  const std::size_t start = log.find_last_of(' ', at - 1);
+  return std::stoull(log.substr(start + 1, at - start - 1));
+}
+
 struct VideoRun {
   test::RunOut out;
   int bridge_rc = -1, video_rc = -1;
+  // Frames the simulated scanner itself never sent because it rendered them too late to leave
+  // on time: on a loaded machine it drops them as a capture device would, and each leaves its
+  // pulse without a frame. Counted, so the checks below can add them instead of an allowance
+  // for the machine's speed. (Its "dropped with the pipe full" are not added: 4 of them come
+  // with the torn frame's outage on a quiet machine too, inside the allowance below.)
+  std::uint64_t writer_lost = 0;
+  std::string video_log;
 };
 
 VideoRun run_video_rig(const std::string& name, const std::vector<std::string>& faults) {
@@ -102,7 +123,8 @@ VideoRun run_video_rig(const std::string& name, const std::vector<std::string>& 
       ECHOSIGHT_SIM_VIDEO_PATH, "--config", cfg_path, "--out", fifo, "--start-ns", start,
       "--latency-ms",           "5"};
   for (const std::string& f : faults) vargs.insert(vargs.end(), {"--fault", f});
-  const pid_t video = spawn_rig_process(vargs, -1);
+  const std::string video_log = dir + "/sim_video.log";
+  const pid_t video = spawn_rig_process(vargs, -1, video_log);
   ::close(sv[0]);
   EXPECT_GT(bridge, 0);
   EXPECT_GT(video, 0);
@@ -119,6 +141,17 @@ VideoRun run_video_rig(const std::string& name, const std::vector<std::string>& 
   ::close(sv[1]);
   v.video_rc = wait_rig_process(video);
   v.bridge_rc = wait_rig_process(bridge);
+  {
+    std::FILE* f = std::fopen(video_log.c_str(), "r");
+    char buf[4096];
+    std::size_t n = 0;
+    while (f && (n = std::fread(buf, 1, sizeof buf, f)) > 0) v.video_log.append(buf, n);
+    if (f) std::fclose(f);
+  }
+  const std::uint64_t late = sim_video_count(v.video_log, "late,");
+  EXPECT_NE(late, ~0ULL) << "no closing line from echosight-sim-video: " << v.video_log;
+  if (late != ~0ULL) v.writer_lost = late;
+  std::printf("[ video+can ] %s", v.video_log.c_str());
   return v;
 }
 
@@ -156,7 +189,8 @@ TEST(VideoCanEndToEnd, PipeAndBridgeReconstructTheDirectRunsCloud) {
   EXPECT_EQ(summary_counter(s, "repeated_frame_sync"), 0u);
   EXPECT_LE(summary_counter(s, "no_pulse_near"), direct.totals.used / 10);
   EXPECT_LE(summary_counter(s, "pulses_without_frame"),
-            summary_counter(s, "no_pulse_near") + summary_counter(s, "stream_stale_frames"));
+            summary_counter(s, "no_pulse_near") + summary_counter(s, "stream_stale_frames") +
+                v.writer_lost);
   EXPECT_EQ(v.out.totals.in, v.out.totals.used + v.out.totals.dropped);
   // Each frame got its pulse's time, which is the simulator's frame time: the points are the
   // direct run's. Voxels seen only by the lost first frames hold fewer points.
@@ -182,10 +216,11 @@ TEST(VideoCanEndToEnd, CaptureFaultsAreCountedAndTheCloudStaysClean) {
   EXPECT_GE(refused, 10u);
   EXPECT_LE(refused, 13u);
   EXPECT_EQ(summary_counter(s, "no_frame_sync"), refused);  // the grabber counted each one
-  // The stall's 15 frames, the torn one and the ~3 of the link's 0.1 s outage never arrive.
+  // The stall's 15 frames, the torn one and the ~3 of the link's 0.1 s outage never arrive,
+  // nor those the simulated scanner dropped itself (writer_lost, counted).
   EXPECT_GE(summary_counter(s, "pulses_without_frame"), static_cast<std::uint64_t>(0.5 * fps) + 1);
   EXPECT_LE(summary_counter(s, "pulses_without_frame"),
-            static_cast<std::uint64_t>(0.5 * fps) + 6 + (refused - 10));
+            static_cast<std::uint64_t>(0.5 * fps) + 6 + (refused - 10) + v.writer_lost);
   EXPECT_EQ(summary_counter(s, "stream_reopens"), 1u);
   EXPECT_GE(summary_counter(s, "stream_breaks"), 1u);
   EXPECT_EQ(v.out.totals.in, v.out.totals.used + v.out.totals.dropped);
