@@ -86,6 +86,19 @@ PipelineStatusMsg status_at(TimeNs now) {
   return s;
 }
 
+// A notifier (1 s stall limit) under a fake systemd with WatchdogSec = 2 s, ticked once at t0
+// with every stage running: `first` is what that tick sent (READY=1 and the first ping).
+struct StartedNotifier {
+  StartedNotifier(const std::string& name, TimeNs t0)
+      : systemd(echosight::test::fresh_dir(name) + "/notify.sock", "2000000") {
+    notifier.tick(status_at(t0), t0);
+    first = systemd.take();
+  }
+  FakeSystemd systemd;  // before the notifier, which reads WATCHDOG_USEC once
+  ServiceNotifier notifier{1.0};
+  std::vector<std::string> first;
+};
+
 int count(const std::vector<std::string>& lines, const std::string& what) {
   int n = 0;
   for (const std::string& l : lines) n += l == what;
@@ -124,14 +137,11 @@ TEST(ServiceNotifier, ReadyOnceEveryStageHasSteppedThenAPingEachHalfWatchdogPeri
 }
 
 TEST(ServiceNotifier, AStageStuckPastTheStallLimitWithholdsThePingsUntilItMovesAgain) {
-  FakeSystemd systemd(echosight::test::fresh_dir("notifier_stall") + "/notify.sock", "2000000");
-  ASSERT_TRUE(systemd.ok());
-  ServiceNotifier n(1.0);
   const TimeNs t0 = 2'000'000 * kMs;
-  n.tick(status_at(t0), t0);
-  std::vector<std::string> got = systemd.take();
-  ASSERT_EQ(count(got, "READY=1"), 1);
-  EXPECT_EQ(count(got, "WATCHDOG=1"), 1);
+  StartedNotifier r("notifier_stall", t0);
+  ASSERT_TRUE(r.systemd.ok());
+  ASSERT_EQ(count(r.first, "READY=1"), 1);
+  EXPECT_EQ(count(r.first, "WATCHDOG=1"), 1);
 
   // echo_filter's last step is at t0 + 500 ms; the others keep stepping. The stall limit is 1 s:
   // at t0 + 1500 ms it is not yet stuck (age 1.0 s is not over the limit), at 1600 ms it is.
@@ -142,8 +152,8 @@ TEST(ServiceNotifier, AStageStuckPastTheStallLimitWithholdsThePingsUntilItMovesA
     PipelineStatusMsg s = status_at(t);
     const bool hung = t > hung_at && t < t0 + 4000 * kMs;  // it moves again at 4.0 s
     if (hung) s.stages[1].last_step_ns = hung_at;
-    n.tick(s, t);
-    got = systemd.take();
+    r.notifier.tick(s, t);
+    const std::vector<std::string> got = r.systemd.take();
     for (int i = 0; i < count(got, "WATCHDOG=1"); ++i) pings.push_back(t - t0);
     if (count(got, "STATUS=stage echo_filter stuck")) {
       EXPECT_EQ(stuck_reported, 0) << "the stall is reported once";
@@ -161,12 +171,9 @@ TEST(ServiceNotifier, AStageStuckPastTheStallLimitWithholdsThePingsUntilItMovesA
 }
 
 TEST(ServiceNotifier, FinishedAndUnwatchedStagesAreNeverStuck) {
-  FakeSystemd systemd(echosight::test::fresh_dir("notifier_finished") + "/notify.sock", "2000000");
-  ASSERT_TRUE(systemd.ok());
-  ServiceNotifier n(1.0);
   const TimeNs t0 = 3'000'000 * kMs;
-  n.tick(status_at(t0), t0);
-  (void)systemd.take();
+  StartedNotifier r("notifier_finished", t0);
+  ASSERT_TRUE(r.systemd.ok());
   int pings = 0, stuck = 0;
   for (TimeNs t = t0 + 100 * kMs; t <= t0 + 5000 * kMs; t += 100 * kMs) {
     PipelineStatusMsg s = status_at(t);
@@ -174,8 +181,8 @@ TEST(ServiceNotifier, FinishedAndUnwatchedStagesAreNeverStuck) {
     s.stages[0].finished = true;
     s.stages[2].last_step_ns = t0;  // a stage the stall detector is told not to watch
     s.stages[2].watched = false;
-    n.tick(s, t);
-    for (const std::string& l : systemd.take()) {
+    r.notifier.tick(s, t);
+    for (const std::string& l : r.systemd.take()) {
       pings += l == "WATCHDOG=1";
       stuck += l.rfind("STATUS=stage", 0) == 0;
     }
