@@ -8,15 +8,13 @@
 #include "pipeline/service/service_notifier.h"
 
 #include <gtest/gtest.h>
-#include <sys/socket.h>
-#include <sys/un.h>
-#include <unistd.h>
 
 #include <cstdlib>
 #include <string>
 #include <vector>
 
 #include "tests/dds/child_process.h"
+#include "tests/dds/notify_socket.h"
 
 using namespace echosight;
 
@@ -28,13 +26,7 @@ constexpr TimeNs kMs = 1'000'000;
 // sets it. Construct before the ServiceNotifier (it reads WATCHDOG_USEC once).
 class FakeSystemd {
  public:
-  FakeSystemd(const std::string& path, const char* watchdog_usec) : path_(path) {
-    ::unlink(path.c_str());
-    fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
-    sockaddr_un a{};
-    a.sun_family = AF_UNIX;
-    std::snprintf(a.sun_path, sizeof a.sun_path, "%s", path.c_str());
-    ok_ = fd_ >= 0 && ::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  FakeSystemd(const std::string& path, const char* watchdog_usec) : socket_(path) {
     ::setenv("NOTIFY_SOCKET", path.c_str(), 1);
     ::unsetenv("WATCHDOG_PID");  // systemd's own check: the pings must come from this process
     if (watchdog_usec)
@@ -45,33 +37,18 @@ class FakeSystemd {
   ~FakeSystemd() {
     ::unsetenv("NOTIFY_SOCKET");
     ::unsetenv("WATCHDOG_USEC");
-    if (fd_ >= 0) ::close(fd_);
-    ::unlink(path_.c_str());
   }
-  bool ok() const { return ok_; }
-  // Every line received since the last call (one datagram may carry several).
+  bool ok() const { return socket_.ok(); }
+  // Every line received since the last call: sd_notify has sent before tick() returns.
   std::vector<std::string> take() {
     std::vector<std::string> lines;
-    char buf[4096];
-    for (;;) {
-      const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
-      if (n <= 0) break;
-      std::string text(buf, static_cast<std::size_t>(n));
-      std::size_t start = 0;
-      while (start < text.size()) {
-        const std::size_t nl = text.find('\n', start);
-        lines.push_back(text.substr(start, nl == std::string::npos ? nl : nl - start));
-        if (nl == std::string::npos) break;
-        start = nl + 1;
-      }
-    }
+    for (std::vector<std::string> got; !(got = socket_.receive(/*wait=*/false)).empty();)
+      lines.insert(lines.end(), got.begin(), got.end());
     return lines;
   }
 
  private:
-  std::string path_;
-  int fd_ = -1;
-  bool ok_ = false;
+  echosight::test::NotifySocket socket_;
 };
 
 // Three running stages whose heartbeats are `now` unless told otherwise.

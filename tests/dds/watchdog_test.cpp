@@ -9,14 +9,12 @@
 // systemd's 2 s, by the soak's `watchdog_never_trips` (docs/hil-soak.md).
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <sys/socket.h>
-#include <sys/un.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <fstream>
 
 #include "tests/dds/child_process.h"
+#include "tests/dds/notify_socket.h"
 
 using namespace echosight::test;
 
@@ -27,49 +25,16 @@ struct Message {
   std::string text;
 };
 
-class NotifySocket {
- public:
-  explicit NotifySocket(const std::string& path) : path_(path) {
-    unlink(path.c_str());
-    fd_ = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-    sockaddr_un a{};
-    a.sun_family = AF_UNIX;
-    std::snprintf(a.sun_path, sizeof a.sun_path, "%s", path.c_str());
-    ok_ = fd_ >= 0 && bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-    timeval tv{0, 50'000};
-    setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+// Collects what arrives on `ns` for `seconds`, each line stamped with its arrival.
+void collect(NotifySocket& ns, double seconds, std::chrono::steady_clock::time_point t0,
+             std::vector<Message>* out) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < end) {
+    const std::vector<std::string> lines = ns.receive(/*wait=*/true);
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    for (const std::string& l : lines) out->push_back({t, l});
   }
-  ~NotifySocket() {
-    if (fd_ >= 0) close(fd_);
-    unlink(path_.c_str());
-  }
-  bool ok() const { return ok_; }
-  // Collects messages for `seconds`.
-  void collect(double seconds, std::chrono::steady_clock::time_point t0,
-               std::vector<Message>* out) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-    char buf[4096];
-    while (std::chrono::steady_clock::now() < end) {
-      const ssize_t n = recv(fd_, buf, sizeof buf - 1, 0);
-      if (n <= 0) continue;
-      const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      std::string text(buf, static_cast<std::size_t>(n));
-      std::size_t start = 0;
-      while (start < text.size()) {  // one message may carry several lines
-        const std::size_t nl = text.find('\n', start);
-        out->push_back(
-            {t, text.substr(start, nl == std::string::npos ? std::string::npos : nl - start)});
-        if (nl == std::string::npos) break;
-        start = nl + 1;
-      }
-    }
-  }
-
- private:
-  std::string path_;
-  int fd_ = -1;
-  bool ok_ = false;
-};
+}
 
 std::vector<double> times_of(const std::vector<Message>& m, const std::string& text) {
   std::vector<double> t;
@@ -101,8 +66,8 @@ TEST(Watchdog, PingsWhileBusyAndStopsWhenAStageHangs) {
   std::vector<Message> m;
   // Until the stall is reported (start-up is slower under sanitizers), then two watchdog periods.
   for (int i = 0; i < 60 && times_of(m, "STATUS=stage echo_filter stuck").empty(); ++i)
-    ns.collect(0.5, t0, &m);
-  ns.collect(3.0, t0, &m);
+    collect(ns, 0.5, t0, &m);
+  collect(ns, 3.0, t0, &m);
   const bool still_running = daemon.running();
   daemon.signal(SIGKILL);  // hung on purpose: systemd would kill it the same way
   daemon.wait(10);
@@ -145,9 +110,9 @@ TEST(Watchdog, KeepsPingingWhileTheStagesAreBusyFlatOut) {
       dir + "/daemon.log", notify_env(sock));
   std::vector<Message> m;
   // The whole run (6 s once the pipeline runs), however long its start-up takes.
-  for (int i = 0; i < 120 && daemon.running(); ++i) ns.collect(0.5, t0, &m);
+  for (int i = 0; i < 120 && daemon.running(); ++i) collect(ns, 0.5, t0, &m);
   EXPECT_EQ(daemon.wait(60), 0) << slurp(dir + "/daemon.log");
-  ns.collect(0.2, t0, &m);
+  collect(ns, 0.2, t0, &m);
   const auto ready = times_of(m, "READY=1");
   const auto pings = times_of(m, "WATCHDOG=1");
   ASSERT_EQ(ready.size(), 1u) << slurp(dir + "/daemon.log");

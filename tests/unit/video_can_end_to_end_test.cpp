@@ -20,6 +20,7 @@
 
 #include "pipeline/config/config.h"
 #include "tests/unit/daemon_run.h"
+#include "tests/unit/plus_test_data.h"  // slurp
 
 using namespace echosight;
 
@@ -141,13 +142,7 @@ VideoRun run_video_rig(const std::string& name, const std::vector<std::string>& 
   ::close(sv[1]);
   v.video_rc = wait_rig_process(video);
   v.bridge_rc = wait_rig_process(bridge);
-  {
-    std::FILE* f = std::fopen(video_log.c_str(), "r");
-    char buf[4096];
-    std::size_t n = 0;
-    while (f && (n = std::fread(buf, 1, sizeof buf, f)) > 0) v.video_log.append(buf, n);
-    if (f) std::fclose(f);
-  }
+  v.video_log = test::slurp(video_log);
   const std::uint64_t late = sim_video_count(v.video_log, "late,");
   EXPECT_NE(late, ~0ULL) << "no closing line from echosight-sim-video: " << v.video_log;
   if (late != ~0ULL) v.writer_lost = late;
