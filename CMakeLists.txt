@@ -57,6 +57,10 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 find_package(CLI11 CONFIG REQUIRED)
 include(GNUInstallDirs)
+# The OpenCV image / video I/O plugin (pipeline/imageio/opencv_io.h): where the build tree keeps
+# it and where it installs (beside ${CMAKE_INSTALL_BINDIR}, which the installed programs look from).
+set(ECHOSIGHT_PLUGIN_BUILD_DIR ${CMAKE_BINARY_DIR}/lib/echosight)
+set(ECHOSIGHT_PLUGIN_INSTALL_DIR ${CMAKE_INSTALL_LIBDIR}/echosight)
 
 # One library per layer of cmake/layers.txt (docs/architecture.md, "Layers"); includes are
 # rooted at the repository ("pipeline/voxel/voxel_hash.h").

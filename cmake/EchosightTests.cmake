@@ -2,9 +2,11 @@
 # ctest (docs/testing.md): one ctest test per GoogleTest suite, named Suite.*, that runs the
 # program with --gtest_filter=Suite.*.
 #
-# Why per suite: every test process maps ~250 shared libraries (OpenCV's image and video I/O
-# bring GDAL, FFmpeg, GStreamer ...), about 0.2 s per process in the plain build and 0.4 s
-# under ASan; per suite, the ~450 tests of a suite run start ~120 processes instead. The names
+# Why per suite: every test process used to map ~250 shared libraries (OpenCV's image and video
+# I/O bring GDAL, FFmpeg, GStreamer ...), about 0.2 s per process in the plain build and 0.4 s
+# under ASan; per suite, the ~450 tests of a suite run start ~120 processes instead. (Since then
+# those two libraries live behind a plugin, pipeline/imageio/opencv_io.h, and a test program
+# maps 25-40.) The names
 # still match the suites' regexes scripts/test gives ctest (-R / -E on "^Suite\."); a test a
 # sanitizer suite must leave out skips itself there (GTEST_SKIP under ECHOSIGHT_SANITIZER_RUN).
 # One test: run its program with --gtest_filter=Suite.Test. The suites are listed when ctest

@@ -13,6 +13,28 @@ target_link_libraries(echosight_geometry PUBLIC Eigen3::Eigen)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 echosight_layer_library(mcap)
 target_link_libraries(echosight_mcap PUBLIC PkgConfig::ZSTD ZLIB::ZLIB)
+# OpenCV's image and video I/O behind a plugin (pipeline/imageio/opencv_io.h): the layer's
+# library holds the loader, echosight_opencv_io the plugin, the only target that links
+# opencv_imgcodecs and opencv_videoio. Every program finds it in its build tree's lib/echosight,
+# or installed in <prefix>/${CMAKE_INSTALL_LIBDIR}/echosight beside <prefix>/${CMAKE_INSTALL_BINDIR}
+# (ECHOSIGHT_PLUGIN_BUILD_DIR and ECHOSIGHT_PLUGIN_INSTALL_DIR: the top CMakeLists.txt).
+file(RELATIVE_PATH _es_plugin_reldir /p/${CMAKE_INSTALL_BINDIR} /p/${ECHOSIGHT_PLUGIN_INSTALL_DIR})
+add_library(echosight_opencv_io MODULE ${ECHOSIGHT_LAYER_opencv_io_plugin_SOURCES})
+target_include_directories(echosight_opencv_io PRIVATE ${CMAKE_SOURCE_DIR})
+target_include_directories(echosight_opencv_io SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(echosight_opencv_io PRIVATE opencv_core opencv_imgcodecs opencv_videoio)
+set_target_properties(echosight_opencv_io PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${ECHOSIGHT_PLUGIN_BUILD_DIR}
+                      OUTPUT_NAME echosight_opencv_io PREFIX lib)
+install(TARGETS echosight_opencv_io LIBRARY DESTINATION ${ECHOSIGHT_PLUGIN_INSTALL_DIR})
+echosight_layer_library(imageio)
+target_link_libraries(echosight_imageio PUBLIC opencv_core ${CMAKE_DL_LIBS})
+target_include_directories(echosight_imageio SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_compile_definitions(echosight_imageio PRIVATE
+  ECHOSIGHT_BUILD_PLUGIN_DIR="${ECHOSIGHT_PLUGIN_BUILD_DIR}"
+  ECHOSIGHT_PLUGIN_RELDIR="${_es_plugin_reldir}")
+# Whatever links the loader gets the plugin built with it (the sanitizer suites build only
+# their test programs).
+add_dependencies(echosight_imageio echosight_opencv_io)
 echosight_layer_library(messages)
 echosight_layer_library(params)
 echosight_layer_library(echo)
@@ -27,7 +49,7 @@ target_include_directories(echosight_igtl SYSTEM PUBLIC ${OpenIGTLink_INCLUDE_DI
 target_link_directories(echosight_igtl PUBLIC ${OpenIGTLink_LIBRARY_DIRS})
 target_link_libraries(echosight_igtl PUBLIC OpenIGTLink)
 echosight_layer_library(sources)
-target_link_libraries(echosight_sources PUBLIC ${OpenCV_LIBS} ZLIB::ZLIB)
+target_link_libraries(echosight_sources PUBLIC opencv_core opencv_imgproc ZLIB::ZLIB)
 target_include_directories(echosight_sources SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 echosight_layer_library(sim)
 echosight_inline_under_sanitizers(echosight_sim)

@@ -4,12 +4,12 @@
 #include <cmath>
 #include <fstream>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <set>
 
 #include "inference/completion/back_projection.h"
 #include "inference/completion/projection.h"
+#include "pipeline/imageio/opencv_io.h"
 
 namespace echosight::completion {
 
@@ -171,7 +171,7 @@ std::string write_views_png(const std::string& path, const std::vector<Completio
                   static_cast<unsigned char>(std::lround(std::clamp(e[a], 0.0f, 1.0f) * 255));
           }
   }
-  return cv::imwrite(path, img) ? "" : path + ": cannot write PNG";
+  return imageio::imwrite(path, img) ? "" : path + ": cannot write PNG";
 }
 
 }  // namespace echosight::completion

@@ -2,11 +2,11 @@
 
 #include <cmath>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "inference/kernel/pointnet_kernel.h"
 #include "inference/seg_classes.h"
+#include "pipeline/imageio/opencv_io.h"
 
 namespace echosight::seg {
 
@@ -110,7 +110,7 @@ std::string write_cloud_png(const std::string& path, const std::vector<DatasetSa
     cv::putText(img, std::string(seg_class_name(c)).substr(0, 8), at + cv::Point(8, 5),
                 cv::FONT_HERSHEY_SIMPLEX, 0.35, {0, 0, 0});
   }
-  return cv::imwrite(path, img) ? "" : path + ": cannot write PNG";
+  return imageio::imwrite(path, img) ? "" : path + ": cannot write PNG";
 }
 
 }  // namespace echosight::seg

@@ -12,7 +12,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <thread>
 
@@ -27,6 +26,7 @@
 #include "pipeline/headset/latency_stats.h"
 #include "pipeline/headset/view_controls.h"
 #include "pipeline/headset/view_layers.h"
+#include "pipeline/imageio/opencv_io.h"
 
 #ifdef ECHOSIGHT_HEADSET_WINDOW
 #include <opencv2/highgui.hpp>
@@ -332,7 +332,7 @@ int main(int argc, char** argv) {
       double orbit_m;
       const cv::Mat img = render_view(scene, default_camera(&orbit_m), png_options);
       const std::string path = out_dir + "/" + name;
-      if (!cv::imwrite(path, img))
+      if (!imageio::imwrite(path, img))
         std::fprintf(stderr, "echosight-headset: %s: write failed\n", path.c_str());
     };
 

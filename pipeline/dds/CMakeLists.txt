@@ -28,7 +28,7 @@ target_compile_definitions(echosight_dds PRIVATE
 # The glasses side's library (pipeline/headset): scene assembly, rendering, latency and trace
 # joins; echosight-headset (pipeline/apps) is its main.
 echosight_layer_library(headset)
-target_link_libraries(echosight_headset PUBLIC opencv_core opencv_imgproc opencv_imgcodecs)
+target_link_libraries(echosight_headset PUBLIC opencv_core opencv_imgproc)
 target_include_directories(echosight_headset SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 # The repo's Cyclone profiles, for tests (CYCLONEDDS_URI) and for installation.

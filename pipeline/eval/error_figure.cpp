@@ -4,9 +4,10 @@
 #include <cmath>
 #include <cstdio>
 #include <numeric>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
+
+#include "pipeline/imageio/opencv_io.h"
 
 namespace echosight {
 
@@ -135,7 +136,7 @@ void write_error_figure(const std::string& path, const std::string& title, const
                 cloud.points.size(), visible.size());
   cv::putText(img, sub, cv::Point(margin, 66), cv::FONT_HERSHEY_SIMPLEX, 0.45,
               cv::Scalar(60, 60, 60), 1, cv::LINE_AA);
-  if (!cv::imwrite(path, img)) throw std::runtime_error(path + ": cannot write the PNG");
+  if (!imageio::imwrite(path, img)) throw std::runtime_error(path + ": cannot write the PNG");
 }
 
 }  // namespace echosight

@@ -1,10 +1,11 @@
 #include "pipeline/sources/image_folder_source.h"
 
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
+
+#include "pipeline/imageio/opencv_io.h"
 
 namespace echosight {
 
@@ -34,6 +35,7 @@ FrameReject copy_as_grey(const cv::Mat& img, int width, int height, std::uint8_t
 
 ImageFolderSource::ImageFolderSource(const std::string& folder, int width, int height)
     : folder_(folder), width_(width), height_(height) {
+  imageio::require();  // a missing plugin stops the start here, not every frame as corrupt
   const std::string csv = folder + "/frames.csv";
   std::ifstream in(csv);
   if (!in) throw std::runtime_error(csv + ": cannot open (an image folder needs frames.csv)");
@@ -66,7 +68,7 @@ ImageFolderSource::ImageFolderSource(const std::string& folder, int width, int h
   if (width_ <= 0 || height_ <= 0) {
     for (const Entry& e : entries_) {
       if (e.malformed) continue;
-      const cv::Mat img = cv::imread(folder_ + "/" + e.file, cv::IMREAD_UNCHANGED);
+      const cv::Mat img = imageio::imread(folder_ + "/" + e.file, cv::IMREAD_UNCHANGED);
       if (img.empty()) throw std::runtime_error(folder_ + "/" + e.file + ": cannot read image");
       width_ = img.cols;
       height_ = img.rows;
@@ -93,7 +95,7 @@ FrameSource::ReadResult ImageFolderSource::read(std::uint8_t* dst, FrameInfo* in
     return ReadResult::kRejected;
   }
   try {
-    const cv::Mat img = cv::imread(folder_ + "/" + e.file, cv::IMREAD_UNCHANGED);
+    const cv::Mat img = imageio::imread(folder_ + "/" + e.file, cv::IMREAD_UNCHANGED);
     info->reject = copy_as_grey(img, width_, height_, dst, &grey_);
   } catch (const std::exception&) {
     info->reject = FrameReject::kCorrupt;

@@ -19,6 +19,7 @@ namespace echosight {
 VideoCaptureSource::VideoCaptureSource(const std::string& uri, int width, int height,
                                        double reconnect_s)
     : uri_(uri), width_(width), height_(height), reconnect_ns_(ns_from_seconds(reconnect_s)) {
+  imageio::require();  // a missing plugin is a start-up error naming where it was looked for
   struct stat st {};
   if (uri.rfind("/dev/video", 0) == 0)
     kind_ = Kind::kDevice;

@@ -26,9 +26,9 @@
 // Allocation: OpenCV / FFmpeg decoders allocate internally (documented exception).
 #include <atomic>
 #include <opencv2/core.hpp>
-#include <opencv2/videoio.hpp>
 #include <string>
 
+#include "pipeline/imageio/opencv_io.h"
 #include "pipeline/sources/frame_source.h"
 
 namespace echosight {
@@ -57,7 +57,7 @@ class VideoCaptureSource final : public FrameSource {
 
   std::string uri_;
   Kind kind_ = Kind::kFile;
-  cv::VideoCapture cap_;
+  imageio::VideoCapture cap_;
   bool cap_open_ = false;
   int hold_fd_ = -1;  // kStream: our own O_NONBLOCK read end
   int width_ = 0, height_ = 0;

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <random>
@@ -13,6 +12,7 @@
 #include <stdexcept>
 
 #include "pipeline/geometry/angles.h"
+#include "pipeline/imageio/opencv_io.h"
 #include "pipeline/sources/mha_sequence.h"
 
 namespace echosight {
@@ -648,7 +648,7 @@ int accumulate(const std::string& path, cv::Mat* max) {
     if (used == 0) throw std::runtime_error(path + ": no usable frames");
     return used;
   }
-  const cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  const cv::Mat img = imageio::imread(path, cv::IMREAD_GRAYSCALE);
   if (img.empty()) throw std::runtime_error(path + ": cannot read as an image (or .mha)");
   fold(img);
   return 1;
@@ -668,7 +668,7 @@ void write_overlay(const std::string& path, const cv::Mat& max, const FanGeometr
                cv::Point(static_cast<int>(std::lround(f.origin_x_px)),
                          static_cast<int>(std::lround(f.origin_y_px))),
                3, cv::Scalar(0, 0, 255), -1);
-  if (!cv::imwrite(path, bgr)) throw std::runtime_error(path + ": cannot write the overlay");
+  if (!imageio::imwrite(path, bgr)) throw std::runtime_error(path + ": cannot write the overlay");
 }
 
 }  // namespace

@@ -7,9 +7,9 @@
 
 #include <cmath>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "pipeline/imageio/opencv_io.h"
 #include "pipeline/sim/scene.h"
 #include "tests/dds/child_process.h"
 
@@ -87,7 +87,7 @@ TEST(HeadsetRender, TargetEchoesLieInsideTheTargetsProjectedBox) {
   u0 -= 3, v0 -= 3, u1 += 3, v1 += 3;
   ASSERT_LT((u1 - u0) * (v1 - v0), 0.35 * kW * kH) << "the box must be a small part of the view";
 
-  const cv::Mat img = cv::imread(dir + "/hs/view_0000.png", cv::IMREAD_COLOR);
+  const cv::Mat img = imageio::imread(dir + "/hs/view_0000.png", cv::IMREAD_COLOR);
   ASSERT_FALSE(img.empty()) << "no view_0000.png";
   ASSERT_EQ(img.cols, kW);
   ASSERT_EQ(img.rows, kH);

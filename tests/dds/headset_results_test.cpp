@@ -10,9 +10,9 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
-#include <opencv2/imgcodecs.hpp>
 
 #include "pipeline/headset/label_palette.h"
+#include "pipeline/imageio/opencv_io.h"
 #include "tests/dds/child_process.h"
 #include "tests/dds/headset_test_publisher.h"
 
@@ -94,7 +94,7 @@ TEST(HeadsetResults, CorruptSamplesAreCountedAndSkippedAndTheGoodOnesDrawn) {
   // The view: each part in its colour (the unknown label in the unknown colour), the measured
   // completion solid, the inferred one never the solid colour but drawn, the 'none' voxels
   // outside the object dimmed, and a legend swatch per class drawn.
-  const cv::Mat img = cv::imread(dir + "/hs/view_0000.png", cv::IMREAD_COLOR);
+  const cv::Mat img = imageio::imread(dir + "/hs/view_0000.png", cv::IMREAD_COLOR);
   ASSERT_FALSE(img.empty()) << "no view_0000.png";
   for (const TestPatch& p : kTestScenePatches)
     EXPECT_GT(count(img, headset::label_colour(p.label), patch_rect(p.x, p.y)), 700)

@@ -6,13 +6,13 @@
 #include <gtest/gtest.h>
 
 #include <map>
-#include <opencv2/imgcodecs.hpp>
 #include <set>
 
 #include "inference/seg_classes.h"
 #include "pipeline/headset/headset_render.h"
 #include "pipeline/headset/label_palette.h"
 #include "pipeline/headset/legend.h"
+#include "pipeline/imageio/opencv_io.h"
 #include "tests/dds/headset_test_clouds.h"
 
 using namespace echosight;
@@ -28,8 +28,8 @@ Camera camera() { return overhead_camera(Eigen::Vector3d::Zero(), 0.5, kW, kH, 6
 
 cv::Mat through_png(const cv::Mat& img) {
   std::vector<std::uint8_t> png;
-  EXPECT_TRUE(cv::imencode(".png", img, png));
-  return cv::imdecode(png, cv::IMREAD_COLOR);
+  EXPECT_TRUE(imageio::imencode(".png", img, &png));
+  return imageio::imdecode(png, cv::IMREAD_COLOR);
 }
 
 cv::Mat render(const HeadsetScene& s, ColourBy by = ColourBy::kAuto, Layers layers = {}) {

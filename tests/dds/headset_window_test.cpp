@@ -11,9 +11,9 @@
 #include <filesystem>
 #include <fstream>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "pipeline/headset/label_palette.h"
+#include "pipeline/imageio/opencv_io.h"
 #include "tests/dds/child_process.h"
 #include "tests/dds/headset_test_publisher.h"
 
@@ -182,7 +182,7 @@ TEST(HeadsetWindow, ShowsTheLabelColoursAndAnswersKeysAndMouseUnderXvfb) {
   };
   const cv::Mat first = screen_until(all_colours, 60);
   ASSERT_FALSE(first.empty()) << why << slurp(dir + "/headset.log");
-  cv::imwrite(dir + "/screen_first.png", first);
+  imageio::imwrite(dir + "/screen_first.png", first);
   for (const TestPatch& p : kTestScenePatches)
     EXPECT_GE(count_outside_legend(first, headset::label_colour(p.label)), 700)
         << headset::label_name(p.label) << " not in the window (screen: " << dir
@@ -232,7 +232,7 @@ TEST(HeadsetWindow, ShowsTheLabelColoursAndAnswersKeysAndMouseUnderXvfb) {
       },
       20);
   ASSERT_FALSE(turned.empty()) << why;
-  cv::imwrite(dir + "/screen_turned.png", turned);
+  imageio::imwrite(dir + "/screen_turned.png", turned);
   const cv::Point2d after = centroid(turned, headset::label_colour(1));
   EXPECT_GT(std::hypot(after.x - before.x, after.y - before.y), 20)
       << "the drag turned the view: body centroid " << before << " -> " << after;

@@ -123,6 +123,9 @@ TEST(Install, CmakeInstallPutsEveryPieceInPlace) {
         "/etc/echosight/echosightd.toml", "/etc/echosight/cyclonedds-network.xml",
         "/usr/share/echosight/dds-security-setup", "/usr/share/doc/echosight/operations.md"})
     EXPECT_TRUE(fs::exists(dir + p)) << p << " not installed\n" << r.output;
+  // The OpenCV I/O plugin where the installed programs look for it (../<libdir>/echosight).
+  const std::string plugin = "/usr/" ECHOSIGHT_PLUGIN_INSTALL_DIR "/libechosight_opencv_io.so";
+  EXPECT_TRUE(fs::exists(dir + plugin)) << plugin << " not installed\n" << r.output;
   // The unit's paths are the installed ones.
   const std::string unit = slurp(dir + "/usr/lib/systemd/system/echosightd.service");
   EXPECT_NE(unit.find("ExecStart=/usr/bin/echosightd --config /etc/echosight/echosightd.toml"),
@@ -148,7 +151,8 @@ TEST(Install, CpackDebHoldsDaemonHeadsetUnitAndConfig) {
        {"./usr/bin/echosightd", "./usr/bin/echosight-headset",
         "./usr/lib/systemd/system/echosightd.service",
         "./usr/lib/sysctl.d/99-echosight-sockets.conf", "./etc/echosight/echosightd.toml",
-        "./etc/echosight/cyclonedds-network.xml"})
+        "./etc/echosight/cyclonedds-network.xml",
+        "./usr/" ECHOSIGHT_PLUGIN_INSTALL_DIR "/libechosight_opencv_io.so"})
     EXPECT_NE(list.output.find(p), std::string::npos) << p << "\n" << list.output;
   const Result info = sh("dpkg-deb -I " + deb + " conffiles");
   EXPECT_NE(info.output.find("/etc/echosight/echosightd.toml"), std::string::npos) << info.output;

@@ -4,8 +4,9 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "pipeline/imageio/opencv_io.h"
 
 namespace echosight::hil {
 
@@ -98,7 +99,7 @@ bool write_plot_png(const std::string& path, const PlotSpec& spec, std::string* 
                 cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     legend_y += 18;
   }
-  if (!cv::imwrite(path, img)) {
+  if (!imageio::imwrite(path, img)) {
     *error = path + ": cannot write the PNG";
     return false;
   }

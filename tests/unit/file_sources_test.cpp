@@ -8,12 +8,11 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "pipeline/apps/source_factory.h"
 #include "pipeline/config/config.h"
 #include "pipeline/graph/pipeline.h"
+#include "pipeline/imageio/opencv_io.h"
 #include "pipeline/sim/sim_sources.h"
 #include "pipeline/sources/image_folder_source.h"
 #include "pipeline/sources/video_capture_source.h"
@@ -58,7 +57,7 @@ int export_scan(const Config& cfg, const fs::path& dir) {
   while (src.frames->read(img.data, &info) == FrameSource::ReadResult::kFrame) {
     char name[32];
     std::snprintf(name, sizeof name, "f%05d.png", n);
-    cv::imwrite((dir / name).string(), img);
+    imageio::imwrite((dir / name).string(), img);
     frames << info.source_index << "," << info.t_capture_ns << "," << name << "\n";
     ++n;
   }
@@ -114,9 +113,9 @@ TEST(FileSources, BrokenFolderEntriesAreCountedByReasonAndTheRestPlays) {
   // Append broken entries after the last good frame (later timestamps, so only their own fault
   // can reject them).
   const std::int64_t t_last = static_cast<std::int64_t>((n + 1) * 1e9 / sim.sim.fps);
-  cv::imwrite((dir / "small.png").string(), cv::Mat(100, 100, CV_8UC1, cv::Scalar(7)));
-  cv::imwrite((dir / "deep.png").string(),
-              cv::Mat(sim.fan.image_height, sim.fan.image_width, CV_16UC1, cv::Scalar(7)));
+  imageio::imwrite((dir / "small.png").string(), cv::Mat(100, 100, CV_8UC1, cv::Scalar(7)));
+  imageio::imwrite((dir / "deep.png").string(),
+                   cv::Mat(sim.fan.image_height, sim.fan.image_width, CV_16UC1, cv::Scalar(7)));
   std::ofstream(dir / "garbage.png") << "not an image";
   {
     std::ofstream f(dir / "frames.csv", std::ios::app);
@@ -159,8 +158,8 @@ TEST(FileSources, VideoFileFramesAreReadWithTimestampsAndWrongSizeIsRejected) {
   const fs::path path = fs::temp_directory_path() / "es_video.avi";
   const int w = 160, h = 120;
   {
-    cv::VideoWriter vw(path.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25.0,
-                       cv::Size(w, h), false);
+    imageio::VideoWriter vw(path.string(), imageio::fourcc('M', 'J', 'P', 'G'), 25.0,
+                            cv::Size(w, h), false);
     ASSERT_TRUE(vw.isOpened()) << "OpenCV cannot write MJPG AVI here";
     for (int k = 0; k < 20; ++k) vw.write(cv::Mat(h, w, CV_8UC1, cv::Scalar(10 * k)));
   }
