@@ -35,6 +35,12 @@ int main(int argc, char** argv) {
                  "\"Airplane layouts and family mixes\")")
       ->check(echosight::cli::IsMember(echosight::seg::airplane_mix_names()))
       ->capture_default_str();
+  app.add_option("--ships", opt.ships,
+                 "procedural ship layouts: classic (the shipped weights' generator), seen, "
+                 "unseen, all, train_families, held_out_families (docs/segmentation.md "
+                 "\"Ship layouts and family mixes\")")
+      ->check(echosight::cli::IsMember(echosight::seg::ship_mix_names()))
+      ->capture_default_str();
   app.add_option("--mesh", meshes, "extra STL / OBJ / PLY meshes (family 2)")
       ->check(echosight::cli::ExistingFile);
   bool quiet = false;

@@ -6,6 +6,7 @@
 #include "inference/dataset/airplane_layouts.h"
 #include "inference/dataset/dataset_generator.h"
 #include "inference/dataset/mesh_file.h"
+#include "inference/dataset/ship_layouts.h"
 #include "inference/seg_classes.h"
 #include "pipeline/cli/cli_app.h"
 
@@ -32,6 +33,15 @@ int main(int argc, char** argv) {
                  "held_out_families (the other 12); each mix also breaks parts off and fouls "
                  "15 % of them (docs/segmentation.md)")
       ->check(echosight::cli::IsMember(airplane_mix_names()))
+      ->capture_default_str();
+  app.add_option("--ships", opt.ships,
+                 "procedural ship layouts: classic (the shipped weights' generator), seen "
+                 "(merchant / V hulls, bridge aft / midships, plain deck / funnels), unseen "
+                 "(barges / sailing yachts, bridge forward, cranes / masts), all, "
+                 "train_families (36 of the 48 hull / bridge / topside families), "
+                 "held_out_families (the other 12); each mix also wrecks 15 %, lays 20 % on their "
+                 "side and fouls 15 % (docs/segmentation.md)")
+      ->check(echosight::cli::IsMember(ship_mix_names()))
       ->capture_default_str();
   app.add_option("--mesh,--obj", objs,
                  "extra part-labelled STL / OBJ / PLY meshes (labels as docs/file-formats.md "

@@ -22,11 +22,11 @@ std::uint64_t completion_object_seed(std::uint64_t seed, std::size_t id) {
 
 seg::LabelledMesh dataset_object(const CompletionDatasetOptions& opt, std::size_t id,
                                  seg::DatasetRng& rng, std::uint8_t* family,
-                                 const seg::AirplaneMix* mix) {
+                                 const seg::AirplaneMix* mix, const seg::ShipMix* ship_mix) {
   if (id < opt.objects) {
     *family = static_cast<std::uint8_t>(id % 2);
     return id % 2 == 0 ? seg::procedural_airplane(rng, opt.edge, mix)
-                       : seg::random_ship(rng, opt.edge);
+                       : seg::procedural_ship(rng, opt.edge, ship_mix);
   }
   *family = 2;
   return opt.meshes[id - opt.objects];
@@ -62,6 +62,8 @@ CompletionDatasetSummary generate_completion_dataset(
   }
   const seg::AirplaneMix* mix = seg::airplane_mix_option(opt.airplanes, &sum.error);
   if (!sum.error.empty()) return sum;
+  const seg::ShipMix* ship_mix = seg::ship_mix_option(opt.ships, &sum.error);
+  if (!sum.error.empty()) return sum;
   const std::size_t total = opt.objects + opt.meshes.size();
   const std::vector<std::uint8_t> split = seg::split_objects(total, opt.seed);
   const char* names[3] = {"train.escmp", "val.escmp", "test.escmp"};
@@ -88,7 +90,7 @@ CompletionDatasetSummary generate_completion_dataset(
     if (opt.splits[s]) {
       seg::DatasetRng rng(completion_object_seed(opt.seed, id));
       std::uint8_t family = 0;
-      const seg::LabelledMesh mesh = dataset_object(opt, id, rng, &family, mix);
+      const seg::LabelledMesh mesh = dataset_object(opt, id, rng, &family, mix, ship_mix);
       for (std::size_t n : opt.input_sizes) {
         PairResult p = make_training_pair(mesh, n, rig, opt.pair, rng);
         if (!p.error.empty()) {

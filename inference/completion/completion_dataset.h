@@ -13,6 +13,7 @@
 #include "inference/completion/training_pairs.h"
 #include "inference/dataset/airplane_layouts.h"
 #include "inference/dataset/labelled_mesh.h"
+#include "inference/dataset/ship_layouts.h"
 
 namespace echosight::completion {
 
@@ -29,6 +30,8 @@ struct CompletionDatasetOptions {
   // The procedural airplanes: "classic" (the shipped weights' datasets) or a layout mix of
   // inference/dataset/airplane_layouts.h ("seen", "unseen", "all").
   std::string airplanes = "classic";
+  // The procedural ships likewise: "classic" or a mix of inference/dataset/ship_layouts.h.
+  std::string ships = "classic";
   bool splits[3] = {true, true, true};  // train, val, test
   std::string command_line;             // written to out_dir/COMMAND.txt
 };
@@ -46,11 +49,13 @@ CompletionDatasetSummary generate_completion_dataset(
     const std::function<void(std::size_t, std::size_t)>& progress);
 
 // The mesh of object `id` (procedural for id < opt.objects, else opt.meshes[id - objects]) and
-// its family; the generator's per-object random stream continues from `rng`. mix: the airplanes'
-// layout mix (airplane_mix_option(opt.airplanes)); nullptr is the classic generator.
+// its family; the generator's per-object random stream continues from `rng`. mix, ship_mix: the
+// airplanes' and ships' layout mixes (airplane_mix_option(opt.airplanes),
+// ship_mix_option(opt.ships)); nullptr is the classic generator.
 seg::LabelledMesh dataset_object(const CompletionDatasetOptions& opt, std::size_t id,
                                  seg::DatasetRng& rng, std::uint8_t* family,
-                                 const seg::AirplaneMix* mix = nullptr);
+                                 const seg::AirplaneMix* mix = nullptr,
+                                 const seg::ShipMix* ship_mix = nullptr);
 std::uint64_t completion_object_seed(std::uint64_t seed, std::size_t id);
 
 // A simulator mesh (pipeline/sim/mesh_io.h) as a LabelledMesh.

@@ -49,28 +49,6 @@ void add_propeller(MeshBuilder& b, const Eigen::Vector3f& hub, float blade, floa
   }
 }
 
-void add_fouling(MeshBuilder& b, DatasetRng& rng, int lumps, float L, float edge) {
-  // Lumps on faces of the clean airplane (not on each other), each labelled as its face: the
-  // builder only appends, so the first `clean` faces stay the airplane's.
-  const std::size_t clean = b.mesh().faces.size();
-  if (clean == 0) return;
-  for (int k = 0; k < lumps; ++k) {
-    const auto i = static_cast<std::size_t>(rng.unit() * static_cast<double>(clean));
-    const LabelledMesh& m = b.mesh();
-    const auto f = m.faces[i];
-    const Eigen::Vector3f a = m.vertices[f[0]], c1 = m.vertices[f[1]], c2 = m.vertices[f[2]];
-    const std::uint8_t label = m.face_labels[i];
-    const Eigen::Vector3f centre = (a + c1 + c2) / 3.0f;
-    Eigen::Vector3f n = (c1 - a).cross(c2 - a);
-    n = n.norm() > 0 ? n.normalized() : Eigen::Vector3f::UnitZ();
-    const float len = L * rng.uniform(0.02f, 0.05f);
-    const float radius = len * rng.uniform(0.25f, 0.45f);
-    const float yaw = rng.uniform(0.0f, 2.0f * kLayoutPi);
-    b.add_spindle(len, radius, rng.uniform(2.0f, 4.0f), edge, label,
-                  Eigen::Translation3f(centre + 0.3f * radius * n) *
-                      Eigen::AngleAxisf(yaw, Eigen::Vector3f::UnitZ()));
-  }
-}
 }  // namespace
 
 const char* engine_mount_name(EngineMount m) {
@@ -360,7 +338,7 @@ LabelledMesh layout_airplane(DatasetRng& rng, float edge, const AirplaneLayout& 
       }
     }
   }
-  if (lay.fouling_lumps > 0) add_fouling(b, rng, lay.fouling_lumps, L, edge);
+  if (lay.fouling_lumps > 0) add_fouling_lumps(b, rng, lay.fouling_lumps, L, edge);
   LabelledMesh m = b.take();
   rest_on_ground(m);
   return m;

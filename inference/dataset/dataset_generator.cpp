@@ -8,6 +8,7 @@
 #include "inference/dataset/dataset_file.h"
 #include "inference/dataset/procedural_shapes.h"
 #include "inference/dataset/scene.h"
+#include "inference/dataset/ship_layouts.h"
 #include "inference/seg_classes.h"
 
 namespace echosight::seg {
@@ -51,6 +52,8 @@ DatasetSummary generate_dataset(const DatasetOptions& opt,
   }
   const AirplaneMix* mix = airplane_mix_option(opt.airplanes, &sum.error);
   if (!sum.error.empty()) return sum;
+  const ShipMix* ship_mix = ship_mix_option(opt.ships, &sum.error);
+  if (!sum.error.empty()) return sum;
   const std::size_t total = opt.objects + opt.meshes.size();
   const std::vector<std::uint8_t> split = split_objects(total, opt.seed);
   DatasetWriter writers[3];
@@ -72,8 +75,8 @@ DatasetSummary generate_dataset(const DatasetOptions& opt,
     const LabelledMesh* mesh = nullptr;
     if (id < opt.objects) {
       family = static_cast<std::uint8_t>(id % 2);
-      generated =
-          family == 1 ? random_ship(rng, opt.edge) : procedural_airplane(rng, opt.edge, mix);
+      generated = family == 1 ? procedural_ship(rng, opt.edge, ship_mix)
+                              : procedural_airplane(rng, opt.edge, mix);
       mesh = &generated;
     } else {
       mesh = &opt.meshes[id - opt.objects];
@@ -111,9 +114,10 @@ DatasetSummary generate_dataset(const DatasetOptions& opt,
   std::ofstream(opt.out_dir + "/COMMAND.txt") << opt.command_line << "\n";
   std::ofstream js(opt.out_dir + "/dataset.json");
   js << "{\n  \"seed\": " << opt.seed << ",\n  \"airplanes\": \"" << opt.airplanes
-     << "\",\n  \"objects\": " << total << ",\n  \"points\": " << opt.points
-     << ",\n  \"samples\": {\"train\": " << sum.samples[0] << ", \"val\": " << sum.samples[1]
-     << ", \"test\": " << sum.samples[2] << "},\n  \"train_label_counts\": {";
+     << "\",\n  \"ships\": \"" << opt.ships << "\",\n  \"objects\": " << total
+     << ",\n  \"points\": " << opt.points << ",\n  \"samples\": {\"train\": " << sum.samples[0]
+     << ", \"val\": " << sum.samples[1] << ", \"test\": " << sum.samples[2]
+     << "},\n  \"train_label_counts\": {";
   for (int c = 0; c < kSegClassCount; ++c)
     js << (c ? ", " : "") << '"' << seg_class_name(c)
        << "\": " << sum.label_counts[static_cast<std::size_t>(c)];

@@ -21,6 +21,8 @@ struct DatasetOptions {
   // The procedural airplanes: "classic" (procedural_shapes.h random_airplane, the shipped
   // weights' datasets) or a layout mix of airplane_layouts.h ("seen", "unseen", "all").
   std::string airplanes = "classic";
+  // The procedural ships likewise: "classic" (random_ship) or a layout mix of ship_layouts.h.
+  std::string ships = "classic";
   std::string command_line;  // written to out_dir/COMMAND.txt
 };
 

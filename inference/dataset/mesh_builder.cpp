@@ -97,6 +97,33 @@ std::array<Eigen::Vector3f, 8> fin_corners(float x_le, float z0, float root_chor
   return c;
 }
 
+namespace {
+constexpr float kFoulingPi = 3.14159265358979f;
+}  // namespace
+
+void add_fouling_lumps(MeshBuilder& b, DatasetRng& rng, int lumps, float L, float edge) {
+  // Lumps on faces of the clean object (not on each other), each labelled as its face: the
+  // builder only appends, so the first `clean` faces stay the object's.
+  const std::size_t clean = b.mesh().faces.size();
+  if (clean == 0) return;
+  for (int k = 0; k < lumps; ++k) {
+    const auto i = static_cast<std::size_t>(rng.unit() * static_cast<double>(clean));
+    const LabelledMesh& m = b.mesh();
+    const auto f = m.faces[i];
+    const Eigen::Vector3f a = m.vertices[f[0]], c1 = m.vertices[f[1]], c2 = m.vertices[f[2]];
+    const std::uint8_t label = m.face_labels[i];
+    const Eigen::Vector3f centre = (a + c1 + c2) / 3.0f;
+    Eigen::Vector3f n = (c1 - a).cross(c2 - a);
+    n = n.norm() > 0 ? n.normalized() : Eigen::Vector3f::UnitZ();
+    const float len = L * rng.uniform(0.02f, 0.05f);
+    const float radius = len * rng.uniform(0.25f, 0.45f);
+    const float yaw = rng.uniform(0.0f, 2.0f * kFoulingPi);
+    b.add_spindle(len, radius, rng.uniform(2.0f, 4.0f), edge, label,
+                  Eigen::Translation3f(centre + 0.3f * radius * n) *
+                      Eigen::AngleAxisf(yaw, Eigen::Vector3f::UnitZ()));
+  }
+}
+
 void rest_on_ground(LabelledMesh& m) {
   float zmin = 1e30f;
   for (const auto& v : m.vertices) zmin = std::min(zmin, v.z());

@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <functional>
 
+#include "inference/dataset/dataset_rng.h"
 #include "inference/dataset/labelled_mesh.h"
 
 namespace echosight::seg {
@@ -42,6 +43,10 @@ int cells_for(float len, float edge);
 
 // Shifts the mesh so its lowest vertex is at z = 0 (an object resting on the bed).
 void rest_on_ground(LabelledMesh& m);
+
+// Years on the sea bed: `lumps` lumps of growth (small spindles, 2-5 % of the object's length L)
+// on random faces of what the builder holds so far, each labelled as the face it grows on.
+void add_fouling_lumps(MeshBuilder& b, DatasetRng& rng, int lumps, float L, float edge);
 
 // Corners (add_hexahedron's order) of a wing-like slab: root chord at y = y0 (leading edge
 // x_le), tip at y0 + side * span, swept back by `sweep`, lifted by `dihedral` (rad), thickness
