@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "inference/dataset/mesh_builder.h"
+#include "inference/dataset/named_mix.h"
 #include "inference/dataset/procedural_shapes.h"
 #include "inference/seg_classes.h"
 
@@ -127,21 +128,10 @@ const std::vector<AirplaneMix>& named_mixes() {
 }
 }  // namespace
 
-std::vector<std::string> airplane_mix_names() {
-  std::vector<std::string> names = {"classic"};
-  for (const AirplaneMix& m : named_mixes()) names.push_back(m.name);
-  return names;
-}
+std::vector<std::string> airplane_mix_names() { return classic_and_mix_names(named_mixes()); }
 
 const AirplaneMix* find_airplane_mix(const std::string& name, std::string* error) {
-  for (const AirplaneMix& m : named_mixes())
-    if (m.name == name) return &m;
-  if (error) {
-    std::string known;
-    for (const std::string& n : airplane_mix_names()) known += (known.empty() ? "" : ", ") + n;
-    *error = "unknown airplane mix \"" + name + "\" (known: " + known + ")";
-  }
-  return nullptr;
+  return find_named_mix(named_mixes(), name, "airplane mix", error);
 }
 
 LabelledMesh procedural_airplane(DatasetRng& rng, float edge, const AirplaneMix* mix) {

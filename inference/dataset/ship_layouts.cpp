@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "inference/dataset/mesh_builder.h"
+#include "inference/dataset/named_mix.h"
 #include "inference/dataset/procedural_shapes.h"
 #include "inference/seg_classes.h"
 
@@ -230,21 +231,10 @@ const std::vector<ShipMix>& named_ship_mixes() {
 }
 }  // namespace
 
-std::vector<std::string> ship_mix_names() {
-  std::vector<std::string> names = {"classic"};
-  for (const ShipMix& m : named_ship_mixes()) names.push_back(m.name);
-  return names;
-}
+std::vector<std::string> ship_mix_names() { return classic_and_mix_names(named_ship_mixes()); }
 
 const ShipMix* find_ship_mix(const std::string& name, std::string* error) {
-  for (const ShipMix& m : named_ship_mixes())
-    if (m.name == name) return &m;
-  if (error) {
-    std::string known;
-    for (const std::string& n : ship_mix_names()) known += (known.empty() ? "" : ", ") + n;
-    *error = "unknown ship mix \"" + name + "\" (known: " + known + ")";
-  }
-  return nullptr;
+  return find_named_mix(named_ship_mixes(), name, "ship mix", error);
 }
 
 const ShipMix* ship_mix_option(const std::string& name, std::string* error) {

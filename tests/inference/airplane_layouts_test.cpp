@@ -13,6 +13,7 @@
 #include "inference/dataset/dataset_generator.h"
 #include "inference/dataset/procedural_shapes.h"
 #include "inference/seg_classes.h"
+#include "tests/inference/family_mix_checks.h"
 
 using namespace echosight::seg;
 
@@ -197,22 +198,11 @@ TEST(AirplaneLayouts, TheUnseenMixSharesNoKindWithTheSeenOne) {
 TEST(AirplaneLayouts, HeldOutFamiliesAreTwelveAndTheTrainingMixNeverDrawsOne) {
   // Every kind is held out in some families and trained on in others: a model trained on
   // train_families has seen every part kind, never a held-out airplane.
-  int held_out = 0;
-  std::vector<int> engines(4), tails(4), wings(3);
-  for (int e = 0; e < 4; ++e)
-    for (int w = 0; w < 3; ++w)
-      for (int t = 0; t < 4; ++t)
-        if (held_out_family(static_cast<EngineMount>(e), static_cast<WingHeight>(w),
-                            static_cast<TailKind>(t))) {
-          ++held_out;
-          ++engines[e];
-          ++wings[w];
-          ++tails[t];
-        }
-  EXPECT_EQ(held_out, 12);
-  for (int n : engines) EXPECT_EQ(n, 3);
-  for (int n : tails) EXPECT_EQ(n, 3);
-  for (int n : wings) EXPECT_EQ(n, 4);
+  echosight::seg::test::expect_twelve_held_out_families_with_every_kind_in_some(
+      [](int e, int w, int t) {
+        return held_out_family(static_cast<EngineMount>(e), static_cast<WingHeight>(w),
+                               static_cast<TailKind>(t));
+      });
   std::string error;
   const AirplaneMix* train = find_airplane_mix("train_families", &error);
   const AirplaneMix* test = find_airplane_mix("held_out_families", &error);

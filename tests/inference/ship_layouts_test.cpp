@@ -13,6 +13,7 @@
 #include "inference/completion/completion_dataset.h"
 #include "inference/dataset/dataset_generator.h"
 #include "inference/seg_classes.h"
+#include "tests/inference/family_mix_checks.h"
 
 using namespace echosight::seg;
 
@@ -162,22 +163,11 @@ TEST(ShipLayouts, WrecksAreTheSameShipBrokenShortenedOrFlattened) {
 }
 
 TEST(ShipLayouts, MixesKeepHeldOutShipsOutOfTraining) {
-  int held_out = 0;
-  std::vector<int> hulls(4), bridges(3), tops(4);
-  for (int h = 0; h < 4; ++h)
-    for (int b = 0; b < 3; ++b)
-      for (int t = 0; t < 4; ++t)
-        if (held_out_ship_family(static_cast<HullForm>(h), static_cast<BridgePlace>(b),
-                                 static_cast<Topside>(t))) {
-          ++held_out;
-          ++hulls[h];
-          ++bridges[b];
-          ++tops[t];
-        }
-  EXPECT_EQ(held_out, 12);
-  for (int n : hulls) EXPECT_EQ(n, 3);
-  for (int n : tops) EXPECT_EQ(n, 3);
-  for (int n : bridges) EXPECT_EQ(n, 4);
+  echosight::seg::test::expect_twelve_held_out_families_with_every_kind_in_some(
+      [](int h, int b, int t) {
+        return held_out_ship_family(static_cast<HullForm>(h), static_cast<BridgePlace>(b),
+                                    static_cast<Topside>(t));
+      });
   std::string error;
   const ShipMix* train = find_ship_mix("train_families", &error);
   const ShipMix* test = find_ship_mix("held_out_families", &error);
