@@ -14,36 +14,16 @@
 #include "inference/dataset/dataset_generator.h"
 #include "inference/seg_classes.h"
 #include "tests/inference/family_mix_checks.h"
+#include "tests/inference/labelled_mesh_checks.h"
 
 using namespace echosight::seg;
 
 // Helper names of their own: a unity build joins this file with the airplane layouts' test.
 namespace {
 
-struct ShipExtent {
-  Eigen::Vector3f lo{1e9f, 1e9f, 1e9f}, hi{-1e9f, -1e9f, -1e9f};
-  std::size_t faces = 0;
-};
-ShipExtent ship_part_extent(const LabelledMesh& m, SegClass c) {
-  ShipExtent e;
-  for (std::size_t f = 0; f < m.faces.size(); ++f) {
-    if (m.face_labels[f] != static_cast<std::uint8_t>(c)) continue;
-    ++e.faces;
-    for (std::uint32_t v : m.faces[f]) {
-      e.lo = e.lo.cwiseMin(m.vertices[v]);
-      e.hi = e.hi.cwiseMax(m.vertices[v]);
-    }
-  }
-  return e;
-}
-
-double ship_fingerprint(const LabelledMesh& m) {
-  double s = 0;
-  for (std::size_t i = 0; i < m.vertices.size(); ++i)
-    s += (m.vertices[i].x() + 7.0 * m.vertices[i].y() + 13.0 * m.vertices[i].z()) *
-         static_cast<double>(i % 97 + 1);
-  return s;
-}
+using echosight::seg::test::Extent;
+using echosight::seg::test::mesh_fingerprint;
+using echosight::seg::test::part_extent;
 
 ShipLayout make_ship_layout(HullForm h, BridgePlace b, Topside t,
                             ShipDamage d = ShipDamage::kNone) {
@@ -80,7 +60,7 @@ TEST(ShipLayouts, EveryLayoutHasHullDeckAndSuperstructureAndRestsOnTheGround) {
         EXPECT_NEAR(zmin, 0, 1e-6) << what;
         EXPECT_GT(m.faces.size(), 1500u) << what;
         // 0.15-0.30 m long, as the tank models.
-        const ShipExtent hull = ship_part_extent(m, SegClass::kHull);
+        const Extent hull = part_extent(m, SegClass::kHull);
         EXPECT_GT(hull.hi.x() - hull.lo.x(), 0.14f) << what;
         EXPECT_LT(hull.hi.x() - hull.lo.x(), 0.31f) << what;
       }
@@ -92,27 +72,27 @@ TEST(ShipLayouts, BridgeHullAndTopsideGoWhereTheLayoutSays) {
   using T = Topside;
   // The bridge's station: aft behind midships behind forward (same ship otherwise).
   const auto bridge_x = [](B b) {
-    const ShipExtent s = ship_part_extent(ship_of(make_ship_layout(H::kMerchant, b, T::kPlain)),
-                                          SegClass::kSuperstructure);
+    const Extent s = part_extent(ship_of(make_ship_layout(H::kMerchant, b, T::kPlain)),
+                                 SegClass::kSuperstructure);
     return 0.5f * (s.lo.x() + s.hi.x());
   };
   EXPECT_LT(bridge_x(B::kAft), bridge_x(B::kMidship));
   EXPECT_LT(bridge_x(B::kMidship), bridge_x(B::kForward));
   // A yacht's keel reaches far below its hull's bilge; a barge is flat and wide.
   const LabelledMesh yacht = ship_of(make_ship_layout(H::kSailing, B::kMidship, T::kMasts));
-  const ShipExtent yh = ship_part_extent(yacht, SegClass::kHull);
-  const ShipExtent yd = ship_part_extent(yacht, SegClass::kDeck);
+  const Extent yh = part_extent(yacht, SegClass::kHull);
+  const Extent yd = part_extent(yacht, SegClass::kDeck);
   EXPECT_GT(yd.lo.z() - yh.lo.z(), 0.08f * (yh.hi.x() - yh.lo.x())) << "keel depth";
   // Its mast stands higher above the deck than the ship is wide.
-  const ShipExtent ys = ship_part_extent(yacht, SegClass::kSuperstructure);
+  const Extent ys = part_extent(yacht, SegClass::kSuperstructure);
   EXPECT_GT(ys.hi.z() - yd.hi.z(), yd.hi.y() - yd.lo.y());
   const LabelledMesh barge = ship_of(make_ship_layout(H::kBarge, B::kForward, T::kCranes));
-  const ShipExtent bh = ship_part_extent(barge, SegClass::kHull);
+  const Extent bh = part_extent(barge, SegClass::kHull);
   EXPECT_GT(bh.hi.y() - bh.lo.y(), 0.22f * (bh.hi.x() - bh.lo.x())) << "beamy";
   // Cranes and masts rise above a plain deck's bridge.
   const auto top = [](T t) {
-    return ship_part_extent(ship_of(make_ship_layout(H::kMerchant, B::kAft, t)),
-                            SegClass::kSuperstructure)
+    return part_extent(ship_of(make_ship_layout(H::kMerchant, B::kAft, t)),
+                       SegClass::kSuperstructure)
         .faces;
   };
   EXPECT_GT(top(T::kCranes), top(T::kPlain));
@@ -128,30 +108,28 @@ TEST(ShipLayouts, WrecksAreTheSameShipBrokenShortenedOrFlattened) {
   l.damage = ShipDamage::kBowGone;
   const LabelledMesh bowless = ship_of(l);
   EXPECT_EQ(check_mesh(bowless), "");
-  EXPECT_LT(ship_part_extent(bowless, SegClass::kHull).hi.x() -
-                ship_part_extent(bowless, SegClass::kHull).lo.x(),
-            0.9f * (ship_part_extent(m, SegClass::kHull).hi.x() -
-                    ship_part_extent(m, SegClass::kHull).lo.x()));
+  EXPECT_LT(
+      part_extent(bowless, SegClass::kHull).hi.x() - part_extent(bowless, SegClass::kHull).lo.x(),
+      0.9f * (part_extent(m, SegClass::kHull).hi.x() - part_extent(m, SegClass::kHull).lo.x()));
   l.damage = ShipDamage::kBridgeGone;
   const LabelledMesh flattened = ship_of(l);
-  EXPECT_LT(ship_part_extent(flattened, SegClass::kSuperstructure).hi.z(),
-            ship_part_extent(m, SegClass::kSuperstructure).hi.z());
+  EXPECT_LT(part_extent(flattened, SegClass::kSuperstructure).hi.z(),
+            part_extent(m, SegClass::kSuperstructure).hi.z());
   l.damage = ShipDamage::kBrokenInTwo;
   const LabelledMesh broken = ship_of(l);
   EXPECT_EQ(check_mesh(broken), "");
   EXPECT_LT(broken.faces.size(), m.faces.size()) << "the faces across the tear are gone";
   // The fore part lies turned: the hull is wider across than the whole ship's beam.
-  EXPECT_GT(ship_part_extent(broken, SegClass::kHull).hi.y() -
-                ship_part_extent(broken, SegClass::kHull).lo.y(),
-            1.1f * (ship_part_extent(m, SegClass::kHull).hi.y() -
-                    ship_part_extent(m, SegClass::kHull).lo.y()));
+  EXPECT_GT(
+      part_extent(broken, SegClass::kHull).hi.y() - part_extent(broken, SegClass::kHull).lo.y(),
+      1.1f * (part_extent(m, SegClass::kHull).hi.y() - part_extent(m, SegClass::kHull).lo.y()));
   // On its side: the deck stands up.
   l.damage = ShipDamage::kNone;
   l.heel_rad = 1.2f;
   const LabelledMesh heeled = ship_of(l);
-  const ShipExtent deck = ship_part_extent(heeled, SegClass::kDeck);
-  EXPECT_GT(deck.hi.z() - deck.lo.z(), 0.5f * (ship_part_extent(m, SegClass::kDeck).hi.y() -
-                                               ship_part_extent(m, SegClass::kDeck).lo.y()));
+  const Extent deck = part_extent(heeled, SegClass::kDeck);
+  EXPECT_GT(deck.hi.z() - deck.lo.z(), 0.5f * (part_extent(m, SegClass::kDeck).hi.y() -
+                                               part_extent(m, SegClass::kDeck).lo.y()));
   l.heel_rad = 0;
   l.fouling_lumps = 20;
   const LabelledMesh fouled = ship_of(l);
@@ -198,8 +176,8 @@ TEST(ShipLayouts, MixesKeepHeldOutShipsOutOfTraining) {
   EXPECT_NEAR(heeled / 2000.0, 0.2, 0.03);
   // A seed gives the same ship.
   DatasetRng x(11), y(11);
-  EXPECT_EQ(ship_fingerprint(procedural_ship(x, 0.004f, unseen)),
-            ship_fingerprint(procedural_ship(y, 0.004f, unseen)));
+  EXPECT_EQ(mesh_fingerprint(procedural_ship(x, 0.004f, unseen)),
+            mesh_fingerprint(procedural_ship(y, 0.004f, unseen)));
   EXPECT_EQ(find_ship_mix("galleon", &error), nullptr);
   EXPECT_NE(error.find("\"galleon\""), std::string::npos) << error;
   EXPECT_EQ(ship_mix_option("classic", &error), nullptr);
@@ -237,6 +215,6 @@ TEST(ShipLayouts, BothDatasetGeneratorsTakeAShipMixAndRefuseAnUnknownOne) {
   const LabelledMesh classic = dataset_object(c, 1, r1, &family);
   EXPECT_EQ(family, 1);
   const LabelledMesh mixed = dataset_object(c, 1, r2, &family, nullptr, all);
-  EXPECT_NE(ship_fingerprint(classic), ship_fingerprint(mixed));
+  EXPECT_NE(mesh_fingerprint(classic), mesh_fingerprint(mixed));
   std::filesystem::remove_all(dir);
 }
