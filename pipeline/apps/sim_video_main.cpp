@@ -129,7 +129,7 @@ int main(int argc, char** argv) {
     const TimeNs period = static_cast<TimeNs>(1e9 / fps);
     const std::size_t frame_bytes =
         static_cast<std::size_t>(frames.width()) * static_cast<std::size_t>(frames.height());
-    std::uint64_t stalled = 0, doubled = 0, torn = 0, late = 0, rejected = 0;
+    std::uint64_t stalled = 0, doubled = 0, copies_late = 0, torn = 0, late = 0, rejected = 0;
     TimeNs torn_until = -1;
     double double_left = 0;
     FrameInfo info;
@@ -172,6 +172,13 @@ int main(int argc, char** argv) {
           ++late;
           continue;
         }
+        // The same once it is due: on a loaded machine the wake-up itself can come late, and
+        // a capture device never sends a frame off its schedule.
+        sleep_until(due);
+        if (monotonic_ns() > due + period / 8) {
+          ++late;
+          continue;
+        }
       }
       const double ts = static_cast<double>(t) * 1e-9;
       bool stall = false, tear = false;
@@ -186,7 +193,6 @@ int main(int argc, char** argv) {
             tear = true;
         }
       }
-      if (paced) sleep_until(due);
       if (stall) {
         ++stalled;
         continue;
@@ -201,9 +207,15 @@ int main(int argc, char** argv) {
       stream.write_frame(img);
       if (double_left > 0) {
         double_left -= 1;
+        // The second copy leaves half a period after the first, between two pulses; woken
+        // late it would land on the next pulse, so it is skipped (counted: copies_late).
         if (paced) sleep_until(due + period / 2);
-        stream.write_frame(img);
-        ++doubled;
+        if (paced && monotonic_ns() > due + period / 2 + period / 8) {
+          ++copies_late;
+        } else {
+          stream.write_frame(img);
+          ++doubled;
+        }
       }
     }
     ahead.stop();
@@ -212,12 +224,12 @@ int main(int argc, char** argv) {
       std::fprintf(
           stderr,
           "echosight-sim-video: %llu frames written, %llu lost with no reader, %llu "
-          "stalled, %llu doubled, %llu torn, %llu late, %llu dropped with the pipe full, %llu "
-          "rejected by the grab model, %llu connections\n",
+          "stalled, %llu doubled (%llu second copies skipped late), %llu torn, %llu late, %llu "
+          "dropped with the pipe full, %llu rejected by the grab model, %llu connections\n",
           static_cast<unsigned long long>(stream.written()),
           static_cast<unsigned long long>(stream.lost_no_reader()),
           static_cast<unsigned long long>(stalled), static_cast<unsigned long long>(doubled),
-          static_cast<unsigned long long>(torn), static_cast<unsigned long long>(late),
+          static_cast<unsigned long long>(copies_late), static_cast<unsigned long long>(torn), static_cast<unsigned long long>(late),
           static_cast<unsigned long long>(stream.dropped_reader_behind()),
           static_cast<unsigned long long>(rejected),
           static_cast<unsigned long long>(stream.connects()));

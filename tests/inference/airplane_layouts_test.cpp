@@ -21,10 +21,10 @@ using namespace echosight::seg;
 // Helper names of their own: a unity build joins this file with dataset_test.cpp.
 namespace {
 
-using echosight::seg::test::Extent;
-using echosight::seg::test::mesh_fingerprint;
-using echosight::seg::test::part_extent;
-using echosight::seg::test::part_labels;
+using echosight::seg::layout_checks::Extent;
+using echosight::seg::layout_checks::mesh_fingerprint;
+using echosight::seg::layout_checks::part_extent;
+using echosight::seg::layout_checks::part_labels;
 
 AirplaneLayout make_layout(EngineMount e, TailKind t, WingHeight w) {
   AirplaneLayout l;
@@ -172,7 +172,7 @@ TEST(AirplaneLayouts, TheUnseenMixSharesNoKindWithTheSeenOne) {
 TEST(AirplaneLayouts, HeldOutFamiliesAreTwelveAndTheTrainingMixNeverDrawsOne) {
   // Every kind is held out in some families and trained on in others: a model trained on
   // train_families has seen every part kind, never a held-out airplane.
-  echosight::seg::test::expect_twelve_held_out_families_with_every_kind_in_some(
+  echosight::seg::layout_checks::expect_twelve_held_out_families_with_every_kind_in_some(
       [](int e, int w, int t) {
         return held_out_family(static_cast<EngineMount>(e), static_cast<WingHeight>(w),
                                static_cast<TailKind>(t));

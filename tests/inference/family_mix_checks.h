@@ -6,7 +6,7 @@
 
 #include <vector>
 
-namespace echosight::seg::test {
+namespace echosight::seg::layout_checks {
 
 // held_out(a, b, c) over a in [0, 4), b in [0, 3), c in [0, 4): the held-out families number 12,
 // every a and every c is in 3 of them and every b in 4.
@@ -29,4 +29,4 @@ void expect_twelve_held_out_families_with_every_kind_in_some(HeldOut held_out) {
   for (int n : b_count) EXPECT_EQ(n, 4);
 }
 
-}  // namespace echosight::seg::test
+}  // namespace echosight::seg::layout_checks

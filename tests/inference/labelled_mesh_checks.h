@@ -9,7 +9,7 @@
 #include "inference/dataset/labelled_mesh.h"
 #include "inference/seg_classes.h"
 
-namespace echosight::seg::test {
+namespace echosight::seg::layout_checks {
 
 inline double mesh_fingerprint(const LabelledMesh& m) {
   double s = 0;
@@ -43,4 +43,4 @@ inline std::set<int> part_labels(const LabelledMesh& m) {
   return {m.face_labels.begin(), m.face_labels.end()};
 }
 
-}  // namespace echosight::seg::test
+}  // namespace echosight::seg::layout_checks

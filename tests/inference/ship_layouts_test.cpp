@@ -21,9 +21,9 @@ using namespace echosight::seg;
 // Helper names of their own: a unity build joins this file with the airplane layouts' test.
 namespace {
 
-using echosight::seg::test::Extent;
-using echosight::seg::test::mesh_fingerprint;
-using echosight::seg::test::part_extent;
+using echosight::seg::layout_checks::Extent;
+using echosight::seg::layout_checks::mesh_fingerprint;
+using echosight::seg::layout_checks::part_extent;
 
 ShipLayout make_ship_layout(HullForm h, BridgePlace b, Topside t,
                             ShipDamage d = ShipDamage::kNone) {
@@ -141,7 +141,7 @@ TEST(ShipLayouts, WrecksAreTheSameShipBrokenShortenedOrFlattened) {
 }
 
 TEST(ShipLayouts, MixesKeepHeldOutShipsOutOfTraining) {
-  echosight::seg::test::expect_twelve_held_out_families_with_every_kind_in_some(
+  echosight::seg::layout_checks::expect_twelve_held_out_families_with_every_kind_in_some(
       [](int h, int b, int t) {
         return held_out_ship_family(static_cast<HullForm>(h), static_cast<BridgePlace>(b),
                                     static_cast<Topside>(t));

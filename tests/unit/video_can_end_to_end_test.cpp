@@ -83,12 +83,12 @@ std::uint64_t summary_counter(const std::string& summary, const std::string& key
   return at == std::string::npos ? ~0ULL : std::stoull(summary.substr(at + k.size()));
 }
 
-// A count from echosight-sim-video's closing line ("..., 3 late, 0 dropped with the pipe
-// full, ..."): the number before `what`, or ~0 if the line is not there.
+// A count from echosight-sim-video's closing line ("..., 10 doubled (0 second copies skipped
+// late), 0 torn, 3 late, ..."): the number before `what`, or ~0 if the line is not there.
 std::uint64_t sim_video_count(const std::string& log, const std::string& what) {
   const std::size_t at = log.find(" " + what);
   if (at == std::string::npos) return ~0ULL;
-  const std::size_t start = log.find_last_of(' ', at - 1);
+  const std::size_t start = log.find_last_of(" (", at - 1);
   return std::stoull(log.substr(start + 1, at - start - 1));
 }
 
@@ -101,6 +101,9 @@ struct VideoRun {
   // for the machine's speed. (Its "dropped with the pipe full" are not added: 4 of them come
   // with the torn frame's outage on a quiet machine too, inside the allowance below.)
   std::uint64_t writer_lost = 0;
+  // A doubled frame's second copies it sent, and those it skipped because they would have left
+  // late (landing on the next pulse instead of between two).
+  std::uint64_t doubled = 0, copies_late = 0;
   std::string video_log;
 };
 
@@ -146,6 +149,10 @@ VideoRun run_video_rig(const std::string& name, const std::vector<std::string>& 
   const std::uint64_t late = sim_video_count(v.video_log, "late,");
   EXPECT_NE(late, ~0ULL) << "no closing line from echosight-sim-video: " << v.video_log;
   if (late != ~0ULL) v.writer_lost = late;
+  v.doubled = sim_video_count(v.video_log, "doubled");
+  v.copies_late = sim_video_count(v.video_log, "second copies");
+  EXPECT_NE(v.doubled, ~0ULL) << v.video_log;
+  EXPECT_NE(v.copies_late, ~0ULL) << v.video_log;
   std::printf("[ video+can ] %s", v.video_log.c_str());
   return v;
 }
@@ -203,19 +210,22 @@ TEST(VideoCanEndToEnd, CaptureFaultsAreCountedAndTheCloudStaysClean) {
   const std::string& s = v.out.summary;
   const double fps = 30;  // the quick scan's
   std::printf("[ video+can faults ] %s\n", s.substr(s.find("\"source_counters\""), 200).c_str());
-  // The second copy of each doubled frame arrives half a period after the first: too far from
-  // any pulse, or at the pulse its first copy took. Either way it is not used. (A frame held
-  // up on a loaded machine is refused the same way, hence the small allowance.)
+  // Each of the 10 doubled frames had its second copy sent half a period after the first, or
+  // skipped by the writer because it would have left late (counted by it).
+  EXPECT_EQ(v.doubled + v.copies_late, 10u) << v.video_log;
+  // A second copy arrives half a period after the first: too far from any pulse, or at the
+  // pulse its first copy took. Either way it is not used. (A frame held up on the reader's
+  // side of a loaded machine is refused the same way, hence the small allowance.)
   const std::uint64_t refused =
       summary_counter(s, "repeated_frame_sync") + summary_counter(s, "no_pulse_near");
-  EXPECT_GE(refused, 10u);
-  EXPECT_LE(refused, 13u);
+  EXPECT_GE(refused, v.doubled);
+  EXPECT_LE(refused, v.doubled + 3);
   EXPECT_EQ(summary_counter(s, "no_frame_sync"), refused);  // the grabber counted each one
   // The stall's 15 frames, the torn one and the ~3 of the link's 0.1 s outage never arrive,
   // nor those the simulated scanner dropped itself (writer_lost, counted).
   EXPECT_GE(summary_counter(s, "pulses_without_frame"), static_cast<std::uint64_t>(0.5 * fps) + 1);
   EXPECT_LE(summary_counter(s, "pulses_without_frame"),
-            static_cast<std::uint64_t>(0.5 * fps) + 6 + (refused - 10) + v.writer_lost);
+            static_cast<std::uint64_t>(0.5 * fps) + 6 + (refused - v.doubled) + v.writer_lost);
   EXPECT_EQ(summary_counter(s, "stream_reopens"), 1u);
   EXPECT_GE(summary_counter(s, "stream_breaks"), 1u);
   EXPECT_EQ(v.out.totals.in, v.out.totals.used + v.out.totals.dropped);
