@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace echosight::seg {
 
@@ -97,10 +98,6 @@ std::array<Eigen::Vector3f, 8> fin_corners(float x_le, float z0, float root_chor
   return c;
 }
 
-namespace {
-constexpr float kFoulingPi = 3.14159265358979f;
-}  // namespace
-
 void add_fouling_lumps(MeshBuilder& b, DatasetRng& rng, int lumps, float L, float edge) {
   // Lumps on faces of the clean object (not on each other), each labelled as its face: the
   // builder only appends, so the first `clean` faces stay the object's.
@@ -117,7 +114,7 @@ void add_fouling_lumps(MeshBuilder& b, DatasetRng& rng, int lumps, float L, floa
     n = n.norm() > 0 ? n.normalized() : Eigen::Vector3f::UnitZ();
     const float len = L * rng.uniform(0.02f, 0.05f);
     const float radius = len * rng.uniform(0.25f, 0.45f);
-    const float yaw = rng.uniform(0.0f, 2.0f * kFoulingPi);
+    const float yaw = rng.uniform(0.0f, 2.0f * std::numbers::pi_v<float>);
     b.add_spindle(len, radius, rng.uniform(2.0f, 4.0f), edge, label,
                   Eigen::Translation3f(centre + 0.3f * radius * n) *
                       Eigen::AngleAxisf(yaw, Eigen::Vector3f::UnitZ()));

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "inference/dataset/mesh_builder.h"
 #include "inference/dataset/named_mix.h"
@@ -12,7 +13,6 @@ namespace echosight::seg {
 
 namespace {
 // Names of their own: a unity build puts this file beside the other generators.
-constexpr float kShipPi = 3.14159265358979f;
 auto ship_part(SegClass c) { return static_cast<std::uint8_t>(c); }
 
 template <class T>
@@ -72,7 +72,7 @@ HullShape draw_hull(DatasetRng& rng, HullForm form) {
 void add_hull_and_deck(MeshBuilder& b, const HullShape& h, HullForm form, float edge) {
   const float L = h.L;
   const int nu = cells_for(L, edge);
-  const int nv = cells_for(kShipPi * h.W, edge);
+  const int nv = cells_for(std::numbers::pi_v<float> * h.W, edge);
   const auto hull = ship_part(SegClass::kHull);
   float flare = 1.0f;  // deck half width over the wall's foot
   switch (form) {
@@ -81,7 +81,7 @@ void add_hull_and_deck(MeshBuilder& b, const HullShape& h, HullForm form, float 
       // Round bilge: from one side (pi) through the keel (3 pi / 2) to the other (2 pi).
       b.add_patch(
           [&](float u, float v) {
-            const float s = 2 * u - 1, th = kShipPi * (1 + v);
+            const float s = 2 * u - 1, th = std::numbers::pi_v<float> * (1 + v);
             return Eigen::Vector3f(0.5f * L * s, h.half_width(s) * std::cos(th),
                                    h.depth_at(s) * std::sin(th));
           },
@@ -262,7 +262,8 @@ ShipLayout random_ship_layout(DatasetRng& rng, const ShipMix& mix) {
   }
   if (rng.chance(mix.damaged)) l.damage = static_cast<ShipDamage>(rng.integer(1, 3));
   if (rng.chance(mix.heeled))
-    l.heel_rad = (rng.chance(0.5) ? 1.0f : -1.0f) * rng.uniform(20.0f, 70.0f) * kShipPi / 180.0f;
+    l.heel_rad = (rng.chance(0.5) ? 1.0f : -1.0f) * rng.uniform(20.0f, 70.0f) *
+                 std::numbers::pi_v<float> / 180.0f;
   if (rng.chance(mix.fouled)) l.fouling_lumps = rng.integer(10, 40);
   return l;
 }
@@ -333,7 +334,8 @@ LabelledMesh layout_ship(DatasetRng& rng, float edge, const ShipLayout& lay) {
         const float post_h = L * rng.uniform(0.05f, 0.1f), post_r = 0.006f * L;
         b.add_box({x, 0, F + 0.5f * post_h}, {post_r, post_r, 0.5f * post_h}, edge, sup);
         const float jib = L * rng.uniform(0.1f, 0.2f);
-        const float raise = rng.uniform(0.52f, 1.05f), slew = rng.uniform(0.0f, 2 * kShipPi);
+        const float raise = rng.uniform(0.52f, 1.05f),
+                    slew = rng.uniform(0.0f, 2 * std::numbers::pi_v<float>);
         const Eigen::Affine3f at = Eigen::Translation3f(x, 0, F + 0.8f * post_h) *
                                    Eigen::AngleAxisf(slew, Eigen::Vector3f::UnitZ()) *
                                    Eigen::AngleAxisf(-raise, Eigen::Vector3f::UnitY());
@@ -346,8 +348,9 @@ LabelledMesh layout_ship(DatasetRng& rng, float edge, const ShipLayout& lay) {
       const float fr = L * rng.uniform(0.015f, 0.03f), fh = L * rng.uniform(0.06f, 0.12f);
       for (int k = 0; k < n; ++k) {
         const float x = bx - 0.5f * bl - fr - static_cast<float>(k) * 3.0f * fr;
-        const Eigen::Affine3f up = Eigen::Translation3f(x, 0, F + bh) *
-                                   Eigen::AngleAxisf(-0.5f * kShipPi, Eigen::Vector3f::UnitY());
+        const Eigen::Affine3f up =
+            Eigen::Translation3f(x, 0, F + bh) *
+            Eigen::AngleAxisf(-0.5f * std::numbers::pi_v<float>, Eigen::Vector3f::UnitY());
         b.add_spindle(2 * fh, fr, 8.0f, edge, sup, up);
       }
       break;

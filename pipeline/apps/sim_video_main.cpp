@@ -166,14 +166,9 @@ int main(int argc, char** argv) {
         // A frame rendered too late to leave on time is dropped, as a capture device drops
         // one: sent late it would arrive nearer a later frame-sync pulse and take that
         // pulse's pose. An eighth of a period stays well inside the receiver's quarter
-        // period tolerance (PulseMatchedFrameSource). It is dropped before the faults are
-        // looked at, so a fault scheduled on it applies to the next frame that is sent.
-        if (monotonic_ns() > due + period / 8) {
-          ++late;
-          continue;
-        }
-        // The same once it is due: on a loaded machine the wake-up itself can come late, and
-        // a capture device never sends a frame off its schedule.
+        // period tolerance (PulseMatchedFrameSource). Checked once it is due, so that a late
+        // wake-up on a loaded machine counts as well as a late render. It is dropped before
+        // the faults are looked at, so a fault scheduled on it applies to the next frame sent.
         sleep_until(due);
         if (monotonic_ns() > due + period / 8) {
           ++late;
@@ -229,7 +224,8 @@ int main(int argc, char** argv) {
           static_cast<unsigned long long>(stream.written()),
           static_cast<unsigned long long>(stream.lost_no_reader()),
           static_cast<unsigned long long>(stalled), static_cast<unsigned long long>(doubled),
-          static_cast<unsigned long long>(copies_late), static_cast<unsigned long long>(torn), static_cast<unsigned long long>(late),
+          static_cast<unsigned long long>(copies_late), static_cast<unsigned long long>(torn),
+          static_cast<unsigned long long>(late),
           static_cast<unsigned long long>(stream.dropped_reader_behind()),
           static_cast<unsigned long long>(rejected),
           static_cast<unsigned long long>(stream.connects()));
