@@ -50,9 +50,13 @@ int main(int argc, char** argv) {
     int sig = 0;
     sigwait(&sigs, &sig);
     sim.stop();
-    std::fprintf(stderr, "echosight-ur-sim: sent %llu packages to %llu client(s)\n",
+    std::fprintf(stderr,
+                 "echosight-ur-sim: sent %llu packages to %llu client(s); %llu sent late (worst "
+                 "%.1f ms), %llu ticks skipped\n",
                  static_cast<unsigned long long>(sim.packages_sent()),
-                 static_cast<unsigned long long>(sim.clients_accepted()));
+                 static_cast<unsigned long long>(sim.clients_accepted()),
+                 static_cast<unsigned long long>(sim.packages_late()), sim.worst_late_s() * 1e3,
+                 static_cast<unsigned long long>(sim.ticks_skipped()));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "echosight-ur-sim: %s\n", e.what());
     return 1;

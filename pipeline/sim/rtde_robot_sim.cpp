@@ -171,6 +171,10 @@ void RtdeRobotSim::serve_requests() {
   }
 }
 
+TimeNs RtdeRobotSim::tick_ns(std::uint64_t k) const {
+  return origin_ns_ + static_cast<TimeNs>(std::llround(static_cast<double>(k) * 1e9 / rate_));
+}
+
 void RtdeRobotSim::send_package(TimeNs now) {
   const double period_ns = 1e9 / rate_;
   const std::uint64_t k = next_tick_++;
@@ -236,6 +240,10 @@ void RtdeRobotSim::send_package(TimeNs now) {
   const std::size_t n = rtde::encode_data_package(b, sizeof b, 1, v, static_cast<std::size_t>(j));
   if (!send_all(b, n)) return close_client();
   packages_sent_.fetch_add(1);
+  if (const TimeNs late = now - tick_ns(k); late > static_cast<TimeNs>(period_ns)) {
+    packages_late_.fetch_add(1);
+    if (late > worst_late_ns_.load()) worst_late_ns_.store(late);
+  }
 }
 
 void RtdeRobotSim::run() {
@@ -254,9 +262,7 @@ void RtdeRobotSim::run() {
       continue;
     }
     const TimeNs now = monotonic_ns();
-    const TimeNs tick =
-        origin_ns_ +
-        static_cast<TimeNs>(std::llround(static_cast<double>(next_tick_) * 1e9 / rate_));
+    const TimeNs tick = tick_ns(next_tick_);
     int wait_ms = 20;
     if (streaming_.load())
       wait_ms = static_cast<int>(std::clamp<TimeNs>((tick - now) / 1'000'000 - 1, 0, 20));
@@ -276,17 +282,26 @@ void RtdeRobotSim::run() {
     }
     if (!streaming_.load() || client_ < 0) continue;
     // Sleep the last stretch exactly so package k leaves at its tick.
-    const TimeNs t2 = origin_ns_ + static_cast<TimeNs>(
-                                       std::llround(static_cast<double>(next_tick_) * 1e9 / rate_));
+    const TimeNs t2 = tick_ns(next_tick_);
     if (t2 - monotonic_ns() > 2'000'000) continue;
     timespec ts{static_cast<time_t>(t2 / kNsPerSecond), static_cast<long>(t2 % kNsPerSecond)};
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
     }
+    if (const TimeNs late = oversleep_ns_.exchange(0); late > 0) {
+      const timespec d{static_cast<time_t>(late / kNsPerSecond),
+                       static_cast<long>(late % kNsPerSecond)};
+      while (clock_nanosleep(CLOCK_MONOTONIC, 0, &d, nullptr) == EINTR) {
+      }
+    }
     const TimeNs sent = monotonic_ns();
-    // Far behind (the thread was starved): skip to the current tick.
+    // Behind (the thread woke late): the missed packages go out now, one per pass of this loop
+    // (requests are still read between them). Further behind than catch_up_s: skip to now.
     const double period_ns = 1e9 / rate_;
     const auto due = static_cast<std::uint64_t>(static_cast<double>(sent - origin_ns_) / period_ns);
-    if (due > next_tick_ + 10) next_tick_ = due;
+    if (static_cast<double>(due - std::min(due, next_tick_)) * period_ns > opt_.catch_up_s * 1e9) {
+      ticks_skipped_.fetch_add(due - next_tick_);
+      next_tick_ = due;
+    }
     send_package(sent);
   }
 }

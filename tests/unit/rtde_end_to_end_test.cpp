@@ -81,9 +81,13 @@ TEST(RtdeEndToEnd, PosesOverRtdeReconstructTheDirectRunsCloud) {
   std::printf(
       "[ rtde ] direct %zu voxels, rtde %zu voxels, %zu not in the direct cloud, worst mean diff "
       "%.3g mm; "
-      "frames used %llu/%llu\n",
+      "frames used %llu/%llu; the robot sent %llu of %llu packages late (worst %.1f ms), "
+      "skipped %llu ticks\n",
       direct.voxels.size(), r.voxels.size(), missing, worst * 1e3,
-      static_cast<unsigned long long>(r.totals.used), static_cast<unsigned long long>(r.totals.in));
+      static_cast<unsigned long long>(r.totals.used), static_cast<unsigned long long>(r.totals.in),
+      static_cast<unsigned long long>(robot.packages_late()),
+      static_cast<unsigned long long>(robot.packages_sent()), robot.worst_late_s() * 1e3,
+      static_cast<unsigned long long>(robot.ticks_skipped()));
   EXPECT_EQ(r.voxels.size(), direct.voxels.size());
   EXPECT_EQ(missing, 0u);
   EXPECT_LT(worst, 1e-4) << "RTDE cloud differs from the direct run by more than 0.1 mm";

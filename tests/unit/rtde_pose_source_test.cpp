@@ -255,6 +255,40 @@ TEST(RtdePoseSource, ReconnectsAfterDisconnectAndStallAndCountsTheGap) {
               static_cast<unsigned long long>(skipped), src.last_error().c_str());
 }
 
+// A robot simulator thread that wakes late (a loaded host) still sends every package, late and
+// in order, as a real controller's packages would reach a loaded host; only one more than
+// catch_up_s (1 s) behind skips ahead. Lower bounds only: load makes the thread later still.
+TEST(RtdePoseSource, ARobotThreadWakingLateSendsEveryPackageLate) {
+  RtdeRobotSim robot(opts(test_sim()));
+  robot.start();
+  RtdeOptions o = client_for(robot);
+  o.stall_timeout_s = 5;  // the 1.5 s oversleep below is not a lost controller
+  RtdePoseSource src(o);
+  src.connect();
+  ASSERT_EQ(read_for(src, 20, 2.0).poses.size(), 20u);
+  const std::uint64_t skipped0 = src.counters().skipped.load();
+  const std::uint64_t late0 = robot.packages_late();
+  robot.oversleep(0.3);
+  const Got caught_up = read_for(src, 80, 4.0);
+  ASSERT_EQ(caught_up.poses.size(), 80u);
+  EXPECT_EQ(src.counters().skipped.load(), skipped0) << "a package went missing";
+  for (std::size_t i = 1; i < caught_up.poses.size(); ++i)
+    ASSERT_EQ(caught_up.poses[i].seq, caught_up.poses[i - 1].seq + 1) << i;
+  EXPECT_GE(robot.packages_late() - late0, 30u) << "0.3 s at 125 Hz is ~37 packages late";
+  EXPECT_GE(robot.worst_late_s(), 0.29);
+  EXPECT_EQ(robot.ticks_skipped(), 0u);
+
+  robot.oversleep(1.5);
+  ASSERT_EQ(read_for(src, 40, 4.0).poses.size(), 40u);
+  // Past catch_up_s it skips to the tick that is due: 1.5 s at 125 Hz is ~187 ticks.
+  EXPECT_GE(robot.ticks_skipped(), 180u);
+  EXPECT_GE(src.counters().skipped.load() - skipped0, robot.ticks_skipped());
+  EXPECT_EQ(src.counters().drops.load(), 0u);
+  std::printf("[ rtde ] robot: %llu packages late (worst %.0f ms), %llu ticks skipped\n",
+              static_cast<unsigned long long>(robot.packages_late()), robot.worst_late_s() * 1e3,
+              static_cast<unsigned long long>(robot.ticks_skipped()));
+}
+
 TEST(RtdeAddress, ParsesUrlsAndRejectsBadOnes) {
   std::string host, err;
   int port = 0;
