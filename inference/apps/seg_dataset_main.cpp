@@ -6,6 +6,7 @@
 #include "inference/dataset/airplane_layouts.h"
 #include "inference/dataset/dataset_generator.h"
 #include "inference/dataset/mesh_file.h"
+#include "inference/dataset/scan_samples.h"
 #include "inference/dataset/ship_layouts.h"
 #include "inference/seg_classes.h"
 #include "pipeline/cli/cli_app.h"
@@ -47,8 +48,39 @@ int main(int argc, char** argv) {
                  "extra part-labelled STL / OBJ / PLY meshes (labels as docs/file-formats.md "
                  "\"Scene meshes\": body, wing, tail, engine, hull, deck, superstructure, funnel)")
       ->check(echosight::cli::ExistingFile);
+  app.add_option("--export-meshes", opt.mesh_dir,
+                 "also write each object's mesh there (object_NNNNN.ply, objects.csv), for "
+                 "scripts/scan-dataset to scan through the simulator");
+  std::string scans;
+  app.add_option("--from-scans", scans,
+                 "instead of drawing scenes: one sample per simulated scan in this folder "
+                 "(scripts/scan-dataset's output: objects.csv and an echosightd --out folder per "
+                 "object), its voxels cropped to the object, labelled from the simulator's truth "
+                 "and sampled to --points; --seed seeds the sampling, the splits are the objects'")
+      ->check(echosight::cli::ExistingDirectory);
   ECHOSIGHT_CLI_PARSE(app, argc, argv);
   for (int i = 0; i < argc; ++i) opt.command_line += (i ? " " : "") + std::string(argv[i]);
+  if (!scans.empty()) {
+    ScanDatasetOptions so;
+    so.scans_dir = scans;
+    so.out_dir = opt.out_dir;
+    so.seed = opt.seed;
+    so.crop.points = opt.points;
+    so.command_line = opt.command_line;
+    const ScanDatasetSummary r =
+        generate_scan_dataset(so, [](std::size_t done, std::size_t total, const std::string& note) {
+          if (!note.empty()) std::fprintf(stderr, "\rskipped: %s\n", note.c_str());
+          std::fprintf(stderr, "\r%zu/%zu scans", done, total);
+          if (done == total) std::fputc('\n', stderr);
+        });
+    if (!r.error.empty()) {
+      std::cerr << "echosight-seg-dataset: " << r.error << "\n";
+      return 1;
+    }
+    std::cout << "train " << r.samples[0] << ", val " << r.samples[1] << ", test " << r.samples[2]
+              << " samples (" << r.skipped << " scans skipped) in " << opt.out_dir << "\n";
+    return 0;
+  }
   for (const auto& path : objs) {
     MeshFileLoad l = load_labelled_mesh_file(path);
     if (!l.error.empty()) {

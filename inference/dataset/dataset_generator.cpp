@@ -1,11 +1,13 @@
 #include "inference/dataset/dataset_generator.h"
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
 #include "inference/dataset/airplane_layouts.h"
 #include "inference/dataset/dataset_file.h"
+#include "inference/dataset/mesh_export.h"
 #include "inference/dataset/procedural_shapes.h"
 #include "inference/dataset/scene.h"
 #include "inference/dataset/ship_layouts.h"
@@ -56,6 +58,16 @@ DatasetSummary generate_dataset(const DatasetOptions& opt,
   if (!sum.error.empty()) return sum;
   const std::size_t total = opt.objects + opt.meshes.size();
   const std::vector<std::uint8_t> split = split_objects(total, opt.seed);
+  std::ofstream objects_csv;
+  if (!opt.mesh_dir.empty()) {
+    std::filesystem::create_directories(opt.mesh_dir, ec);
+    objects_csv.open(opt.mesh_dir + "/objects.csv");
+    if (ec || !objects_csv) {
+      sum.error = opt.mesh_dir + ": cannot create objects.csv there";
+      return sum;
+    }
+    objects_csv << "id,family,split,file\n";
+  }
   DatasetWriter writers[3];
   for (std::uint8_t s : split) sum.samples[s] += kVariantCount;
   for (int s = 0; s < 3; ++s) {
@@ -80,6 +92,15 @@ DatasetSummary generate_dataset(const DatasetOptions& opt,
       mesh = &generated;
     } else {
       mesh = &opt.meshes[id - opt.objects];
+    }
+    if (objects_csv.is_open()) {
+      char name[32];
+      std::snprintf(name, sizeof name, "object_%05zu.ply", id);
+      sum.error = write_labelled_ply(*mesh, opt.mesh_dir + "/" + name);
+      if (!sum.error.empty()) return sum;
+      static constexpr const char* kCsvSplitNames[] = {"train", "val", "test"};
+      objects_csv << id << ',' << int(family) << ',' << kCsvSplitNames[split[id]] << ',' << name
+                  << '\n';
     }
     for (SceneVariant v : kVariants) {
       DatasetSample s;

@@ -24,6 +24,10 @@ struct DatasetOptions {
   // The procedural ships likewise: "classic" (random_ship) or a layout mix of ship_layouts.h.
   std::string ships = "classic";
   std::string command_line;  // written to out_dir/COMMAND.txt
+  // Non-empty: each object's mesh is also written there, as object_NNNNN.ply (mesh_export.h),
+  // listed in objects.csv (id, family, split, file), for scripts/scan-dataset to scan through
+  // the simulator (docs/segmentation.md, "Training clouds from the scan path").
+  std::string mesh_dir;
 };
 
 struct DatasetSummary {

@@ -31,6 +31,8 @@ std::string_view scene_variant_name(SceneVariant v) noexcept {
       return "one_side";
     case SceneVariant::kBuried:
       return "buried";
+    case SceneVariant::kScan:
+      return "scan";
   }
   return "?";
 }

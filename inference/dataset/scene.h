@@ -19,7 +19,14 @@
 
 namespace echosight::seg {
 
-enum class SceneVariant : std::uint8_t { kComplete = 0, kSliced = 1, kOneSide = 2, kBuried = 3 };
+// kScan: not drawn here; a voxel cloud of a simulated scan (scan_samples.h).
+enum class SceneVariant : std::uint8_t {
+  kComplete = 0,
+  kSliced = 1,
+  kOneSide = 2,
+  kBuried = 3,
+  kScan = 4
+};
 std::string_view scene_variant_name(SceneVariant v) noexcept;
 
 // The dense scene (thousands of points; no sampling yet).

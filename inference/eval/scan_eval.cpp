@@ -3,21 +3,14 @@
 #include <stdexcept>
 #include <vector>
 
+#include "inference/eval/truth_labels.h"
 #include "inference/kernel/pointnet_kernel.h"
 #include "inference/region_segmenter.h"
 #include "inference/seg_classes.h"
 #include "inference/weights_file.h"
 #include "pipeline/eval/ply_points.h"
-#include "pipeline/eval/point_grid.h"
-#include "pipeline/sim/scene_objects.h"
 
 namespace echosight::seg {
-
-int seg_class_of_part(int part_label) noexcept {
-  if (part_label == kLabelFunnel) return static_cast<int>(SegClass::kSuperstructure);
-  if (part_label < 0 || part_label >= kSegClassCount) return static_cast<int>(SegClass::kNone);
-  return part_label;
-}
 
 ScanEvaluation evaluate_scan(const std::string& weights_path, const ScanEvalOptions& o) {
   ScanEvaluation r;
@@ -37,27 +30,19 @@ ScanEvaluation evaluate_scan(const std::string& weights_path, const ScanEvalOpti
   }
   const bool whole = o.roi_min_m[0] == o.roi_max_m[0] && o.roi_min_m[1] == o.roi_max_m[1] &&
                      o.roi_min_m[2] == o.roi_max_m[2];
-  std::vector<float> xyz;
-  std::vector<std::uint8_t> truth_labels;
-  {
-    std::vector<Eigen::Vector3d> tp;
-    tp.reserve(truth.size());
-    for (const TruthPoint& t : truth) tp.push_back(t.position);
-    const PointGrid grid(tp, o.truth_radius_m);
-    for (const TruthPoint& v : cloud) {
-      bool inside = true;
-      for (int a = 0; a < 3 && !whole; ++a)
-        inside = inside && v.position[a] >= o.roi_min_m[a] && v.position[a] <= o.roi_max_m[a];
-      if (!inside) continue;
-      std::int64_t nearest = -1;
-      const double d = grid.nearest(v.position, o.truth_radius_m, &nearest);
-      const bool near = nearest >= 0 && d <= o.truth_radius_m;
-      if (!near) ++r.beyond_truth_radius;
-      truth_labels.push_back(static_cast<std::uint8_t>(
-          near ? seg_class_of_part(truth[static_cast<std::size_t>(nearest)].label) : 0));
-      for (int a = 0; a < 3; ++a) xyz.push_back(static_cast<float>(v.position[a]));
-    }
+  std::vector<Eigen::Vector3d> region;
+  for (const TruthPoint& v : cloud) {
+    bool inside = true;
+    for (int a = 0; a < 3 && !whole; ++a)
+      inside = inside && v.position[a] >= o.roi_min_m[a] && v.position[a] <= o.roi_max_m[a];
+    if (inside) region.push_back(v.position);
   }
+  const std::vector<std::uint8_t> truth_labels =
+      seg::truth_labels(region, truth, o.truth_radius_m, &r.beyond_truth_radius);
+  std::vector<float> xyz;
+  xyz.reserve(3 * region.size());
+  for (const Eigen::Vector3d& v : region)
+    for (int a = 0; a < 3; ++a) xyz.push_back(static_cast<float>(v[a]));
   r.region_voxels = truth_labels.size();
   if (truth_labels.empty()) {
     r.seg.error = o.scan_dir + "/cloud.ply: no voxel inside the region of interest";

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "inference/eval/seg_eval.h"
+#include "inference/eval/truth_labels.h"  // seg_class_of_part
 
 namespace echosight::seg {
 
@@ -30,9 +31,5 @@ struct ScanEvaluation {
 // Reads both files, labels, segments and scores; errors (a missing or malformed file, an empty
 // region, a bad weight file) in .seg.error, naming the file and what is wrong.
 ScanEvaluation evaluate_scan(const std::string& weights_path, const ScanEvalOptions& options);
-
-// The simulator's part label as a segmentation class (the funnel is superstructure; an unknown
-// label is 'none').
-int seg_class_of_part(int part_label) noexcept;
 
 }  // namespace echosight::seg
