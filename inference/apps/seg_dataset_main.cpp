@@ -48,16 +48,19 @@ int main(int argc, char** argv) {
                  "extra part-labelled STL / OBJ / PLY meshes (labels as docs/file-formats.md "
                  "\"Scene meshes\": body, wing, tail, engine, hull, deck, superstructure, funnel)")
       ->check(echosight::cli::ExistingFile);
-  auto* export_option = app.add_option("--export-meshes", opt.mesh_dir,
-                 "also write each object's mesh there (object_NNNNN.ply, objects.csv), for "
-                 "scripts/scan-dataset to scan through the simulator");
+  auto* export_option =
+      app.add_option("--export-meshes", opt.mesh_dir,
+                     "also write each object's mesh there (object_NNNNN.ply, objects.csv), for "
+                     "scripts/scan-dataset to scan through the simulator");
   std::string scans;
-  auto* scans_option = app.add_option("--from-scans", scans,
-                 "instead of drawing scenes: one sample per simulated scan in this folder "
-                 "(scripts/scan-dataset's output: objects.csv and an echosightd --out folder per "
-                 "object), its voxels cropped to the object, labelled from the simulator's truth "
-                 "and sampled to --points; --seed seeds the sampling, the splits are the objects'")
-      ->check(echosight::cli::ExistingDirectory);
+  auto* scans_option =
+      app.add_option(
+             "--from-scans", scans,
+             "instead of drawing scenes: one sample per simulated scan in this folder "
+             "(scripts/scan-dataset's output: objects.csv and an echosightd --out folder per "
+             "object), its voxels cropped to the object, labelled from the simulator's truth "
+             "and sampled to --points; --seed seeds the sampling, the splits are the objects'")
+          ->check(echosight::cli::ExistingDirectory);
   scans_option->excludes(export_option);
   ECHOSIGHT_CLI_PARSE(app, argc, argv);
   for (int i = 0; i < argc; ++i) opt.command_line += (i ? " " : "") + std::string(argv[i]);
