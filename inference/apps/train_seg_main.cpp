@@ -13,19 +13,25 @@ int main(int argc, char** argv) {
   using namespace echosight::seg;
   echosight::cli::App app{
       "Trains the PointNet segmentation network (libtorch, CPU) on DATA/train.esseg, "
-      "validating on DATA/val.esseg; checkpoints OUT/last.esw every epoch, OUT/best.esw "
+      "validating on DATA/val.esseg (of every --data folder, joined); checkpoints OUT/last.esw "
+      "every epoch, OUT/best.esw "
       "at the best validation class mean; log OUT/train_log.csv."};
-  std::string data, out, preset = "cpu", variants = "all";
+  std::vector<std::string> data;
+  std::string out, preset = "cpu", variants = "all";
   TrainOptions opt;
   bool unbalanced = false;
-  app.add_option("--data", data, "dataset folder (echosight-seg-dataset --out)")->required();
+  app.add_option("--data", data,
+                 "dataset folder (echosight-seg-dataset --out); given more than once (e.g. "
+                 "centroid clouds and --from-scans clouds), their train and their val splits are "
+                 "joined")
+      ->required();
   app.add_option("--out", out, "output folder")->required();
   app.add_option("--preset", preset, "network widths: cpu or paper")
       ->check(echosight::cli::IsMember({"cpu", "paper"}))
       ->capture_default_str();
   app.add_option("--variants", variants,
                  "training/validation samples: all, complete (complete shapes only) or partial "
-                 "(sliced, one-side, buried)")
+                 "(sliced, one-side, buried, scan)")
       ->check(echosight::cli::IsMember({"all", "complete", "partial"}))
       ->capture_default_str();
   app.add_option("--epochs", opt.epochs)->capture_default_str();
@@ -76,8 +82,8 @@ int main(int argc, char** argv) {
   opt.rotate = !no_rotate;
   opt.out_dir = out;
   opt.time_limit_s = 60.0 * time_limit_min;
-  DatasetRead tr = read_dataset(data + "/train.esseg");
-  DatasetRead va = read_dataset(data + "/val.esseg");
+  DatasetRead tr = read_datasets(data, Split::kTrain);
+  DatasetRead va = read_datasets(data, Split::kVal);
   for (const DatasetRead* d : {&tr, &va})
     if (!d->error.empty()) {
       std::cerr << "echosight-train-seg: " << d->error << "\n";

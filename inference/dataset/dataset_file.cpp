@@ -1,6 +1,7 @@
 #include "inference/dataset/dataset_file.h"
 
 #include <cstring>
+#include <iterator>
 
 namespace echosight::seg {
 
@@ -110,6 +111,34 @@ DatasetRead read_dataset(const std::string& path) {
       }
   }
   return r;
+}
+
+DatasetRead read_datasets(const std::vector<std::string>& dirs, Split split) {
+  DatasetRead joined;
+  if (dirs.empty()) {
+    joined.error = "no dataset folder given";
+    return joined;
+  }
+  for (std::size_t i = 0; i < dirs.size(); ++i) {
+    const std::string path = dirs[i] + "/" + split_file_name(split);
+    DatasetRead r = read_dataset(path);
+    if (!r.error.empty()) return r;
+    if (i == 0) {
+      joined.header = r.header;
+    } else if (r.header.class_count != joined.header.class_count ||
+               r.header.points != joined.header.points) {
+      joined.error = path + ": " + std::to_string(r.header.class_count) + " classes, " +
+                     std::to_string(r.header.points) + " points per cloud; " + dirs[0] + " has " +
+                     std::to_string(joined.header.class_count) + " and " +
+                     std::to_string(joined.header.points) + " (datasets joined must agree)";
+      joined.samples.clear();
+      return joined;
+    }
+    joined.samples.insert(joined.samples.end(), std::make_move_iterator(r.samples.begin()),
+                          std::make_move_iterator(r.samples.end()));
+  }
+  joined.header.sample_count = joined.samples.size();
+  return joined;
 }
 
 }  // namespace echosight::seg

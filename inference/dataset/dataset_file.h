@@ -56,4 +56,11 @@ struct DatasetRead {
 // Reads and checks a whole split file (magic, version, sizes, labels < class_count, checksum).
 DatasetRead read_dataset(const std::string& path);
 
+// One split of several dataset folders joined, in the order given (echosight-train-seg --data A
+// --data B, e.g. centroid clouds and scan clouds): each DIR/split_file_name(split) is read as
+// above, and every file must have the first's class count and points per cloud (the error names
+// the file that differs). Samples keep their own object ids; the header is the first file's with
+// the joined sample count.
+DatasetRead read_datasets(const std::vector<std::string>& dirs, Split split);
+
 }  // namespace echosight::seg

@@ -192,3 +192,35 @@ TEST(MeshFile, LoadsGroupsAsLabelsAndNamesBadLines) {
   EXPECT_NE(e.find("scale a file in millimetres by 0.001"), std::string::npos) << e;
   fs::remove_all(dir);
 }
+
+// echosight-train-seg --data A --data B: the splits of several folders joined.
+TEST(DatasetFile, SeveralFoldersJoinTheirSplitsIfTheyAgree) {
+  const fs::path dir = temp_dir("join");
+  auto make = [&](const std::string& name, std::uint64_t seed, std::size_t points) {
+    DatasetOptions o;
+    o.out_dir = (dir / name).string();
+    o.objects = 5;
+    o.points = points;
+    o.seed = seed;
+    EXPECT_EQ(generate_dataset(o, nullptr).error, "");
+    return o.out_dir;
+  };
+  const std::string a = make("a", 1, 64), b = make("b", 2, 64), c = make("c", 3, 32);
+  const DatasetRead ra = read_dataset(a + "/train.esseg"), rb = read_dataset(b + "/train.esseg");
+  const DatasetRead j = read_datasets({a, b}, Split::kTrain);
+  ASSERT_EQ(j.error, "");
+  ASSERT_EQ(j.samples.size(), ra.samples.size() + rb.samples.size());
+  EXPECT_EQ(j.header.sample_count, j.samples.size());
+  EXPECT_EQ(j.header.points, 64u);
+  EXPECT_EQ(j.samples.front().xyz, ra.samples.front().xyz);
+  EXPECT_EQ(j.samples.back().xyz, rb.samples.back().xyz);
+  EXPECT_EQ(read_datasets({a}, Split::kVal).samples.size(),
+            read_dataset(a + "/val.esseg").samples.size());
+  const std::string e = read_datasets({a, c}, Split::kTrain).error;
+  EXPECT_NE(e.find(c + "/train.esseg: 8 classes, 32 points per cloud"), std::string::npos) << e;
+  EXPECT_NE(
+      read_datasets({a, (dir / "none").string()}, Split::kTrain).error.find("none/train.esseg"),
+      std::string::npos);
+  EXPECT_NE(read_datasets({}, Split::kTrain).error.find("no dataset folder"), std::string::npos);
+  fs::remove_all(dir);
+}
