@@ -70,12 +70,27 @@ int main(int argc, char** argv) {
   app.add_flag("--adjust-logits", opt.adjust_logits,
                "with --recalibrate-bn: add alpha log(class prior) to the output biases, alpha "
                "in [0, 1] chosen on the validation split for the best min(class mean, overall)");
+  app.add_option("--gap-prob", opt.augment.gap_probability,
+                 "probability that a training sample loses one horizontal-normal slab of its "
+                 "points (a sweep gap; docs/segmentation.md)")
+      ->capture_default_str();
+  app.add_option("--gap-width", opt.augment.gap_width,
+                 "the slab's width, normalised units (the cloud fits the unit sphere)")
+      ->capture_default_str();
+  app.add_option("--outliers", opt.augment.outlier_fraction,
+                 "fraction of each training sample's points replaced by floating echoes "
+                 "(uniform in its box, labelled none)")
+      ->capture_default_str();
   bool no_rotate = false;
   app.add_flag("--no-rotate", no_rotate, "no random turn about z (on-the-fly augmentation)");
   app.add_flag("--unbalanced", unbalanced, "unit class weights instead of balanced ones");
   ECHOSIGHT_CLI_PARSE(app, argc, argv);
   if (opt.adjust_logits && !opt.recalibrate_batch_norm) {
     std::cerr << "echosight-train-seg: --adjust-logits needs --recalibrate-bn\n";
+    return 1;
+  }
+  if (const std::string e = seg_augment_error(opt.augment); !e.empty()) {
+    std::cerr << "echosight-train-seg: " << e << "\n";
     return 1;
   }
   opt.balanced = !unbalanced;
@@ -123,6 +138,10 @@ int main(int argc, char** argv) {
   if (!r.best_weights.empty())
     std::cout << "best weights: " << r.best_weights << " (" << r.epochs.size() << " epochs"
               << (r.stopped_by_time_limit ? ", stopped by --time-limit-min" : "") << ")\n";
+  if (r.augmented_samples > 0)
+    std::cout << "augmentation: " << r.gap_samples << " of " << r.augmented_samples
+              << " training samples given a sweep gap, " << r.floating_echoes
+              << " floating echoes\n";
   if (r.recalibrated)
     std::cout << "recalibrated weights: " << r.recalibrated_weights << " (validation class mean "
               << r.recalibrated_stats.val_class_mean << ", overall "

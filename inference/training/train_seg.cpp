@@ -43,6 +43,33 @@ std::pair<torch::Tensor, torch::Tensor> make_batch(const std::vector<DatasetSamp
   return {x.transpose(1, 2).contiguous(), y};
 }
 
+// make_batch with TrainOptions::augment: each sample drawn by augment_seg_sample, with
+// train_points points (0: the cloud's), its gaps and echoes counted in `r`.
+std::pair<torch::Tensor, torch::Tensor> augmented_batch(const std::vector<DatasetSample>& samples,
+                                                        const std::vector<std::size_t>& idx,
+                                                        std::size_t first, std::size_t n,
+                                                        const TrainOptions& opt, DatasetRng& rng,
+                                                        TrainResult& r) {
+  const std::size_t cloud = samples[idx[first]].labels.size();
+  const std::size_t P =
+      opt.train_points > 0 ? std::min<std::size_t>(opt.train_points, cloud) : cloud;
+  const auto Pi = static_cast<std::int64_t>(P);
+  torch::Tensor x = torch::empty({static_cast<std::int64_t>(n), Pi, 3});
+  torch::Tensor y = torch::empty({static_cast<std::int64_t>(n), Pi}, torch::kLong);
+  std::vector<std::uint8_t> labels(P);
+  for (std::size_t b = 0; b < n; ++b) {
+    const auto bi = static_cast<std::int64_t>(b);
+    const SegAugmentCounts c = augment_seg_sample(samples[idx[first + b]], P, opt.augment, rng,
+                                                  x[bi].data_ptr<float>(), labels.data());
+    r.augmented_samples += 1;
+    r.gap_samples += c.gap_dropped > 0 ? 1 : 0;
+    r.floating_echoes += c.outliers;
+    auto ya = y.accessor<std::int64_t, 2>();
+    for (std::int64_t p = 0; p < Pi; ++p) ya[bi][p] = labels[static_cast<std::size_t>(p)];
+  }
+  return {x.transpose(1, 2).contiguous(), y};
+}
+
 struct EvalStats {
   double loss = 0;
   ConfusionMatrix cm{8};
@@ -174,6 +201,7 @@ TrainResult train_segmentation(const std::vector<DatasetSample>& train,
   }
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(opt.learning_rate));
   DatasetRng shuffle_rng(opt.seed ^ 0x5eedULL);
+  DatasetRng augment_rng(opt.seed ^ 0xa09e47ULL);
   std::vector<std::size_t> idx = in_order(train.size());
   std::ofstream log;
   if (!opt.out_dir.empty()) {
@@ -201,8 +229,10 @@ TrainResult train_segmentation(const std::vector<DatasetSample>& train,
     const std::size_t usable = usable_samples(idx.size(), B);
     for (std::size_t first = 0; first < usable; first += B) {
       const std::size_t n = std::min(B, usable - first);
-      auto [x, y] = make_batch(train, idx, first, n);
-      if (opt.train_points > 0 && opt.train_points < x.size(2)) {
+      auto [x, y] = opt.augment.active()
+                        ? augmented_batch(train, idx, first, n, opt, augment_rng, r)
+                        : make_batch(train, idx, first, n);
+      if (!opt.augment.active() && opt.train_points > 0 && opt.train_points < x.size(2)) {
         std::vector<torch::Tensor> xs, ys;
         for (std::int64_t b = 0; b < x.size(0); ++b) {
           const torch::Tensor keep = torch::randperm(x.size(2)).narrow(0, 0, opt.train_points);

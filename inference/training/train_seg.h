@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "inference/dataset/dataset_file.h"
+#include "inference/dataset/seg_augment.h"
 #include "inference/pointnet_spec.h"
 #include "inference/seg_metrics.h"
 
@@ -23,6 +24,10 @@ struct TrainOptions {
   bool balanced = true;
   double jitter = 0.01;  // sigma of the per-epoch coordinate jitter (normalised units)
   bool rotate = true;    // random turn about z per sample and epoch
+  // Sweep gaps and floating echoes drawn into each training sample (seg_augment.h), before the
+  // turn and the jitter; off by default. When active it also draws the train_points subset
+  // (from a DatasetRng of the seed, not torch's), so runs without it are unchanged.
+  SegAugmentOptions augment;
   // Points per training cloud (0: all): each sample of a batch is a fresh random subset of
   // its cloud. PointNet's cost is linear in the points, so 512 of 1024 halves an epoch;
   // validation always uses whole clouds, the size the kernel runs at.
@@ -71,6 +76,8 @@ struct TrainResult {
   EpochStats recalibrated_stats;
   double logit_alpha = 0;  // with adjust_logits: the alpha chosen
   std::string recalibrated_weights;
+  // With augment active: training samples drawn, those given a gap, floating echoes added.
+  std::uint64_t augmented_samples = 0, gap_samples = 0, floating_echoes = 0;
   std::string error;
 };
 

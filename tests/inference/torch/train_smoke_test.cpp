@@ -225,3 +225,29 @@ TEST(TrainSmoke, RecalibratedBatchNormIsTheTrainingCloudsStatistics) {
   EXPECT_GT(moved, 1e-4) << "training's statistics should differ from the recalibrated ones";
   fs::remove_all(dir);
 }
+
+TEST(TrainSmoke, AugmentedSamplesAreCountedRepeatBySeedAndStillLearn) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("echosight_train_aug_" + std::to_string(::getpid()));
+  std::vector<DatasetSample> few, val;
+  ASSERT_EQ(smoke_data(dir, &few, &val), "");
+  TrainOptions o = smoke_options(25);
+  o.train_points = 256;
+  o.augment.gap_probability = 0.5;
+  o.augment.outlier_fraction = 0.05;
+  const TrainResult r = train_segmentation(few, val, o);
+  ASSERT_EQ(r.error, "");
+  ASSERT_EQ(r.epochs.size(), 25u);
+  // 8 samples an epoch, 25 epochs; about half of them with a gap; 13 echoes in each 256 points.
+  EXPECT_EQ(r.augmented_samples, 200u);
+  EXPECT_GT(r.gap_samples, 60u);
+  EXPECT_LT(r.gap_samples, 140u);
+  EXPECT_EQ(r.floating_echoes, 200u * 13u);
+  EXPECT_LT(r.epochs[24].train_loss + r.epochs[23].train_loss + r.epochs[22].train_loss,
+            0.8 * (r.epochs[0].train_loss + r.epochs[1].train_loss + r.epochs[2].train_loss));
+  o.epochs = 1;
+  const TrainResult a = train_segmentation(few, val, o);
+  EXPECT_EQ(a.epochs[0].train_loss, r.epochs[0].train_loss);
+  EXPECT_EQ(a.gap_samples, train_segmentation(few, val, o).gap_samples);
+  fs::remove_all(dir);
+}
