@@ -3,7 +3,8 @@
 # dataset of exp_COMMAND-families.sh (train_families, seed 1, 1000 objects; --export-meshes leaves
 # its three split files byte-identical), every object scanned (quick preset, about 3.2 s a scan
 # two at a time, so about 55 minutes for the 1000), for training on what the worker sees. The
-# scan is resumable: run it again to finish a stopped one. Not trained on yet.
+# scan is resumable: run it again to finish a stopped one (this one was resumed twice; 1000 of
+# 1000 done at 12:04, 1749 s for the last 660). Trained on: exp_COMMAND-scan-centroid-train.sh.
 set -e
 cd /work/main
 B=build/inference
