@@ -4,7 +4,8 @@
 # its three split files byte-identical), every object scanned (quick preset, about 3.2 s a scan
 # two at a time, so about 55 minutes for the 1000), for training on what the worker sees. The
 # scan is resumable: run it again to finish a stopped one (this one was resumed twice; 1000 of
-# 1000 done at 12:04, 1749 s for the last 660). Trained on: exp_COMMAND-scan-centroid-train.sh.
+# 1000 done at 12:04, 1749 s for the last 593;
+# --from-scans: train 600, val 100, test 300 clouds, none skipped, 79 s). Trained on: exp_COMMAND-scan-centroid-train.sh.
 set -e
 cd /work/main
 B=build/inference
