@@ -2,11 +2,13 @@
 #include <fstream>
 #include <iostream>
 
+#include "inference/training/malloc_tuning.h"
 #include "inference/training/train_completion.h"
 #include "pipeline/cli/cli_app.h"
 
 int main(int argc, char** argv) {
   using namespace echosight::completion;
+  echosight::training::keep_freed_memory_for_reuse();  // 1.4-2.8x faster epochs: see its header
   echosight::cli::App app{
       "Trains the multi-view completion network (shared encoder per view, fusion, shared "
       "decoder, PatchGAN discriminator) on DATA/train.escmp, validating on DATA/val.escmp. "

@@ -6,11 +6,13 @@
 
 #include "inference/dataset/dataset_file.h"
 #include "inference/dataset/scene.h"
+#include "inference/training/malloc_tuning.h"
 #include "inference/training/train_seg.h"
 #include "pipeline/cli/cli_app.h"
 
 int main(int argc, char** argv) {
   using namespace echosight::seg;
+  echosight::training::keep_freed_memory_for_reuse();  // 1.4-2.8x faster epochs: see its header
   echosight::cli::App app{
       "Trains the PointNet segmentation network (libtorch, CPU) on DATA/train.esseg, "
       "validating on DATA/val.esseg (of every --data folder, joined); checkpoints OUT/last.esw "

@@ -6,6 +6,8 @@
 # Scored on the held-out families' validation objects, as centroid clouds and as scan clouds
 # (exp_COMMAND-scan-gap.sh), and on the training families' own scan validation split.
 # Validation sets only; never scored on a test set. Per-epoch log: train_log-exp-scan-centroid.csv.
+# The trainer keeps freed memory for reuse (training/malloc_tuning.h, 1.4x faster epochs on the
+# centroid clouds than when exp_COMMAND-families-256.sh ran, so this run has more epochs in its hour).
 set -e
 cd /work/main
 B=build/inference
