@@ -7,6 +7,17 @@
 #include "inference/seg_classes.h"
 
 namespace echosight::seg {
+namespace {
+// A partial Fisher-Yates shuffle: v's first `count` entries become a uniform draw without
+// replacement from all of v.
+void shuffle_prefix(std::vector<std::uint32_t>& v, std::size_t count, DatasetRng& rng) {
+  for (std::size_t i = 0; i < count; ++i) {
+    const std::size_t j =
+        i + std::min(v.size() - i - 1, static_cast<std::size_t>(rng.unit() * (v.size() - i)));
+    std::swap(v[i], v[j]);
+  }
+}
+}  // namespace
 
 const char* seg_augment_error(const SegAugmentOptions& o) {
   if (!(o.gap_probability >= 0 && o.gap_probability <= 1))
@@ -42,13 +53,8 @@ SegAugmentCounts augment_seg_sample(const DatasetSample& s, std::size_t points,
   }
   if (kept.empty())
     for (std::size_t i = 0; i < n; ++i) kept.push_back(static_cast<std::uint32_t>(i));
-  // A partial Fisher-Yates shuffle draws the first `points` without replacement.
   const std::size_t distinct = std::min(points, kept.size());
-  for (std::size_t i = 0; i < distinct; ++i) {
-    const std::size_t j =
-        i + std::min(kept.size() - i - 1, static_cast<std::size_t>(rng.unit() * (kept.size() - i)));
-    std::swap(kept[i], kept[j]);
-  }
+  shuffle_prefix(kept, distinct, rng);
   for (std::size_t p = 0; p < points; ++p) {
     const std::uint32_t k =
         p < distinct
@@ -69,10 +75,8 @@ SegAugmentCounts augment_seg_sample(const DatasetSample& s, std::size_t points,
     // Which sample points become echoes: the first c.outliers of a shuffle of the slots.
     std::vector<std::uint32_t> slot(points);
     for (std::size_t p = 0; p < points; ++p) slot[p] = static_cast<std::uint32_t>(p);
+    shuffle_prefix(slot, c.outliers, rng);
     for (std::size_t i = 0; i < c.outliers; ++i) {
-      const std::size_t j =
-          i + std::min(points - i - 1, static_cast<std::size_t>(rng.unit() * (points - i)));
-      std::swap(slot[i], slot[j]);
       for (int d = 0; d < 3; ++d) xyz_out[3 * slot[i] + d] = rng.uniform(lo[d], hi[d]);
       labels_out[slot[i]] = static_cast<std::uint8_t>(SegClass::kNone);
     }
