@@ -80,7 +80,27 @@ int main(int argc, char** argv) {
                  "with --scan: region of interest xmin ymin zmin xmax ymax zmax (metres, base "
                  "frame); default the whole cloud")
       ->expected(6);
+  SegAugmentOptions faults;
+  std::uint64_t fault_seed = 1;
+  const std::string fault_doc = " (docs/segmentation.md \"Scoring on faulty clouds\")";
+  auto* gap_opt = app.add_option("--gap-prob", faults.gap_probability,
+                                 "probability that a test cloud loses one horizontal-normal slab "
+                                 "(a sweep gap), its other points drawn again to the same count" +
+                                     fault_doc)
+                      ->capture_default_str();
+  auto* width_opt =
+      app.add_option("--gap-width", faults.gap_width, "the slab's width, normalised units")
+          ->capture_default_str();
+  auto* echo_opt = app.add_option("--outliers", faults.outlier_fraction,
+                                  "fraction of each test cloud's points replaced by floating "
+                                  "echoes (uniform in its box, labelled none)")
+                       ->capture_default_str();
+  auto* fseed_opt =
+      app.add_option("--fault-seed", fault_seed,
+                     "seed of the faults' draw: the same seed gives every model the same clouds")
+          ->capture_default_str();
   scan_opt->excludes(app.get_option("--data"));
+  for (auto* o : {gap_opt, width_opt, echo_opt, fseed_opt}) scan_opt->excludes(o);
   ECHOSIGHT_CLI_PARSE(app, argc, argv);
   if (!scan.scan_dir.empty()) {
     for (std::size_t a = 0; a < 3 && roi.size() == 6; ++a) {
@@ -127,13 +147,31 @@ int main(int argc, char** argv) {
       return (s.variant == static_cast<std::uint8_t>(SceneVariant::kComplete)) !=
              (variants == "complete");
     });
+  if (const std::string bad = seg_augment_error(faults); !bad.empty()) {
+    std::cerr << "echosight-eval-seg: " << bad << "\n";
+    return 1;
+  }
+  const InjectedFaults injected = inject_faults(te.samples, faults, fault_seed);
+  std::string extra;
+  if (faults.active())
+    extra = "\"faults\": {\"gap_probability\": " + std::to_string(faults.gap_probability) +
+            ", \"gap_width\": " + std::to_string(faults.gap_width) +
+            ", \"outlier_fraction\": " + std::to_string(faults.outlier_fraction) +
+            ", \"seed\": " + std::to_string(fault_seed) +
+            ", \"gapped_clouds\": " + std::to_string(injected.gapped_clouds) +
+            ", \"gap_points\": " + std::to_string(injected.gap_points) +
+            ", \"echoes\": " + std::to_string(injected.echoes) + "}";
   std::vector<std::vector<std::uint8_t>> pred;
   const SegEvaluation e = evaluate_weights(weights, te.samples, &pred, rotations);
   std::string error = e.error;
   if (error.empty()) {
     std::filesystem::create_directories(out);
-    error = write_metrics_json(out + "/metrics.json", weights, e);
+    error = write_metrics_json(out + "/metrics.json", weights, e, extra);
   }
   if (error.empty()) error = write_cloud_png(out + "/clouds.png", te.samples, pred, pictures);
-  return finish(error, out, argc, argv, std::to_string(e.clouds) + " clouds", e.confusion);
+  std::string what = std::to_string(e.clouds) + " clouds";
+  if (faults.active())
+    what += " (" + std::to_string(injected.gapped_clouds) + " with a sweep gap, " +
+            std::to_string(injected.echoes) + " floating echoes)";
+  return finish(error, out, argc, argv, what, e.confusion);
 }

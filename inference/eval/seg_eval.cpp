@@ -46,6 +46,27 @@ SegEvaluation evaluate_weights(const std::string& weights_path,
   return e;
 }
 
+InjectedFaults inject_faults(std::vector<DatasetSample>& samples, const SegAugmentOptions& o,
+                             std::uint64_t seed) {
+  InjectedFaults f;
+  if (!o.active()) return f;
+  DatasetRng rng(seed);
+  std::vector<float> xyz;
+  std::vector<std::uint8_t> labels;
+  for (DatasetSample& s : samples) {
+    const std::size_t n = s.labels.size();
+    xyz.resize(3 * n);
+    labels.resize(n);
+    const SegAugmentCounts c = augment_seg_sample(s, n, o, rng, xyz.data(), labels.data());
+    f.gapped_clouds += c.gap_dropped > 0;
+    f.gap_points += c.gap_dropped;
+    f.echoes += c.outliers;
+    s.xyz.swap(xyz);
+    s.labels.swap(labels);
+  }
+  return f;
+}
+
 std::string write_metrics_json(const std::string& path, const std::string& weights,
                                const SegEvaluation& e, const std::string& extra) {
   std::ofstream o(path);

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "inference/dataset/dataset_file.h"
+#include "inference/dataset/seg_augment.h"
 #include "inference/seg_metrics.h"
 
 namespace echosight::seg {
@@ -22,6 +23,19 @@ SegEvaluation evaluate_weights(const std::string& weights_path,
                                const std::vector<DatasetSample>& samples,
                                std::vector<std::vector<std::uint8_t>>* predictions,
                                int rotations = 1);
+
+// The scanner's faults put into test clouds (echosight-eval-seg --gap-prob, --gap-width,
+// --outliers), to score a model on clouds with sweep gaps and floating echoes: each cloud is
+// replaced by augment_seg_sample's draw of its own point count (the slab's points left out and
+// the rest drawn again, with repeats, to the same count; then echoes), from one DatasetRng seeded
+// `seed` in sample order, so every model is scored on the same faulty clouds.
+struct InjectedFaults {
+  std::size_t gapped_clouds = 0;  // clouds that lost a slab
+  std::size_t gap_points = 0;     // cloud points inside those slabs
+  std::size_t echoes = 0;         // points replaced by floating echoes
+};
+InjectedFaults inject_faults(std::vector<DatasetSample>& samples, const SegAugmentOptions& o,
+                             std::uint64_t seed);
 
 // metrics.json: {"schema", "weights", "test_clouds", "test_points", "classes": {name:
 // {"accuracy", "iou", "points"}}, "class_mean_accuracy", "overall_accuracy", "miou"}; absent

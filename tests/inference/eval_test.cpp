@@ -2,12 +2,14 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 
 #include "inference/dataset/dataset_generator.h"
+#include "inference/eval/seg_eval.h"
 #include "inference/pointnet_spec.h"
 #include "inference/seg_classes.h"
 #include "inference/seg_metrics.h"
@@ -31,6 +33,42 @@ TEST(SegMetrics, AccuracyIouClassMeanOverall) {
   EXPECT_DOUBLE_EQ(m.class_mean(), (2.0 / 3 + 1.0) / 2);
   EXPECT_DOUBLE_EQ(m.overall(), 0.75);
   EXPECT_DOUBLE_EQ(m.mean_iou(), (2.0 / 3 + 0.5) / 2);
+}
+
+TEST(SegEval, InjectedFaultsKeepThePointCountRepeatBySeedAndAreCounted) {
+  DatasetRng draw(5);
+  std::vector<DatasetSample> clean(3);
+  for (DatasetSample& s : clean)
+    for (int p = 0; p < 512; ++p) {
+      for (int a = 0; a < 3; ++a) s.xyz.push_back(draw.uniform(-0.5f, 0.5f));
+      s.labels.push_back(static_cast<std::uint8_t>(SegClass::kBody));
+    }
+  std::vector<DatasetSample> same = clean;
+  EXPECT_EQ(inject_faults(same, {}, 1).gap_points, 0u);  // no fault asked: clouds untouched
+  for (std::size_t i = 0; i < clean.size(); ++i) EXPECT_EQ(same[i].xyz, clean[i].xyz);
+
+  SegAugmentOptions o;
+  o.gap_probability = 1;
+  o.gap_width = 0.2;
+  o.outlier_fraction = 0.05;
+  std::vector<DatasetSample> a = clean, b = clean, c = clean;
+  const InjectedFaults fa = inject_faults(a, o, 7);
+  const InjectedFaults fb = inject_faults(b, o, 7);
+  inject_faults(c, o, 8);
+  EXPECT_EQ(fa.gapped_clouds, 3u);
+  EXPECT_GT(fa.gap_points, 3u * 512 / 20);  // a 0.2 slab of a unit cube holds about a fifth
+  EXPECT_LT(fa.gap_points, 3u * 512 / 2);
+  EXPECT_EQ(fa.echoes, 3u * 26);  // round(0.05 * 512) per cloud
+  EXPECT_EQ(fb.gap_points, fa.gap_points);
+  for (std::size_t i = 0; i < clean.size(); ++i) {
+    ASSERT_EQ(a[i].labels.size(), 512u);
+    ASSERT_EQ(a[i].xyz.size(), 3u * 512);
+    EXPECT_EQ(a[i].xyz, b[i].xyz) << "the same seed gives the same faulty clouds";
+    EXPECT_NE(a[i].xyz, c[i].xyz) << "another seed gives others";
+    EXPECT_EQ(std::count(a[i].labels.begin(), a[i].labels.end(),
+                         static_cast<std::uint8_t>(SegClass::kNone)),
+              26);
+  }
 }
 
 TEST(EvalTool, WritesMetricsAndPicture) {
@@ -66,6 +104,23 @@ TEST(EvalTool, WritesMetricsAndPicture) {
         "\"none\": {\"accuracy\": 1.0", "\"wing\": {\"accuracy\": 0.0"})
     EXPECT_NE(json.find(key), std::string::npos) << key << " in\n" << json;
   EXPECT_GT(fs::file_size(dir / "eval" / "clouds.png"), 1000u);
+  // With faults: the echoes are 'none', which these weights get right, and the run says what
+  // it put in.
+  const std::string faulty = std::string(ECHOSIGHT_EVAL_TOOL) + " --weights " +
+                             (dir / "w.esw").string() + " --data " + d.out_dir + " --out " +
+                             (dir / "eval-faults").string() +
+                             " --gap-prob 1 --outliers 0.1 > /dev/null";
+  ASSERT_EQ(std::system(faulty.c_str()), 0);
+  std::ifstream fin(dir / "eval-faults" / "metrics.json");
+  const std::string fjson((std::istreambuf_iterator<char>(fin)), std::istreambuf_iterator<char>());
+  for (const char* key : {"\"faults\": {\"gap_probability\": 1.0", "\"outlier_fraction\": 0.1",
+                          "\"gapped_clouds\": ", "\"none\": {\"accuracy\": 1.0"})
+    EXPECT_NE(fjson.find(key), std::string::npos) << key << " in\n" << fjson;
+  EXPECT_EQ(json.find("\"faults\""), std::string::npos) << "no faults asked, none reported";
+  const std::string refused = std::string(ECHOSIGHT_EVAL_TOOL) + " --weights " +
+                              (dir / "w.esw").string() + " --data " + d.out_dir + " --out " +
+                              (dir / "eval3").string() + " --gap-prob 1.5 2>/dev/null";
+  EXPECT_NE(std::system(refused.c_str()), 0);
   // A corrupt weight file is refused with a message.
   std::ofstream(dir / "bad.esw") << "garbage";
   const std::string bad = std::string(ECHOSIGHT_EVAL_TOOL) + " --weights " +
