@@ -15,7 +15,8 @@
 int main(int argc, char** argv) {
   using namespace echosight::completion;
   echosight::cli::App app{
-      "Scores multi-view completion on DATA/test.escmp against two baselines (the input itself; "
+      "Scores multi-view completion on DATA/test.escmp (or --split val) against two baselines (the "
+      "input itself; "
       "mirror symmetry about the input's best plane): OUT/metrics.json (CD-L1 x1000, CD-L2 "
       "x1000, F-score at 1 % of the truth's bounding-box diagonal, per method and per input "
       "size) and OUT/views.png (input views | truth views of a few samples)."};
@@ -38,9 +39,15 @@ int main(int argc, char** argv) {
   app.add_option("--size", size, "view size of the generated dataset (without --data)")
       ->capture_default_str();
   app.add_option("--pictures", pictures, "samples drawn in views.png")->capture_default_str();
+  std::string split = "test";
+  app.add_option("--split", split,
+                 "with --data: the split scored, test (test.escmp) or val (val.escmp: for "
+                 "choosing settings, docs/completion.md)")
+      ->check(echosight::cli::IsMember({"test", "val"}))
+      ->capture_default_str();
   std::size_t limit = 0;
   app.add_option("--limit", limit,
-                 "score only the first N samples of the test split (0: all; samples are stored "
+                 "score only the first N samples of the split (0: all; samples are stored "
                  "object by object, so the first N cover the first N / 2 objects)")
       ->capture_default_str();
   BackProjectOptions back;  // the worker's defaults (docs/config.md [inference.completion])
@@ -138,11 +145,14 @@ int main(int argc, char** argv) {
     const CompletionDatasetSummary s = generate_completion_dataset(o, bar("objects"));
     if (!s.error.empty()) return fail(s.error);
   }
-  CompletionRead te = read_completion_dataset(data + "/test.escmp");
+  if (split != "test" && data.empty())
+    return fail("--split " + split + " needs --data: a generated dataset has the test split only");
+  const std::string split_path = data + "/" + split + ".escmp";
+  CompletionRead te = read_completion_dataset(split_path);
   if (!te.error.empty()) return fail(te.error);
   if (limit > 0 && te.samples.size() > limit) te.samples.resize(limit);
   if (completer && static_cast<int>(te.header.height) != completer->spec().size)
-    return fail(data + "/test.escmp: views are " + std::to_string(te.header.height) +
+    return fail(split_path + ": views are " + std::to_string(te.header.height) +
                 " pixels, the network's " + std::to_string(completer->spec().size));
   std::vector<std::pair<std::string, CompletionMethod>> methods;
   methods.emplace_back(

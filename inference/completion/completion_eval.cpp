@@ -118,7 +118,11 @@ std::string write_completion_metrics(const std::string& path, const CompletionEv
     js << "}},\n";
   }
   js << "  \"test_set\": {\"objects\": " << e.objects << ", \"samples\": " << e.samples
-     << ", \"seed\": " << h.seed << ", \"image_size\": " << h.height
+     << ", \"split\": \""
+     << (h.split == 1   ? "val"
+         : h.split == 2 ? "test"
+                        : "train")
+     << "\", \"seed\": " << h.seed << ", \"image_size\": " << h.height
      << ", \"camera_distance\": " << h.camera_distance << ", \"truth_points\": " << e.truth_points
      << ", \"frame\": \"normalised object frame: input bounding-box centre at 0, half-diagonal "
         "0.5\", \"cd_scale\": 1000, \"fscore_threshold\": \"1% of the ground truth's "

@@ -209,7 +209,7 @@ TEST(CompletionTools, HelpDatasetAndBaselineEvaluation) {
   EXPECT_EQ(run(std::string(ECHOSIGHT_EVAL_COMPLETION_TOOL) + " --help"), 0);
   const fs::path d = scratch("tools");
   ASSERT_EQ(run(std::string(ECHOSIGHT_COMPLETION_DATASET_TOOL) + " --out " + (d / "data").string() +
-                " --count 6 --size 32 --seed 2 --quiet"),
+                " --count 10 --size 32 --seed 2 --quiet"),
             0);
   EXPECT_TRUE(fs::exists(d / "data" / "dataset.json"));
   EXPECT_TRUE(fs::exists(d / "data" / "COMMAND.txt"));
@@ -220,7 +220,23 @@ TEST(CompletionTools, HelpDatasetAndBaselineEvaluation) {
   for (const char* key : {"\"input\"", "\"mirror_symmetry\"", "\"test_set\"", "\"cd_l1\"",
                           "\"cd_l2\"", "\"fscore_1pct\"", "\"objects\"", "\"800\"", "\"2500\""})
     EXPECT_NE(js.find(key), std::string::npos) << key << "\n" << js;
+  EXPECT_NE(js.find("\"split\": \"test\""), std::string::npos) << js;
   EXPECT_TRUE(fs::exists(d / "eval" / "views.png"));
+  // The validation split, for choosing settings: 1 of the 10 objects, 2 samples.
+  ASSERT_EQ(
+      run(std::string(ECHOSIGHT_EVAL_COMPLETION_TOOL) + " --baselines-only --out " +
+          (d / "eval-val").string() + " --data " + (d / "data").string() + " --split val --quiet"),
+      0);
+  const std::string jv = slurp(d / "eval-val" / "metrics.json");
+  EXPECT_NE(jv.find("\"split\": \"val\""), std::string::npos) << jv;
+  EXPECT_NE(jv.find("\"samples\": 2,"), std::string::npos) << jv;
+  // A split other than val / test, or val of a generated (test-only) dataset, is refused.
+  EXPECT_NE(run(std::string(ECHOSIGHT_EVAL_COMPLETION_TOOL) + " --baselines-only --out " +
+                (d / "e4").string() + " --data " + (d / "data").string() + " --split train"),
+            0);
+  EXPECT_NE(run(std::string(ECHOSIGHT_EVAL_COMPLETION_TOOL) + " --baselines-only --out " +
+                (d / "e5").string() + " --count 2 --size 32 --split val"),
+            0);
   // Back-projection options out of range are refused before anything runs.
   for (const char* bad : {" --threshold -0.1", " --erosion -1", " --sor-k 1000"})
     EXPECT_NE(run(std::string(ECHOSIGHT_EVAL_COMPLETION_TOOL) + " --baselines-only --out " +
