@@ -4,6 +4,10 @@
 # faulty clouds for every model; docs/segmentation.md "Scoring on faulty clouds"). Validation
 # sets only. Prints one line per (model, set, faults); the metrics.json files stay in
 # /work/out/scan/fault-eval/.
+# Which model ships (rule written down before the augmented run was scored): the highest mean,
+# over the five clean validation sets, of min(class mean, overall) - the two targets,
+# on centroid and scan clouds, held-out and training families, airplanes and ships. The faulty
+# clouds measure the augmentation; they do not pick the model.
 cd /work/main
 B=build/inference
 F=/work/out/fam
