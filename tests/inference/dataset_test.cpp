@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -161,6 +162,51 @@ TEST(DatasetTool, HelpAndASmallRun) {
   std::string line;
   std::getline(c, line);
   EXPECT_NE(line.find("--seed 4 --count 3"), std::string::npos);
+  fs::remove_all(dir);
+}
+
+// docs/segmentation.md "Adding a labelled model collection": `--count 0 --mesh FILE...` makes a
+// dataset of the collection alone, four scenes per model in its split, family 2, the labels of
+// the files' groups.
+TEST(DatasetTool, ALabelledCollectionAloneMakesADatasetOfItsModels) {
+  const fs::path dir = temp_dir("collection");
+  std::string meshes;
+  for (int m = 0; m < 10; ++m) {
+    // A 0.3 m "body" slab with a 0.5 m "wing" plate across it, a little longer for each model.
+    const double l = 0.3 + 0.02 * m;
+    const fs::path f = dir / ("model_" + std::to_string(m) + ".obj");
+    std::ofstream(f) << "v 0 -0.03 0\nv " << l << " -0.03 0\nv " << l << " 0.03 0\nv 0 0.03 0\n"
+                     << "v 0 -0.03 0.06\nv " << l << " -0.03 0.06\nv " << l << " 0.03 0.06\n"
+                     << "v 0 0.03 0.06\nv 0.1 -0.25 0.03\nv 0.2 -0.25 0.03\nv 0.2 0.25 0.03\n"
+                     << "v 0.1 0.25 0.03\ng body\nf 1 2 3 4\nf 5 8 7 6\nf 1 5 6 2\n"
+                     << "f 2 6 7 3\nf 3 7 8 4\nf 4 8 5 1\ng wing\nf 9 10 11 12\n";
+    meshes += " --mesh " + f.string();
+  }
+  const std::string cmd = std::string(ECHOSIGHT_DATASET_TOOL) + " --count 0" + meshes +
+                          " --points 64 --seed 3 --out " + (dir / "data").string() +
+                          " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::size_t samples = 0, wing = 0;
+  std::set<std::uint32_t> objects;
+  std::uint32_t last = ~0u;
+  for (Split f : {Split::kTrain, Split::kVal, Split::kTest}) {
+    const DatasetRead r = read_dataset((dir / "data" / split_file_name(f)).string());
+    ASSERT_EQ(r.error, "") << split_file_name(f);
+    for (const DatasetSample& c : r.samples) {
+      EXPECT_EQ(c.family, 2) << "a loaded mesh";
+      if (c.object_id != last) {
+        EXPECT_TRUE(objects.insert(c.object_id).second)
+            << "an object's scenes lie together, in one split";
+      }
+      last = c.object_id;
+      wing += static_cast<std::size_t>(
+          std::count(c.labels.begin(), c.labels.end(), std::uint8_t(SegClass::kWing)));
+      ++samples;
+    }
+  }
+  EXPECT_EQ(objects.size(), 10u);
+  EXPECT_EQ(samples, 10u * 4);  // complete, sliced, one-side, buried
+  EXPECT_GT(wing, 0u) << "the group names are the labels";
   fs::remove_all(dir);
 }
 
