@@ -1,9 +1,9 @@
-// The shipped PointNet weights (inference/weights/pointnet_seg_cpu.esw, the balanced model)
-// scored as echosight-eval-seg scores them (inference/eval/seg_eval.h, the worker's test-time
-// rotations) on the first validation objects of the dataset they were trained on: a retrained
-// or broken file, or a kernel or dataset change that costs accuracy, fails here. Validation, not
-// test: a test run every CI run would score the test split over and over (the test split is
-// scored once per shipped model, inference/weights/README.md).
+// The shipped PointNet weights (inference/weights/pointnet_seg_cpu.esw, balanced, trained on
+// centroid and scan clouds) scored as echosight-eval-seg scores them (inference/eval/seg_eval.h,
+// the worker's test-time rotations) on the first validation centroid objects of the dataset they
+// were trained on: a retrained or broken file, or a kernel or dataset change that costs accuracy,
+// fails here. Validation, not test: a test run every CI run would score the test split over and
+// over (the test split is scored once per shipped model, inference/weights/README.md).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -21,10 +21,12 @@
 
 namespace {
 
-// The shipped weights' dataset (`echosight-seg-dataset --seed 1 --count 1000`,
-// inference/weights/README.md) and how many of its validation objects are scored.
+// The shipped weights' centroid dataset (`echosight-seg-dataset --airplanes train_families
+// --seed 1 --count 1000`, inference/weights/README.md; they were trained on its scans too) and
+// how many of its validation objects are scored.
 constexpr std::uint64_t kShippedSegDatasetSeed = 1;
 constexpr std::size_t kShippedSegDatasetObjects = 1000;
+constexpr const char* kShippedSegDatasetAirplanes = "train_families";
 constexpr std::size_t kShippedSegValidationObjects = 12;
 
 // The partial clouds (sliced, one-side, buried: Table 1's protocol) of the first `objects`
@@ -47,6 +49,7 @@ std::vector<echosight::seg::DatasetSample> shipped_seg_validation_clouds(
   o.out_dir = dir.string();
   o.seed = kShippedSegDatasetSeed;
   o.objects = last + 1;
+  o.airplanes = kShippedSegDatasetAirplanes;
   const DatasetSummary s = generate_dataset(o, nullptr);
   EXPECT_TRUE(s.error.empty()) << s.error;
   std::vector<DatasetSample> out;
@@ -85,10 +88,11 @@ TEST(ShippedSegWeights, AccuracyOnValidationPartialClouds) {
   const auto& m = e.confusion;
   std::printf("[ seg ] %zu clouds, %d rotations: class mean %.4f, overall %.4f, mIoU %.4f\n",
               e.clouds, rotations, m.class_mean(), m.overall(), m.mean_iou());
-  // Measured 2026-12-23 on these 36 clouds (the first 36 partial clouds of the validation
-  // split; the test split's 900 give README.md's 0.853 / 0.852 / 0.664): class mean 0.8440,
-  // overall 0.8509, mIoU 0.6665. The run is deterministic; the floors sit 0.02-0.03 under.
+  // Measured 2026-12-25 for the weights shipped that day (centroid + scan clouds) on these 36
+  // clouds (the first 36 partial clouds of the validation split; its test split's 900 give
+  // README.md's 0.834 / 0.819 / 0.622): class mean 0.8482, overall 0.8258, mIoU 0.6474. The run
+  // is deterministic; the floors sit 0.02-0.03 under.
   EXPECT_GE(m.class_mean(), 0.82);
-  EXPECT_GE(m.overall(), 0.83);
-  EXPECT_GE(m.mean_iou(), 0.64);
+  EXPECT_GE(m.overall(), 0.80);
+  EXPECT_GE(m.mean_iou(), 0.62);
 }
