@@ -102,6 +102,10 @@ int main(int argc, char** argv) {
   scan_opt->excludes(app.get_option("--data"));
   for (auto* o : {gap_opt, width_opt, echo_opt, fseed_opt}) scan_opt->excludes(o);
   ECHOSIGHT_CLI_PARSE(app, argc, argv);
+  if (const std::string bad = seg_augment_error(faults); !bad.empty()) {
+    std::cerr << "echosight-eval-seg: " << bad << "\n";
+    return 1;
+  }
   if (!scan.scan_dir.empty()) {
     for (std::size_t a = 0; a < 3 && roi.size() == 6; ++a) {
       scan.roi_min_m[a] = roi[a];
@@ -147,10 +151,6 @@ int main(int argc, char** argv) {
       return (s.variant == static_cast<std::uint8_t>(SceneVariant::kComplete)) !=
              (variants == "complete");
     });
-  if (const std::string bad = seg_augment_error(faults); !bad.empty()) {
-    std::cerr << "echosight-eval-seg: " << bad << "\n";
-    return 1;
-  }
   const InjectedFaults injected = inject_faults(te.samples, faults, fault_seed);
   std::string extra;
   if (faults.active())
