@@ -9,6 +9,7 @@
 
 #include "inference/completion/back_projection.h"
 #include "inference/completion/projection.h"
+#include "inference/dataset/dataset_file.h"
 #include "pipeline/imageio/opencv_io.h"
 
 namespace echosight::completion {
@@ -118,10 +119,7 @@ std::string write_completion_metrics(const std::string& path, const CompletionEv
     js << "}},\n";
   }
   js << "  \"test_set\": {\"objects\": " << e.objects << ", \"samples\": " << e.samples
-     << ", \"split\": \""
-     << (h.split == 1   ? "val"
-         : h.split == 2 ? "test"
-                        : "train")
+     << ", \"split\": \"" << seg::split_name(static_cast<seg::Split>(h.split))
      << "\", \"seed\": " << h.seed << ", \"image_size\": " << h.height
      << ", \"camera_distance\": " << h.camera_distance << ", \"truth_points\": " << e.truth_points
      << ", \"frame\": \"normalised object frame: input bounding-box centre at 0, half-diagonal "

@@ -12,6 +12,18 @@ std::size_t record_bytes(std::uint32_t points) {
 }
 }  // namespace
 
+const char* split_name(Split s) noexcept {
+  switch (s) {
+    case Split::kTrain:
+      return "train";
+    case Split::kVal:
+      return "val";
+    case Split::kTest:
+      return "test";
+  }
+  return "?";
+}
+
 const char* split_file_name(Split s) noexcept {
   switch (s) {
     case Split::kTrain:

@@ -15,6 +15,7 @@ inline constexpr std::uint32_t kDatasetVersion = 1;
 
 enum class Split : std::uint32_t { kTrain = 0, kVal = 1, kTest = 2 };
 const char* split_file_name(Split s) noexcept;  // "train.esseg", ...
+const char* split_name(Split s) noexcept;       // "train", "val", "test" (objects.csv, metrics)
 
 struct DatasetSample {
   std::uint32_t object_id = 0;

@@ -98,9 +98,8 @@ DatasetSummary generate_dataset(const DatasetOptions& opt,
       std::snprintf(name, sizeof name, "object_%05zu.ply", id);
       sum.error = write_labelled_ply(*mesh, opt.mesh_dir + "/" + name);
       if (!sum.error.empty()) return sum;
-      static constexpr const char* kCsvSplitNames[] = {"train", "val", "test"};
-      objects_csv << id << ',' << int(family) << ',' << kCsvSplitNames[split[id]] << ',' << name
-                  << '\n';
+      objects_csv << id << ',' << int(family) << ',' << split_name(static_cast<Split>(split[id]))
+                  << ',' << name << '\n';
     }
     for (SceneVariant v : kVariants) {
       DatasetSample s;

@@ -89,13 +89,13 @@ std::string read_objects_csv(const std::string& path, std::vector<ObjectRow>* ro
     } catch (const std::exception&) {
       return path + ":" + std::to_string(n) + ": id and family must be numbers";
     }
-    if (split == "train")
-      r.split = Split::kTrain;
-    else if (split == "val")
-      r.split = Split::kVal;
-    else if (split == "test")
-      r.split = Split::kTest;
-    else
+    bool known = false;
+    for (Split s : {Split::kTrain, Split::kVal, Split::kTest})
+      if (split == split_name(s)) {
+        r.split = s;
+        known = true;
+      }
+    if (!known)
       return path + ":" + std::to_string(n) + ": split '" + split + "' is not train, val or test";
     if (file.size() < 5 || file.substr(file.size() - 4) != ".ply")
       return path + ":" + std::to_string(n) + ": file '" + file + "' is not a .ply";
